@@ -1,0 +1,91 @@
+//! ns per RK4 step of one run of the core, at (n, N) = (2, 3) and (4, 5) with adaptive models,
+//! fixed models and first level control. Criterion reports the time of one 10 000-step run;
+//! divide by 10 000 for ns per step (the throughput line shows steps per second).
+//!
+//! Run with `cargo bench --bench step`.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use mmac::scenario::{Controller, Method, Plant, ReferenceModel, Scenario};
+use mmac::signal::{Primitive, Signal};
+use mmac::simulate::{run_prepared, run_prepared_dynamic};
+
+const STEPS: usize = 10_000;
+
+/// Example 1 of the paper for n = 2; a fourth-order analogue for n = 4.
+fn scenario(n: usize, controller: &str) -> Scenario {
+    let (theta_p, theta_m, models): (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) = match n {
+        2 => (
+            vec![5.0, 3.0],
+            vec![-24.0, -8.0],
+            vec![vec![-10.0, -10.0], vec![15.0, -10.0], vec![5.0, 15.0]],
+        ),
+        4 => (
+            vec![1.0, 2.0, 3.0, 4.0],
+            vec![-1.0, -4.0, -6.0, -4.0],
+            (0..5)
+                .map(|i| (0..4).map(|j| if i == j { 8.0 } else { -2.0 }).collect())
+                .collect(),
+        ),
+        _ => unreachable!(),
+    };
+    let n_models = models.len();
+    let controller = match controller {
+        "adaptive" | "fixed" => Controller::SecondLevel {
+            models,
+            adaptive: vec![controller == "adaptive"; n_models],
+            gamma: 1.0,
+            alpha_gain: 1.0,
+            alpha0: None,
+        },
+        _ => Controller::Indirect {
+            theta0: vec![0.0; n],
+            gamma: 1.0,
+        },
+    };
+    let mut x0 = vec![0.0; n];
+    x0[0] = 1.0;
+    Scenario {
+        plant: Plant {
+            theta: theta_p.into_iter().map(Signal::constant).collect(),
+            x0,
+        },
+        reference: ReferenceModel {
+            theta: theta_m,
+            q: None,
+            x0: None,
+        },
+        controller,
+        reference_input: Signal::term(10.0, Primitive::Sine { omega: 1.0, phase: 0.0 })
+            .plus(Signal::term(5.0, Primitive::Sine { omega: 3.0, phase: 0.0 })),
+        t_final: STEPS as f64 * 1e-3,
+        dt: 1e-3,
+        record_every: 10,
+        method: Method::Rk4,
+        parameter_tolerance: 0.02,
+        tracking_tolerance: 1e-2,
+        divergence_bound: 1e8,
+    }
+}
+
+fn single_run(c: &mut Criterion) {
+    let mut group = c.benchmark_group("rk4_run_10k_steps");
+    group.throughput(Throughput::Elements(STEPS as u64));
+    for n in [2, 4] {
+        for controller in ["adaptive", "fixed", "indirect"] {
+            let prepared = scenario(n, controller).prepare().expect("valid scenario");
+            let id = format!("n{n}_N{}_{controller}", prepared.layout.n_models());
+            group.bench_function(BenchmarkId::new("fixed_size", &id), |b| {
+                b.iter(|| run_prepared(&prepared))
+            });
+            if controller == "adaptive" {
+                group.bench_function(BenchmarkId::new("runtime_size", &id), |b| {
+                    b.iter(|| run_prepared_dynamic(&prepared))
+                });
+            }
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, single_run);
+criterion_main!(benches);

@@ -1,0 +1,45 @@
+"""mmac: first and second level adaptive control of linear plants with many models.
+
+Build a :class:`Scenario` (plant, reference model, controller, reference input, timing), call
+:func:`simulate`, read the :class:`Result`. The integration runs in a Rust core; the same
+equations in NumPy (:mod:`mmac.reference`) are available with ``backend="numpy"``.
+
+>>> import mmac
+>>> from mmac import signals as sig
+>>> scenario = mmac.Scenario(
+...     plant=mmac.Plant(theta=[5.0, 3.0], x0=[1.0, 0.0]),
+...     reference=mmac.ReferenceModel(theta=[-24.0, -8.0]),
+...     controller=mmac.SecondLevel(models=[[-10, -10], [15, -10], [5, 15]], adaptive=True),
+...     reference_input=sig.sine(10.0, 1.0) + sig.sine(5.0, 3.0),
+...     t_final=5.0, dt=1e-3, record_every=10,
+... )
+>>> result = mmac.simulate(scenario)
+>>> result.alpha.shape
+(501, 3)
+"""
+
+from . import signals
+from ._core import __version__
+from .controllers import DirectMRAC, IndirectMRAC, SecondLevel
+from .errors import ConfigurationError, IntegrationError, MmacError
+from .result import Metrics, Result, Stats
+from .scenario import Plant, ReferenceModel, Scenario
+from .simulation import simulate
+
+__all__ = [
+    "__version__",
+    "signals",
+    "Plant",
+    "ReferenceModel",
+    "Scenario",
+    "DirectMRAC",
+    "IndirectMRAC",
+    "SecondLevel",
+    "simulate",
+    "Result",
+    "Metrics",
+    "Stats",
+    "MmacError",
+    "ConfigurationError",
+    "IntegrationError",
+]

@@ -1,0 +1,104 @@
+"""Conversion and validation helpers shared by the configuration dataclasses.
+
+Each helper turns user input into an immutable value (float, tuple) or raises
+:class:`~mmac.errors.ConfigurationError` naming the field, the shape expected and the shape
+given.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Optional, Tuple
+
+import numpy as np
+
+from .errors import ConfigurationError
+
+Vector = Tuple[float, ...]
+Matrix = Tuple[Tuple[float, ...], ...]
+
+
+def fail(field: str, message: str) -> ConfigurationError:
+    """A :class:`ConfigurationError` with the message prefixed by the field."""
+    return ConfigurationError(f"{field}: {message}", field=field)
+
+
+def _shape(value: Any) -> str:
+    try:
+        return str(np.shape(value))
+    except (ValueError, TypeError):
+        return "an irregular shape"
+
+
+def scalar(value: Any, field: str) -> float:
+    """A finite float."""
+    if isinstance(value, (bool, np.bool_)):
+        raise fail(field, f"expected a number, got {value!r}")
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise fail(field, f"expected a number, got {type(value).__name__}") from None
+    if not math.isfinite(number):
+        raise fail(field, f"expected a finite number, got {number}")
+    return number
+
+
+def positive(value: Any, field: str) -> float:
+    """A finite float > 0."""
+    number = scalar(value, field)
+    if number <= 0.0:
+        raise fail(field, f"expected a positive number, got {number}")
+    return number
+
+
+def nonnegative_gain(value: Any, field: str) -> float:
+    """A finite float >= 0 (an adaptive gain)."""
+    number = scalar(value, field)
+    if number < 0.0:
+        raise fail(field, f"expected a non-negative gain, got {number}")
+    return number
+
+
+def vector(value: Any, field: str, length: Optional[int] = None) -> Vector:
+    """A tuple of finite floats of shape (length,) (any length >= 1 if None)."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise fail(field, f"expected a 1-d array of numbers, got shape {_shape(value)}") from None
+    expected = f"({length},)" if length is not None else "(n,) with n >= 1"
+    if array.ndim != 1 or array.size == 0 or (length is not None and array.size != length):
+        raise fail(field, f"expected shape {expected}, got shape {array.shape}")
+    bad = np.flatnonzero(~np.isfinite(array))
+    if bad.size:
+        raise fail(f"{field}[{bad[0]}]", f"expected a finite number, got {array[bad[0]]}")
+    return tuple(float(v) for v in array)
+
+
+def matrix(value: Any, field: str, rows: Optional[int], columns: Optional[int]) -> Matrix:
+    """A tuple of tuples of finite floats of shape (rows, columns); None means any (>= 1)."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise fail(field, f"expected a 2-d array of numbers, got shape {_shape(value)}") from None
+    expected = f"({rows if rows is not None else 'N'}, {columns if columns is not None else 'n'})"
+    if (
+        array.ndim != 2
+        or array.size == 0
+        or (rows is not None and array.shape[0] != rows)
+        or (columns is not None and array.shape[1] != columns)
+    ):
+        raise fail(field, f"expected shape {expected}, got shape {array.shape}")
+    bad = np.argwhere(~np.isfinite(array))
+    if bad.size:
+        i, j = bad[0]
+        raise fail(f"{field}[{i}][{j}]", f"expected a finite number, got {array[i, j]}")
+    return tuple(tuple(float(v) for v in row) for row in array)
+
+
+def integer(value: Any, field: str, minimum: int) -> int:
+    """An int >= minimum (bools and non-integral floats are rejected)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise fail(field, f"expected an integer >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise fail(field, f"expected an integer >= {minimum}, got {value}")
+    return int(value)

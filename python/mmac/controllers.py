@@ -1,0 +1,171 @@
+"""Controllers: first level direct and indirect MRAC, and second level adaptation.
+
+Each is a frozen dataclass that validates what it can know on its own at construction; the
+checks against the plant order happen when it joins a :class:`mmac.Scenario`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Dict, Optional, Tuple, Union
+
+import numpy as np
+
+from ._validate import Matrix, Vector, fail, matrix, nonnegative_gain, vector
+
+__all__ = ["DirectMRAC", "IndirectMRAC", "SecondLevel", "Controller"]
+
+
+@dataclass(frozen=True)
+class DirectMRAC:
+    """First level direct model reference adaptive control.
+
+    ``u = k^T x_p + r`` with ``dk/dt = -gamma (e_c^T P b) x_p``, ``e_c = x_p - x_m``. Its
+    ``theta_hat`` is the implied plant estimate ``theta_m - k``.
+
+    Parameters
+    ----------
+    k0 : array_like, shape (n,), optional
+        Initial gains k(0); zeros if omitted.
+    gamma : float
+        Adaptive gain (>= 0).
+    """
+
+    k0: Optional[Vector] = None
+    gamma: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.k0 is not None:
+            object.__setattr__(self, "k0", vector(self.k0, "controller.k0"))
+        object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
+
+    @property
+    def n_models(self) -> int:
+        return 0
+
+    def _check_order(self, n: int) -> None:
+        if self.k0 is not None:
+            vector(self.k0, "controller.k0", n)
+
+    def _to_core(self, n: int) -> Dict[str, Any]:
+        k0 = list(self.k0) if self.k0 is not None else [0.0] * n
+        return {"kind": "direct", "k0": k0, "gamma": self.gamma}
+
+
+@dataclass(frozen=True)
+class IndirectMRAC:
+    """First level indirect MRAC: one adaptive identification model.
+
+    ``dx_1/dt = A_m x_1 + (A_1 - A_m) x_p + b u``, ``dtheta/dt = -gamma (e_1^T P b) x_p``,
+    ``u = (theta_m - theta_hat)^T x_p + r`` with ``theta_hat = theta``.
+
+    Parameters
+    ----------
+    theta0 : array_like, shape (n,)
+        Initial parameter estimate.
+    gamma : float
+        Adaptive gain (>= 0).
+    """
+
+    theta0: Vector
+    gamma: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "theta0", vector(self.theta0, "controller.theta0"))
+        object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
+
+    @property
+    def n_models(self) -> int:
+        return 1
+
+    def _check_order(self, n: int) -> None:
+        vector(self.theta0, "controller.theta0", n)
+
+    def _to_core(self, n: int) -> Dict[str, Any]:
+        return {"kind": "indirect", "theta0": list(self.theta0), "gamma": self.gamma}
+
+
+@dataclass(frozen=True)
+class SecondLevel:
+    """Second level adaptation over N >= 2 identification models.
+
+    Model i: ``dx_i/dt = A_m x_i + (A_i - A_m) x_p + b u``; adaptive models follow
+    ``dtheta_i/dt = -gamma (e_i^T P b) x_p`` (law 10b), fixed ones keep ``theta_i``. The weights
+    follow ``d(alpha_bar)/dt = -alpha_gain (E^T E alpha_bar + E^T e_N)`` with
+    ``E = [e_1 - e_N, ..., e_{N-1} - e_N]`` and ``alpha_N = 1 - sum(alpha_bar)``; the control is
+    ``u = (theta_m - theta_hat)^T x_p + r`` with ``theta_hat = sum_i alpha_i theta_i``.
+
+    Parameters
+    ----------
+    models : array_like, shape (N, n)
+        Initial model parameters theta_i(0), one row per model.
+    adaptive : bool or sequence of bool, shape (N,)
+        Whether the models adapt (one flag for all, or one per model).
+    gamma : float
+        Gain of the model law (>= 0).
+    alpha_gain : float
+        Gain of the alpha law (>= 0).
+    alpha0 : array_like, shape (N,), optional
+        Initial weights summing to 1; uniform ``1/N`` if omitted.
+    """
+
+    models: Matrix
+    adaptive: Union[bool, Tuple[bool, ...]] = False
+    gamma: float = 1.0
+    alpha_gain: float = 1.0
+    alpha0: Optional[Vector] = None
+
+    def __post_init__(self) -> None:
+        models = matrix(self.models, "controller.models", None, None)
+        if len(models) < 2:
+            raise fail("controller.models", f"expected shape (N, n) with N >= 2, got N = {len(models)}")
+        object.__setattr__(self, "models", models)
+        n_models = len(models)
+        if isinstance(self.adaptive, (bool, np.bool_)):
+            object.__setattr__(self, "adaptive", bool(self.adaptive))
+        else:
+            flags = np.asarray(self.adaptive)
+            if flags.shape != (n_models,) or flags.dtype != bool:
+                raise fail(
+                    "controller.adaptive",
+                    f"expected a bool or a bool mask of shape ({n_models},), got shape "
+                    f"{flags.shape} of {flags.dtype}",
+                )
+            object.__setattr__(self, "adaptive", tuple(bool(f) for f in flags))
+        object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
+        object.__setattr__(
+            self, "alpha_gain", nonnegative_gain(self.alpha_gain, "controller.alpha_gain")
+        )
+        if self.alpha0 is not None:
+            alpha0 = vector(self.alpha0, "controller.alpha0", n_models)
+            if abs(sum(alpha0) - 1.0) > 1e-9:
+                raise fail("controller.alpha0", f"expected weights summing to 1, got sum {sum(alpha0)}")
+            object.__setattr__(self, "alpha0", alpha0)
+
+    @property
+    def n_models(self) -> int:
+        return len(self.models)
+
+    @property
+    def adaptive_mask(self) -> Tuple[bool, ...]:
+        """One flag per model, shape (N,)."""
+        if isinstance(self.adaptive, bool):
+            return (self.adaptive,) * self.n_models
+        return self.adaptive
+
+    def _check_order(self, n: int) -> None:
+        matrix(self.models, "controller.models", self.n_models, n)
+
+    def _to_core(self, n: int) -> Dict[str, Any]:
+        return {
+            "kind": "second_level",
+            "models": [list(row) for row in self.models],
+            "adaptive": list(self.adaptive_mask),
+            "gamma": self.gamma,
+            "alpha_gain": self.alpha_gain,
+            "alpha0": list(self.alpha0) if self.alpha0 is not None else None,
+        }
+
+
+Controller = Union[DirectMRAC, IndirectMRAC, SecondLevel]
+

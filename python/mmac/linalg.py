@@ -1,0 +1,52 @@
+"""Companion matrices, the Hurwitz test and the Lyapunov equation, in NumPy.
+
+The parameter vector is the **last row** of the companion matrix (docs/conventions.md), so the
+characteristic polynomial of ``companion(theta)`` is ``s^n - theta_n s^(n-1) - ... - theta_1``.
+The Rust core has its own implementation (``rust/companion.rs``); tests compare the two.
+"""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+import numpy as np
+
+__all__ = ["companion", "is_hurwitz", "solve_lyapunov"]
+
+
+def companion(theta: Sequence[float]) -> np.ndarray:
+    """The (n, n) companion matrix whose last row is ``theta``."""
+    theta = np.asarray(theta, dtype=float)
+    n = theta.size
+    a = np.eye(n, k=1)
+    a[-1, :] = theta
+    return a
+
+
+def is_hurwitz(theta: Sequence[float]) -> bool:
+    """Whether all eigenvalues of ``companion(theta)`` have negative real part."""
+    return bool(np.max(np.linalg.eigvals(companion(theta)).real) < 0.0)
+
+
+def solve_lyapunov(a: np.ndarray, q: Optional[np.ndarray] = None) -> np.ndarray:
+    """P solving ``a.T @ P + P @ a = -q`` (q defaults to the identity), by the Kronecker form.
+
+    Parameters
+    ----------
+    a : ndarray, shape (n, n)
+        A Hurwitz matrix.
+    q : ndarray, shape (n, n), optional
+        Symmetric positive definite.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        The symmetric positive definite solution.
+    """
+    n = a.shape[0]
+    q = np.eye(n) if q is None else np.asarray(q, dtype=float)
+    identity = np.eye(n)
+    # vec(A^T P + P A) = (I kron A^T + A^T kron I) vec(P) with column-major vec.
+    operator = np.kron(identity, a.T) + np.kron(a.T, identity)
+    p = np.linalg.solve(operator, -q.reshape(-1, order="F")).reshape(n, n, order="F")
+    return 0.5 * (p + p.T)

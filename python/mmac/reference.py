@@ -1,0 +1,346 @@
+"""The NumPy reference implementation: the executable specification of mmac.
+
+Same equations, same RK4 staging and same signal semantics as the Rust core, written to be
+read rather than to be fast (about 100 microseconds per step). ``mmac.simulate(scenario,
+backend="numpy")`` runs it; the tests require the Rust engine to agree with it step for step.
+
+The equations (docs/conventions.md has the notation table), with ``b = e_n`` and
+``P`` solving ``A_m^T P + P A_m = -Q``:
+
+* plant ``dx_p/dt = A_p(theta_p(t)) x_p + b u``; reference ``dx_m/dt = A_m x_m + b r``;
+* direct MRAC ``u = k^T x_p + r``, ``dk/dt = -gamma (e_c^T P b) x_p``, ``e_c = x_p - x_m``;
+* model i ``dx_i/dt = A_m x_i + (A_i - A_m) x_p + b u``; adaptive
+  ``dtheta_i/dt = -gamma (e_i^T P b) x_p``, ``e_i = x_i - x_p``; fixed ``dtheta_i/dt = 0``;
+* weights ``d(alpha_bar)/dt = -alpha_gain (E^T E alpha_bar + E^T e_N)``,
+  ``E = [e_1 - e_N, ..., e_{N-1} - e_N]``, ``alpha_N = 1 - sum(alpha_bar)``;
+* control ``u = (theta_m - theta_hat)^T x_p + r``, ``theta_hat = sum_i alpha_i theta_i``.
+
+Time stepping: step k goes from ``t_k = k dt`` to ``t_{k+1} = (k+1) dt`` with
+``h = t_{k+1} - t_k``; RK4 evaluates the signals at ``t_k``, ``t_k + h/2`` (twice) and
+``t_{k+1}``.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
+
+import numpy as np
+
+from .controllers import DirectMRAC, IndirectMRAC, SecondLevel
+from .linalg import companion
+from .signals import Cosine, Piecewise, Primitive, Signal, Sine, Square, Step, Table
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .scenario import Scenario
+
+__all__ = ["simulate", "evaluate_signal"]
+
+
+# --------------------------------------------------------------------------- signals
+
+
+def _evaluate_primitive(primitive: Primitive, t: np.ndarray) -> np.ndarray:
+    if isinstance(primitive, Sine):
+        return np.sin(primitive.omega * t + primitive.phase)
+    if isinstance(primitive, Cosine):
+        return np.cos(primitive.omega * t + primitive.phase)
+    if isinstance(primitive, Square):
+        cycles = t / primitive.period + primitive.phase / (2.0 * math.pi)
+        return np.where(cycles - np.floor(cycles) < 0.5, 1.0, -1.0)
+    if isinstance(primitive, Step):
+        return np.where(t >= primitive.t0, 1.0, 0.0)
+    if isinstance(primitive, Piecewise):
+        index = np.searchsorted(primitive.times, t, side="right") - 1
+        return np.asarray(primitive.values)[np.maximum(index, 0)]
+    if isinstance(primitive, Table):
+        return np.interp(t, primitive.times, primitive.values)
+    raise TypeError(f"unknown signal primitive {primitive!r}")
+
+
+def evaluate_signal(signal: Signal, t: Any) -> np.ndarray:
+    """``offset + sum(coefficient * primitive(t))``, summed in term order; t in s, any shape."""
+    t = np.asarray(t, dtype=float)
+    value = np.full(t.shape, signal.offset)
+    for coefficient, primitive in signal.terms:
+        value = value + coefficient * _evaluate_primitive(primitive, t)
+    return value
+
+
+# --------------------------------------------------------------------------- state layout
+
+
+class _Layout:
+    """Named slices of the flat state vector, in the order of ``rust/layout.rs``:
+    ``[x_p | x_m | k]`` or ``[x_p | x_m | x_1..x_N | theta_1..theta_N | alpha_1..alpha_{N-1}]``."""
+
+    def __init__(self, n: int, n_models: int) -> None:
+        self.n, self.n_models = n, n_models
+        self.x_p = slice(0, n)
+        self.x_m = slice(n, 2 * n)
+        self.gains = slice(2 * n, 3 * n)
+        self.x_models = slice(2 * n, (2 + n_models) * n)
+        self.theta_models = slice((2 + n_models) * n, (2 + 2 * n_models) * n)
+        self.alpha_bar = slice((2 + 2 * n_models) * n, (2 + 2 * n_models) * n + max(n_models - 1, 0))
+        self.dim = 3 * n if n_models == 0 else self.alpha_bar.stop
+
+    def describe(self, index: int) -> str:
+        n = self.n
+        parts = [("x_p", self.x_p, False), ("x_m", self.x_m, False)]
+        if self.n_models == 0:
+            parts.append(("k", self.gains, False))
+        else:
+            parts += [("x_models", self.x_models, True), ("theta_models", self.theta_models, True),
+                      ("alpha", self.alpha_bar, False)]
+        for name, part, is_matrix in parts:
+            if part.start <= index < part.stop:
+                j = index - part.start
+                return f"{name}[{j // n}][{j % n}]" if is_matrix else f"{name}[{j}]"
+        raise IndexError(index)
+
+
+# --------------------------------------------------------------------------- closed loop
+
+
+class _ClosedLoop:
+    def __init__(self, scenario: "Scenario") -> None:
+        self.scenario = scenario
+        controller = scenario.controller
+        self.n = n = scenario.n
+        self.theta_m = np.array(scenario.reference.theta)
+        self.a_m = companion(self.theta_m)
+        self.p_b = scenario.reference.p[:, -1]
+        self.b = np.eye(n)[-1]
+        self.direct = isinstance(controller, DirectMRAC)
+        self.gamma = controller.gamma
+        if isinstance(controller, SecondLevel):
+            self.adaptive = np.array(controller.adaptive_mask, dtype=float)
+            self.alpha_gain = controller.alpha_gain
+        else:  # indirect: one adaptive model; direct: no models
+            self.adaptive = np.ones(1)
+            self.alpha_gain = 0.0
+        self.n_models = 0 if self.direct else self.adaptive.size
+        self.layout = _Layout(n, self.n_models)
+
+    def initial_state(self) -> np.ndarray:
+        s, L = self.scenario, self.layout
+        controller = s.controller
+        x = np.zeros(L.dim)
+        x[L.x_p] = s.plant.x0
+        x[L.x_m] = s.reference.x0 if s.reference.x0 is not None else s.plant.x0
+        if isinstance(controller, DirectMRAC):
+            x[L.gains] = controller.k0 if controller.k0 is not None else np.zeros(self.n)
+            return x
+        models = [controller.theta0] if isinstance(controller, IndirectMRAC) else controller.models
+        x[L.x_models] = np.tile(s.plant.x0, self.n_models)
+        x[L.theta_models] = np.ravel(models)
+        if isinstance(controller, SecondLevel):
+            alpha0 = controller.alpha0 or (1.0 / self.n_models,) * self.n_models
+            x[L.alpha_bar] = alpha0[:-1]
+        return x
+
+    def inputs(self, t: float) -> Tuple[np.ndarray, float]:
+        """theta_p(t), shape (n,), and r(t)."""
+        theta_p = np.array([float(evaluate_signal(s, t)) for s in self.scenario.plant.theta])
+        return theta_p, float(evaluate_signal(self.scenario.reference_input, t))
+
+    def alpha(self, x: np.ndarray) -> np.ndarray:
+        """All N weights, alpha_N = 1 - sum(alpha_bar)."""
+        alpha_bar = x[self.layout.alpha_bar]
+        return np.append(alpha_bar, 1.0 - alpha_bar.sum())
+
+    def observe(self, inputs: Tuple[np.ndarray, float], x: np.ndarray) -> Tuple[np.ndarray, np.ndarray, float]:
+        """theta_hat (n,), alpha (N,) and u at state x."""
+        _, r = inputs
+        L = self.layout
+        x_p = x[L.x_p]
+        if self.direct:
+            k = x[L.gains]
+            return self.theta_m - k, np.zeros(0), float(k @ x_p + r)
+        alpha = self.alpha(x)
+        theta_hat = alpha @ x[L.theta_models].reshape(self.n_models, self.n)
+        return theta_hat, alpha, float((self.theta_m - theta_hat) @ x_p + r)
+
+    def derivative(self, inputs: Tuple[np.ndarray, float], x: np.ndarray) -> np.ndarray:
+        theta_p, r = inputs
+        L, b = self.layout, self.b
+        x_p, x_m = x[L.x_p], x[L.x_m]
+        _, _, u = self.observe(inputs, x)
+        dx = np.zeros_like(x)
+        dx[L.x_p] = companion(theta_p) @ x_p + b * u
+        dx[L.x_m] = self.a_m @ x_m + b * r
+        if self.direct:
+            e_c = x_p - x_m
+            dx[L.gains] = -self.gamma * (e_c @ self.p_b) * x_p
+            return dx
+        N, n = self.n_models, self.n
+        x_models = x[L.x_models].reshape(N, n)
+        thetas = x[L.theta_models].reshape(N, n)
+        errors = x_models - x_p  # e_i = x_i - x_p, shape (N, n)
+        dx_models = np.array([
+            self.a_m @ x_models[i] + (companion(thetas[i]) - self.a_m) @ x_p + b * u
+            for i in range(N)
+        ])
+        dthetas = -self.gamma * self.adaptive[:, None] * (errors @ self.p_b)[:, None] * x_p[None, :]
+        dx[L.x_models] = dx_models.ravel()
+        dx[L.theta_models] = dthetas.ravel()
+        if N > 1:
+            e_matrix = (errors[:-1] - errors[-1]).T  # E, shape (n, N-1)
+            alpha_bar = x[L.alpha_bar]
+            dx[L.alpha_bar] = -self.alpha_gain * (e_matrix.T @ (e_matrix @ alpha_bar + errors[-1]))
+        return dx
+
+
+# --------------------------------------------------------------------------- metrics
+
+
+class _Metrics:
+    """Mirror of ``rust/metrics.rs``: trapezoidal ISE, maxima, last exits from the bands; the
+    bands are compared on squared norms."""
+
+    def __init__(self, parameter_tolerance: float, tracking_tolerance: float) -> None:
+        self.parameter_tolerance_squared = parameter_tolerance**2
+        self.tracking_tolerance_squared = tracking_tolerance**2
+        self.ise = 0.0
+        self.max_tracking_squared = 0.0
+        self.final_tracking_squared = math.nan
+        self.final_parameter_squared = math.nan
+        self.previous: Optional[Tuple[float, float]] = None
+        self.last_parameter_exit: Optional[float] = None
+        self.last_tracking_exit: Optional[float] = None
+        self.parameter_inside = False
+        self.tracking_inside = False
+
+    def update(self, t: float, tracking_squared: float, parameter_squared: float, theta_p_squared: float) -> None:
+        if self.previous is not None:
+            t_previous, squared_previous = self.previous
+            self.ise += 0.5 * (t - t_previous) * (tracking_squared + squared_previous)
+        self.previous = (t, tracking_squared)
+        self.max_tracking_squared = max(self.max_tracking_squared, tracking_squared)
+        self.final_tracking_squared = tracking_squared
+        self.final_parameter_squared = parameter_squared
+        band = self.parameter_tolerance_squared * max(theta_p_squared, 1.0)
+        self.parameter_inside = parameter_squared <= band
+        if not self.parameter_inside:
+            self.last_parameter_exit = t
+        self.tracking_inside = tracking_squared <= self.tracking_tolerance_squared
+        if not self.tracking_inside:
+            self.last_tracking_exit = t
+
+    def finish(self, completed: bool) -> Dict[str, float]:
+        def convergence(inside: bool, last_exit: Optional[float]) -> float:
+            if completed and inside:
+                return 0.0 if last_exit is None else last_exit
+            return math.nan
+
+        return {
+            "ise": self.ise,
+            "max_tracking_error": math.sqrt(self.max_tracking_squared),
+            "final_tracking_error": math.sqrt(self.final_tracking_squared),
+            "final_parameter_error": math.sqrt(self.final_parameter_squared),
+            "parameter_convergence_time": convergence(self.parameter_inside, self.last_parameter_exit),
+            "tracking_convergence_time": convergence(self.tracking_inside, self.last_tracking_exit),
+        }
+
+
+# --------------------------------------------------------------------------- the loop
+
+
+def simulate(scenario: "Scenario") -> Dict[str, Any]:
+    """Runs ``scenario`` and returns the same dict as the Rust core's ``simulate``."""
+    system = _ClosedLoop(scenario)
+    L = system.layout
+    h_nominal, n_steps = scenario.dt, scenario.n_steps
+    rk4 = scenario.method == "rk4"
+    records: Dict[str, List[Any]] = {k: [] for k in ("time", "x_p", "x_m", "theta_hat", "theta_p", "u", "alpha", "theta_models", "k")}
+
+    def record(t: float, x: np.ndarray, inputs: Tuple[np.ndarray, float], observation: Tuple[np.ndarray, np.ndarray, float]) -> None:
+        theta_hat, alpha, u = observation
+        records["time"].append(t)
+        records["x_p"].append(x[L.x_p].copy())
+        records["x_m"].append(x[L.x_m].copy())
+        records["theta_hat"].append(theta_hat)
+        records["theta_p"].append(inputs[0])
+        records["u"].append(u)
+        if system.direct:
+            records["k"].append(x[L.gains].copy())
+        else:
+            records["alpha"].append(alpha)
+            records["theta_models"].append(x[L.theta_models].reshape(system.n_models, system.n).copy())
+
+    def measure(t: float, x: np.ndarray, inputs: Tuple[np.ndarray, float], theta_hat: np.ndarray) -> None:
+        theta_p = inputs[0]
+        metrics.update(
+            t,
+            float(np.sum((x[L.x_p] - x[L.x_m]) ** 2)),
+            float(np.sum((theta_hat - theta_p) ** 2)),
+            float(np.sum(theta_p**2)),
+        )
+
+    metrics = _Metrics(scenario.parameter_tolerance, scenario.tracking_tolerance)
+    started = _time.perf_counter()
+    x = system.initial_state()
+    inputs = system.inputs(0.0)
+    observation = system.observe(inputs, x)
+    measure(0.0, x, inputs, observation[0])
+    record(0.0, x, inputs, observation)
+
+    failure: Optional[Dict[str, Any]] = None
+    message = "completed"
+    steps = 0
+    for k in range(n_steps):
+        t, t_next = k * h_nominal, (k + 1) * h_nominal
+        h = t_next - t
+        inputs_next = system.inputs(t_next)
+        if rk4:
+            inputs_mid = system.inputs(t + 0.5 * h)
+            k1 = system.derivative(inputs, x)
+            k2 = system.derivative(inputs_mid, x + 0.5 * h * k1)
+            k3 = system.derivative(inputs_mid, x + 0.5 * h * k2)
+            k4 = system.derivative(inputs_next, x + h * k3)
+            x_next = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        else:
+            x_next = x + h * system.derivative(inputs, x)
+        bad = np.flatnonzero(~(np.abs(x_next) <= scenario.divergence_bound))
+        if bad.size:
+            index = int(bad[0])
+            value = float(x_next[index])
+            reason = (f"|value| exceeds the divergence bound {scenario.divergence_bound:e}"
+                      if math.isfinite(value) else "non-finite value")
+            failure = {"time": t_next, "part": L.describe(index), "value": value}
+            message = f"simulation diverged at t = {t_next}: {failure['part']} = {value} ({reason})"
+            break
+        x, inputs, steps = x_next, inputs_next, k + 1
+        observation = system.observe(inputs, x)
+        measure(t_next, x, inputs, observation[0])
+        if steps % scenario.record_every == 0 or steps == n_steps:
+            record(t_next, x, inputs, observation)
+    last_time = steps * h_nominal
+    if failure is not None and records["time"][-1] != last_time:
+        record(last_time, x, inputs, observation)
+
+    def stack(name: str) -> Optional[np.ndarray]:
+        values = records[name]
+        return np.array(values, dtype=float) if values else None
+
+    return {
+        "time": np.array(records["time"]),
+        "x_p": stack("x_p"),
+        "x_m": stack("x_m"),
+        "theta_hat": stack("theta_hat"),
+        "theta_p": stack("theta_p"),
+        "u": np.array(records["u"]),
+        "alpha": stack("alpha"),
+        "theta_models": stack("theta_models"),
+        "k": stack("k"),
+        "metrics": metrics.finish(failure is None),
+        "stats": {
+            "steps": steps,
+            "rhs_evaluations": steps * (4 if rk4 else 1),
+            "wall_time": _time.perf_counter() - started,
+        },
+        "success": failure is None,
+        "message": message,
+        "failure": failure,
+    }

@@ -1,0 +1,169 @@
+"""Result objects: named, time-first arrays with the scenario that made them."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Any, Dict, Optional
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from .scenario import Scenario
+
+__all__ = ["Metrics", "Stats", "Result"]
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Summaries computed at every integration step (not from the decimated record).
+
+    Attributes
+    ----------
+    ise : float
+        Integral of ``|e_c|^2`` over the run (trapezoidal rule over the steps), units^2 * s.
+    max_tracking_error, final_tracking_error : float
+        Largest and last ``|e_c|`` (Euclidean norm).
+    final_parameter_error : float
+        Last ``|theta_hat - theta_p|``.
+    parameter_convergence_time : float
+        The last step time (s) at which ``|theta_hat - theta_p(t)| > parameter_tolerance *
+        max(|theta_p(t)|, 1)``: the estimate stays in its band afterwards. 0 if it never left,
+        NaN if it ends outside (or the run failed).
+    tracking_convergence_time : float
+        The same for ``|e_c| > tracking_tolerance``.
+    """
+
+    ise: float
+    max_tracking_error: float
+    final_tracking_error: float
+    final_parameter_error: float
+    parameter_convergence_time: float
+    tracking_convergence_time: float
+
+    def to_dict(self) -> Dict[str, float]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Stats:
+    """Solver statistics: steps taken, vector-field evaluations, wall time (s), backend."""
+
+    steps: int
+    rhs_evaluations: int
+    wall_time: float
+    backend: str
+
+
+class Result:
+    """The outcome of :func:`mmac.simulate`.
+
+    Attributes
+    ----------
+    time : ndarray, shape (K,)
+        Recorded times (s).
+    x_p, x_m : ndarray, shape (K, n)
+        Plant and reference model states.
+    theta_hat, theta_p : ndarray, shape (K, n)
+        The controller's plant estimate and the true plant parameters.
+    u : ndarray, shape (K,)
+        Control input.
+    alpha : ndarray, shape (K, N) or None
+        Model weights (all N, ``alpha_N = 1 - sum(alpha_bar)``) for model banks.
+    theta_models : ndarray, shape (K, N, n) or None
+        Model parameters for model banks.
+    k : ndarray, shape (K, n) or None
+        Gains of direct MRAC.
+    metrics : Metrics
+    stats : Stats
+    success : bool
+    message : str
+        ``"completed"`` or where and when the run diverged.
+    scenario : Scenario
+    """
+
+    def __init__(self, scenario: "Scenario", data: Dict[str, Any], backend: str) -> None:
+        self.scenario = scenario
+        self.time: np.ndarray = data["time"]
+        self.x_p: np.ndarray = data["x_p"]
+        self.x_m: np.ndarray = data["x_m"]
+        self.theta_hat: np.ndarray = data["theta_hat"]
+        self.theta_p: np.ndarray = data["theta_p"]
+        self.u: np.ndarray = data["u"]
+        self.alpha: Optional[np.ndarray] = data["alpha"]
+        self.theta_models: Optional[np.ndarray] = data["theta_models"]
+        self.k: Optional[np.ndarray] = data["k"]
+        self.metrics = Metrics(**{k: float(v) for k, v in data["metrics"].items()})
+        stats = data["stats"]
+        self.stats = Stats(
+            steps=int(stats["steps"]),
+            rhs_evaluations=int(stats["rhs_evaluations"]),
+            wall_time=float(stats["wall_time"]),
+            backend=backend,
+        )
+        self.success: bool = bool(data["success"])
+        self.message: str = str(data["message"])
+        self.failure: Optional[Dict[str, Any]] = data.get("failure")
+
+    @property
+    def tracking_error(self) -> np.ndarray:
+        """``e_c = x_p - x_m``, shape (K, n)."""
+        return self.x_p - self.x_m
+
+    @property
+    def parameter_error(self) -> np.ndarray:
+        """``theta_hat - theta_p``, shape (K, n)."""
+        return self.theta_hat - self.theta_p
+
+    def to_pandas(self) -> "pd.DataFrame":
+        """One row per recorded time (index ``time``), one named column per component:
+        ``x_p[0]``, ``x_m[0]``, ``tracking_error[0]``, ``theta_hat[0]``, ``theta_p[0]``, ``u``,
+        ``alpha[i]``, ``theta_models[i][j]``, ``k[j]`` as present."""
+        import pandas as pd
+
+        columns: Dict[str, np.ndarray] = {}
+        for name in ("x_p", "x_m", "tracking_error", "theta_hat", "theta_p"):
+            values = getattr(self, name)
+            for j in range(values.shape[1]):
+                columns[f"{name}[{j}]"] = values[:, j]
+        columns["u"] = self.u
+        if self.alpha is not None:
+            for i in range(self.alpha.shape[1]):
+                columns[f"alpha[{i}]"] = self.alpha[:, i]
+        if self.theta_models is not None:
+            for i in range(self.theta_models.shape[1]):
+                for j in range(self.theta_models.shape[2]):
+                    columns[f"theta_models[{i}][{j}]"] = self.theta_models[:, i, j]
+        if self.k is not None:
+            for j in range(self.k.shape[1]):
+                columns[f"k[{j}]"] = self.k[:, j]
+        return pd.DataFrame(columns, index=pd.Index(self.time, name="time"))
+
+    def plot(self, axes: Any = None, figsize: Any = None, label: Optional[str] = None) -> "Figure":
+        """States, tracking error, parameter estimates and (for banks) weights over time.
+
+        Parameters
+        ----------
+        axes : sequence of matplotlib Axes, optional
+            Three axes (four for model banks) to draw into; a new figure if omitted.
+        figsize : (float, float), optional
+            Size of a new figure (inches).
+        label : str, optional
+            Legend label of this run (to overlay several results on the same axes).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure; :func:`matplotlib.pyplot.show` is never called.
+        """
+        from .plotting import plot_result
+
+        return plot_result(self, axes=axes, figsize=figsize, label=label)
+
+    def __repr__(self) -> str:
+        return (
+            f"Result(success={self.success}, n_records={self.time.size}, "
+            f"backend={self.stats.backend!r}, message={self.message!r})"
+        )

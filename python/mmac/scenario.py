@@ -1,0 +1,229 @@
+"""The description of one simulation: plant, reference model, controller, input and timing.
+
+All classes are frozen dataclasses that validate and convert on construction, so a
+:class:`Scenario` that exists is one the core accepts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Dict, Optional, Tuple, Union
+
+import numpy as np
+
+from ._validate import Matrix, Vector, fail, integer, matrix, positive, vector
+from .controllers import Controller, DirectMRAC, IndirectMRAC, SecondLevel
+from .linalg import companion, is_hurwitz, solve_lyapunov
+from .signals import Signal, as_signal
+
+__all__ = ["Plant", "ReferenceModel", "Scenario"]
+
+#: Largest relative gap between ``t_final / dt`` and a whole number of steps (as in the core).
+STEP_COUNT_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The plant ``dx_p/dt = A_p(theta(t)) x_p + b u`` in companion form, ``b = e_n``.
+
+    Parameters
+    ----------
+    theta : sequence of float or Signal, shape (n,)
+        The last row of A_p; each component constant or a :class:`~mmac.signals.Signal`.
+    x0 : array_like, shape (n,)
+        Initial state x_p(0).
+    """
+
+    theta: Tuple[Signal, ...]
+    x0: Vector
+
+    def __post_init__(self) -> None:
+        if isinstance(self.theta, (Signal, str, float, int)) or not hasattr(self.theta, "__iter__"):
+            raise fail("plant.theta", f"expected a sequence of n numbers or signals, got {self.theta!r}")
+        theta = tuple(as_signal(c, f"plant.theta[{i}]") for i, c in enumerate(self.theta))
+        if not theta:
+            raise fail("plant.theta", "expected shape (n,) with n >= 1, got shape (0,)")
+        object.__setattr__(self, "theta", theta)
+        object.__setattr__(self, "x0", vector(self.x0, "plant.x0", len(theta)))
+
+    @property
+    def n(self) -> int:
+        """Plant order."""
+        return len(self.theta)
+
+    @property
+    def is_time_varying(self) -> bool:
+        return any(not s.is_constant for s in self.theta)
+
+    def theta_at(self, t: float) -> np.ndarray:
+        """theta_p(t), shape (n,)."""
+        return np.array([s(t) for s in self.theta])
+
+
+@dataclass(frozen=True)
+class ReferenceModel:
+    """The reference model ``dx_m/dt = A_m x_m + b r`` with A_m Hurwitz.
+
+    Parameters
+    ----------
+    theta : array_like, shape (n,)
+        The last row of A_m.
+    q : array_like, shape (n, n), optional
+        Symmetric positive definite Q of ``A_m^T P + P A_m = -Q``; identity if omitted.
+    x0 : array_like, shape (n,), optional
+        Initial state x_m(0); the plant's x_p(0) if omitted.
+    """
+
+    theta: Vector
+    q: Optional[Matrix] = None
+    x0: Optional[Vector] = None
+
+    def __post_init__(self) -> None:
+        theta = vector(self.theta, "reference.theta")
+        if not is_hurwitz(theta):
+            raise fail(
+                "reference.theta",
+                f"expected a Hurwitz A_m (all eigenvalues with negative real part), got theta = {list(theta)}",
+            )
+        object.__setattr__(self, "theta", theta)
+        n = len(theta)
+        if self.q is not None:
+            q = np.array(matrix(self.q, "reference.q", n, n))
+            if not np.allclose(q, q.T, rtol=1e-12, atol=1e-12 * np.abs(q).max()):
+                raise fail("reference.q", "expected a symmetric matrix")
+            if np.min(np.linalg.eigvalsh(q)) <= 0.0:
+                raise fail("reference.q", "expected a positive definite matrix")
+            object.__setattr__(self, "q", tuple(tuple(row) for row in q.tolist()))
+        if self.x0 is not None:
+            object.__setattr__(self, "x0", vector(self.x0, "reference.x0", n))
+
+    @property
+    def n(self) -> int:
+        return len(self.theta)
+
+    @property
+    def a(self) -> np.ndarray:
+        """A_m, shape (n, n)."""
+        return companion(self.theta)
+
+    @property
+    def p(self) -> np.ndarray:
+        """P solving ``A_m^T P + P A_m = -Q``, shape (n, n)."""
+        q = None if self.q is None else np.array(self.q)
+        return solve_lyapunov(self.a, q)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One closed-loop simulation.
+
+    Parameters
+    ----------
+    plant : Plant
+    reference : ReferenceModel
+    controller : DirectMRAC, IndirectMRAC or SecondLevel
+    reference_input : Signal or float
+        r(t).
+    t_final : float
+        Duration (s); the run takes ``round(t_final / dt)`` steps, which must be whole.
+    dt : float
+        Fixed step (s).
+    record_every : int
+        Record every this many steps; the last step is always recorded.
+    method : {"rk4", "euler"}
+        Classical Runge-Kutta 4 or explicit Euler.
+    parameter_tolerance : float
+        Band of the parameter convergence time, ``|theta_hat - theta_p| <= tol * max(|theta_p|, 1)``.
+    tracking_tolerance : float
+        Band of the tracking convergence time, ``|e_c| <= tol``.
+    divergence_bound : float
+        A state component beyond this magnitude stops the run as diverged.
+    """
+
+    plant: Plant
+    reference: ReferenceModel
+    controller: Controller
+    reference_input: Union[Signal, float] = field(default_factory=lambda: Signal(0.0))
+    t_final: float = 10.0
+    dt: float = 1e-3
+    record_every: int = 1
+    method: str = "rk4"
+    parameter_tolerance: float = 0.02
+    tracking_tolerance: float = 1e-2
+    divergence_bound: float = 1e8
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.plant, Plant):
+            raise fail("plant", f"expected mmac.Plant, got {type(self.plant).__name__}")
+        if not isinstance(self.reference, ReferenceModel):
+            raise fail("reference", f"expected mmac.ReferenceModel, got {type(self.reference).__name__}")
+        if not isinstance(self.controller, (DirectMRAC, IndirectMRAC, SecondLevel)):
+            raise fail(
+                "controller",
+                f"expected mmac.DirectMRAC, IndirectMRAC or SecondLevel, got {type(self.controller).__name__}",
+            )
+        n = self.plant.n
+        if self.reference.n != n:
+            raise fail(
+                "reference.theta",
+                f"expected shape ({n},) to match the plant, got shape ({self.reference.n},)",
+            )
+        self.controller._check_order(n)
+        object.__setattr__(self, "reference_input", as_signal(self.reference_input, "reference_input"))
+        t_final = positive(self.t_final, "t_final")
+        dt = positive(self.dt, "dt")
+        if dt > t_final:
+            raise fail("dt", f"expected dt <= t_final = {t_final}, got dt = {dt}")
+        steps = t_final / dt
+        if abs(steps - round(steps)) > STEP_COUNT_TOLERANCE * max(steps, 1.0):
+            raise fail(
+                "dt",
+                f"expected t_final / dt to be a whole number of steps, got {t_final} / {dt} = {steps}",
+            )
+        object.__setattr__(self, "t_final", t_final)
+        object.__setattr__(self, "dt", dt)
+        object.__setattr__(self, "record_every", integer(self.record_every, "record_every", 1))
+        if self.method not in ("rk4", "euler"):
+            raise fail("method", f"expected 'rk4' or 'euler', got {self.method!r}")
+        for name in ("parameter_tolerance", "tracking_tolerance", "divergence_bound"):
+            object.__setattr__(self, name, positive(getattr(self, name), name))
+
+    @property
+    def n(self) -> int:
+        """Plant order."""
+        return self.plant.n
+
+    @property
+    def n_steps(self) -> int:
+        """Number of integration steps."""
+        return int(round(self.t_final / self.dt))
+
+    def replace(self, **changes: Any) -> "Scenario":
+        """A copy with some fields changed (validated again)."""
+        from dataclasses import replace
+
+        return replace(self, **changes)
+
+    def _to_core(self) -> Dict[str, Any]:
+        """The plain specification the Rust core reads (dicts, lists, floats, strings)."""
+        return {
+            "plant": {
+                "theta": [s.to_core() for s in self.plant.theta],
+                "x0": list(self.plant.x0),
+            },
+            "reference": {
+                "theta": list(self.reference.theta),
+                "q": None if self.reference.q is None else [list(r) for r in self.reference.q],
+                "x0": None if self.reference.x0 is None else list(self.reference.x0),
+            },
+            "controller": self.controller._to_core(self.n),
+            "reference_input": self.reference_input.to_core(),  # type: ignore[union-attr]
+            "t_final": self.t_final,
+            "dt": self.dt,
+            "record_every": self.record_every,
+            "method": self.method,
+            "parameter_tolerance": self.parameter_tolerance,
+            "tracking_tolerance": self.tracking_tolerance,
+            "divergence_bound": self.divergence_bound,
+        }
+

@@ -1,0 +1,272 @@
+"""Time functions: reference inputs and time-varying plant parameters.
+
+A :class:`Signal` is an offset plus a linear combination of primitive waveforms,
+``s(t) = offset + sum_k coefficient_k * primitive_k(t)``. The algebra (``+``, ``-``, scalar
+``*``, float ± signal) stays inside that form, so every signal is plain data that the Rust core
+evaluates at the integrator's stage times; Python is never called inside the step loop.
+
+Examples
+--------
+>>> from mmac import signals as sig
+>>> r = sig.sine(10.0, 1.0) + sig.sine(5.0, 3.0)
+>>> round(float(r(0.5)), 6)
+9.781149
+>>> theta_2 = 3.0 + sig.sine(1.0, 0.5)
+>>> float(theta_2(0.0))
+3.0
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+from typing import Any, Dict, Sequence, Tuple, Union
+
+import numpy as np
+
+from ._validate import fail, positive, scalar, vector
+
+__all__ = [
+    "Signal",
+    "Primitive",
+    "Sine",
+    "Cosine",
+    "Square",
+    "Step",
+    "Piecewise",
+    "Table",
+    "constant",
+    "sine",
+    "cosine",
+    "square",
+    "step",
+    "piecewise",
+    "table",
+    "as_signal",
+]
+
+
+class Primitive(abc.ABC):
+    """A waveform of unit amplitude; the amplitude is the coefficient of its term."""
+
+    kind: str = ""
+
+    @abc.abstractmethod
+    def to_core(self) -> Dict[str, Any]:
+        """The plain dict the Rust core reads (without the coefficient)."""
+
+
+@dataclass(frozen=True)
+class Sine(Primitive):
+    """``sin(omega t + phase)``; omega in rad/s, phase in rad."""
+
+    omega: float
+    phase: float = 0.0
+    kind = "sine"
+
+    def to_core(self) -> Dict[str, Any]:
+        return {"kind": self.kind, "omega": self.omega, "phase": self.phase}
+
+
+@dataclass(frozen=True)
+class Cosine(Primitive):
+    """``cos(omega t + phase)``; omega in rad/s, phase in rad."""
+
+    omega: float
+    phase: float = 0.0
+    kind = "cosine"
+
+    def to_core(self) -> Dict[str, Any]:
+        return {"kind": self.kind, "omega": self.omega, "phase": self.phase}
+
+
+@dataclass(frozen=True)
+class Square(Primitive):
+    """+1 on the first half of each period, -1 on the second: ``sgn+(sin(2 pi t / period + phase))``."""
+
+    period: float
+    phase: float = 0.0
+    kind = "square"
+
+    def to_core(self) -> Dict[str, Any]:
+        return {"kind": self.kind, "period": self.period, "phase": self.phase}
+
+
+@dataclass(frozen=True)
+class Step(Primitive):
+    """0 before ``t0``, 1 from ``t0`` on."""
+
+    t0: float
+    kind = "step"
+
+    def to_core(self) -> Dict[str, Any]:
+        return {"kind": self.kind, "t0": self.t0}
+
+
+@dataclass(frozen=True)
+class Piecewise(Primitive):
+    """Zero-order hold: ``values[k]`` on ``[times[k], times[k+1])``; ``values[0]`` before the
+    first time, the last value after the last time."""
+
+    times: Tuple[float, ...]
+    values: Tuple[float, ...]
+    kind = "piecewise"
+
+    def to_core(self) -> Dict[str, Any]:
+        return {"kind": self.kind, "times": list(self.times), "values": list(self.values)}
+
+
+@dataclass(frozen=True)
+class Table(Primitive):
+    """Linear interpolation between ``(times[k], values[k])``, flat outside (like ``numpy.interp``)."""
+
+    times: Tuple[float, ...]
+    values: Tuple[float, ...]
+    kind = "table"
+
+    def to_core(self) -> Dict[str, Any]:
+        return {"kind": self.kind, "times": list(self.times), "values": list(self.values)}
+
+
+Term = Tuple[float, Primitive]
+
+
+@dataclass(frozen=True)
+class Signal:
+    """``offset + sum(coefficient * primitive(t) for coefficient, primitive in terms)``.
+
+    Build signals with the functions of this module and combine them with ``+``, ``-`` and
+    scalar ``*``. Calling a signal evaluates it (in the Rust core) at a time or an array of
+    times (s) and returns a float or an array of the same shape.
+    """
+
+    offset: float = 0.0
+    terms: Tuple[Term, ...] = ()
+
+    @property
+    def is_constant(self) -> bool:
+        """Whether the signal does not depend on time."""
+        return not self.terms
+
+    def __add__(self, other: Union["Signal", float]) -> "Signal":
+        other = as_signal(other, "signal")
+        return Signal(self.offset + other.offset, self.terms + other.terms)
+
+    def __radd__(self, other: float) -> "Signal":
+        return as_signal(other, "signal") + self
+
+    def __neg__(self) -> "Signal":
+        return self * -1.0
+
+    def __sub__(self, other: Union["Signal", float]) -> "Signal":
+        return self + (-as_signal(other, "signal"))
+
+    def __rsub__(self, other: float) -> "Signal":
+        return as_signal(other, "signal") - self
+
+    def __mul__(self, factor: float) -> "Signal":
+        if isinstance(factor, Signal):
+            raise TypeError("signals multiply by scalars only (products of signals are not linear)")
+        c = scalar(factor, "factor")
+        return Signal(self.offset * c, tuple((c * k, p) for k, p in self.terms))
+
+    __rmul__ = __mul__
+
+    def __call__(self, t: Union[float, Sequence[float], np.ndarray]) -> Any:
+        from . import _core
+
+        times = np.asarray(t, dtype=float)
+        values = _core.evaluate_signal(self.to_core(), np.ascontiguousarray(times.ravel()))
+        if times.ndim == 0:
+            return float(values[0])
+        return values.reshape(times.shape)
+
+    def to_core(self) -> Dict[str, Any]:
+        """The plain dict the Rust core reads."""
+        return {
+            "offset": self.offset,
+            "terms": [dict(p.to_core(), coefficient=k) for k, p in self.terms],
+        }
+
+    def __repr__(self) -> str:
+        parts = [repr(self.offset)] if self.offset or not self.terms else []
+        parts += [f"{k!r}*{p!r}" for k, p in self.terms]
+        return "Signal(" + " + ".join(parts) + ")"
+
+
+def as_signal(value: Union[Signal, float], field: str) -> Signal:
+    """A :class:`Signal` from a signal or a number (a constant signal)."""
+    if isinstance(value, Signal):
+        return value
+    return Signal(scalar(value, field))
+
+
+def constant(c: float) -> Signal:
+    """The constant signal ``c``."""
+    return Signal(scalar(c, "constant.c"))
+
+
+def sine(amplitude: float, omega: float, phase: float = 0.0) -> Signal:
+    """``amplitude * sin(omega t + phase)``; omega in rad/s, phase in rad."""
+    return Signal(
+        0.0,
+        ((scalar(amplitude, "sine.amplitude"),
+          Sine(scalar(omega, "sine.omega"), scalar(phase, "sine.phase"))),),
+    )
+
+
+def cosine(amplitude: float, omega: float, phase: float = 0.0) -> Signal:
+    """``amplitude * cos(omega t + phase)``; omega in rad/s, phase in rad."""
+    return Signal(
+        0.0,
+        ((scalar(amplitude, "cosine.amplitude"),
+          Cosine(scalar(omega, "cosine.omega"), scalar(phase, "cosine.phase"))),),
+    )
+
+
+def square(amplitude: float, period: float, phase: float = 0.0) -> Signal:
+    """A zero-mean square wave: ``+amplitude`` on the first half of each ``period`` (s),
+    ``-amplitude`` on the second; ``phase`` (rad) shifts it like a sine's phase."""
+    return Signal(
+        0.0,
+        ((scalar(amplitude, "square.amplitude"),
+          Square(positive(period, "square.period"), scalar(phase, "square.phase"))),),
+    )
+
+
+def step(t0: float, amplitude: float = 1.0) -> Signal:
+    """``amplitude`` from time ``t0`` (s) on, 0 before."""
+    return Signal(0.0, ((scalar(amplitude, "step.amplitude"), Step(scalar(t0, "step.t0"))),))
+
+
+def _points(name: str, times: Sequence[float], values: Sequence[float]) -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
+    t = vector(times, f"{name}.times")
+    v = vector(values, f"{name}.values", len(t))
+    for k in range(1, len(t)):
+        if not t[k] > t[k - 1]:
+            raise fail(
+                f"{name}.times",
+                f"expected strictly increasing times, got times[{k}] = {t[k]} after "
+                f"times[{k - 1}] = {t[k - 1]}",
+            )
+    return t, v
+
+
+def piecewise(times: Sequence[float], values: Sequence[float]) -> Signal:
+    """Zero-order hold through the points: ``values[k]`` on ``[times[k], times[k+1])``,
+    ``values[0]`` before ``times[0]``, ``values[-1]`` after the last time.
+
+    ``times`` must be strictly increasing, shape (K,); ``values`` shape (K,).
+    """
+    t, v = _points("piecewise", times, values)
+    return Signal(0.0, ((1.0, Piecewise(t, v)),))
+
+
+def table(times: Sequence[float], values: Sequence[float]) -> Signal:
+    """Linear interpolation through the points, flat outside ``[times[0], times[-1]]``.
+
+    ``times`` must be strictly increasing, shape (K,); ``values`` shape (K,).
+    """
+    t, v = _points("table", times, values)
+    return Signal(0.0, ((1.0, Table(t, v)),))
+

@@ -1,0 +1,57 @@
+//! Problem dimensions known at run time or at compile time.
+//!
+//! The vector field is written once, generic over [`Dims`]. With [`Dynamic`] the loop bounds are
+//! read from memory; with [`Fixed`] they are constants, so the compiler unrolls the tiny loops
+//! over n and N and drops the bounds checks. That is worth about 3× per step at the small sizes
+//! of this problem (DESIGN.md §6), at the price of one monomorphised loop per listed size.
+
+/// Plant order n and number of identification models N (0 for direct MRAC).
+pub trait Dims: Copy + Send + Sync + 'static {
+    fn n(&self) -> usize;
+    fn n_models(&self) -> usize;
+
+    /// Length of the state vector (see `layout.rs`): 3n for direct MRAC (N = 0), else
+    /// 2n + 2Nn + N − 1. A constant for [`Fixed`], so loops over the state unroll.
+    #[inline(always)]
+    fn state_dim(&self) -> usize {
+        let (n, m) = (self.n(), self.n_models());
+        if m == 0 {
+            3 * n
+        } else {
+            2 * n + 2 * m * n + m - 1
+        }
+    }
+}
+
+/// Sizes read at run time: any n, any N.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Dynamic {
+    pub n: usize,
+    pub n_models: usize,
+}
+
+impl Dims for Dynamic {
+    #[inline(always)]
+    fn n(&self) -> usize {
+        self.n
+    }
+    #[inline(always)]
+    fn n_models(&self) -> usize {
+        self.n_models
+    }
+}
+
+/// Sizes fixed at compile time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Fixed<const N: usize, const M: usize>;
+
+impl<const N: usize, const M: usize> Dims for Fixed<N, M> {
+    #[inline(always)]
+    fn n(&self) -> usize {
+        N
+    }
+    #[inline(always)]
+    fn n_models(&self) -> usize {
+        M
+    }
+}

@@ -1,0 +1,309 @@
+//! The closed-loop vector field: plant, reference model, controller and, for banks, the N
+//! identification models, their adaptive laws and the differential α law.
+//!
+//! Equations (docs/conventions.md has the full table):
+//!
+//! * plant `ẋ_p = A_p(θ_p(t)) x_p + eₙ u`, reference model `ẋ_m = A_m x_m + eₙ r`;
+//! * direct MRAC: `u = kᵀx_p + r`, `k̇ = −γ (e_cᵀ P eₙ) x_p` with `e_c = x_p − x_m`;
+//! * model i: `ẋ_i = A_m x_i + eₙ (θ_i − θ_m)ᵀ x_p + eₙ u`, adaptive `θ̇_i = −γ (e_iᵀ P eₙ) x_p`
+//!   with `e_i = x_i − x_p`, fixed `θ̇_i = 0`;
+//! * weights `ᾱ̇ = −γ_α Eᵀ(Eᾱ + e_N)`, `E = [e_1 − e_N, …, e_{N−1} − e_N]`,
+//!   `α_N = 1 − Σᾱ`; note `Eᾱ + e_N = Σ_i α_i e_i`, which is how it is computed;
+//! * control from the estimate `u = (θ_m − θ̂)ᵀ x_p + r`, `θ̂ = Σ α_i θ_i`.
+//!
+//! Companion structure is used throughout: `A x` is a shift plus one dot product, so one
+//! evaluation costs O(nN) and never forms a matrix.
+
+use crate::companion::dot;
+use crate::dims::Dims;
+use crate::integrate::System;
+use crate::layout::Layout;
+use crate::scenario::{Controller, Prepared};
+use crate::signal::Signal;
+
+/// The time-dependent inputs of the vector field at one instant: θ_p(t) and r(t).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Inputs {
+    /// θ_p(t), shape (n,).
+    pub theta_p: Vec<f64>,
+    /// r(t).
+    pub r: f64,
+}
+
+/// What the controller does at one instant, derived from the state (not integrated).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// θ̂_p, shape (n,); for direct MRAC the implied estimate θ_m − k.
+    pub theta_hat: Vec<f64>,
+    /// α, shape (N,) (empty for direct MRAC, `[1]` for indirect).
+    pub alpha: Vec<f64>,
+    /// The control input u.
+    pub u: f64,
+}
+
+/// The adaptive law that closes the loop.
+#[derive(Debug, Clone, PartialEq)]
+enum Law {
+    Direct { gamma: f64 },
+    Bank {
+        adaptive: Vec<bool>,
+        gamma: f64,
+        alpha_gain: f64,
+    },
+}
+
+/// The closed loop of one scenario, generic over how its sizes are known.
+#[derive(Debug, Clone)]
+pub struct ClosedLoop<D: Dims> {
+    dims: D,
+    layout: Layout,
+    theta_m: Vec<f64>,
+    p_b: Vec<f64>,
+    plant_theta: Vec<Signal>,
+    reference_input: Signal,
+    law: Law,
+    /// Σ α_i e_i, reused across evaluations so the step loop never allocates.
+    weighted_error: Vec<f64>,
+}
+
+impl<D: Dims> ClosedLoop<D> {
+    /// Builds the vector field of a prepared scenario. `dims` must match it.
+    pub fn new(prepared: &Prepared, dims: D) -> Self {
+        debug_assert_eq!(dims.n(), prepared.n);
+        debug_assert_eq!(dims.n_models(), prepared.layout.n_models());
+        let scenario = &prepared.scenario;
+        let law = match &scenario.controller {
+            Controller::Direct { gamma, .. } => Law::Direct { gamma: *gamma },
+            Controller::Indirect { gamma, .. } => Law::Bank {
+                adaptive: vec![true],
+                gamma: *gamma,
+                alpha_gain: 0.0,
+            },
+            Controller::SecondLevel {
+                adaptive,
+                gamma,
+                alpha_gain,
+                ..
+            } => Law::Bank {
+                adaptive: adaptive.clone(),
+                gamma: *gamma,
+                alpha_gain: *alpha_gain,
+            },
+        };
+        ClosedLoop {
+            dims,
+            layout: prepared.layout,
+            theta_m: scenario.reference.theta.clone(),
+            p_b: prepared.p_b.clone(),
+            plant_theta: scenario.plant.theta.clone(),
+            reference_input: scenario.reference_input.clone(),
+            law,
+            weighted_error: vec![0.0; prepared.n],
+        }
+    }
+
+    /// A fresh input buffer of the right size.
+    pub fn new_inputs(&self) -> Inputs {
+        Inputs {
+            theta_p: vec![0.0; self.dims.n()],
+            r: 0.0,
+        }
+    }
+
+    /// A fresh observation buffer of the right size.
+    pub fn new_observation(&self) -> Observation {
+        Observation {
+            theta_hat: vec![0.0; self.dims.n()],
+            alpha: vec![0.0; self.dims.n_models()],
+            u: 0.0,
+        }
+    }
+
+    /// θ̂, α and u at state `x` under `inputs`.
+    #[inline]
+    pub fn observe(&self, inputs: &Inputs, x: &[f64], out: &mut Observation) {
+        let n = self.dims.n();
+        let n_models = self.dims.n_models();
+        let x_p = &x[..n];
+        let theta_m = &self.theta_m[..n];
+        let theta_hat = &mut out.theta_hat[..n];
+        match self.law {
+            Law::Direct { .. } => {
+                let k = &x[2 * n..3 * n];
+                for j in 0..n {
+                    theta_hat[j] = theta_m[j] - k[j];
+                }
+                out.u = dot(k, x_p) + inputs.r;
+            }
+            Law::Bank { .. } => {
+                let thetas_start = (2 + n_models) * n;
+                let thetas = &x[thetas_start..thetas_start + n_models * n];
+                let alpha_start = thetas_start + n_models * n;
+                let alpha_bar = &x[alpha_start..alpha_start + n_models - 1];
+                let alpha = &mut out.alpha[..n_models];
+                alpha[..n_models - 1].copy_from_slice(alpha_bar);
+                alpha[n_models - 1] = 1.0 - alpha_bar.iter().sum::<f64>();
+                theta_hat.fill(0.0);
+                for (i, &alpha_i) in alpha.iter().enumerate() {
+                    let theta_i = &thetas[i * n..(i + 1) * n];
+                    for j in 0..n {
+                        theta_hat[j] += alpha_i * theta_i[j];
+                    }
+                }
+                let mut u = inputs.r;
+                for j in 0..n {
+                    u += (theta_m[j] - theta_hat[j]) * x_p[j];
+                }
+                out.u = u;
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn derivative_direct(&self, gamma: f64, inputs: &Inputs, x: &[f64], dx: &mut [f64]) {
+        let n = self.dims.n();
+        let (x_p, rest) = x.split_at(n);
+        let (x_m, k) = rest.split_at(n);
+        let k = &k[..n];
+        let (dx_p, rest) = dx.split_at_mut(n);
+        let (dx_m, dk) = rest.split_at_mut(n);
+        let dk = &mut dk[..n];
+        let p_b = &self.p_b[..n];
+        let u = dot(k, x_p) + inputs.r;
+        plant_and_reference(&inputs.theta_p[..n], &self.theta_m[..n], x_p, x_m, u, inputs.r, dx_p, dx_m);
+        let mut error_pb = 0.0;
+        for j in 0..n {
+            error_pb += (x_p[j] - x_m[j]) * p_b[j];
+        }
+        for j in 0..n {
+            dk[j] = -gamma * error_pb * x_p[j];
+        }
+    }
+
+    #[inline(always)]
+    fn derivative_bank(
+        &mut self,
+        adaptive_gamma: f64,
+        alpha_gain: f64,
+        inputs: &Inputs,
+        x: &[f64],
+        dx: &mut [f64],
+    ) {
+        let n = self.dims.n();
+        let n_models = self.dims.n_models();
+        let (x_p, rest) = x.split_at(n);
+        let (x_m, rest) = rest.split_at(n);
+        let (x_models, rest) = rest.split_at(n_models * n);
+        let (thetas, alpha_bar) = rest.split_at(n_models * n);
+        let alpha_bar = &alpha_bar[..n_models - 1];
+        let (dx_p, rest) = dx.split_at_mut(n);
+        let (dx_m, rest) = rest.split_at_mut(n);
+        let (dx_models, rest) = rest.split_at_mut(n_models * n);
+        let (dthetas, dalpha_bar) = rest.split_at_mut(n_models * n);
+        let theta_m = &self.theta_m[..n];
+        let p_b = &self.p_b[..n];
+        let weighted_error = &mut self.weighted_error[..n];
+
+        let alpha_last = 1.0 - alpha_bar.iter().sum::<f64>();
+        let alpha = |i: usize| {
+            if i + 1 < n_models {
+                alpha_bar[i]
+            } else {
+                alpha_last
+            }
+        };
+
+        // u = (θ_m − Σα_iθ_i)ᵀ x_p + r
+        let theta_m_x_p = dot(theta_m, x_p);
+        let mut u = theta_m_x_p + inputs.r;
+        for i in 0..n_models {
+            u -= alpha(i) * dot(&thetas[i * n..(i + 1) * n], x_p);
+        }
+        plant_and_reference(&inputs.theta_p[..n], theta_m, x_p, x_m, u, inputs.r, dx_p, dx_m);
+
+        let Law::Bank { adaptive, .. } = &self.law else {
+            unreachable!("derivative_bank is only called for banks")
+        };
+        weighted_error.fill(0.0);
+        for i in 0..n_models {
+            let x_i = &x_models[i * n..(i + 1) * n];
+            let theta_i = &thetas[i * n..(i + 1) * n];
+            let dx_i = &mut dx_models[i * n..(i + 1) * n];
+            dx_i[..n - 1].copy_from_slice(&x_i[1..n]);
+            dx_i[n - 1] = dot(theta_m, x_i) + dot(theta_i, x_p) - theta_m_x_p + u;
+            let alpha_i = alpha(i);
+            let mut error_pb = 0.0;
+            for j in 0..n {
+                let e_ij = x_i[j] - x_p[j];
+                error_pb += e_ij * p_b[j];
+                weighted_error[j] += alpha_i * e_ij;
+            }
+            let dtheta_i = &mut dthetas[i * n..(i + 1) * n];
+            if adaptive[i] {
+                for j in 0..n {
+                    dtheta_i[j] = -adaptive_gamma * error_pb * x_p[j];
+                }
+            } else {
+                dtheta_i.fill(0.0);
+            }
+        }
+
+        // ᾱ̇_i = −γ_α (e_i − e_N)ᵀ Σ_j α_j e_j ; e_i − e_N = x_i − x_N.
+        let x_last = &x_models[(n_models - 1) * n..n_models * n];
+        for (i, dalpha_i) in dalpha_bar[..n_models - 1].iter_mut().enumerate() {
+            let x_i = &x_models[i * n..(i + 1) * n];
+            let mut projection = 0.0;
+            for j in 0..n {
+                projection += (x_i[j] - x_last[j]) * weighted_error[j];
+            }
+            *dalpha_i = -alpha_gain * projection;
+        }
+    }
+}
+
+/// ẋ_p = A_p x_p + eₙ u and ẋ_m = A_m x_m + eₙ r, using the companion structure.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn plant_and_reference(
+    theta_p: &[f64],
+    theta_m: &[f64],
+    x_p: &[f64],
+    x_m: &[f64],
+    u: f64,
+    r: f64,
+    dx_p: &mut [f64],
+    dx_m: &mut [f64],
+) {
+    let n = x_p.len();
+    dx_p[..n - 1].copy_from_slice(&x_p[1..n]);
+    dx_p[n - 1] = dot(theta_p, x_p) + u;
+    dx_m[..n - 1].copy_from_slice(&x_m[1..n]);
+    dx_m[n - 1] = dot(theta_m, x_m) + r;
+}
+
+impl<D: Dims> System for ClosedLoop<D> {
+    type Inputs = Inputs;
+
+    #[inline(always)]
+    fn dim(&self) -> usize {
+        self.dims.state_dim()
+    }
+
+    #[inline]
+    fn inputs(&self, t: f64, out: &mut Inputs) {
+        for (value, signal) in out.theta_p.iter_mut().zip(&self.plant_theta) {
+            *value = signal.eval(t);
+        }
+        out.r = self.reference_input.eval(t);
+    }
+
+    #[inline]
+    fn derivative(&mut self, inputs: &Inputs, x: &[f64], dx: &mut [f64]) {
+        match self.law {
+            Law::Direct { gamma } => self.derivative_direct(gamma, inputs, x, dx),
+            Law::Bank {
+                gamma, alpha_gain, ..
+            } => self.derivative_bank(gamma, alpha_gain, inputs, x, dx),
+        }
+    }
+}

@@ -1,0 +1,165 @@
+//! Where each part of the closed loop lives in the flat state vector.
+//!
+//! ```text
+//! [ x_p (n) | x_m (n) | controller part ]
+//! Direct:  controller part = k (n)
+//! Bank:    controller part = x_1 … x_N (N·n) | θ_1 … θ_N (N·n) | ᾱ = α_1 … α_{N−1} (N−1)
+//! ```
+//!
+//! Indirect MRAC is a bank of one adaptive model (no ᾱ). α_N = 1 − Σᾱ is not a state.
+
+use std::ops::Range;
+
+/// The controller structure, as far as the state layout cares.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControllerKind {
+    /// First level direct MRAC with gains k.
+    Direct,
+    /// N identification models (N = 1 for indirect MRAC).
+    Bank { n_models: usize },
+}
+
+/// Named ranges into the state vector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layout {
+    pub n: usize,
+    pub kind: ControllerKind,
+}
+
+impl Layout {
+    pub fn new(n: usize, kind: ControllerKind) -> Self {
+        Layout { n, kind }
+    }
+
+    /// Number of identification models (0 for direct MRAC).
+    pub fn n_models(&self) -> usize {
+        match self.kind {
+            ControllerKind::Direct => 0,
+            ControllerKind::Bank { n_models } => n_models,
+        }
+    }
+
+    /// Length of the state vector.
+    pub fn dim(&self) -> usize {
+        match self.kind {
+            ControllerKind::Direct => 3 * self.n,
+            ControllerKind::Bank { n_models } => {
+                2 * self.n + 2 * n_models * self.n + n_models - 1
+            }
+        }
+    }
+
+    pub fn x_p(&self) -> Range<usize> {
+        0..self.n
+    }
+
+    pub fn x_m(&self) -> Range<usize> {
+        self.n..2 * self.n
+    }
+
+    /// k of direct MRAC.
+    pub fn gains(&self) -> Range<usize> {
+        2 * self.n..3 * self.n
+    }
+
+    /// All model states x_1 … x_N, model i at `i·n` within.
+    pub fn x_models(&self) -> Range<usize> {
+        2 * self.n..(2 + self.n_models()) * self.n
+    }
+
+    /// State of model i.
+    pub fn x_model(&self, i: usize) -> Range<usize> {
+        let start = (2 + i) * self.n;
+        start..start + self.n
+    }
+
+    /// All model parameters θ_1 … θ_N, model i at `i·n` within.
+    pub fn theta_models(&self) -> Range<usize> {
+        let start = (2 + self.n_models()) * self.n;
+        start..start + self.n_models() * self.n
+    }
+
+    /// Parameters of model i.
+    pub fn theta_model(&self, i: usize) -> Range<usize> {
+        let start = (2 + self.n_models() + i) * self.n;
+        start..start + self.n
+    }
+
+    /// ᾱ = (α_1, …, α_{N−1}); empty for N = 1.
+    pub fn alpha_bar(&self) -> Range<usize> {
+        let start = (2 + 2 * self.n_models()) * self.n;
+        start..start + self.n_models().saturating_sub(1)
+    }
+
+    /// The name of state component `index`, e.g. `x_models[1][0]`, for error messages.
+    pub fn describe(&self, index: usize) -> String {
+        let n = self.n;
+        let offset = |range: Range<usize>| index - range.start;
+        if self.x_p().contains(&index) {
+            return format!("x_p[{}]", offset(self.x_p()));
+        }
+        if self.x_m().contains(&index) {
+            return format!("x_m[{}]", offset(self.x_m()));
+        }
+        match self.kind {
+            ControllerKind::Direct => format!("k[{}]", offset(self.gains())),
+            ControllerKind::Bank { .. } => {
+                if self.x_models().contains(&index) {
+                    let j = offset(self.x_models());
+                    format!("x_models[{}][{}]", j / n, j % n)
+                } else if self.theta_models().contains(&index) {
+                    let j = offset(self.theta_models());
+                    format!("theta_models[{}][{}]", j / n, j % n)
+                } else {
+                    format!("alpha[{}]", offset(self.alpha_bar()))
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bank_ranges_tile_the_state_without_gaps() {
+        let layout = Layout::new(2, ControllerKind::Bank { n_models: 3 });
+        assert_eq!(layout.dim(), 2 * 2 + 2 * 3 * 2 + 2);
+        let mut ranges = vec![layout.x_p(), layout.x_m()];
+        ranges.extend((0..3).map(|i| layout.x_model(i)));
+        ranges.extend((0..3).map(|i| layout.theta_model(i)));
+        ranges.push(layout.alpha_bar());
+        let mut next = 0;
+        for range in ranges {
+            assert_eq!(range.start, next);
+            next = range.end;
+        }
+        assert_eq!(next, layout.dim());
+        assert_eq!(layout.x_models(), 4..10);
+        assert_eq!(layout.theta_models(), 10..16);
+    }
+
+    #[test]
+    fn direct_and_indirect_layouts() {
+        let direct = Layout::new(3, ControllerKind::Direct);
+        assert_eq!(direct.dim(), 9);
+        assert_eq!(direct.gains(), 6..9);
+        let indirect = Layout::new(3, ControllerKind::Bank { n_models: 1 });
+        assert_eq!(indirect.dim(), 12);
+        assert!(indirect.alpha_bar().is_empty());
+    }
+
+    #[test]
+    fn describe_names_every_part() {
+        let layout = Layout::new(2, ControllerKind::Bank { n_models: 3 });
+        let names: Vec<String> = (0..layout.dim()).map(|i| layout.describe(i)).collect();
+        assert_eq!(names[0], "x_p[0]");
+        assert_eq!(names[3], "x_m[1]");
+        assert_eq!(names[7], "x_models[1][1]");
+        assert_eq!(names[10], "theta_models[0][0]");
+        assert_eq!(names[15], "theta_models[2][1]");
+        assert_eq!(names[17], "alpha[1]");
+        assert_eq!(Layout::new(1, ControllerKind::Direct).describe(2), "k[0]");
+    }
+}

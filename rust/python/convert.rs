@@ -1,0 +1,312 @@
+//! Conversion between the Python layer's plain specification and the core types.
+//!
+//! The specification is what `mmac.Scenario._to_core()` builds: dicts, lists, floats and
+//! strings only (see `docs/architecture.md`). Every extraction failure becomes a configuration
+//! error naming the dotted path of the offending field.
+
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use crate::error::{Error, Result};
+use crate::scenario::{Controller, Method, Plant, ReferenceModel, Scenario};
+use crate::signal::{Primitive, Signal};
+use crate::simulate::Simulation;
+
+/// A value of the specification together with its dotted path, for error messages.
+struct Node<'py> {
+    value: Bound<'py, PyAny>,
+    path: String,
+}
+
+impl<'py> Node<'py> {
+    fn root(value: &Bound<'py, PyAny>, path: &str) -> Self {
+        Node {
+            value: value.clone(),
+            path: path.to_string(),
+        }
+    }
+
+    fn child_path(&self, key: &str) -> String {
+        if self.path.is_empty() {
+            key.to_string()
+        } else {
+            format!("{}.{key}", self.path)
+        }
+    }
+
+    /// The entry `key` of a dict; `None` if it is absent or Python `None`.
+    fn optional(&self, key: &str) -> Result<Option<Node<'py>>> {
+        let dict = self.value.cast::<PyDict>().map_err(|_| {
+            Error::config(&self.path, format!("expected a mapping, got {}", type_name(&self.value)))
+        })?;
+        let item = dict
+            .get_item(key)
+            .map_err(|e| Error::config(self.child_path(key), e.to_string()))?;
+        Ok(item.filter(|v| !v.is_none()).map(|value| Node {
+            value,
+            path: self.child_path(key),
+        }))
+    }
+
+    fn get(&self, key: &str) -> Result<Node<'py>> {
+        self.optional(key)?
+            .ok_or_else(|| Error::config(self.child_path(key), "missing required field"))
+    }
+
+    fn f64(&self) -> Result<f64> {
+        self.value.extract::<f64>().map_err(|_| {
+            Error::config(&self.path, format!("expected a number, got {}", type_name(&self.value)))
+        })
+    }
+
+    fn usize(&self) -> Result<usize> {
+        self.value.extract::<usize>().map_err(|_| {
+            Error::config(
+                &self.path,
+                format!("expected a non-negative integer, got {}", self.value.repr().map(|r| r.to_string()).unwrap_or_default()),
+            )
+        })
+    }
+
+    fn bool(&self) -> Result<bool> {
+        self.value.extract::<bool>().map_err(|_| {
+            Error::config(&self.path, format!("expected a bool, got {}", type_name(&self.value)))
+        })
+    }
+
+    fn string(&self) -> Result<String> {
+        self.value.extract::<String>().map_err(|_| {
+            Error::config(&self.path, format!("expected a string, got {}", type_name(&self.value)))
+        })
+    }
+
+    fn items(&self) -> Result<Vec<Node<'py>>> {
+        let list = self.value.cast::<PyList>().map_err(|_| {
+            Error::config(&self.path, format!("expected a list, got {}", type_name(&self.value)))
+        })?;
+        Ok(list
+            .iter()
+            .enumerate()
+            .map(|(i, value)| Node {
+                value,
+                path: format!("{}[{i}]", self.path),
+            })
+            .collect())
+    }
+
+    fn vec_f64(&self) -> Result<Vec<f64>> {
+        self.items()?.iter().map(Node::f64).collect()
+    }
+}
+
+fn type_name(value: &Bound<'_, PyAny>) -> String {
+    value
+        .get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "an unknown type".to_string())
+}
+
+/// Reads a signal specification `{"offset": c, "terms": [{"coefficient", "kind", ...}]}`.
+pub fn signal_from_spec(spec: &Bound<'_, PyAny>, path: &str) -> Result<Signal> {
+    signal_from_node(&Node::root(spec, path))
+}
+
+fn signal_from_node(node: &Node<'_>) -> Result<Signal> {
+    let offset = node.get("offset")?.f64()?;
+    let mut terms = Vec::new();
+    for term in node.get("terms")?.items()? {
+        let coefficient = term.get("coefficient")?.f64()?;
+        let kind = term.get("kind")?;
+        let primitive = match kind.string()?.as_str() {
+            "sine" => Primitive::Sine {
+                omega: term.get("omega")?.f64()?,
+                phase: term.get("phase")?.f64()?,
+            },
+            "cosine" => Primitive::Cosine {
+                omega: term.get("omega")?.f64()?,
+                phase: term.get("phase")?.f64()?,
+            },
+            "square" => Primitive::Square {
+                period: term.get("period")?.f64()?,
+                phase: term.get("phase")?.f64()?,
+            },
+            "step" => Primitive::Step {
+                t0: term.get("t0")?.f64()?,
+            },
+            "piecewise" => Primitive::Piecewise {
+                times: term.get("times")?.vec_f64()?,
+                values: term.get("values")?.vec_f64()?,
+            },
+            "table" => Primitive::Table {
+                times: term.get("times")?.vec_f64()?,
+                values: term.get("values")?.vec_f64()?,
+            },
+            other => {
+                return Err(Error::config(
+                    kind.path,
+                    format!("expected one of sine, cosine, square, step, piecewise, table; got {other:?}"),
+                ))
+            }
+        };
+        terms.push((coefficient, primitive));
+    }
+    Ok(Signal { offset, terms })
+}
+
+/// Reads the scenario specification built by `mmac.Scenario._to_core()`.
+pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
+    let root = Node::root(spec, "");
+    let plant = root.get("plant")?;
+    let reference = root.get("reference")?;
+    let controller = root.get("controller")?;
+    let method = root.get("method")?;
+    Ok(Scenario {
+        plant: Plant {
+            theta: plant
+                .get("theta")?
+                .items()?
+                .iter()
+                .map(signal_from_node)
+                .collect::<Result<_>>()?,
+            x0: plant.get("x0")?.vec_f64()?,
+        },
+        reference: ReferenceModel {
+            theta: reference.get("theta")?.vec_f64()?,
+            q: reference.optional("q")?.map(|q| flatten_rows(&q)).transpose()?,
+            x0: reference.optional("x0")?.map(|x| x.vec_f64()).transpose()?,
+        },
+        controller: controller_from_node(&controller)?,
+        reference_input: signal_from_node(&root.get("reference_input")?)?,
+        t_final: root.get("t_final")?.f64()?,
+        dt: root.get("dt")?.f64()?,
+        record_every: root.get("record_every")?.usize()?,
+        method: match method.string()?.as_str() {
+            "rk4" => Method::Rk4,
+            "euler" => Method::Euler,
+            other => {
+                return Err(Error::config(
+                    method.path,
+                    format!("expected \"rk4\" or \"euler\", got {other:?}"),
+                ))
+            }
+        },
+        parameter_tolerance: root.get("parameter_tolerance")?.f64()?,
+        tracking_tolerance: root.get("tracking_tolerance")?.f64()?,
+        divergence_bound: root.get("divergence_bound")?.f64()?,
+    })
+}
+
+fn flatten_rows(node: &Node<'_>) -> Result<Vec<f64>> {
+    let mut values = Vec::new();
+    for row in node.items()? {
+        values.extend(row.vec_f64()?);
+    }
+    Ok(values)
+}
+
+fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
+    let kind = node.get("kind")?;
+    match kind.string()?.as_str() {
+        "direct" => Ok(Controller::Direct {
+            k0: node.get("k0")?.vec_f64()?,
+            gamma: node.get("gamma")?.f64()?,
+        }),
+        "indirect" => Ok(Controller::Indirect {
+            theta0: node.get("theta0")?.vec_f64()?,
+            gamma: node.get("gamma")?.f64()?,
+        }),
+        "second_level" => Ok(Controller::SecondLevel {
+            models: node
+                .get("models")?
+                .items()?
+                .iter()
+                .map(Node::vec_f64)
+                .collect::<Result<_>>()?,
+            adaptive: node
+                .get("adaptive")?
+                .items()?
+                .iter()
+                .map(Node::bool)
+                .collect::<Result<_>>()?,
+            gamma: node.get("gamma")?.f64()?,
+            alpha_gain: node.get("alpha_gain")?.f64()?,
+            alpha0: node.optional("alpha0")?.map(|a| a.vec_f64()).transpose()?,
+        }),
+        other => Err(Error::config(
+            kind.path,
+            format!("expected \"direct\", \"indirect\" or \"second_level\", got {other:?}"),
+        )),
+    }
+}
+
+/// Moves a finished simulation into a dict of numpy arrays (time-first shapes).
+pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bound<'_, PyDict>> {
+    let n = simulation.n;
+    let n_models = simulation.n_models;
+    let trace = simulation.trace;
+    let records = trace.time.len();
+    let out = PyDict::new(py);
+    let matrix = |values: Vec<f64>, columns: usize| {
+        PyArray1::from_vec(py, values).reshape([records, columns])
+    };
+    out.set_item("time", PyArray1::from_vec(py, trace.time))?;
+    out.set_item("x_p", matrix(trace.x_p, n)?)?;
+    out.set_item("x_m", matrix(trace.x_m, n)?)?;
+    out.set_item("theta_hat", matrix(trace.theta_hat, n)?)?;
+    out.set_item("theta_p", matrix(trace.theta_p, n)?)?;
+    out.set_item("u", PyArray1::from_vec(py, trace.u))?;
+    if n_models > 0 {
+        out.set_item("alpha", matrix(trace.alpha, n_models)?)?;
+        out.set_item(
+            "theta_models",
+            PyArray1::from_vec(py, trace.theta_models).reshape([records, n_models, n])?,
+        )?;
+    } else {
+        out.set_item("alpha", py.None())?;
+        out.set_item("theta_models", py.None())?;
+    }
+    if trace.k.is_empty() {
+        out.set_item("k", py.None())?;
+    } else {
+        out.set_item("k", matrix(trace.k, n)?)?;
+    }
+
+    let metrics = PyDict::new(py);
+    let m = simulation.metrics;
+    metrics.set_item("ise", m.ise)?;
+    metrics.set_item("max_tracking_error", m.max_tracking_error)?;
+    metrics.set_item("final_tracking_error", m.final_tracking_error)?;
+    metrics.set_item("final_parameter_error", m.final_parameter_error)?;
+    metrics.set_item("parameter_convergence_time", m.parameter_convergence_time)?;
+    metrics.set_item("tracking_convergence_time", m.tracking_convergence_time)?;
+    out.set_item("metrics", metrics)?;
+
+    let stats = PyDict::new(py);
+    stats.set_item("steps", simulation.stats.steps)?;
+    stats.set_item("rhs_evaluations", simulation.stats.rhs_evaluations)?;
+    stats.set_item("wall_time", simulation.stats.wall_time)?;
+    out.set_item("stats", stats)?;
+
+    let success = simulation.failure.is_none();
+    out.set_item("success", success)?;
+    out.set_item(
+        "message",
+        match &simulation.failure {
+            None => "completed".to_string(),
+            Some(error) => error.to_string(),
+        },
+    )?;
+    match simulation.failure {
+        Some(Error::Integration { time, part, value, .. }) => {
+            let failure = PyDict::new(py);
+            failure.set_item("time", time)?;
+            failure.set_item("part", part)?;
+            failure.set_item("value", value)?;
+            out.set_item("failure", failure)?;
+        }
+        _ => out.set_item("failure", py.None())?,
+    }
+    Ok(out)
+}

@@ -1,0 +1,77 @@
+//! The only pyo3 code: the `mmac._core` extension module. It converts the Python layer's plain
+//! specification (dicts, lists, floats) into a core [`Scenario`], runs it with the interpreter
+//! lock released, and converts the result back into numpy arrays.
+
+mod convert;
+mod errors;
+
+use numpy::{PyArray1, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::simulate::simulate as simulate_core;
+
+/// Runs one scenario given as the plain specification built by `mmac.Scenario._to_core()`.
+/// Returns a dict of numpy arrays, metrics, statistics and status.
+#[pyfunction]
+fn simulate<'py>(py: Python<'py>, spec: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    let scenario = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
+    let outcome = py.detach(move || errors::catch_panic(|| simulate_core(&scenario)));
+    let simulation = outcome
+        .map_err(|message| errors::internal_error(py, &message))?
+        .map_err(|e| errors::to_py_err(py, e))?;
+    convert::simulation_to_dict(py, simulation)
+}
+
+/// Evaluates a signal specification at the times `t` (s), shape (K,); returns shape (K,).
+#[pyfunction]
+fn evaluate_signal<'py>(
+    py: Python<'py>,
+    spec: &Bound<'py, PyAny>,
+    t: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let signal = convert::signal_from_spec(spec, "signal").map_err(|e| errors::to_py_err(py, e))?;
+    signal
+        .validate("signal")
+        .map_err(|e| errors::to_py_err(py, e))?;
+    let times = t.as_slice()?;
+    let values: Vec<f64> = times.iter().map(|&time| signal.eval(time)).collect();
+    Ok(PyArray1::from_vec(py, values))
+}
+
+/// Solves A_mᵀP + PA_m = −Q for the companion matrix with last row `theta`; `q` row-major
+/// (n·n entries) or None for the identity. Returns P row-major.
+#[pyfunction]
+#[pyo3(signature = (theta, q=None))]
+fn lyapunov(py: Python<'_>, theta: Vec<f64>, q: Option<Vec<f64>>) -> PyResult<Vec<f64>> {
+    use crate::companion::{companion_matrix, solve_lyapunov};
+    let n = theta.len();
+    let q = match q {
+        None => nalgebra::DMatrix::identity(n, n),
+        Some(values) if values.len() == n * n => nalgebra::DMatrix::from_row_slice(n, n, &values),
+        Some(values) => {
+            return Err(errors::to_py_err(
+                py,
+                crate::Error::config("q", format!("expected {} entries, got {}", n * n, values.len())),
+            ))
+        }
+    };
+    let p = solve_lyapunov(&companion_matrix(&theta), &q).map_err(|e| errors::to_py_err(py, e))?;
+    Ok(p.transpose().as_slice().to_vec())
+}
+
+/// Whether the companion matrix with last row `theta` is Hurwitz (Routh test).
+#[pyfunction]
+fn is_hurwitz(theta: Vec<f64>) -> bool {
+    crate::companion::is_hurwitz(&theta)
+}
+
+#[pymodule]
+fn _core(module: &Bound<'_, PyModule>) -> PyResult<()> {
+    module.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    module.add_function(wrap_pyfunction!(simulate, module)?)?;
+    module.add_function(wrap_pyfunction!(evaluate_signal, module)?)?;
+    module.add_function(wrap_pyfunction!(lyapunov, module)?)?;
+    module.add_function(wrap_pyfunction!(is_hurwitz, module)?)?;
+    Ok(())
+}

@@ -1,0 +1,351 @@
+//! The description of one simulation and its validation.
+//!
+//! [`Scenario`] is plain data as a user (or the Python layer) writes it. [`Scenario::prepare`]
+//! checks every field, solves the Lyapunov equation and returns a [`Prepared`] problem whose
+//! invariants the step loop relies on (so the loop itself never fails on bad input).
+
+use nalgebra::DMatrix;
+
+use crate::companion::{
+    companion_matrix, is_hurwitz, is_positive_definite, is_symmetric, solve_lyapunov,
+};
+use crate::error::{require_finite, require_len, Error, Result};
+use crate::layout::{ControllerKind, Layout};
+use crate::signal::Signal;
+
+/// The plant ẋ_p = A_p(θ_p(t)) x_p + eₙ u in companion form.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plant {
+    /// θ_p(t), the last row of A_p: one signal per component, shape (n,).
+    pub theta: Vec<Signal>,
+    /// x_p(0), shape (n,).
+    pub x0: Vec<f64>,
+}
+
+/// The reference model ẋ_m = A_m x_m + eₙ r with A_m Hurwitz.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReferenceModel {
+    /// θ_m, the last row of A_m, shape (n,).
+    pub theta: Vec<f64>,
+    /// Q of A_mᵀP + PA_m = −Q, row-major shape (n, n); `None` is the identity.
+    pub q: Option<Vec<f64>>,
+    /// x_m(0), shape (n,); `None` starts the reference model at x_p(0).
+    pub x0: Option<Vec<f64>>,
+}
+
+/// Which adaptive controller closes the loop.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Controller {
+    /// First level direct MRAC: u = kᵀx_p + r, k̇ = −γ e_cᵀPb x_p.
+    Direct { k0: Vec<f64>, gamma: f64 },
+    /// First level indirect MRAC: one adaptive identification model, u = (θ_m − θ̂)ᵀx_p + r.
+    Indirect { theta0: Vec<f64>, gamma: f64 },
+    /// Second level adaptation over N ≥ 2 models with the differential α law.
+    SecondLevel {
+        /// θ_i(0), one row per model, shape (N, n).
+        models: Vec<Vec<f64>>,
+        /// Whether model i adapts by law (10b), shape (N,).
+        adaptive: Vec<bool>,
+        /// γ of the model law.
+        gamma: f64,
+        /// γ_α of ᾱ̇ = −γ_α(EᵀEᾱ + Eᵀe_N).
+        alpha_gain: f64,
+        /// α(0), shape (N,), summing to one; `None` is uniform 1/N.
+        alpha0: Option<Vec<f64>>,
+    },
+}
+
+/// The fixed-step integration scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Classical fourth-order Runge–Kutta.
+    Rk4,
+    /// Explicit Euler (what the MATLAB literature uses, with h = 1e-3).
+    Euler,
+}
+
+/// One simulation, as given.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub plant: Plant,
+    pub reference: ReferenceModel,
+    pub controller: Controller,
+    /// r(t).
+    pub reference_input: Signal,
+    /// Duration (s); the run covers [0, t_final] in `round(t_final / dt)` steps.
+    pub t_final: f64,
+    /// Step size (s).
+    pub dt: f64,
+    /// Record every this many steps (the last step is always recorded).
+    pub record_every: usize,
+    pub method: Method,
+    /// Band of the parameter convergence time: ‖θ̂ − θ_p‖ ≤ tol · max(‖θ_p‖, 1).
+    pub parameter_tolerance: f64,
+    /// Band of the tracking convergence time: ‖e_c‖ ≤ tol.
+    pub tracking_tolerance: f64,
+    /// A state component beyond ± this bound stops the run as diverged.
+    pub divergence_bound: f64,
+}
+
+/// A validated scenario with everything the step loop needs precomputed.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    pub scenario: Scenario,
+    pub layout: Layout,
+    /// Plant order n.
+    pub n: usize,
+    /// Number of steps.
+    pub n_steps: usize,
+    /// P of the Lyapunov equation, shape (n, n).
+    pub p: DMatrix<f64>,
+    /// P eₙ (the last column of P), shape (n,): the only part of P the laws use.
+    pub p_b: Vec<f64>,
+    /// The initial state vector, laid out by `layout`.
+    pub x0: Vec<f64>,
+}
+
+/// The largest relative gap between `t_final / dt` and a whole number of steps that we accept.
+const STEP_COUNT_TOLERANCE: f64 = 1e-6;
+
+impl Scenario {
+    /// Validates every field and precomputes P and the initial state.
+    pub fn prepare(&self) -> Result<Prepared> {
+        let n = self.plant.x0.len();
+        if n == 0 {
+            return Err(Error::config(
+                "plant.x0",
+                "expected shape (n,) with n >= 1, got shape (0,)",
+            ));
+        }
+        require_finite("plant.x0", &self.plant.x0)?;
+        if self.plant.theta.len() != n {
+            return Err(Error::config(
+                "plant.theta",
+                format!(
+                    "expected shape ({n},) to match plant.x0, got shape ({},)",
+                    self.plant.theta.len()
+                ),
+            ));
+        }
+        for (i, signal) in self.plant.theta.iter().enumerate() {
+            signal.validate(&format!("plant.theta[{i}]"))?;
+        }
+        let p = self.reference.validated_p(n)?;
+        self.reference_input.validate("reference_input")?;
+        self.validate_timing()?;
+        require_positive_finite("parameter_tolerance", self.parameter_tolerance)?;
+        require_positive_finite("tracking_tolerance", self.tracking_tolerance)?;
+        require_positive_finite("divergence_bound", self.divergence_bound)?;
+        let kind = self.controller.validate(n)?;
+        let layout = Layout::new(n, kind);
+        let x0 = self.initial_state(&layout);
+        let p_b = (0..n).map(|i| p[(i, n - 1)]).collect();
+        Ok(Prepared {
+            scenario: self.clone(),
+            layout,
+            n,
+            n_steps: self.step_count(),
+            p,
+            p_b,
+            x0,
+        })
+    }
+
+    /// The number of steps, `round(t_final / dt)` (validated to be a whole number).
+    pub fn step_count(&self) -> usize {
+        (self.t_final / self.dt).round() as usize
+    }
+
+    fn validate_timing(&self) -> Result<()> {
+        require_positive_finite("dt", self.dt)?;
+        require_positive_finite("t_final", self.t_final)?;
+        if self.dt > self.t_final {
+            return Err(Error::config(
+                "dt",
+                format!(
+                    "expected dt <= t_final = {}, got dt = {}",
+                    self.t_final, self.dt
+                ),
+            ));
+        }
+        let steps = self.t_final / self.dt;
+        if (steps - steps.round()).abs() > STEP_COUNT_TOLERANCE * steps.max(1.0) {
+            return Err(Error::config(
+                "dt",
+                format!(
+                    "expected t_final / dt to be a whole number of steps, got {} / {} = {steps}",
+                    self.t_final, self.dt
+                ),
+            ));
+        }
+        if steps.round() > 1e10 {
+            return Err(Error::config(
+                "dt",
+                format!("expected at most 1e10 steps, got {steps:.3e}"),
+            ));
+        }
+        if self.record_every < 1 {
+            return Err(Error::config(
+                "record_every",
+                "expected an integer >= 1, got 0",
+            ));
+        }
+        Ok(())
+    }
+
+    fn initial_state(&self, layout: &Layout) -> Vec<f64> {
+        let mut x = vec![0.0; layout.dim()];
+        let xp0 = &self.plant.x0;
+        x[layout.x_p()].copy_from_slice(xp0);
+        let xm0 = self.reference.x0.as_deref().unwrap_or(xp0);
+        x[layout.x_m()].copy_from_slice(xm0);
+        match &self.controller {
+            Controller::Direct { k0, .. } => x[layout.gains()].copy_from_slice(k0),
+            Controller::Indirect { theta0, .. } => {
+                x[layout.x_model(0)].copy_from_slice(xp0);
+                x[layout.theta_model(0)].copy_from_slice(theta0);
+            }
+            Controller::SecondLevel { models, alpha0, .. } => {
+                let n_models = models.len();
+                for (i, theta) in models.iter().enumerate() {
+                    x[layout.x_model(i)].copy_from_slice(xp0);
+                    x[layout.theta_model(i)].copy_from_slice(theta);
+                }
+                let uniform = vec![1.0 / n_models as f64; n_models];
+                let alpha = alpha0.as_deref().unwrap_or(&uniform);
+                x[layout.alpha_bar()].copy_from_slice(&alpha[..n_models - 1]);
+            }
+        }
+        x
+    }
+}
+
+impl ReferenceModel {
+    /// Checks θ_m, Q and x_m(0) and returns P.
+    fn validated_p(&self, n: usize) -> Result<DMatrix<f64>> {
+        require_len("reference.theta", &self.theta, n)?;
+        require_finite("reference.theta", &self.theta)?;
+        if !is_hurwitz(&self.theta) {
+            return Err(Error::config(
+                "reference.theta",
+                format!(
+                    "expected a Hurwitz A_m (all eigenvalues with negative real part), got theta = {:?}",
+                    self.theta
+                ),
+            ));
+        }
+        if let Some(x0) = &self.x0 {
+            require_len("reference.x0", x0, n)?;
+            require_finite("reference.x0", x0)?;
+        }
+        let q = match &self.q {
+            None => DMatrix::identity(n, n),
+            Some(values) => {
+                if values.len() != n * n {
+                    return Err(Error::config(
+                        "reference.q",
+                        format!("expected {} entries (shape ({n}, {n})), got {}", n * n, values.len()),
+                    ));
+                }
+                require_finite("reference.q", values)?;
+                let q = DMatrix::from_row_slice(n, n, values);
+                if !is_symmetric(&q, 1e-12) {
+                    return Err(Error::config("reference.q", "expected a symmetric matrix"));
+                }
+                if !is_positive_definite(&q) {
+                    return Err(Error::config(
+                        "reference.q",
+                        "expected a positive definite matrix",
+                    ));
+                }
+                q
+            }
+        };
+        solve_lyapunov(&companion_matrix(&self.theta), &q)
+    }
+}
+
+impl Controller {
+    /// Checks shapes, gains and weights against the plant order `n`.
+    fn validate(&self, n: usize) -> Result<ControllerKind> {
+        match self {
+            Controller::Direct { k0, gamma } => {
+                require_len("controller.k0", k0, n)?;
+                require_finite("controller.k0", k0)?;
+                require_nonnegative("controller.gamma", *gamma)?;
+                Ok(ControllerKind::Direct)
+            }
+            Controller::Indirect { theta0, gamma } => {
+                require_len("controller.theta0", theta0, n)?;
+                require_finite("controller.theta0", theta0)?;
+                require_nonnegative("controller.gamma", *gamma)?;
+                Ok(ControllerKind::Bank { n_models: 1 })
+            }
+            Controller::SecondLevel {
+                models,
+                adaptive,
+                gamma,
+                alpha_gain,
+                alpha0,
+            } => {
+                let n_models = models.len();
+                if n_models < 2 {
+                    return Err(Error::config(
+                        "controller.models",
+                        format!("expected shape (N, {n}) with N >= 2 models, got N = {n_models}"),
+                    ));
+                }
+                for (i, theta) in models.iter().enumerate() {
+                    let field = format!("controller.models[{i}]");
+                    require_len(&field, theta, n)?;
+                    require_finite(&field, theta)?;
+                }
+                if adaptive.len() != n_models {
+                    return Err(Error::config(
+                        "controller.adaptive",
+                        format!(
+                            "expected shape ({n_models},) to match models, got shape ({},)",
+                            adaptive.len()
+                        ),
+                    ));
+                }
+                require_nonnegative("controller.gamma", *gamma)?;
+                require_nonnegative("controller.alpha_gain", *alpha_gain)?;
+                if let Some(alpha) = alpha0 {
+                    require_len("controller.alpha0", alpha, n_models)?;
+                    require_finite("controller.alpha0", alpha)?;
+                    let total: f64 = alpha.iter().sum();
+                    if (total - 1.0).abs() > 1e-9 {
+                        return Err(Error::config(
+                            "controller.alpha0",
+                            format!("expected weights summing to 1, got sum {total}"),
+                        ));
+                    }
+                }
+                Ok(ControllerKind::Bank { n_models })
+            }
+        }
+    }
+}
+
+fn require_positive_finite(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::config(
+            field,
+            format!("expected a positive finite number, got {value}"),
+        ))
+    }
+}
+
+fn require_nonnegative(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::config(
+            field,
+            format!("expected a non-negative finite gain, got {value}"),
+        ))
+    }
+}

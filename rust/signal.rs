@@ -1,0 +1,282 @@
+//! Time functions evaluated inside the step loop.
+//!
+//! A [`Signal`] is an offset plus a linear combination of primitive waveforms,
+//! `s(t) = offset + Σ_k coefficient_k · primitive_k(t)`. That form is closed under `+`, `−` and
+//! scalar `*`, which is everything the Python `mmac.signals` algebra offers, so every signal a
+//! user can build has exactly this representation. Evaluation order (offset first, then the
+//! terms in order) is part of the contract: `mmac.reference` sums in the same order.
+
+use crate::error::{require_finite, Error, Result};
+
+/// One waveform with unit amplitude (the amplitude lives in the term's coefficient).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Primitive {
+    /// sin(ω t + φ).
+    Sine { omega: f64, phase: f64 },
+    /// cos(ω t + φ).
+    Cosine { omega: f64, phase: f64 },
+    /// +1 on the first half of each period, −1 on the second half; the phase φ (radians)
+    /// shifts it like a sine: the value is sgn⁺(sin(2πt/T + φ)).
+    Square { period: f64, phase: f64 },
+    /// 0 before `t0`, 1 from `t0` on.
+    Step { t0: f64 },
+    /// Zero-order hold: `values[k]` on `[times[k], times[k+1])`, `values[0]` before the first
+    /// time and the last value after the last time.
+    Piecewise { times: Vec<f64>, values: Vec<f64> },
+    /// Linear interpolation between the points, flat outside (like `numpy.interp`).
+    Table { times: Vec<f64>, values: Vec<f64> },
+}
+
+/// `offset + Σ coefficient · primitive(t)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Signal {
+    pub offset: f64,
+    pub terms: Vec<(f64, Primitive)>,
+}
+
+impl Signal {
+    /// The constant signal `c`.
+    pub fn constant(c: f64) -> Self {
+        Signal {
+            offset: c,
+            terms: Vec::new(),
+        }
+    }
+
+    /// A single term `coefficient · primitive(t)`.
+    pub fn term(coefficient: f64, primitive: Primitive) -> Self {
+        Signal {
+            offset: 0.0,
+            terms: vec![(coefficient, primitive)],
+        }
+    }
+
+    /// Sum of two signals (terms concatenated in order).
+    pub fn plus(mut self, other: Signal) -> Self {
+        self.offset += other.offset;
+        self.terms.extend(other.terms);
+        self
+    }
+
+    /// Whether the signal does not depend on time (lets the step loop skip evaluation).
+    pub fn is_constant(&self) -> bool {
+        self.terms.is_empty()
+    }
+
+    /// The value at time `t` (seconds).
+    #[inline]
+    pub fn eval(&self, t: f64) -> f64 {
+        let mut value = self.offset;
+        for (coefficient, primitive) in &self.terms {
+            value += coefficient * primitive.eval(t);
+        }
+        value
+    }
+
+    /// Checks every number and table; `field` is the dotted path used in error messages.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        require_finite(&format!("{field}.offset"), &[self.offset])?;
+        for (k, (coefficient, primitive)) in self.terms.iter().enumerate() {
+            let path = format!("{field}.terms[{k}]");
+            require_finite(&format!("{path}.coefficient"), &[*coefficient])?;
+            primitive.validate(&path)?;
+        }
+        Ok(())
+    }
+}
+
+impl Primitive {
+    /// The value at time `t` (seconds).
+    #[inline]
+    pub fn eval(&self, t: f64) -> f64 {
+        match self {
+            Primitive::Sine { omega, phase } => (omega * t + phase).sin(),
+            Primitive::Cosine { omega, phase } => (omega * t + phase).cos(),
+            Primitive::Square { period, phase } => {
+                let cycles = t / period + phase / std::f64::consts::TAU;
+                if cycles - cycles.floor() < 0.5 {
+                    1.0
+                } else {
+                    -1.0
+                }
+            }
+            Primitive::Step { t0 } => {
+                if t >= *t0 {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Primitive::Piecewise { times, values } => values[segment_start(times, t)],
+            Primitive::Table { times, values } => interpolate(times, values, t),
+        }
+    }
+
+    fn validate(&self, path: &str) -> Result<()> {
+        match self {
+            Primitive::Sine { omega, phase } | Primitive::Cosine { omega, phase } => {
+                require_finite(&format!("{path}.omega"), &[*omega])?;
+                require_finite(&format!("{path}.phase"), &[*phase])
+            }
+            Primitive::Square { period, phase } => {
+                require_finite(&format!("{path}.phase"), &[*phase])?;
+                if period.is_finite() && *period > 0.0 {
+                    Ok(())
+                } else {
+                    Err(Error::config(
+                        format!("{path}.period"),
+                        format!("expected a positive finite period, got {period}"),
+                    ))
+                }
+            }
+            Primitive::Step { t0 } => require_finite(&format!("{path}.t0"), &[*t0]),
+            Primitive::Piecewise { times, values } | Primitive::Table { times, values } => {
+                validate_table(path, times, values)
+            }
+        }
+    }
+}
+
+/// Index k of the segment `[times[k], times[k+1])` holding `t`; 0 before the first time.
+#[inline]
+fn segment_start(times: &[f64], t: f64) -> usize {
+    // partition_point: the number of times ≤ t.
+    times.partition_point(|&s| s <= t).saturating_sub(1)
+}
+
+/// Linear interpolation, flat outside `[times[0], times[last]]`.
+#[inline]
+fn interpolate(times: &[f64], values: &[f64], t: f64) -> f64 {
+    let last = times.len() - 1;
+    if t <= times[0] {
+        return values[0];
+    }
+    if t >= times[last] {
+        return values[last];
+    }
+    let k = segment_start(times, t);
+    let fraction = (t - times[k]) / (times[k + 1] - times[k]);
+    values[k] + fraction * (values[k + 1] - values[k])
+}
+
+fn validate_table(path: &str, times: &[f64], values: &[f64]) -> Result<()> {
+    if times.is_empty() {
+        return Err(Error::config(
+            format!("{path}.times"),
+            "expected at least one point, got shape (0,)",
+        ));
+    }
+    if times.len() != values.len() {
+        return Err(Error::config(
+            format!("{path}.values"),
+            format!(
+                "expected shape ({},) to match times, got shape ({},)",
+                times.len(),
+                values.len()
+            ),
+        ));
+    }
+    require_finite(&format!("{path}.times"), times)?;
+    require_finite(&format!("{path}.values"), values)?;
+    if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
+        return Err(Error::config(
+            format!("{path}.times"),
+            format!(
+                "expected strictly increasing times, got times[{}] = {} after times[{k}] = {}",
+                k + 1,
+                times[k + 1],
+                times[k]
+            ),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-14 * (1.0 + b.abs())
+    }
+
+    #[test]
+    fn sine_and_cosine_values() {
+        let s = Signal::term(10.0, Primitive::Sine { omega: 1.0, phase: 0.0 })
+            .plus(Signal::term(5.0, Primitive::Sine { omega: 3.0, phase: 0.0 }));
+        assert!(close(s.eval(0.0), 0.0));
+        assert!(close(s.eval(PI / 2.0), 10.0 - 5.0));
+        let c = Signal::term(2.0, Primitive::Cosine { omega: 2.0, phase: PI / 2.0 });
+        assert!(close(c.eval(0.0), 0.0));
+        assert!(close(c.eval(PI / 4.0), -2.0));
+    }
+
+    #[test]
+    fn square_wave_is_zero_mean_and_switches_at_half_period() {
+        let sq = Primitive::Square { period: 40.0, phase: 0.0 };
+        assert_eq!(sq.eval(0.0), 1.0);
+        assert_eq!(sq.eval(19.999), 1.0);
+        assert_eq!(sq.eval(20.0), -1.0);
+        assert_eq!(sq.eval(39.999), -1.0);
+        assert_eq!(sq.eval(40.0), 1.0);
+        assert_eq!(sq.eval(-1.0), -1.0);
+        let mean: f64 = (0..4000).map(|k| sq.eval(k as f64 * 0.01)).sum::<f64>() / 4000.0;
+        assert!(mean.abs() < 1e-12);
+        // A phase of π moves the wave by half a period.
+        let shifted = Primitive::Square { period: 40.0, phase: PI };
+        assert_eq!(shifted.eval(0.0), -1.0);
+        assert_eq!(shifted.eval(20.5), 1.0);
+    }
+
+    #[test]
+    fn step_and_offset() {
+        let s = Signal::constant(3.0).plus(Signal::term(-2.0, Primitive::Step { t0: 1.0 }));
+        assert_eq!(s.eval(0.999), 3.0);
+        assert_eq!(s.eval(1.0), 1.0);
+        assert!(!s.is_constant());
+        assert!(Signal::constant(1.0).is_constant());
+    }
+
+    #[test]
+    fn piecewise_holds_and_table_interpolates() {
+        let times = vec![0.0, 1.0, 3.0];
+        let values = vec![2.0, -1.0, 4.0];
+        let zoh = Primitive::Piecewise { times: times.clone(), values: values.clone() };
+        assert_eq!(zoh.eval(-5.0), 2.0);
+        assert_eq!(zoh.eval(0.0), 2.0);
+        assert_eq!(zoh.eval(0.99), 2.0);
+        assert_eq!(zoh.eval(1.0), -1.0);
+        assert_eq!(zoh.eval(2.9), -1.0);
+        assert_eq!(zoh.eval(3.0), 4.0);
+        assert_eq!(zoh.eval(1e9), 4.0);
+        let table = Primitive::Table { times, values };
+        assert_eq!(table.eval(-1.0), 2.0);
+        assert!(close(table.eval(0.5), 0.5));
+        assert!(close(table.eval(2.0), 1.5));
+        assert_eq!(table.eval(3.0), 4.0);
+        assert_eq!(table.eval(10.0), 4.0);
+        let single = Primitive::Table { times: vec![1.0], values: vec![7.0] };
+        assert_eq!(single.eval(0.0), 7.0);
+        assert_eq!(single.eval(2.0), 7.0);
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let bad = Signal::term(
+            1.0,
+            Primitive::Table { times: vec![0.0, 2.0, 1.0], values: vec![0.0, 1.0, 2.0] },
+        );
+        match bad.validate("reference_input") {
+            Err(Error::Configuration { field, message }) => {
+                assert_eq!(field, "reference_input.terms[0].times");
+                assert!(message.contains("strictly increasing"), "{message}");
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+        let nan = Signal::term(f64::NAN, Primitive::Step { t0: 0.0 });
+        assert!(matches!(nan.validate("s"), Err(Error::Configuration { .. })));
+        let square = Signal::term(1.0, Primitive::Square { period: 0.0, phase: 0.0 });
+        assert!(matches!(square.validate("s"), Err(Error::Configuration { .. })));
+    }
+}

@@ -1,0 +1,279 @@
+//! The simulation loop: prepare, integrate step by step, update metrics at every step, record
+//! every `record_every` steps, stop on divergence.
+
+use std::time::Instant;
+
+use crate::dims::{Dims, Dynamic, Fixed};
+use crate::dynamics::{ClosedLoop, Inputs, Observation};
+use crate::error::{Error, Result};
+use crate::integrate::{euler_step, rk4_step, System, Workspace};
+use crate::layout::{ControllerKind, Layout};
+use crate::metrics::{Metrics, MetricsAccumulator};
+use crate::scenario::{Method, Prepared, Scenario};
+
+/// The recorded trajectory, time-first and flattened row-major.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trace {
+    /// Recorded times, shape (K,).
+    pub time: Vec<f64>,
+    /// x_p, shape (K, n).
+    pub x_p: Vec<f64>,
+    /// x_m, shape (K, n).
+    pub x_m: Vec<f64>,
+    /// θ̂_p, shape (K, n).
+    pub theta_hat: Vec<f64>,
+    /// θ_p(t), shape (K, n).
+    pub theta_p: Vec<f64>,
+    /// u, shape (K,).
+    pub u: Vec<f64>,
+    /// α, shape (K, N); empty for direct MRAC.
+    pub alpha: Vec<f64>,
+    /// θ_i(t), shape (K, N, n); empty for direct MRAC.
+    pub theta_models: Vec<f64>,
+    /// k, shape (K, n); empty unless direct MRAC.
+    pub k: Vec<f64>,
+}
+
+/// Solver statistics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stats {
+    /// Steps taken.
+    pub steps: usize,
+    /// Evaluations of the vector field.
+    pub rhs_evaluations: usize,
+    /// Wall time of the integration loop (s).
+    pub wall_time: f64,
+}
+
+/// Everything one run produced. A diverged run still carries its trace and metrics up to the
+/// last finite state, with `failure` saying where and when.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    pub n: usize,
+    pub n_models: usize,
+    pub trace: Trace,
+    pub metrics: Metrics,
+    pub stats: Stats,
+    pub failure: Option<Error>,
+}
+
+impl Simulation {
+    pub fn success(&self) -> bool {
+        self.failure.is_none()
+    }
+
+    /// "completed" or the failure's description.
+    pub fn message(&self) -> String {
+        match &self.failure {
+            None => "completed".to_string(),
+            Some(error) => error.to_string(),
+        }
+    }
+}
+
+/// Validates and runs one scenario. Bad input is an `Err(Error::Configuration)`; divergence is
+/// an `Ok` simulation with `failure` set.
+pub fn simulate(scenario: &Scenario) -> Result<Simulation> {
+    let prepared = scenario.prepare()?;
+    Ok(run_prepared(&prepared))
+}
+
+/// Runs a prepared scenario, choosing a loop compiled for its sizes where one exists.
+pub fn run_prepared(prepared: &Prepared) -> Simulation {
+    let n = prepared.n;
+    let n_models = prepared.layout.n_models();
+    macro_rules! dispatch {
+        ($(($n:literal, $m:literal)),*) => {
+            match (n, n_models) {
+                $(($n, $m) => run_with(prepared, Fixed::<$n, $m>),)*
+                _ => run_with(prepared, Dynamic { n, n_models }),
+            }
+        };
+    }
+    dispatch!(
+        (1, 0), (2, 0), (3, 0), (4, 0),
+        (1, 1), (2, 1), (3, 1), (4, 1),
+        (1, 2), (2, 3), (2, 4), (3, 4), (3, 5), (4, 5)
+    )
+}
+
+/// Runs with the generic sizes [`Dynamic`] only (for tests that compare both paths).
+pub fn run_prepared_dynamic(prepared: &Prepared) -> Simulation {
+    let dims = Dynamic {
+        n: prepared.n,
+        n_models: prepared.layout.n_models(),
+    };
+    run_with(prepared, dims)
+}
+
+fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
+    let scenario = &prepared.scenario;
+    let mut system = ClosedLoop::new(prepared, dims);
+    let layout = prepared.layout;
+    let h = scenario.dt;
+    let n_steps = prepared.n_steps;
+    let evaluations_per_step = match scenario.method {
+        Method::Rk4 => 4,
+        Method::Euler => 1,
+    };
+
+    let mut x = prepared.x0.clone();
+    let mut x_next = x.clone();
+    let mut inputs_now = system.new_inputs();
+    let mut inputs_next = system.new_inputs();
+    let mut observation = system.new_observation();
+    let mut work = Workspace::new(system.dim(), &inputs_now);
+    let mut metrics =
+        MetricsAccumulator::new(scenario.parameter_tolerance, scenario.tracking_tolerance);
+    let mut trace = Trace::with_capacity(&layout, n_steps / scenario.record_every + 2);
+
+    let started = Instant::now();
+    system.inputs(0.0, &mut inputs_now);
+    system.observe(&inputs_now, &x, &mut observation);
+    update_metrics(&mut metrics, 0.0, &layout, &x, &inputs_now, &observation);
+    trace.push(&layout, 0.0, &x, &inputs_now, &observation);
+
+    let mut failure = None;
+    let mut steps = 0;
+    for k in 0..n_steps {
+        let t = k as f64 * h;
+        let t_next = (k + 1) as f64 * h;
+        let step = match scenario.method {
+            Method::Rk4 => rk4_step::<ClosedLoop<D>>,
+            Method::Euler => euler_step::<ClosedLoop<D>>,
+        };
+        step(
+            &mut system,
+            &mut work,
+            t,
+            t_next,
+            &inputs_now,
+            &mut inputs_next,
+            &x,
+            &mut x_next,
+        );
+        if let Some(error) = check_state(&x_next, &layout, scenario.divergence_bound, t_next) {
+            failure = Some(error);
+            break;
+        }
+        std::mem::swap(&mut x, &mut x_next);
+        std::mem::swap(&mut inputs_now, &mut inputs_next);
+        steps = k + 1;
+        system.observe(&inputs_now, &x, &mut observation);
+        update_metrics(&mut metrics, t_next, &layout, &x, &inputs_now, &observation);
+        if steps % scenario.record_every == 0 || steps == n_steps {
+            trace.push(&layout, t_next, &x, &inputs_now, &observation);
+        }
+    }
+    let last_time = steps as f64 * h;
+    if failure.is_some() && trace.time.last() != Some(&last_time) {
+        // The last finite state belongs to the partial result even off the record grid.
+        trace.push(&layout, last_time, &x, &inputs_now, &observation);
+    }
+    let wall_time = started.elapsed().as_secs_f64();
+    Simulation {
+        n: layout.n,
+        n_models: layout.n_models(),
+        trace,
+        metrics: metrics.finish(failure.is_none()),
+        stats: Stats {
+            steps,
+            rhs_evaluations: steps * evaluations_per_step,
+            wall_time,
+        },
+        failure,
+    }
+}
+
+impl Trace {
+    fn with_capacity(layout: &Layout, records: usize) -> Self {
+        let n = layout.n;
+        let n_models = layout.n_models();
+        let is_direct = matches!(layout.kind, ControllerKind::Direct);
+        Trace {
+            time: Vec::with_capacity(records),
+            x_p: Vec::with_capacity(records * n),
+            x_m: Vec::with_capacity(records * n),
+            theta_hat: Vec::with_capacity(records * n),
+            theta_p: Vec::with_capacity(records * n),
+            u: Vec::with_capacity(records),
+            alpha: Vec::with_capacity(records * n_models),
+            theta_models: Vec::with_capacity(records * n_models * n),
+            k: Vec::with_capacity(if is_direct { records * n } else { 0 }),
+        }
+    }
+
+    /// Number of recorded times K.
+    pub fn len(&self) -> usize {
+        self.time.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.time.is_empty()
+    }
+
+    fn push(
+        &mut self,
+        layout: &Layout,
+        t: f64,
+        x: &[f64],
+        inputs: &Inputs,
+        observation: &Observation,
+    ) {
+        self.time.push(t);
+        self.x_p.extend_from_slice(&x[layout.x_p()]);
+        self.x_m.extend_from_slice(&x[layout.x_m()]);
+        self.theta_hat.extend_from_slice(&observation.theta_hat);
+        self.theta_p.extend_from_slice(&inputs.theta_p);
+        self.u.push(observation.u);
+        match layout.kind {
+            ControllerKind::Direct => self.k.extend_from_slice(&x[layout.gains()]),
+            ControllerKind::Bank { .. } => {
+                self.alpha.extend_from_slice(&observation.alpha);
+                self.theta_models.extend_from_slice(&x[layout.theta_models()]);
+            }
+        }
+    }
+}
+
+#[inline]
+fn update_metrics(
+    metrics: &mut MetricsAccumulator,
+    t: f64,
+    layout: &Layout,
+    x: &[f64],
+    inputs: &Inputs,
+    observation: &Observation,
+) {
+    let n = layout.n;
+    let (x_p, x_m) = (&x[..n], &x[n..2 * n]);
+    let (theta_hat, theta_p) = (&observation.theta_hat[..n], &inputs.theta_p[..n]);
+    let mut tracking = 0.0;
+    let mut parameter = 0.0;
+    let mut theta_p_squared = 0.0;
+    for j in 0..n {
+        tracking += (x_p[j] - x_m[j]).powi(2);
+        parameter += (theta_hat[j] - theta_p[j]).powi(2);
+        theta_p_squared += theta_p[j].powi(2);
+    }
+    metrics.update(t, tracking, parameter, theta_p_squared);
+}
+
+/// The first component of `x` that is non-finite or beyond ±`bound`, as an integration error.
+#[inline]
+fn check_state(x: &[f64], layout: &Layout, bound: f64, t: f64) -> Option<Error> {
+    // `!(|v| <= bound)` is also true for NaN, which every ordered comparison rejects.
+    let index = x.iter().position(|v| !(v.abs() <= bound))?;
+    let value = x[index];
+    let reason = if value.is_finite() {
+        format!("|value| exceeds the divergence bound {bound:e}")
+    } else {
+        "non-finite value".to_string()
+    };
+    Some(Error::Integration {
+        time: t,
+        part: layout.describe(index),
+        value,
+        reason,
+    })
+}
