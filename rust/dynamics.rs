@@ -16,10 +16,10 @@
 
 use crate::companion::dot;
 use crate::dims::Dims;
-use crate::integrate::System;
+use crate::integrate::{GridTime, System};
 use crate::layout::Layout;
 use crate::scenario::{Controller, Prepared};
-use crate::signal::Signal;
+use crate::signal::GridSignal;
 
 /// The time-dependent inputs of the vector field at one instant: θ_p(t) and r(t).
 #[derive(Debug, Clone, PartialEq)]
@@ -59,8 +59,8 @@ pub struct ClosedLoop<D: Dims> {
     layout: Layout,
     theta_m: Vec<f64>,
     p_b: Vec<f64>,
-    plant_theta: Vec<Signal>,
-    reference_input: Signal,
+    plant_theta: Vec<GridSignal>,
+    reference_input: GridSignal,
     law: Law,
     /// Σ α_i e_i, reused across evaluations so the step loop never allocates.
     weighted_error: Vec<f64>,
@@ -95,8 +95,13 @@ impl<D: Dims> ClosedLoop<D> {
             layout: prepared.layout,
             theta_m: scenario.reference.theta.clone(),
             p_b: prepared.p_b.clone(),
-            plant_theta: scenario.plant.theta.clone(),
-            reference_input: scenario.reference_input.clone(),
+            plant_theta: scenario
+                .plant
+                .theta
+                .iter()
+                .map(|signal| GridSignal::new(signal, scenario.dt))
+                .collect(),
+            reference_input: GridSignal::new(&scenario.reference_input, scenario.dt),
             law,
             weighted_error: vec![0.0; prepared.n],
         }
@@ -290,14 +295,14 @@ impl<D: Dims> System for ClosedLoop<D> {
     }
 
     #[inline]
-    fn inputs(&self, t: f64, out: &mut Inputs) {
-        for (value, signal) in out.theta_p.iter_mut().zip(&self.plant_theta) {
-            *value = signal.eval(t);
+    fn inputs(&mut self, time: GridTime, out: &mut Inputs) {
+        for (value, signal) in out.theta_p.iter_mut().zip(&mut self.plant_theta) {
+            *value = signal.value(time.half_steps, time.t);
         }
-        out.r = self.reference_input.eval(t);
+        out.r = self.reference_input.value(time.half_steps, time.t);
     }
 
-    #[inline]
+    #[inline(always)]
     fn derivative(&mut self, inputs: &Inputs, x: &[f64], dx: &mut [f64]) {
         match self.law {
             Law::Direct { gamma } => self.derivative_direct(gamma, inputs, x, dx),

@@ -4,8 +4,28 @@
 //! Time-dependent inputs are evaluated by the caller's [`System::inputs`] at the stage times
 //! `t_k`, `t_k + h/2` and `t_{k+1}`; the inputs at `t_{k+1}` are handed back so that the next
 //! step (and the recording at `t_{k+1}`) reuse them: two signal evaluations per RK4 step instead
-//! of four. Step times are `t_k = k·h` exactly (multiplied, never accumulated), which
-//! `mmac.reference` does the same way.
+//! of four. Step times are `t_k = k·dt` exactly (multiplied, never accumulated) and the step
+//! taken is `h = t_{k+1} − t_k`, which `mmac.reference` does the same way. Each stage time also
+//! carries its index on the half-step grid ([`GridTime`]) so that periodic inputs can be
+//! advanced by recurrence (`signal::GridSignal`).
+
+/// A stage time: `t` (s) and its index `half_steps` on the grid `t ≈ half_steps · dt/2`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridTime {
+    pub t: f64,
+    pub half_steps: u64,
+}
+
+impl GridTime {
+    /// The start of step `k`, `t_k = k·dt`.
+    #[inline]
+    pub fn step_start(k: u64, dt: f64) -> Self {
+        GridTime {
+            t: k as f64 * dt,
+            half_steps: 2 * k,
+        }
+    }
+}
 
 /// A vector field ẋ = f(inputs(t), x) whose inputs depend on time only.
 pub trait System {
@@ -13,8 +33,9 @@ pub trait System {
     type Inputs: Clone;
     /// Length of the state vector.
     fn dim(&self) -> usize;
-    /// Evaluates the inputs at time `t` into `out`.
-    fn inputs(&self, t: f64, out: &mut Self::Inputs);
+    /// Evaluates the inputs at `time` into `out`. Called with non-decreasing grid indices
+    /// within a run.
+    fn inputs(&mut self, time: GridTime, out: &mut Self::Inputs);
     /// Writes f(inputs, x) into `dx` (same length as `x`).
     fn derivative(&mut self, inputs: &Self::Inputs, x: &[f64], dx: &mut [f64]);
 }
@@ -44,16 +65,17 @@ impl<I: Clone> Workspace<I> {
     }
 }
 
-/// One classical RK4 step from `(t, x)` with inputs `inputs_now` (at `t`); writes the inputs at
-/// `t_next = t + h` into `inputs_next` and the new state into `x_next`, leaving `x` intact (so a
-/// caller that finds `x_next` diverged still has the last good state). Four derivative
-/// evaluations.
+/// One classical RK4 step number `k` (from `t_k = k·dt` to `t_{k+1}`) with inputs
+/// `inputs_now` (at `t_k`); writes the inputs at `t_{k+1}` into `inputs_next` and the new state
+/// into `x_next`, leaving `x` intact (so a caller that finds `x_next` diverged still has the
+/// last good state). Four derivative evaluations.
+#[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn rk4_step<S: System>(
     system: &mut S,
     work: &mut Workspace<S::Inputs>,
-    t: f64,
-    t_next: f64,
+    k: u64,
+    dt: f64,
     inputs_now: &S::Inputs,
     inputs_next: &mut S::Inputs,
     x: &[f64],
@@ -61,10 +83,16 @@ pub fn rk4_step<S: System>(
 ) {
     let dim = system.dim();
     let (x, x_next) = (&x[..dim], &mut x_next[..dim]);
-    let h = t_next - t;
+    let start = GridTime::step_start(k, dt);
+    let end = GridTime::step_start(k + 1, dt);
+    let h = end.t - start.t;
     let half = 0.5 * h;
-    system.inputs(t + half, &mut work.midpoint_inputs);
-    system.inputs(t_next, inputs_next);
+    let midpoint = GridTime {
+        t: start.t + half,
+        half_steps: start.half_steps + 1,
+    };
+    system.inputs(midpoint, &mut work.midpoint_inputs);
+    system.inputs(end, inputs_next);
 
     system.derivative(inputs_now, x, &mut work.k1[..dim]);
     axpy_into(&mut work.stage[..dim], x, half, &work.k1[..dim]);
@@ -82,12 +110,13 @@ pub fn rk4_step<S: System>(
 }
 
 /// One explicit Euler step (same contract as [`rk4_step`]); one derivative evaluation.
+#[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn euler_step<S: System>(
     system: &mut S,
     work: &mut Workspace<S::Inputs>,
-    t: f64,
-    t_next: f64,
+    k: u64,
+    dt: f64,
     inputs_now: &S::Inputs,
     inputs_next: &mut S::Inputs,
     x: &[f64],
@@ -95,8 +124,9 @@ pub fn euler_step<S: System>(
 ) {
     let dim = system.dim();
     let (x, x_next) = (&x[..dim], &mut x_next[..dim]);
-    let h = t_next - t;
-    system.inputs(t_next, inputs_next);
+    let end = GridTime::step_start(k + 1, dt);
+    let h = end.t - GridTime::step_start(k, dt).t;
+    system.inputs(end, inputs_next);
     system.derivative(inputs_now, x, &mut work.k1);
     for ((value, start), slope) in x_next.iter_mut().zip(x).zip(&work.k1) {
         *value = start + h * slope;
@@ -123,8 +153,8 @@ mod tests {
         fn dim(&self) -> usize {
             1
         }
-        fn inputs(&self, t: f64, out: &mut f64) {
-            *out = t.cos();
+        fn inputs(&mut self, time: GridTime, out: &mut f64) {
+            *out = time.t.cos();
         }
         fn derivative(&mut self, forcing: &f64, x: &[f64], dx: &mut [f64]) {
             dx[0] = -x[0] + forcing;
@@ -140,12 +170,11 @@ mod tests {
         let mut x_next = [0.0];
         let mut now = 1.0;
         let mut next = 0.0;
-        for k in 0..h_steps {
-            let (t, t_next) = (k as f64 * h, (k + 1) as f64 * h);
+        for k in 0..h_steps as u64 {
             if rk4 {
-                rk4_step(&mut system, &mut work, t, t_next, &now, &mut next, &x, &mut x_next);
+                rk4_step(&mut system, &mut work, k, h, &now, &mut next, &x, &mut x_next);
             } else {
-                euler_step(&mut system, &mut work, t, t_next, &now, &mut next, &x, &mut x_next);
+                euler_step(&mut system, &mut work, k, h, &now, &mut next, &x, &mut x_next);
             }
             std::mem::swap(&mut now, &mut next);
             std::mem::swap(&mut x, &mut x_next);

@@ -137,6 +137,118 @@ impl Primitive {
     }
 }
 
+/// How many grid points an oscillator may advance by rotation before it is re-anchored on an
+/// exact `sin`/`cos`: bounds the drift of the recurrence to ~1e-13 relative.
+const REANCHOR_EVERY: u64 = 512;
+
+/// A signal evaluated on the half-step grid `t_j ≈ j·h/2` of a fixed-step run, in increasing
+/// `j`. Sine and cosine terms advance by rotation — `(sin, cos)(θ + ωh/2)` from
+/// `(sin, cos)(θ)` with four multiplications — instead of calling `sin`, which costs more than
+/// the whole vector field at small sizes; every [`REANCHOR_EVERY`] grid points, and whenever a
+/// point is not the next one or the one after, they are evaluated exactly at the true time.
+/// The values agree with [`Signal::eval`] to ~1e-13; other primitives are evaluated directly.
+#[derive(Debug, Clone)]
+pub struct GridSignal {
+    offset: f64,
+    terms: Vec<GridTerm>,
+}
+
+#[derive(Debug, Clone)]
+enum GridTerm {
+    Oscillator(Oscillator),
+    Direct(f64, Primitive),
+}
+
+#[derive(Debug, Clone)]
+struct Oscillator {
+    coefficient: f64,
+    omega: f64,
+    phase: f64,
+    /// Whether the term is a cosine (else a sine).
+    cosine: bool,
+    /// Rotation by one grid spacing, ωh/2, and by two, ωh.
+    rotation_one: (f64, f64),
+    rotation_two: (f64, f64),
+    /// Grid index of the last evaluation (`u64::MAX` before the first) and (sin, cos) of the
+    /// angle there.
+    index: u64,
+    sin: f64,
+    cos: f64,
+}
+
+impl Oscillator {
+    #[inline(always)]
+    fn value(&mut self, j: u64, t: f64) -> f64 {
+        let step = j.wrapping_sub(self.index);
+        let anchor = j % REANCHOR_EVERY;
+        let (sin, cos) = if step == 1 && anchor != 0 {
+            rotate(self.sin, self.cos, self.rotation_one)
+        } else if step == 2 && anchor > 1 {
+            rotate(self.sin, self.cos, self.rotation_two)
+        } else if step == 0 {
+            (self.sin, self.cos)
+        } else {
+            (self.omega * t + self.phase).sin_cos()
+        };
+        self.index = j;
+        self.sin = sin;
+        self.cos = cos;
+        self.coefficient * if self.cosine { cos } else { sin }
+    }
+}
+
+/// (sin, cos)(θ + δ) from (sin, cos)(θ) and (sin δ, cos δ).
+#[inline(always)]
+fn rotate(sin: f64, cos: f64, (sin_delta, cos_delta): (f64, f64)) -> (f64, f64) {
+    (
+        sin * cos_delta + cos * sin_delta,
+        cos * cos_delta - sin * sin_delta,
+    )
+}
+
+impl GridSignal {
+    /// Prepares `signal` for a run with step `h` (s).
+    pub fn new(signal: &Signal, h: f64) -> Self {
+        let terms = signal
+            .terms
+            .iter()
+            .map(|(coefficient, primitive)| match primitive {
+                Primitive::Sine { omega, phase } | Primitive::Cosine { omega, phase } => {
+                    GridTerm::Oscillator(Oscillator {
+                        coefficient: *coefficient,
+                        omega: *omega,
+                        phase: *phase,
+                        cosine: matches!(primitive, Primitive::Cosine { .. }),
+                        rotation_one: (0.5 * omega * h).sin_cos(),
+                        rotation_two: (omega * h).sin_cos(),
+                        index: u64::MAX,
+                        sin: 0.0,
+                        cos: 1.0,
+                    })
+                }
+                other => GridTerm::Direct(*coefficient, other.clone()),
+            })
+            .collect();
+        GridSignal {
+            offset: signal.offset,
+            terms,
+        }
+    }
+
+    /// The value at grid point `j`, whose exact time is `t` (s).
+    #[inline(always)]
+    pub fn value(&mut self, j: u64, t: f64) -> f64 {
+        let mut value = self.offset;
+        for term in &mut self.terms {
+            value += match term {
+                GridTerm::Oscillator(oscillator) => oscillator.value(j, t),
+                GridTerm::Direct(coefficient, primitive) => *coefficient * primitive.eval(t),
+            };
+        }
+        value
+    }
+}
+
 /// Index k of the segment `[times[k], times[k+1])` holding `t`; 0 before the first time.
 #[inline]
 fn segment_start(times: &[f64], t: f64) -> usize {
@@ -259,6 +371,33 @@ mod tests {
         let single = Primitive::Table { times: vec![1.0], values: vec![7.0] };
         assert_eq!(single.eval(0.0), 7.0);
         assert_eq!(single.eval(2.0), 7.0);
+    }
+
+    #[test]
+    fn grid_signal_agrees_with_exact_evaluation() {
+        let signal = Signal::term(10.0, Primitive::Sine { omega: 1.0, phase: 0.3 })
+            .plus(Signal::term(5.0, Primitive::Cosine { omega: 3.0, phase: -1.0 }))
+            .plus(Signal::term(2.0, Primitive::Square { period: 4.0, phase: 0.0 }))
+            .plus(Signal::constant(0.5));
+        let h = 1e-3;
+        let mut grid = GridSignal::new(&signal, h);
+        let mut worst: f64 = 0.0;
+        // The RK4 pattern: j = 2k+1 and 2k+2 for k = 0, 1, …, then Euler's pattern (every
+        // second point), then a jump back to the start (re-anchored exactly).
+        assert_eq!(grid.value(0, 0.0), signal.eval(0.0));
+        for k in 0..100_000u64 {
+            let t = k as f64 * h;
+            let t_next = (k + 1) as f64 * h;
+            let mid = t + 0.5 * (t_next - t);
+            worst = worst.max((grid.value(2 * k + 1, mid) - signal.eval(mid)).abs());
+            worst = worst.max((grid.value(2 * k + 2, t_next) - signal.eval(t_next)).abs());
+        }
+        for k in 100_000..110_000u64 {
+            let t_next = (k + 1) as f64 * h;
+            worst = worst.max((grid.value(2 * k + 2, t_next) - signal.eval(t_next)).abs());
+        }
+        assert_eq!(grid.value(0, 0.0), signal.eval(0.0));
+        assert!(worst < 1e-11, "largest deviation {worst:e}");
     }
 
     #[test]

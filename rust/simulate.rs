@@ -6,7 +6,7 @@ use std::time::Instant;
 use crate::dims::{Dims, Dynamic, Fixed};
 use crate::dynamics::{ClosedLoop, Inputs, Observation};
 use crate::error::{Error, Result};
-use crate::integrate::{euler_step, rk4_step, System, Workspace};
+use crate::integrate::{euler_step, rk4_step, GridTime, System, Workspace};
 use crate::layout::{ControllerKind, Layout};
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::scenario::{Method, Prepared, Scenario};
@@ -128,7 +128,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
     let mut trace = Trace::with_capacity(&layout, n_steps / scenario.record_every + 2);
 
     let started = Instant::now();
-    system.inputs(0.0, &mut inputs_now);
+    system.inputs(GridTime::step_start(0, h), &mut inputs_now);
     system.observe(&inputs_now, &x, &mut observation);
     update_metrics(&mut metrics, 0.0, &layout, &x, &inputs_now, &observation);
     trace.push(&layout, 0.0, &x, &inputs_now, &observation);
@@ -136,7 +136,6 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
     let mut failure = None;
     let mut steps = 0;
     for k in 0..n_steps {
-        let t = k as f64 * h;
         let t_next = (k + 1) as f64 * h;
         let step = match scenario.method {
             Method::Rk4 => rk4_step::<ClosedLoop<D>>,
@@ -145,8 +144,8 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
         step(
             &mut system,
             &mut work,
-            t,
-            t_next,
+            k as u64,
+            h,
             &inputs_now,
             &mut inputs_next,
             &x,
