@@ -55,8 +55,20 @@ fn scenario(n: usize, controller: &str) -> Scenario {
             x0: None,
         },
         controller,
-        reference_input: Signal::term(10.0, Primitive::Sine { omega: 1.0, phase: 0.0 })
-            .plus(Signal::term(5.0, Primitive::Sine { omega: 3.0, phase: 0.0 })),
+        reference_input: Signal::term(
+            10.0,
+            Primitive::Sine {
+                omega: 1.0,
+                phase: 0.0,
+            },
+        )
+        .plus(Signal::term(
+            5.0,
+            Primitive::Sine {
+                omega: 3.0,
+                phase: 0.0,
+            },
+        )),
         t_final: STEPS as f64 * 1e-3,
         dt: 1e-3,
         record_every: 10,

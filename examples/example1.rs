@@ -27,8 +27,20 @@ fn main() {
             alpha_gain: 1.0,
             alpha0: None,
         },
-        reference_input: Signal::term(10.0, Primitive::Sine { omega: 1.0, phase: 0.0 })
-            .plus(Signal::term(5.0, Primitive::Sine { omega: 3.0, phase: 0.0 })),
+        reference_input: Signal::term(
+            10.0,
+            Primitive::Sine {
+                omega: 1.0,
+                phase: 0.0,
+            },
+        )
+        .plus(Signal::term(
+            5.0,
+            Primitive::Sine {
+                omega: 3.0,
+                phase: 0.0,
+            },
+        )),
         t_final: steps as f64 * 1e-3,
         dt: 1e-3,
         record_every: 10,

@@ -117,11 +117,8 @@ mod tests {
     #[test]
     fn companion_structure() {
         let a = companion_matrix(&[-6.0, -11.0, -6.0]);
-        let expected = DMatrix::from_row_slice(
-            3,
-            3,
-            &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -6.0, -11.0, -6.0],
-        );
+        let expected =
+            DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -6.0, -11.0, -6.0]);
         assert_eq!(a, expected);
         let x = [1.0, 2.0, 3.0];
         let mut out = [0.0; 3];
@@ -146,7 +143,7 @@ mod tests {
         assert!(!is_hurwitz(&[1.0]));
         assert!(!is_hurwitz(&[5.0, 3.0])); // the unstable plant of Example 1
         assert!(!is_hurwitz(&[-1.0, 0.0])); // s² + 1: on the imaginary axis
-        // s³ + s² + s + 2 has roots with positive real part although all coefficients are > 0.
+                                            // s³ + s² + s + 2 has roots with positive real part although all coefficients are > 0.
         assert!(!is_hurwitz(&[-2.0, -1.0, -1.0]));
         // (s+1)^5
         assert!(is_hurwitz(&[-1.0, -5.0, -10.0, -10.0, -5.0]));

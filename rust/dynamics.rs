@@ -17,7 +17,6 @@
 use crate::companion::dot;
 use crate::dims::Dims;
 use crate::integrate::{GridTime, System};
-use crate::layout::Layout;
 use crate::scenario::{Controller, Prepared};
 use crate::signal::GridSignal;
 
@@ -44,7 +43,9 @@ pub struct Observation {
 /// The adaptive law that closes the loop.
 #[derive(Debug, Clone, PartialEq)]
 enum Law {
-    Direct { gamma: f64 },
+    Direct {
+        gamma: f64,
+    },
     Bank {
         adaptive: Vec<bool>,
         gamma: f64,
@@ -55,8 +56,9 @@ enum Law {
 /// The closed loop of one scenario, generic over how its sizes are known.
 #[derive(Debug, Clone)]
 pub struct ClosedLoop<D: Dims> {
+    /// Sizes; the state offsets of `layout.rs` are computed from them so that they are
+    /// compile-time constants for `Fixed` sizes.
     dims: D,
-    layout: Layout,
     theta_m: Vec<f64>,
     p_b: Vec<f64>,
     plant_theta: Vec<GridSignal>,
@@ -92,7 +94,6 @@ impl<D: Dims> ClosedLoop<D> {
         };
         ClosedLoop {
             dims,
-            layout: prepared.layout,
             theta_m: scenario.reference.theta.clone(),
             p_b: prepared.p_b.clone(),
             plant_theta: scenario
@@ -175,7 +176,16 @@ impl<D: Dims> ClosedLoop<D> {
         let dk = &mut dk[..n];
         let p_b = &self.p_b[..n];
         let u = dot(k, x_p) + inputs.r;
-        plant_and_reference(&inputs.theta_p[..n], &self.theta_m[..n], x_p, x_m, u, inputs.r, dx_p, dx_m);
+        plant_and_reference(
+            &inputs.theta_p[..n],
+            &self.theta_m[..n],
+            x_p,
+            x_m,
+            u,
+            inputs.r,
+            dx_p,
+            dx_m,
+        );
         let mut error_pb = 0.0;
         for j in 0..n {
             error_pb += (x_p[j] - x_m[j]) * p_b[j];
@@ -224,7 +234,16 @@ impl<D: Dims> ClosedLoop<D> {
         for i in 0..n_models {
             u -= alpha(i) * dot(&thetas[i * n..(i + 1) * n], x_p);
         }
-        plant_and_reference(&inputs.theta_p[..n], theta_m, x_p, x_m, u, inputs.r, dx_p, dx_m);
+        plant_and_reference(
+            &inputs.theta_p[..n],
+            theta_m,
+            x_p,
+            x_m,
+            u,
+            inputs.r,
+            dx_p,
+            dx_m,
+        );
 
         let Law::Bank { adaptive, .. } = &self.law else {
             unreachable!("derivative_bank is only called for banks")

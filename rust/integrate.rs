@@ -96,14 +96,27 @@ pub fn rk4_step<S: System>(
 
     system.derivative(inputs_now, x, &mut work.k1[..dim]);
     axpy_into(&mut work.stage[..dim], x, half, &work.k1[..dim]);
-    system.derivative(&work.midpoint_inputs, &work.stage[..dim], &mut work.k2[..dim]);
+    system.derivative(
+        &work.midpoint_inputs,
+        &work.stage[..dim],
+        &mut work.k2[..dim],
+    );
     axpy_into(&mut work.stage[..dim], x, half, &work.k2[..dim]);
-    system.derivative(&work.midpoint_inputs, &work.stage[..dim], &mut work.k3[..dim]);
+    system.derivative(
+        &work.midpoint_inputs,
+        &work.stage[..dim],
+        &mut work.k3[..dim],
+    );
     axpy_into(&mut work.stage[..dim], x, h, &work.k3[..dim]);
     system.derivative(inputs_next, &work.stage[..dim], &mut work.k4[..dim]);
 
     let sixth = h / 6.0;
-    let (k1, k2, k3, k4) = (&work.k1[..dim], &work.k2[..dim], &work.k3[..dim], &work.k4[..dim]);
+    let (k1, k2, k3, k4) = (
+        &work.k1[..dim],
+        &work.k2[..dim],
+        &work.k3[..dim],
+        &work.k4[..dim],
+    );
     for j in 0..dim {
         x_next[j] = x[j] + sixth * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
     }
@@ -172,9 +185,27 @@ mod tests {
         let mut next = 0.0;
         for k in 0..h_steps as u64 {
             if rk4 {
-                rk4_step(&mut system, &mut work, k, h, &now, &mut next, &x, &mut x_next);
+                rk4_step(
+                    &mut system,
+                    &mut work,
+                    k,
+                    h,
+                    &now,
+                    &mut next,
+                    &x,
+                    &mut x_next,
+                );
             } else {
-                euler_step(&mut system, &mut work, k, h, &now, &mut next, &x, &mut x_next);
+                euler_step(
+                    &mut system,
+                    &mut work,
+                    k,
+                    h,
+                    &now,
+                    &mut next,
+                    &x,
+                    &mut x_next,
+                );
             }
             std::mem::swap(&mut now, &mut next);
             std::mem::swap(&mut x, &mut x_next);

@@ -43,9 +43,7 @@ impl Layout {
     pub fn dim(&self) -> usize {
         match self.kind {
             ControllerKind::Direct => 3 * self.n,
-            ControllerKind::Bank { n_models } => {
-                2 * self.n + 2 * n_models * self.n + n_models - 1
-            }
+            ControllerKind::Bank { n_models } => 2 * self.n + 2 * n_models * self.n + n_models - 1,
         }
     }
 

@@ -116,7 +116,12 @@ mod tests {
     fn trapezoid_ise_and_convergence_times() {
         let mut acc = MetricsAccumulator::new(0.1, 0.5);
         // ‖e_c‖ = 1, 1, 0.2, 0.2 at t = 0, 1, 2, 3; parameter error leaves the band at t = 1.
-        let samples = [(0.0, 1.0, 0.0), (1.0, 1.0, 5.0), (2.0, 0.2, 0.05), (3.0, 0.2, 0.0)];
+        let samples = [
+            (0.0, 1.0, 0.0),
+            (1.0, 1.0, 5.0),
+            (2.0, 0.2, 0.05),
+            (3.0, 0.2, 0.0),
+        ];
         for (t, e, p) in samples {
             acc.update(t, e * e, p * p, 0.0);
         }

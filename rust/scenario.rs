@@ -244,7 +244,11 @@ impl ReferenceModel {
                 if values.len() != n * n {
                     return Err(Error::config(
                         "reference.q",
-                        format!("expected {} entries (shape ({n}, {n})), got {}", n * n, values.len()),
+                        format!(
+                            "expected {} entries (shape ({n}, {n})), got {}",
+                            n * n,
+                            values.len()
+                        ),
                     ));
                 }
                 require_finite("reference.q", values)?;

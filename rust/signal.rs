@@ -315,18 +315,39 @@ mod tests {
 
     #[test]
     fn sine_and_cosine_values() {
-        let s = Signal::term(10.0, Primitive::Sine { omega: 1.0, phase: 0.0 })
-            .plus(Signal::term(5.0, Primitive::Sine { omega: 3.0, phase: 0.0 }));
+        let s = Signal::term(
+            10.0,
+            Primitive::Sine {
+                omega: 1.0,
+                phase: 0.0,
+            },
+        )
+        .plus(Signal::term(
+            5.0,
+            Primitive::Sine {
+                omega: 3.0,
+                phase: 0.0,
+            },
+        ));
         assert!(close(s.eval(0.0), 0.0));
         assert!(close(s.eval(PI / 2.0), 10.0 - 5.0));
-        let c = Signal::term(2.0, Primitive::Cosine { omega: 2.0, phase: PI / 2.0 });
+        let c = Signal::term(
+            2.0,
+            Primitive::Cosine {
+                omega: 2.0,
+                phase: PI / 2.0,
+            },
+        );
         assert!(close(c.eval(0.0), 0.0));
         assert!(close(c.eval(PI / 4.0), -2.0));
     }
 
     #[test]
     fn square_wave_is_zero_mean_and_switches_at_half_period() {
-        let sq = Primitive::Square { period: 40.0, phase: 0.0 };
+        let sq = Primitive::Square {
+            period: 40.0,
+            phase: 0.0,
+        };
         assert_eq!(sq.eval(0.0), 1.0);
         assert_eq!(sq.eval(19.999), 1.0);
         assert_eq!(sq.eval(20.0), -1.0);
@@ -336,7 +357,10 @@ mod tests {
         let mean: f64 = (0..4000).map(|k| sq.eval(k as f64 * 0.01)).sum::<f64>() / 4000.0;
         assert!(mean.abs() < 1e-12);
         // A phase of π moves the wave by half a period.
-        let shifted = Primitive::Square { period: 40.0, phase: PI };
+        let shifted = Primitive::Square {
+            period: 40.0,
+            phase: PI,
+        };
         assert_eq!(shifted.eval(0.0), -1.0);
         assert_eq!(shifted.eval(20.5), 1.0);
     }
@@ -354,7 +378,10 @@ mod tests {
     fn piecewise_holds_and_table_interpolates() {
         let times = vec![0.0, 1.0, 3.0];
         let values = vec![2.0, -1.0, 4.0];
-        let zoh = Primitive::Piecewise { times: times.clone(), values: values.clone() };
+        let zoh = Primitive::Piecewise {
+            times: times.clone(),
+            values: values.clone(),
+        };
         assert_eq!(zoh.eval(-5.0), 2.0);
         assert_eq!(zoh.eval(0.0), 2.0);
         assert_eq!(zoh.eval(0.99), 2.0);
@@ -368,17 +395,38 @@ mod tests {
         assert!(close(table.eval(2.0), 1.5));
         assert_eq!(table.eval(3.0), 4.0);
         assert_eq!(table.eval(10.0), 4.0);
-        let single = Primitive::Table { times: vec![1.0], values: vec![7.0] };
+        let single = Primitive::Table {
+            times: vec![1.0],
+            values: vec![7.0],
+        };
         assert_eq!(single.eval(0.0), 7.0);
         assert_eq!(single.eval(2.0), 7.0);
     }
 
     #[test]
     fn grid_signal_agrees_with_exact_evaluation() {
-        let signal = Signal::term(10.0, Primitive::Sine { omega: 1.0, phase: 0.3 })
-            .plus(Signal::term(5.0, Primitive::Cosine { omega: 3.0, phase: -1.0 }))
-            .plus(Signal::term(2.0, Primitive::Square { period: 4.0, phase: 0.0 }))
-            .plus(Signal::constant(0.5));
+        let signal = Signal::term(
+            10.0,
+            Primitive::Sine {
+                omega: 1.0,
+                phase: 0.3,
+            },
+        )
+        .plus(Signal::term(
+            5.0,
+            Primitive::Cosine {
+                omega: 3.0,
+                phase: -1.0,
+            },
+        ))
+        .plus(Signal::term(
+            2.0,
+            Primitive::Square {
+                period: 4.0,
+                phase: 0.0,
+            },
+        ))
+        .plus(Signal::constant(0.5));
         let h = 1e-3;
         let mut grid = GridSignal::new(&signal, h);
         let mut worst: f64 = 0.0;
@@ -404,7 +452,10 @@ mod tests {
     fn validation_names_the_field() {
         let bad = Signal::term(
             1.0,
-            Primitive::Table { times: vec![0.0, 2.0, 1.0], values: vec![0.0, 1.0, 2.0] },
+            Primitive::Table {
+                times: vec![0.0, 2.0, 1.0],
+                values: vec![0.0, 1.0, 2.0],
+            },
         );
         match bad.validate("reference_input") {
             Err(Error::Configuration { field, message }) => {
@@ -414,8 +465,20 @@ mod tests {
             other => panic!("unexpected {other:?}"),
         }
         let nan = Signal::term(f64::NAN, Primitive::Step { t0: 0.0 });
-        assert!(matches!(nan.validate("s"), Err(Error::Configuration { .. })));
-        let square = Signal::term(1.0, Primitive::Square { period: 0.0, phase: 0.0 });
-        assert!(matches!(square.validate("s"), Err(Error::Configuration { .. })));
+        assert!(matches!(
+            nan.validate("s"),
+            Err(Error::Configuration { .. })
+        ));
+        let square = Signal::term(
+            1.0,
+            Primitive::Square {
+                period: 0.0,
+                phase: 0.0,
+            },
+        );
+        assert!(matches!(
+            square.validate("s"),
+            Err(Error::Configuration { .. })
+        ));
     }
 }

@@ -91,9 +91,20 @@ pub fn run_prepared(prepared: &Prepared) -> Simulation {
         };
     }
     dispatch!(
-        (1, 0), (2, 0), (3, 0), (4, 0),
-        (1, 1), (2, 1), (3, 1), (4, 1),
-        (1, 2), (2, 3), (2, 4), (3, 4), (3, 5), (4, 5)
+        (1, 0),
+        (2, 0),
+        (3, 0),
+        (4, 0),
+        (1, 1),
+        (2, 1),
+        (3, 1),
+        (4, 1),
+        (1, 2),
+        (2, 3),
+        (2, 4),
+        (3, 4),
+        (3, 5),
+        (4, 5)
     )
 }
 
@@ -229,7 +240,8 @@ impl Trace {
             ControllerKind::Direct => self.k.extend_from_slice(&x[layout.gains()]),
             ControllerKind::Bank { .. } => {
                 self.alpha.extend_from_slice(&observation.alpha);
-                self.theta_models.extend_from_slice(&x[layout.theta_models()]);
+                self.theta_models
+                    .extend_from_slice(&x[layout.theta_models()]);
             }
         }
     }
@@ -261,8 +273,7 @@ fn update_metrics(
 /// The first component of `x` that is non-finite or beyond ±`bound`, as an integration error.
 #[inline]
 fn check_state(x: &[f64], layout: &Layout, bound: f64, t: f64) -> Option<Error> {
-    // `!(|v| <= bound)` is also true for NaN, which every ordered comparison rejects.
-    let index = x.iter().position(|v| !(v.abs() <= bound))?;
+    let index = x.iter().position(|v| v.is_nan() || v.abs() > bound)?;
     let value = x[index];
     let reason = if value.is_finite() {
         format!("|value| exceeds the divergence bound {bound:e}")

@@ -7,11 +7,12 @@ checks against the plant order happen when it joins a :class:`mmac.Scenario`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Dict, Optional, Tuple, Union
+from typing import Any, Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
+import numpy.typing as npt
 
-from ._validate import Matrix, Vector, fail, matrix, nonnegative_gain, vector
+from ._validate import fail, floats, matrix, nonnegative_gain, rows, vector
 
 __all__ = ["DirectMRAC", "IndirectMRAC", "SecondLevel", "Controller"]
 
@@ -31,7 +32,7 @@ class DirectMRAC:
         Adaptive gain (>= 0).
     """
 
-    k0: Optional[Vector] = None
+    k0: Optional[npt.ArrayLike] = None
     gamma: float = 1.0
 
     def __post_init__(self) -> None:
@@ -48,7 +49,7 @@ class DirectMRAC:
             vector(self.k0, "controller.k0", n)
 
     def _to_core(self, n: int) -> Dict[str, Any]:
-        k0 = list(self.k0) if self.k0 is not None else [0.0] * n
+        k0 = floats(self.k0) if self.k0 is not None else [0.0] * n
         return {"kind": "direct", "k0": k0, "gamma": self.gamma}
 
 
@@ -67,7 +68,7 @@ class IndirectMRAC:
         Adaptive gain (>= 0).
     """
 
-    theta0: Vector
+    theta0: npt.ArrayLike
     gamma: float = 1.0
 
     def __post_init__(self) -> None:
@@ -82,7 +83,7 @@ class IndirectMRAC:
         vector(self.theta0, "controller.theta0", n)
 
     def _to_core(self, n: int) -> Dict[str, Any]:
-        return {"kind": "indirect", "theta0": list(self.theta0), "gamma": self.gamma}
+        return {"kind": "indirect", "theta0": floats(self.theta0), "gamma": self.gamma}
 
 
 @dataclass(frozen=True)
@@ -109,11 +110,11 @@ class SecondLevel:
         Initial weights summing to 1; uniform ``1/N`` if omitted.
     """
 
-    models: Matrix
-    adaptive: Union[bool, Tuple[bool, ...]] = False
+    models: npt.ArrayLike
+    adaptive: Union[bool, Sequence[bool], npt.NDArray[np.bool_]] = False
     gamma: float = 1.0
     alpha_gain: float = 1.0
-    alpha0: Optional[Vector] = None
+    alpha0: Optional[npt.ArrayLike] = None
 
     def __post_init__(self) -> None:
         models = matrix(self.models, "controller.models", None, None)
@@ -133,9 +134,7 @@ class SecondLevel:
                 )
             object.__setattr__(self, "adaptive", tuple(bool(f) for f in flags))
         object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
-        object.__setattr__(
-            self, "alpha_gain", nonnegative_gain(self.alpha_gain, "controller.alpha_gain")
-        )
+        object.__setattr__(self, "alpha_gain", nonnegative_gain(self.alpha_gain, "controller.alpha_gain"))
         if self.alpha0 is not None:
             alpha0 = vector(self.alpha0, "controller.alpha0", n_models)
             if abs(sum(alpha0) - 1.0) > 1e-9:
@@ -144,14 +143,14 @@ class SecondLevel:
 
     @property
     def n_models(self) -> int:
-        return len(self.models)
+        return int(np.shape(self.models)[0])
 
     @property
     def adaptive_mask(self) -> Tuple[bool, ...]:
         """One flag per model, shape (N,)."""
         if isinstance(self.adaptive, bool):
             return (self.adaptive,) * self.n_models
-        return self.adaptive
+        return tuple(bool(flag) for flag in self.adaptive)
 
     def _check_order(self, n: int) -> None:
         matrix(self.models, "controller.models", self.n_models, n)
@@ -159,13 +158,12 @@ class SecondLevel:
     def _to_core(self, n: int) -> Dict[str, Any]:
         return {
             "kind": "second_level",
-            "models": [list(row) for row in self.models],
+            "models": rows(self.models),
             "adaptive": list(self.adaptive_mask),
             "gamma": self.gamma,
             "alpha_gain": self.alpha_gain,
-            "alpha0": list(self.alpha0) if self.alpha0 is not None else None,
+            "alpha0": floats(self.alpha0) if self.alpha0 is not None else None,
         }
 
 
 Controller = Union[DirectMRAC, IndirectMRAC, SecondLevel]
-

@@ -7,23 +7,23 @@ The Rust core has its own implementation (``rust/companion.rs``); tests compare 
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Optional
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = ["companion", "is_hurwitz", "solve_lyapunov"]
 
 
-def companion(theta: Sequence[float]) -> np.ndarray:
+def companion(theta: npt.ArrayLike) -> np.ndarray:
     """The (n, n) companion matrix whose last row is ``theta``."""
-    theta = np.asarray(theta, dtype=float)
-    n = theta.size
-    a = np.eye(n, k=1)
-    a[-1, :] = theta
+    row = np.asarray(theta, dtype=float)
+    a = np.eye(row.size, k=1)
+    a[-1, :] = row
     return a
 
 
-def is_hurwitz(theta: Sequence[float]) -> bool:
+def is_hurwitz(theta: npt.ArrayLike) -> bool:
     """Whether all eigenvalues of ``companion(theta)`` have negative real part."""
     return bool(np.max(np.linalg.eigvals(companion(theta)).real) < 0.0)
 

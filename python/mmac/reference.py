@@ -91,8 +91,11 @@ class _Layout:
         if self.n_models == 0:
             parts.append(("k", self.gains, False))
         else:
-            parts += [("x_models", self.x_models, True), ("theta_models", self.theta_models, True),
-                      ("alpha", self.alpha_bar, False)]
+            parts += [
+                ("x_models", self.x_models, True),
+                ("theta_models", self.theta_models, True),
+                ("alpha", self.alpha_bar, False),
+            ]
         for name, part, is_matrix in parts:
             if part.start <= index < part.stop:
                 j = index - part.start
@@ -104,7 +107,7 @@ class _Layout:
 
 
 class _ClosedLoop:
-    def __init__(self, scenario: "Scenario") -> None:
+    def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         controller = scenario.controller
         self.n = n = scenario.n
@@ -127,30 +130,36 @@ class _ClosedLoop:
         s, L = self.scenario, self.layout
         controller = s.controller
         x = np.zeros(L.dim)
-        x[L.x_p] = s.plant.x0
-        x[L.x_m] = s.reference.x0 if s.reference.x0 is not None else s.plant.x0
+        x[L.x_p] = np.asarray(s.plant.x0)
+        x[L.x_m] = np.asarray(s.reference.x0 if s.reference.x0 is not None else s.plant.x0)
         if isinstance(controller, DirectMRAC):
-            x[L.gains] = controller.k0 if controller.k0 is not None else np.zeros(self.n)
+            x[L.gains] = np.asarray(controller.k0) if controller.k0 is not None else np.zeros(self.n)
             return x
-        models = [controller.theta0] if isinstance(controller, IndirectMRAC) else controller.models
-        x[L.x_models] = np.tile(s.plant.x0, self.n_models)
-        x[L.theta_models] = np.ravel(models)
+        if isinstance(controller, IndirectMRAC):
+            models = np.asarray(controller.theta0)
+        else:
+            models = np.asarray(controller.models)
+        x[L.x_models] = np.tile(np.asarray(s.plant.x0), self.n_models)
+        x[L.theta_models] = models.ravel()
         if isinstance(controller, SecondLevel):
-            alpha0 = controller.alpha0 or (1.0 / self.n_models,) * self.n_models
+            uniform = np.full(self.n_models, 1.0 / self.n_models)
+            alpha0 = uniform if controller.alpha0 is None else np.asarray(controller.alpha0)
             x[L.alpha_bar] = alpha0[:-1]
         return x
 
     def inputs(self, t: float) -> Tuple[np.ndarray, float]:
         """theta_p(t), shape (n,), and r(t)."""
-        theta_p = np.array([float(evaluate_signal(s, t)) for s in self.scenario.plant.theta])
-        return theta_p, float(evaluate_signal(self.scenario.reference_input, t))
+        theta_p = np.array([float(evaluate_signal(s, t)) for s in self.scenario.plant.signals])
+        return theta_p, float(evaluate_signal(self.scenario.input_signal, t))
 
     def alpha(self, x: np.ndarray) -> np.ndarray:
         """All N weights, alpha_N = 1 - sum(alpha_bar)."""
         alpha_bar = x[self.layout.alpha_bar]
         return np.append(alpha_bar, 1.0 - alpha_bar.sum())
 
-    def observe(self, inputs: Tuple[np.ndarray, float], x: np.ndarray) -> Tuple[np.ndarray, np.ndarray, float]:
+    def observe(
+        self, inputs: Tuple[np.ndarray, float], x: np.ndarray
+    ) -> Tuple[np.ndarray, np.ndarray, float]:
         """theta_hat (n,), alpha (N,) and u at state x."""
         _, r = inputs
         L = self.layout
@@ -178,10 +187,9 @@ class _ClosedLoop:
         x_models = x[L.x_models].reshape(N, n)
         thetas = x[L.theta_models].reshape(N, n)
         errors = x_models - x_p  # e_i = x_i - x_p, shape (N, n)
-        dx_models = np.array([
-            self.a_m @ x_models[i] + (companion(thetas[i]) - self.a_m) @ x_p + b * u
-            for i in range(N)
-        ])
+        dx_models = np.array(
+            [self.a_m @ x_models[i] + (companion(thetas[i]) - self.a_m) @ x_p + b * u for i in range(N)]
+        )
         dthetas = -self.gamma * self.adaptive[:, None] * (errors @ self.p_b)[:, None] * x_p[None, :]
         dx[L.x_models] = dx_models.ravel()
         dx[L.theta_models] = dthetas.ravel()
@@ -212,7 +220,9 @@ class _Metrics:
         self.parameter_inside = False
         self.tracking_inside = False
 
-    def update(self, t: float, tracking_squared: float, parameter_squared: float, theta_p_squared: float) -> None:
+    def update(
+        self, t: float, tracking_squared: float, parameter_squared: float, theta_p_squared: float
+    ) -> None:
         if self.previous is not None:
             t_previous, squared_previous = self.previous
             self.ise += 0.5 * (t - t_previous) * (tracking_squared + squared_previous)
@@ -247,15 +257,22 @@ class _Metrics:
 # --------------------------------------------------------------------------- the loop
 
 
-def simulate(scenario: "Scenario") -> Dict[str, Any]:
+def simulate(scenario: Scenario) -> Dict[str, Any]:
     """Runs ``scenario`` and returns the same dict as the Rust core's ``simulate``."""
     system = _ClosedLoop(scenario)
     L = system.layout
     h_nominal, n_steps = scenario.dt, scenario.n_steps
     rk4 = scenario.method == "rk4"
-    records: Dict[str, List[Any]] = {k: [] for k in ("time", "x_p", "x_m", "theta_hat", "theta_p", "u", "alpha", "theta_models", "k")}
+    records: Dict[str, List[Any]] = {
+        k: [] for k in ("time", "x_p", "x_m", "theta_hat", "theta_p", "u", "alpha", "theta_models", "k")
+    }
 
-    def record(t: float, x: np.ndarray, inputs: Tuple[np.ndarray, float], observation: Tuple[np.ndarray, np.ndarray, float]) -> None:
+    def record(
+        t: float,
+        x: np.ndarray,
+        inputs: Tuple[np.ndarray, float],
+        observation: Tuple[np.ndarray, np.ndarray, float],
+    ) -> None:
         theta_hat, alpha, u = observation
         records["time"].append(t)
         records["x_p"].append(x[L.x_p].copy())
@@ -306,8 +323,11 @@ def simulate(scenario: "Scenario") -> Dict[str, Any]:
         if bad.size:
             index = int(bad[0])
             value = float(x_next[index])
-            reason = (f"|value| exceeds the divergence bound {scenario.divergence_bound:e}"
-                      if math.isfinite(value) else "non-finite value")
+            reason = (
+                f"|value| exceeds the divergence bound {scenario.divergence_bound:e}"
+                if math.isfinite(value)
+                else "non-finite value"
+            )
             failure = {"time": t_next, "part": L.describe(index), "value": value}
             message = f"simulation diverged at t = {t_next}: {failure['part']} = {value} ({reason})"
             break

@@ -84,7 +84,7 @@ class Result:
     scenario : Scenario
     """
 
-    def __init__(self, scenario: "Scenario", data: Dict[str, Any], backend: str) -> None:
+    def __init__(self, scenario: Scenario, data: Dict[str, Any], backend: str) -> None:
         self.scenario = scenario
         self.time: np.ndarray = data["time"]
         self.x_p: np.ndarray = data["x_p"]
@@ -117,7 +117,7 @@ class Result:
         """``theta_hat - theta_p``, shape (K, n)."""
         return self.theta_hat - self.theta_p
 
-    def to_pandas(self) -> "pd.DataFrame":
+    def to_pandas(self) -> pd.DataFrame:
         """One row per recorded time (index ``time``), one named column per component:
         ``x_p[0]``, ``x_m[0]``, ``tracking_error[0]``, ``theta_hat[0]``, ``theta_p[0]``, ``u``,
         ``alpha[i]``, ``theta_models[i][j]``, ``k[j]`` as present."""
@@ -141,7 +141,7 @@ class Result:
                 columns[f"k[{j}]"] = self.k[:, j]
         return pd.DataFrame(columns, index=pd.Index(self.time, name="time"))
 
-    def plot(self, axes: Any = None, figsize: Any = None, label: Optional[str] = None) -> "Figure":
+    def plot(self, axes: Any = None, figsize: Any = None, label: Optional[str] = None) -> Figure:
         """States, tracking error, parameter estimates and (for banks) weights over time.
 
         Parameters

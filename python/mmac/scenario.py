@@ -7,11 +7,12 @@ All classes are frozen dataclasses that validate and convert on construction, so
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional, Tuple, Union
+from typing import Any, Dict, Optional, Sequence, Tuple, Union, cast
 
 import numpy as np
+import numpy.typing as npt
 
-from ._validate import Matrix, Vector, fail, integer, matrix, positive, vector
+from ._validate import fail, floats, integer, matrix, positive, vector
 from .controllers import Controller, DirectMRAC, IndirectMRAC, SecondLevel
 from .linalg import companion, is_hurwitz, solve_lyapunov
 from .signals import Signal, as_signal
@@ -34,8 +35,8 @@ class Plant:
         Initial state x_p(0).
     """
 
-    theta: Tuple[Signal, ...]
-    x0: Vector
+    theta: Sequence[Union[Signal, float]]
+    x0: npt.ArrayLike
 
     def __post_init__(self) -> None:
         if isinstance(self.theta, (Signal, str, float, int)) or not hasattr(self.theta, "__iter__"):
@@ -49,15 +50,20 @@ class Plant:
     @property
     def n(self) -> int:
         """Plant order."""
-        return len(self.theta)
+        return len(self.signals)
+
+    @property
+    def signals(self) -> Tuple[Signal, ...]:
+        """theta as signals (what the constructor stored), shape (n,)."""
+        return cast(Tuple[Signal, ...], self.theta)
 
     @property
     def is_time_varying(self) -> bool:
-        return any(not s.is_constant for s in self.theta)
+        return any(not s.is_constant for s in self.signals)
 
     def theta_at(self, t: float) -> np.ndarray:
         """theta_p(t), shape (n,)."""
-        return np.array([s(t) for s in self.theta])
+        return np.array([s(t) for s in self.signals])
 
 
 @dataclass(frozen=True)
@@ -74,16 +80,17 @@ class ReferenceModel:
         Initial state x_m(0); the plant's x_p(0) if omitted.
     """
 
-    theta: Vector
-    q: Optional[Matrix] = None
-    x0: Optional[Vector] = None
+    theta: npt.ArrayLike
+    q: Optional[npt.ArrayLike] = None
+    x0: Optional[npt.ArrayLike] = None
 
     def __post_init__(self) -> None:
         theta = vector(self.theta, "reference.theta")
         if not is_hurwitz(theta):
             raise fail(
                 "reference.theta",
-                f"expected a Hurwitz A_m (all eigenvalues with negative real part), got theta = {list(theta)}",
+                "expected a Hurwitz A_m (all eigenvalues with negative real part), "
+                f"got theta = {list(theta)}",
             )
         object.__setattr__(self, "theta", theta)
         n = len(theta)
@@ -99,7 +106,7 @@ class ReferenceModel:
 
     @property
     def n(self) -> int:
-        return len(self.theta)
+        return np.size(self.theta)
 
     @property
     def a(self) -> np.ndarray:
@@ -160,7 +167,8 @@ class Scenario:
         if not isinstance(self.controller, (DirectMRAC, IndirectMRAC, SecondLevel)):
             raise fail(
                 "controller",
-                f"expected mmac.DirectMRAC, IndirectMRAC or SecondLevel, got {type(self.controller).__name__}",
+                "expected mmac.DirectMRAC, IndirectMRAC or SecondLevel, "
+                f"got {type(self.controller).__name__}",
             )
         n = self.plant.n
         if self.reference.n != n:
@@ -194,11 +202,16 @@ class Scenario:
         return self.plant.n
 
     @property
+    def input_signal(self) -> Signal:
+        """reference_input as a signal (what the constructor stored)."""
+        return cast(Signal, self.reference_input)
+
+    @property
     def n_steps(self) -> int:
         """Number of integration steps."""
-        return int(round(self.t_final / self.dt))
+        return round(self.t_final / self.dt)
 
-    def replace(self, **changes: Any) -> "Scenario":
+    def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (validated again)."""
         from dataclasses import replace
 
@@ -208,16 +221,16 @@ class Scenario:
         """The plain specification the Rust core reads (dicts, lists, floats, strings)."""
         return {
             "plant": {
-                "theta": [s.to_core() for s in self.plant.theta],
-                "x0": list(self.plant.x0),
+                "theta": [s.to_core() for s in self.plant.signals],
+                "x0": floats(self.plant.x0),
             },
             "reference": {
-                "theta": list(self.reference.theta),
-                "q": None if self.reference.q is None else [list(r) for r in self.reference.q],
-                "x0": None if self.reference.x0 is None else list(self.reference.x0),
+                "theta": floats(self.reference.theta),
+                "q": None if self.reference.q is None else np.asarray(self.reference.q).tolist(),
+                "x0": None if self.reference.x0 is None else floats(self.reference.x0),
             },
             "controller": self.controller._to_core(self.n),
-            "reference_input": self.reference_input.to_core(),  # type: ignore[union-attr]
+            "reference_input": self.input_signal.to_core(),
             "t_final": self.t_final,
             "dt": self.dt,
             "record_every": self.record_every,
@@ -226,4 +239,3 @@ class Scenario:
             "tracking_tolerance": self.tracking_tolerance,
             "divergence_bound": self.divergence_bound,
         }
-

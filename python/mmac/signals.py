@@ -148,23 +148,23 @@ class Signal:
         """Whether the signal does not depend on time."""
         return not self.terms
 
-    def __add__(self, other: Union["Signal", float]) -> "Signal":
+    def __add__(self, other: Union[Signal, float]) -> Signal:
         other = as_signal(other, "signal")
         return Signal(self.offset + other.offset, self.terms + other.terms)
 
-    def __radd__(self, other: float) -> "Signal":
+    def __radd__(self, other: float) -> Signal:
         return as_signal(other, "signal") + self
 
-    def __neg__(self) -> "Signal":
+    def __neg__(self) -> Signal:
         return self * -1.0
 
-    def __sub__(self, other: Union["Signal", float]) -> "Signal":
+    def __sub__(self, other: Union[Signal, float]) -> Signal:
         return self + (-as_signal(other, "signal"))
 
-    def __rsub__(self, other: float) -> "Signal":
+    def __rsub__(self, other: float) -> Signal:
         return as_signal(other, "signal") - self
 
-    def __mul__(self, factor: float) -> "Signal":
+    def __mul__(self, factor: float) -> Signal:
         if isinstance(factor, Signal):
             raise TypeError("signals multiply by scalars only (products of signals are not linear)")
         c = scalar(factor, "factor")
@@ -210,8 +210,12 @@ def sine(amplitude: float, omega: float, phase: float = 0.0) -> Signal:
     """``amplitude * sin(omega t + phase)``; omega in rad/s, phase in rad."""
     return Signal(
         0.0,
-        ((scalar(amplitude, "sine.amplitude"),
-          Sine(scalar(omega, "sine.omega"), scalar(phase, "sine.phase"))),),
+        (
+            (
+                scalar(amplitude, "sine.amplitude"),
+                Sine(scalar(omega, "sine.omega"), scalar(phase, "sine.phase")),
+            ),
+        ),
     )
 
 
@@ -219,8 +223,12 @@ def cosine(amplitude: float, omega: float, phase: float = 0.0) -> Signal:
     """``amplitude * cos(omega t + phase)``; omega in rad/s, phase in rad."""
     return Signal(
         0.0,
-        ((scalar(amplitude, "cosine.amplitude"),
-          Cosine(scalar(omega, "cosine.omega"), scalar(phase, "cosine.phase"))),),
+        (
+            (
+                scalar(amplitude, "cosine.amplitude"),
+                Cosine(scalar(omega, "cosine.omega"), scalar(phase, "cosine.phase")),
+            ),
+        ),
     )
 
 
@@ -229,8 +237,12 @@ def square(amplitude: float, period: float, phase: float = 0.0) -> Signal:
     ``-amplitude`` on the second; ``phase`` (rad) shifts it like a sine's phase."""
     return Signal(
         0.0,
-        ((scalar(amplitude, "square.amplitude"),
-          Square(positive(period, "square.period"), scalar(phase, "square.phase"))),),
+        (
+            (
+                scalar(amplitude, "square.amplitude"),
+                Square(positive(period, "square.period"), scalar(phase, "square.phase")),
+            ),
+        ),
     )
 
 
@@ -239,7 +251,9 @@ def step(t0: float, amplitude: float = 1.0) -> Signal:
     return Signal(0.0, ((scalar(amplitude, "step.amplitude"), Step(scalar(t0, "step.t0"))),))
 
 
-def _points(name: str, times: Sequence[float], values: Sequence[float]) -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
+def _points(
+    name: str, times: Sequence[float], values: Sequence[float]
+) -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
     t = vector(times, f"{name}.times")
     v = vector(values, f"{name}.values", len(t))
     for k in range(1, len(t)):
@@ -269,4 +283,3 @@ def table(times: Sequence[float], values: Sequence[float]) -> Signal:
     """
     t, v = _points("table", times, values)
     return Signal(0.0, ((1.0, Table(t, v)),))
-

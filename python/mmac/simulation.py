@@ -41,9 +41,7 @@ def simulate(scenario: Scenario, *, backend: str = "rust", raise_on_failure: boo
 
         data = reference.simulate(scenario)
     else:
-        raise ConfigurationError(
-            f"backend: expected one of {BACKENDS}, got {backend!r}", field="backend"
-        )
+        raise ConfigurationError(f"backend: expected one of {BACKENDS}, got {backend!r}", field="backend")
     result = Result(scenario, data, backend)
     if not result.success and raise_on_failure:
         failure = result.failure or {}

@@ -38,7 +38,10 @@ impl<'py> Node<'py> {
     /// The entry `key` of a dict; `None` if it is absent or Python `None`.
     fn optional(&self, key: &str) -> Result<Option<Node<'py>>> {
         let dict = self.value.cast::<PyDict>().map_err(|_| {
-            Error::config(&self.path, format!("expected a mapping, got {}", type_name(&self.value)))
+            Error::config(
+                &self.path,
+                format!("expected a mapping, got {}", type_name(&self.value)),
+            )
         })?;
         let item = dict
             .get_item(key)
@@ -56,7 +59,10 @@ impl<'py> Node<'py> {
 
     fn f64(&self) -> Result<f64> {
         self.value.extract::<f64>().map_err(|_| {
-            Error::config(&self.path, format!("expected a number, got {}", type_name(&self.value)))
+            Error::config(
+                &self.path,
+                format!("expected a number, got {}", type_name(&self.value)),
+            )
         })
     }
 
@@ -64,26 +70,38 @@ impl<'py> Node<'py> {
         self.value.extract::<usize>().map_err(|_| {
             Error::config(
                 &self.path,
-                format!("expected a non-negative integer, got {}", self.value.repr().map(|r| r.to_string()).unwrap_or_default()),
+                format!(
+                    "expected a non-negative integer, got {}",
+                    self.value.repr().map(|r| r.to_string()).unwrap_or_default()
+                ),
             )
         })
     }
 
     fn bool(&self) -> Result<bool> {
         self.value.extract::<bool>().map_err(|_| {
-            Error::config(&self.path, format!("expected a bool, got {}", type_name(&self.value)))
+            Error::config(
+                &self.path,
+                format!("expected a bool, got {}", type_name(&self.value)),
+            )
         })
     }
 
     fn string(&self) -> Result<String> {
         self.value.extract::<String>().map_err(|_| {
-            Error::config(&self.path, format!("expected a string, got {}", type_name(&self.value)))
+            Error::config(
+                &self.path,
+                format!("expected a string, got {}", type_name(&self.value)),
+            )
         })
     }
 
     fn items(&self) -> Result<Vec<Node<'py>>> {
         let list = self.value.cast::<PyList>().map_err(|_| {
-            Error::config(&self.path, format!("expected a list, got {}", type_name(&self.value)))
+            Error::config(
+                &self.path,
+                format!("expected a list, got {}", type_name(&self.value)),
+            )
         })?;
         Ok(list
             .iter()
@@ -146,7 +164,9 @@ fn signal_from_node(node: &Node<'_>) -> Result<Signal> {
             other => {
                 return Err(Error::config(
                     kind.path,
-                    format!("expected one of sine, cosine, square, step, piecewise, table; got {other:?}"),
+                    format!(
+                    "expected one of sine, cosine, square, step, piecewise, table; got {other:?}"
+                ),
                 ))
             }
         };
@@ -174,7 +194,10 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
         },
         reference: ReferenceModel {
             theta: reference.get("theta")?.vec_f64()?,
-            q: reference.optional("q")?.map(|q| flatten_rows(&q)).transpose()?,
+            q: reference
+                .optional("q")?
+                .map(|q| flatten_rows(&q))
+                .transpose()?,
             x0: reference.optional("x0")?.map(|x| x.vec_f64()).transpose()?,
         },
         controller: controller_from_node(&controller)?,
@@ -299,7 +322,9 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
         },
     )?;
     match simulation.failure {
-        Some(Error::Integration { time, part, value, .. }) => {
+        Some(Error::Integration {
+            time, part, value, ..
+        }) => {
             let failure = PyDict::new(py);
             failure.set_item("time", time)?;
             failure.set_item("part", part)?;

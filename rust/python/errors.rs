@@ -11,7 +11,12 @@ use crate::Error;
 const ERRORS_MODULE: &str = "mmac.errors";
 
 /// Instantiates `mmac.errors.<class_name>(message, **fields)` as a `PyErr`.
-fn python_error(py: Python<'_>, class_name: &str, message: &str, fields: &[(&str, Bound<'_, PyAny>)]) -> PyErr {
+fn python_error(
+    py: Python<'_>,
+    class_name: &str,
+    message: &str,
+    fields: &[(&str, Bound<'_, PyAny>)],
+) -> PyErr {
     let build = || -> PyResult<PyErr> {
         let class = py.import(ERRORS_MODULE)?.getattr(class_name)?;
         let kwargs = PyDict::new(py);
@@ -48,9 +53,7 @@ pub fn to_py_err(py: Python<'_>, error: Error) -> PyErr {
 
 /// A caught Rust panic as `mmac.errors.MmacError`: a bug in mmac, never the user's input.
 pub fn internal_error(py: Python<'_>, panic_message: &str) -> PyErr {
-    let message = format!(
-        "internal error in the mmac core (please report it): {panic_message}"
-    );
+    let message = format!("internal error in the mmac core (please report it): {panic_message}");
     python_error(py, "MmacError", &message, &[])
 }
 

@@ -52,7 +52,10 @@ fn lyapunov(py: Python<'_>, theta: Vec<f64>, q: Option<Vec<f64>>) -> PyResult<Ve
         Some(values) => {
             return Err(errors::to_py_err(
                 py,
-                crate::Error::config("q", format!("expected {} entries, got {}", n * n, values.len())),
+                crate::Error::config(
+                    "q",
+                    format!("expected {} entries, got {}", n * n, values.len()),
+                ),
             ))
         }
     };

@@ -56,7 +56,9 @@ def example1_reference_input() -> sig.Signal:
     return sig.sine(10.0, 1.0) + sig.sine(5.0, 3.0)
 
 
-def build_example1(controller: Any, plant_theta: Optional[Sequence[Any]] = None, **changes: Any) -> mmac.Scenario:
+def build_example1(
+    controller: Any, plant_theta: Optional[Sequence[Any]] = None, **changes: Any
+) -> mmac.Scenario:
     """The paper's Example 1 with ``controller``; ``changes`` override Scenario fields."""
     fields: Dict[str, Any] = {
         "plant": mmac.Plant(
@@ -168,7 +170,12 @@ def build_random_scenario(
         "plant": mmac.Plant(theta=plant_theta, x0=x0),
         "reference": mmac.ReferenceModel(theta=theta_m, q=q, x0=reference_x0),
         "controller": make_controller(
-            controller, n, models, theta0, gamma=gamma, alpha_gain=alpha_gain,
+            controller,
+            n,
+            models,
+            theta0,
+            gamma=gamma,
+            alpha_gain=alpha_gain,
             k0=rng.uniform(-1.0, 1.0, n) if controller == "direct" else None,
         ),
         "reference_input": sig.sine(2.0, 1.0) + sig.cosine(1.0, 3.0, 0.25),
@@ -213,7 +220,10 @@ def _assert_agree(actual: mmac.Result, expected: mmac.Result, rtol: float = 1e-9
         error = relative_error(a, b)
         if not error <= rtol:
             index = np.unravel_index(np.argmax(np.abs(a - b)), a.shape)
-            problems.append(f"{name}: relative error {error:.3e} > {rtol:.1e} (worst at {index}: {a[index]!r} vs {b[index]!r})")
+            problems.append(
+                f"{name}: relative error {error:.3e} > {rtol:.1e} "
+                f"(worst at {index}: {a[index]!r} vs {b[index]!r})"
+            )
     # A metric that is round-off (a converged parameter error of 1e-15) is compared relative to
     # the size of the quantity it measures, like the arrays are.
     finite = [v for v in (expected.x_p, expected.x_m) if np.all(np.isfinite(v))]

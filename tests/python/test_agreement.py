@@ -22,12 +22,8 @@ ORDERS = (1, 2, 3, 5)
 @pytest.mark.parametrize("theta_kind", ["constant", "time_varying"])
 @pytest.mark.parametrize("n", ORDERS)
 @pytest.mark.parametrize("controller", CONTROLLERS)
-def test_every_controller_and_order_agrees_with_reference(
-    helpers, assert_agree, controller, n, theta_kind
-):
-    scenario = helpers.random_scenario(
-        n, controller, seed=100 + n, time_varying=theta_kind == "time_varying"
-    )
+def test_every_controller_and_order_agrees_with_reference(helpers, assert_agree, controller, n, theta_kind):
+    scenario = helpers.random_scenario(n, controller, seed=100 + n, time_varying=theta_kind == "time_varying")
     assert scenario.n_steps >= 2000
     both = helpers.run_both(scenario)
     assert both.rust.success, both.rust.message
@@ -39,6 +35,24 @@ def test_every_controller_and_order_agrees_with_reference(
         assert np.ptp(both.rust.theta_models, axis=0).max() > 1e-6
     if controller in ("fixed", "adaptive", "hybrid"):
         assert np.ptp(both.rust.alpha, axis=0).max() > 1e-6
+
+
+@pytest.mark.parametrize(("n", "n_models"), [(1, 3), (2, 2), (2, 4), (3, 5), (4, 3), (2, 7)])
+def test_model_banks_of_any_size_agree_with_reference(helpers, assert_agree, n, n_models):
+    """N other than n + 1: the core may compile special loops for some (n, N) and use a generic
+    one for the rest; every size must give the reference's trajectory."""
+    rng = np.random.default_rng(10 * n + n_models)
+    base = helpers.random_scenario(n, "adaptive", seed=n_models)
+    theta_p = np.array([s.offset for s in base.plant.theta])
+    models = theta_p + rng.normal(0.0, 3.0, (n_models, n))
+    alpha0 = rng.uniform(0.5, 1.0, n_models)
+    controller = mmac.SecondLevel(
+        models=models, adaptive=helpers.hybrid_mask(n_models), gamma=2.0, alpha_gain=3.0,
+        alpha0=alpha0 / alpha0.sum(),
+    )
+    both = helpers.run_both(base.replace(controller=controller))
+    assert both.rust.alpha.shape == (both.rust.time.size, n_models)
+    assert_agree(both.rust, both.numpy)
 
 
 @pytest.mark.parametrize("n", [2, 3])
@@ -151,6 +165,39 @@ def test_failed_run_agrees_with_reference(helpers, assert_agree):
     assert both.rust.failure["part"] == both.numpy.failure["part"]
 
 
+@pytest.mark.parametrize("method", ["rk4", "euler"])
+@pytest.mark.parametrize(
+    ("omega", "t_final", "dt"),
+    [(1.0, 1000.0, 1e-3), (50.0, 100.0, 1e-3), (1000.0, 10.0, 1e-3), (3.0, 2000.0, 1e-2)],
+)
+def test_signals_inside_the_step_loop_match_exact_evaluation(omega, t_final, dt, method):
+    """Long runs: the signal values the core uses at the step times (recorded theta_p, and u,
+    which equals r here) stay at the conditioning of sin(omega t + phase) however the core
+    computes them (it may advance oscillators incrementally).
+
+    With k = 0 and gamma = 0 the control is u = k^T x_p + r = r exactly; the plant stays stable.
+    """
+    theta = -3.0 + sig.sine(1.0, omega, 0.3) + sig.cosine(0.5, 1.7 * omega, -1.0)
+    r = sig.sine(2.0, 0.9 * omega, 1.0) + sig.cosine(1.0, 0.2 * omega) - 0.5
+    scenario = mmac.Scenario(
+        plant=mmac.Plant(theta=[-2.0, theta], x0=[0.0, 0.0]),
+        reference=mmac.ReferenceModel(theta=[-24.0, -8.0]),
+        controller=mmac.DirectMRAC(gamma=0.0),
+        reference_input=r,
+        t_final=t_final,
+        dt=dt,
+        record_every=7,
+        method=method,
+    )
+    result = mmac.simulate(scenario)
+    eps = np.finfo(float).eps
+    for values, signal, frequency in ((result.theta_p[:, 1], theta, 1.7 * omega), (result.u, r, 0.9 * omega)):
+        exact = reference.evaluate_signal(signal, result.time)
+        amplitude = sum(abs(k) for k, _ in signal.terms)
+        bound = amplitude * (4.0 * eps * (frequency * t_final + 1.0) + 1e-13)
+        assert np.max(np.abs(values - exact)) <= bound
+
+
 # --------------------------------------------------------------------------- signals
 
 
@@ -161,7 +208,9 @@ def _signal_cases():
     knot_times = np.concatenate([knots, np.nextafter(knots, -np.inf), np.nextafter(knots, np.inf), dense])
     period = 2.0
     half_periods = np.arange(-6, 30) * (period / 2.0)
-    square_times = np.concatenate([half_periods, np.nextafter(half_periods, -np.inf), np.nextafter(half_periods, np.inf), dense])
+    square_times = np.concatenate(
+        [half_periods, np.nextafter(half_periods, -np.inf), np.nextafter(half_periods, np.inf), dense]
+    )
     odd_period = 0.3
     odd_half_periods = np.arange(-6, 60) * (odd_period / 2.0)
     return [
@@ -172,13 +221,25 @@ def _signal_cases():
         ("square", sig.square(1.5, period), square_times),
         ("square_phase", sig.square(1.0, period, math.pi / 3.0), square_times),
         ("square_odd_period", sig.square(1.0, odd_period), np.concatenate([odd_half_periods, dense])),
-        ("step", sig.step(2.0, 3.0), np.concatenate([[2.0, np.nextafter(2.0, -np.inf), np.nextafter(2.0, np.inf)], dense])),
+        (
+            "step",
+            sig.step(2.0, 3.0),
+            np.concatenate([[2.0, np.nextafter(2.0, -np.inf), np.nextafter(2.0, np.inf)], dense]),
+        ),
         ("step_at_zero", sig.step(0.0), np.array([-1e-300, -0.0, 0.0, 5e-324, 1.0])),
         ("table", sig.table(knots, [1.0, -2.0, 0.5, 4.0, 3.0]), knot_times),
         ("table_single_point", sig.table([1.0], [7.0]), np.array([-1.0, 1.0, 2.0])),
         ("piecewise", sig.piecewise(knots, [1.0, -2.0, 0.5, 4.0, 3.0]), knot_times),
-        ("sum_of_everything", 1.0 + sig.sine(1.0, 2.0) - 0.5 * sig.square(2.0, 1.0) + sig.step(1.0)
-         + 2.0 * sig.table([0.0, 4.0], [0.0, 1.0]) - sig.piecewise([1.0, 3.0], [2.0, -2.0]), dense),
+        (
+            "sum_of_everything",
+            1.0
+            + sig.sine(1.0, 2.0)
+            - 0.5 * sig.square(2.0, 1.0)
+            + sig.step(1.0)
+            + 2.0 * sig.table([0.0, 4.0], [0.0, 1.0])
+            - sig.piecewise([1.0, 3.0], [2.0, -2.0]),
+            dense,
+        ),
     ]
 
 
@@ -206,8 +267,10 @@ def test_signal_boundary_values_follow_the_documented_semantics():
     assert step(2.0) == 3.0
     # Square: +1 on the first half of each period, -1 on the second.
     square = sig.square(1.0, 2.0)
-    np.testing.assert_array_equal(square([0.0, 0.5, 0.999, 1.0, 1.5, 2.0, 3.0, 4.0, -0.5]),
-                                  [1.0, 1.0, 1.0, -1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+    np.testing.assert_array_equal(
+        square([0.0, 0.5, 0.999, 1.0, 1.5, 2.0, 3.0, 4.0, -0.5]),
+        [1.0, 1.0, 1.0, -1.0, -1.0, 1.0, -1.0, 1.0, -1.0],
+    )
     # A phase of pi shifts by half a period.
     np.testing.assert_array_equal(sig.square(1.0, 2.0, math.pi)([0.0, 1.0, 1.5]), [-1.0, 1.0, 1.0])
     # Table: exact knot values, linear between, flat outside.

@@ -65,11 +65,16 @@ def test_fixed_models_alpha_stays_at_alpha_star(helpers, n):
     controller = mmac.SecondLevel(models=models, adaptive=False, alpha_gain=5.0, alpha0=alpha_star)
     result = mmac.simulate(_scenario(helpers, n, controller))
     assert np.max(np.abs(result.alpha - alpha_star)) <= 1e-10
-    np.testing.assert_allclose(result.theta_hat, np.broadcast_to(theta_p, result.theta_hat.shape),
-                               rtol=0, atol=1e-10 * np.abs(theta_p).max())
+    np.testing.assert_allclose(
+        result.theta_hat,
+        np.broadcast_to(theta_p, result.theta_hat.shape),
+        rtol=0,
+        atol=1e-10 * np.abs(theta_p).max(),
+    )
     # Control: from the uniform start, the same law does move alpha.
-    uniform = mmac.simulate(_scenario(helpers, n, controller.__class__(
-        models=models, adaptive=False, alpha_gain=5.0)))
+    uniform = mmac.simulate(
+        _scenario(helpers, n, controller.__class__(models=models, adaptive=False, alpha_gain=5.0))
+    )
     assert np.max(np.abs(uniform.alpha - uniform.alpha[0])) > 1e-2
 
 
@@ -79,6 +84,7 @@ def test_fixed_models_alpha_star_identity_on_both_backends(helpers, backend):
     controller = mmac.SecondLevel(models=models, adaptive=False, alpha_gain=5.0, alpha0=alpha_star)
     result = mmac.simulate(_scenario(helpers, 2, controller, t_final=2.0), backend=backend)
     assert np.max(np.abs(result.alpha - alpha_star)) <= 1e-11
+    assert np.max(np.abs(result.theta_hat - theta_p)) <= 1e-11 * np.abs(theta_p).max()
 
 
 @pytest.mark.parametrize("n", [2, 3])
@@ -97,7 +103,7 @@ def test_adaptive_models_keep_theta_p_as_the_alpha_star_combination(helpers, n):
 def test_adaptive_identity_fails_with_a_time_varying_plant(helpers):
     """The identity needs a constant theta_p; with theta_p(t) varying the combination lags it.
     This shows the identity test above can fail."""
-    theta_p, _, models, alpha_star = _case(helpers, 2)
+    _, _, models, alpha_star = _case(helpers, 2)
     controller = mmac.SecondLevel(models=models, adaptive=True, gamma=2.0)
     scenario = _scenario(helpers, 2, controller)
     scenario = scenario.replace(plant=mmac.Plant(theta=[5.0, 3.0 + sig.sine(1.0, 0.5)], x0=[1.0, 0.0]))
@@ -112,15 +118,18 @@ def test_alpha_fixed_at_alpha_star_gives_perfect_tracking(helpers, n, adaptive):
     _, _, models, alpha_star = _case(helpers, n)
     controller = mmac.SecondLevel(models=models, adaptive=adaptive, alpha_gain=0.0, alpha0=alpha_star)
     result = mmac.simulate(_scenario(helpers, n, controller))
-    np.testing.assert_allclose(result.alpha, np.broadcast_to(alpha_star, result.alpha.shape), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        result.alpha, np.broadcast_to(alpha_star, result.alpha.shape), rtol=0, atol=1e-15
+    )
     scale = np.abs(result.x_m).max()
     assert scale > 0.1
     assert np.max(np.abs(result.tracking_error)) <= 1e-9 * scale
     assert result.metrics.max_tracking_error <= 1e-9 * scale
     assert result.metrics.tracking_convergence_time == 0.0
     # Control: the uniform weights (theta_hat != theta_p) do not track perfectly.
-    uniform = mmac.simulate(_scenario(helpers, n, mmac.SecondLevel(
-        models=models, adaptive=adaptive, alpha_gain=0.0)))
+    uniform = mmac.simulate(
+        _scenario(helpers, n, mmac.SecondLevel(models=models, adaptive=adaptive, alpha_gain=0.0))
+    )
     assert np.max(np.abs(uniform.tracking_error)) > 1e-3
 
 
@@ -138,13 +147,19 @@ def test_result_fields_are_consistent(helpers, controller):
     result = mmac.simulate(scenario)
     np.testing.assert_array_equal(result.tracking_error, result.x_p - result.x_m)
     np.testing.assert_array_equal(result.parameter_error, result.theta_hat - result.theta_p)
-    np.testing.assert_array_equal(result.theta_p, np.broadcast_to(scenario.plant.theta_at(0.0), result.theta_p.shape))
+    np.testing.assert_array_equal(
+        result.theta_p, np.broadcast_to(scenario.plant.theta_at(0.0), result.theta_p.shape)
+    )
     theta_m = np.array(scenario.reference.theta)
     r = scenario.reference_input(result.time)
     if controller == "direct":
         assert result.alpha is None and result.theta_models is None
-        np.testing.assert_allclose(result.theta_hat, theta_m - result.k, rtol=0, atol=1e-14 * np.abs(theta_m).max())
-        np.testing.assert_allclose(result.u, np.einsum("kj,kj->k", result.k, result.x_p) + r, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            result.theta_hat, theta_m - result.k, rtol=0, atol=1e-14 * np.abs(theta_m).max()
+        )
+        np.testing.assert_allclose(
+            result.u, np.einsum("kj,kj->k", result.k, result.x_p) + r, rtol=1e-12, atol=1e-12
+        )
         return
     assert result.k is None
     n_models = 1 if controller == "indirect" else 4
@@ -159,6 +174,10 @@ def test_result_fields_are_consistent(helpers, controller):
     np.testing.assert_allclose(result.u, expected_u, rtol=1e-10, atol=1e-10 * np.abs(result.u).max())
     # Fixed models never move; adaptive ones do (hybrid: exactly the adaptive ones).
     moved = np.max(np.abs(result.theta_models - result.theta_models[0]), axis=(0, 2)) > 0.0
-    expected_moved = {"indirect": [True], "fixed": [False] * 4, "adaptive": [True] * 4,
-                      "hybrid": helpers.hybrid_mask(4)}[controller]
+    expected_moved = {
+        "indirect": [True],
+        "fixed": [False] * 4,
+        "adaptive": [True] * 4,
+        "hybrid": helpers.hybrid_mask(4),
+    }[controller]
     np.testing.assert_array_equal(moved, expected_moved)

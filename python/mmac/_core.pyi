@@ -1,0 +1,25 @@
+"""Type stubs of the native module ``mmac._core`` (rust/python/mod.rs).
+
+The functions take and return the plain specification and result dicts described in
+docs/architecture.md; the public API in :mod:`mmac` wraps them.
+"""
+
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+__all__ = ["__version__", "evaluate_signal", "is_hurwitz", "lyapunov", "simulate"]
+
+def simulate(spec: Dict[str, Any]) -> Dict[str, Any]:
+    """Runs one scenario given as ``Scenario._to_core()``; returns arrays, metrics, stats, status."""
+
+def evaluate_signal(spec: Dict[str, Any], t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Evaluates a signal specification at the times ``t`` (s), shape (K,)."""
+
+def lyapunov(theta: List[float], q: Optional[List[float]] = None) -> List[float]:
+    """P of ``A_m^T P + P A_m = -Q`` for the companion matrix of ``theta``, row-major."""
+
+def is_hurwitz(theta: List[float]) -> bool:
+    """Whether the companion matrix of ``theta`` is Hurwitz (Routh test)."""
