@@ -12,13 +12,17 @@
 //! * control from the estimate `u = (θ_m − θ̂)ᵀ x_p + r`, `θ̂ = Σ α_i θ_i`.
 //!
 //! Companion structure is used throughout: `A x` is a shift plus one dot product, so one
-//! evaluation costs O(nN) and never forms a matrix.
+//! evaluation costs O(nN) and never forms a matrix. State offsets follow `layout.rs` but are
+//! computed from [`Dims`] so that they are compile-time constants for fixed sizes.
 
 use crate::companion::dot;
 use crate::dims::Dims;
 use crate::integrate::{GridTime, System};
 use crate::scenario::{Controller, Prepared};
 use crate::signal::GridSignal;
+
+/// Orders up to this keep their scratch vector on the stack.
+const STACK_ORDER: usize = 16;
 
 /// The time-dependent inputs of the vector field at one instant: θ_p(t) and r(t).
 #[derive(Debug, Clone, PartialEq)]
@@ -40,32 +44,42 @@ pub struct Observation {
     pub u: f64,
 }
 
+/// The reference model's part of every law: θ_m and P eₙ.
+#[derive(Debug, Clone)]
+struct Reference {
+    theta_m: Vec<f64>,
+    p_b: Vec<f64>,
+}
+
+/// A bank of identification models with the differential α law.
+#[derive(Debug, Clone)]
+struct Bank {
+    /// γ for adaptive models and 0 for fixed ones, shape (N,): one branch-free law for both.
+    model_gains: Vec<f64>,
+    /// γ_α (unused for N = 1, indirect MRAC).
+    alpha_gain: f64,
+    /// Σ α_i e_i for orders above [`STACK_ORDER`], allocated once so the loop never allocates.
+    weighted_error: Vec<f64>,
+}
+
 /// The adaptive law that closes the loop.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 enum Law {
-    Direct {
-        gamma: f64,
-    },
-    Bank {
-        adaptive: Vec<bool>,
-        gamma: f64,
-        alpha_gain: f64,
-    },
+    Direct { gamma: f64 },
+    Bank(Bank),
 }
 
 /// The closed loop of one scenario, generic over how its sizes are known.
 #[derive(Debug, Clone)]
 pub struct ClosedLoop<D: Dims> {
-    /// Sizes; the state offsets of `layout.rs` are computed from them so that they are
-    /// compile-time constants for `Fixed` sizes.
     dims: D,
-    theta_m: Vec<f64>,
-    p_b: Vec<f64>,
-    plant_theta: Vec<GridSignal>,
+    reference: Reference,
+    /// θ_p(0); components that never change are not evaluated again.
+    initial_theta_p: Vec<f64>,
+    /// The time-varying components of θ_p with their indices.
+    varying_theta_p: Vec<(usize, GridSignal)>,
     reference_input: GridSignal,
     law: Law,
-    /// Σ α_i e_i, reused across evaluations so the step loop never allocates.
-    weighted_error: Vec<f64>,
 }
 
 impl<D: Dims> ClosedLoop<D> {
@@ -74,44 +88,52 @@ impl<D: Dims> ClosedLoop<D> {
         debug_assert_eq!(dims.n(), prepared.n);
         debug_assert_eq!(dims.n_models(), prepared.layout.n_models());
         let scenario = &prepared.scenario;
+        let bank = |model_gains: Vec<f64>, alpha_gain: f64| {
+            Law::Bank(Bank {
+                model_gains,
+                alpha_gain,
+                weighted_error: vec![0.0; prepared.n],
+            })
+        };
         let law = match &scenario.controller {
             Controller::Direct { gamma, .. } => Law::Direct { gamma: *gamma },
-            Controller::Indirect { gamma, .. } => Law::Bank {
-                adaptive: vec![true],
-                gamma: *gamma,
-                alpha_gain: 0.0,
-            },
+            Controller::Indirect { gamma, .. } => bank(vec![*gamma], 0.0),
             Controller::SecondLevel {
                 adaptive,
                 gamma,
                 alpha_gain,
                 ..
-            } => Law::Bank {
-                adaptive: adaptive.clone(),
-                gamma: *gamma,
-                alpha_gain: *alpha_gain,
-            },
+            } => bank(
+                adaptive
+                    .iter()
+                    .map(|&a| if a { *gamma } else { 0.0 })
+                    .collect(),
+                *alpha_gain,
+            ),
         };
+        let theta = &scenario.plant.theta;
         ClosedLoop {
             dims,
-            theta_m: scenario.reference.theta.clone(),
-            p_b: prepared.p_b.clone(),
-            plant_theta: scenario
-                .plant
-                .theta
+            reference: Reference {
+                theta_m: scenario.reference.theta.clone(),
+                p_b: prepared.p_b.clone(),
+            },
+            initial_theta_p: theta.iter().map(|signal| signal.eval(0.0)).collect(),
+            varying_theta_p: theta
                 .iter()
-                .map(|signal| GridSignal::new(signal, scenario.dt))
+                .enumerate()
+                .filter(|(_, signal)| !signal.is_constant())
+                .map(|(j, signal)| (j, GridSignal::new(signal, scenario.dt)))
                 .collect(),
             reference_input: GridSignal::new(&scenario.reference_input, scenario.dt),
             law,
-            weighted_error: vec![0.0; prepared.n],
         }
     }
 
-    /// A fresh input buffer of the right size.
+    /// A fresh input buffer of the right size (θ_p(0) in it, so constant components are set).
     pub fn new_inputs(&self) -> Inputs {
         Inputs {
-            theta_p: vec![0.0; self.dims.n()],
+            theta_p: self.initial_theta_p.clone(),
             r: 0.0,
         }
     }
@@ -131,7 +153,7 @@ impl<D: Dims> ClosedLoop<D> {
         let n = self.dims.n();
         let n_models = self.dims.n_models();
         let x_p = &x[..n];
-        let theta_m = &self.theta_m[..n];
+        let theta_m = &self.reference.theta_m[..n];
         let theta_hat = &mut out.theta_hat[..n];
         match self.law {
             Law::Direct { .. } => {
@@ -141,7 +163,7 @@ impl<D: Dims> ClosedLoop<D> {
                 }
                 out.u = dot(k, x_p) + inputs.r;
             }
-            Law::Bank { .. } => {
+            Law::Bank(_) => {
                 let thetas_start = (2 + n_models) * n;
                 let thetas = &x[thetas_start..thetas_start + n_models * n];
                 let alpha_start = thetas_start + n_models * n;
@@ -164,48 +186,56 @@ impl<D: Dims> ClosedLoop<D> {
             }
         }
     }
+}
 
-    #[inline(always)]
-    fn derivative_direct(&self, gamma: f64, inputs: &Inputs, x: &[f64], dx: &mut [f64]) {
-        let n = self.dims.n();
-        let (x_p, rest) = x.split_at(n);
-        let (x_m, k) = rest.split_at(n);
-        let k = &k[..n];
-        let (dx_p, rest) = dx.split_at_mut(n);
-        let (dx_m, dk) = rest.split_at_mut(n);
-        let dk = &mut dk[..n];
-        let p_b = &self.p_b[..n];
-        let u = dot(k, x_p) + inputs.r;
-        plant_and_reference(
-            &inputs.theta_p[..n],
-            &self.theta_m[..n],
-            x_p,
-            x_m,
-            u,
-            inputs.r,
-            dx_p,
-            dx_m,
-        );
-        let mut error_pb = 0.0;
-        for j in 0..n {
-            error_pb += (x_p[j] - x_m[j]) * p_b[j];
-        }
-        for j in 0..n {
-            dk[j] = -gamma * error_pb * x_p[j];
-        }
+/// Direct MRAC: `u = kᵀx_p + r`, `k̇ = −γ (e_cᵀPeₙ) x_p`.
+#[inline(always)]
+fn direct_derivative<D: Dims>(
+    dims: D,
+    reference: &Reference,
+    gamma: f64,
+    inputs: &Inputs,
+    x: &[f64],
+    dx: &mut [f64],
+) {
+    let n = dims.n();
+    let (x_p, rest) = x.split_at(n);
+    let (x_m, k) = rest.split_at(n);
+    let k = &k[..n];
+    let (dx_p, rest) = dx.split_at_mut(n);
+    let (dx_m, dk) = rest.split_at_mut(n);
+    let dk = &mut dk[..n];
+    let p_b = &reference.p_b[..n];
+    let u = dot(k, x_p) + inputs.r;
+    plant_and_reference(
+        &inputs.theta_p[..n],
+        &reference.theta_m[..n],
+        (x_p, x_m),
+        (u, inputs.r),
+        (dx_p, dx_m),
+    );
+    let mut error_pb = 0.0;
+    for j in 0..n {
+        error_pb += (x_p[j] - x_m[j]) * p_b[j];
     }
+    for j in 0..n {
+        dk[j] = -gamma * error_pb * x_p[j];
+    }
+}
 
+impl Bank {
+    /// The models, their laws and the α law.
     #[inline(always)]
-    fn derivative_bank(
+    fn derivative<D: Dims>(
         &mut self,
-        adaptive_gamma: f64,
-        alpha_gain: f64,
+        dims: D,
+        reference: &Reference,
         inputs: &Inputs,
         x: &[f64],
         dx: &mut [f64],
     ) {
-        let n = self.dims.n();
-        let n_models = self.dims.n_models();
+        let n = dims.n();
+        let n_models = dims.n_models();
         let (x_p, rest) = x.split_at(n);
         let (x_m, rest) = rest.split_at(n);
         let (x_models, rest) = rest.split_at(n_models * n);
@@ -215,9 +245,16 @@ impl<D: Dims> ClosedLoop<D> {
         let (dx_m, rest) = rest.split_at_mut(n);
         let (dx_models, rest) = rest.split_at_mut(n_models * n);
         let (dthetas, dalpha_bar) = rest.split_at_mut(n_models * n);
-        let theta_m = &self.theta_m[..n];
-        let p_b = &self.p_b[..n];
-        let weighted_error = &mut self.weighted_error[..n];
+        let theta_m = &reference.theta_m[..n];
+        let p_b = &reference.p_b[..n];
+        let model_gains = &self.model_gains[..n_models];
+        // Σ α_i e_i lives on the stack for the usual orders, so it can stay in registers.
+        let mut on_stack = [0.0; STACK_ORDER];
+        let weighted_error = if n <= STACK_ORDER {
+            &mut on_stack[..n]
+        } else {
+            &mut self.weighted_error[..n]
+        };
 
         let alpha_last = 1.0 - alpha_bar.iter().sum::<f64>();
         let alpha = |i: usize| {
@@ -237,18 +274,11 @@ impl<D: Dims> ClosedLoop<D> {
         plant_and_reference(
             &inputs.theta_p[..n],
             theta_m,
-            x_p,
-            x_m,
-            u,
-            inputs.r,
-            dx_p,
-            dx_m,
+            (x_p, x_m),
+            (u, inputs.r),
+            (dx_p, dx_m),
         );
 
-        let Law::Bank { adaptive, .. } = &self.law else {
-            unreachable!("derivative_bank is only called for banks")
-        };
-        weighted_error.fill(0.0);
         for i in 0..n_models {
             let x_i = &x_models[i * n..(i + 1) * n];
             let theta_i = &thetas[i * n..(i + 1) * n];
@@ -263,12 +293,9 @@ impl<D: Dims> ClosedLoop<D> {
                 weighted_error[j] += alpha_i * e_ij;
             }
             let dtheta_i = &mut dthetas[i * n..(i + 1) * n];
-            if adaptive[i] {
-                for j in 0..n {
-                    dtheta_i[j] = -adaptive_gamma * error_pb * x_p[j];
-                }
-            } else {
-                dtheta_i.fill(0.0);
+            let rate = -model_gains[i] * error_pb;
+            for j in 0..n {
+                dtheta_i[j] = rate * x_p[j];
             }
         }
 
@@ -280,23 +307,19 @@ impl<D: Dims> ClosedLoop<D> {
             for j in 0..n {
                 projection += (x_i[j] - x_last[j]) * weighted_error[j];
             }
-            *dalpha_i = -alpha_gain * projection;
+            *dalpha_i = -self.alpha_gain * projection;
         }
     }
 }
 
 /// ẋ_p = A_p x_p + eₙ u and ẋ_m = A_m x_m + eₙ r, using the companion structure.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn plant_and_reference(
     theta_p: &[f64],
     theta_m: &[f64],
-    x_p: &[f64],
-    x_m: &[f64],
-    u: f64,
-    r: f64,
-    dx_p: &mut [f64],
-    dx_m: &mut [f64],
+    (x_p, x_m): (&[f64], &[f64]),
+    (u, r): (f64, f64),
+    (dx_p, dx_m): (&mut [f64], &mut [f64]),
 ) {
     let n = x_p.len();
     dx_p[..n - 1].copy_from_slice(&x_p[1..n]);
@@ -315,19 +338,19 @@ impl<D: Dims> System for ClosedLoop<D> {
 
     #[inline]
     fn inputs(&mut self, time: GridTime, out: &mut Inputs) {
-        for (value, signal) in out.theta_p.iter_mut().zip(&mut self.plant_theta) {
-            *value = signal.value(time.half_steps, time.t);
+        for (j, signal) in &mut self.varying_theta_p {
+            out.theta_p[*j] = signal.value(time.half_steps, time.t);
         }
         out.r = self.reference_input.value(time.half_steps, time.t);
     }
 
     #[inline(always)]
     fn derivative(&mut self, inputs: &Inputs, x: &[f64], dx: &mut [f64]) {
-        match self.law {
-            Law::Direct { gamma } => self.derivative_direct(gamma, inputs, x, dx),
-            Law::Bank {
-                gamma, alpha_gain, ..
-            } => self.derivative_bank(gamma, alpha_gain, inputs, x, dx),
+        match &mut self.law {
+            Law::Direct { gamma } => {
+                direct_derivative(self.dims, &self.reference, *gamma, inputs, x, dx)
+            }
+            Law::Bank(bank) => bank.derivative(self.dims, &self.reference, inputs, x, dx),
         }
     }
 }

@@ -146,54 +146,53 @@ const REANCHOR_EVERY: u64 = 512;
 /// `(sin, cos)(θ)` with four multiplications — instead of calling `sin`, which costs more than
 /// the whole vector field at small sizes; every [`REANCHOR_EVERY`] grid points, and whenever a
 /// point is not the next one or the one after, they are evaluated exactly at the true time.
-/// The values agree with [`Signal::eval`] to ~1e-13; other primitives are evaluated directly.
+/// The values agree with [`Signal::eval`] to ~1e-13 (the oscillators are summed before the
+/// other terms); other primitives are evaluated directly.
 #[derive(Debug, Clone)]
 pub struct GridSignal {
     offset: f64,
-    terms: Vec<GridTerm>,
+    oscillators: Vec<Oscillator>,
+    others: Vec<(f64, Primitive)>,
+    /// Grid index of the last evaluation (`u64::MAX` before the first).
+    index: u64,
 }
 
-#[derive(Debug, Clone)]
-enum GridTerm {
-    Oscillator(Oscillator),
-    Direct(f64, Primitive),
+/// How an oscillator gets from the last grid point to the requested one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Advance {
+    Stay,
+    RotateOnce,
+    RotateTwice,
+    Exact,
 }
 
 #[derive(Debug, Clone)]
 struct Oscillator {
-    coefficient: f64,
     omega: f64,
     phase: f64,
-    /// Whether the term is a cosine (else a sine).
-    cosine: bool,
-    /// Rotation by one grid spacing, ωh/2, and by two, ωh.
+    /// The term is `sin_weight·sin θ + cos_weight·cos θ` (one of them zero), branch-free.
+    sin_weight: f64,
+    cos_weight: f64,
+    /// (sin, cos) of the rotation by one grid spacing, ωh/2, and by two, ωh.
     rotation_one: (f64, f64),
     rotation_two: (f64, f64),
-    /// Grid index of the last evaluation (`u64::MAX` before the first) and (sin, cos) of the
-    /// angle there.
-    index: u64,
+    /// (sin, cos) of the angle at the last grid point.
     sin: f64,
     cos: f64,
 }
 
 impl Oscillator {
     #[inline(always)]
-    fn value(&mut self, j: u64, t: f64) -> f64 {
-        let step = j.wrapping_sub(self.index);
-        let anchor = j % REANCHOR_EVERY;
-        let (sin, cos) = if step == 1 && anchor != 0 {
-            rotate(self.sin, self.cos, self.rotation_one)
-        } else if step == 2 && anchor > 1 {
-            rotate(self.sin, self.cos, self.rotation_two)
-        } else if step == 0 {
-            (self.sin, self.cos)
-        } else {
-            (self.omega * t + self.phase).sin_cos()
+    fn value(&mut self, advance: Advance, t: f64) -> f64 {
+        let (sin, cos) = match advance {
+            Advance::Stay => (self.sin, self.cos),
+            Advance::RotateOnce => rotate(self.sin, self.cos, self.rotation_one),
+            Advance::RotateTwice => rotate(self.sin, self.cos, self.rotation_two),
+            Advance::Exact => (self.omega * t + self.phase).sin_cos(),
         };
-        self.index = j;
         self.sin = sin;
         self.cos = cos;
-        self.coefficient * if self.cosine { cos } else { sin }
+        self.sin_weight * sin + self.cos_weight * cos
     }
 }
 
@@ -209,41 +208,52 @@ fn rotate(sin: f64, cos: f64, (sin_delta, cos_delta): (f64, f64)) -> (f64, f64) 
 impl GridSignal {
     /// Prepares `signal` for a run with step `h` (s).
     pub fn new(signal: &Signal, h: f64) -> Self {
-        let terms = signal
-            .terms
-            .iter()
-            .map(|(coefficient, primitive)| match primitive {
+        let mut oscillators = Vec::new();
+        let mut others = Vec::new();
+        for (coefficient, primitive) in &signal.terms {
+            match primitive {
                 Primitive::Sine { omega, phase } | Primitive::Cosine { omega, phase } => {
-                    GridTerm::Oscillator(Oscillator {
-                        coefficient: *coefficient,
+                    let is_cosine = matches!(primitive, Primitive::Cosine { .. });
+                    oscillators.push(Oscillator {
                         omega: *omega,
                         phase: *phase,
-                        cosine: matches!(primitive, Primitive::Cosine { .. }),
+                        sin_weight: if is_cosine { 0.0 } else { *coefficient },
+                        cos_weight: if is_cosine { *coefficient } else { 0.0 },
                         rotation_one: (0.5 * omega * h).sin_cos(),
                         rotation_two: (omega * h).sin_cos(),
-                        index: u64::MAX,
                         sin: 0.0,
                         cos: 1.0,
                     })
                 }
-                other => GridTerm::Direct(*coefficient, other.clone()),
-            })
-            .collect();
+                other => others.push((*coefficient, other.clone())),
+            }
+        }
         GridSignal {
             offset: signal.offset,
-            terms,
+            oscillators,
+            others,
+            index: u64::MAX,
         }
     }
 
     /// The value at grid point `j`, whose exact time is `t` (s).
     #[inline(always)]
     pub fn value(&mut self, j: u64, t: f64) -> f64 {
+        let step = j.wrapping_sub(self.index);
+        let anchor = j % REANCHOR_EVERY;
+        let advance = match step {
+            0 => Advance::Stay,
+            1 if anchor != 0 => Advance::RotateOnce,
+            2 if anchor > 1 => Advance::RotateTwice,
+            _ => Advance::Exact,
+        };
+        self.index = j;
         let mut value = self.offset;
-        for term in &mut self.terms {
-            value += match term {
-                GridTerm::Oscillator(oscillator) => oscillator.value(j, t),
-                GridTerm::Direct(coefficient, primitive) => *coefficient * primitive.eval(t),
-            };
+        for oscillator in &mut self.oscillators {
+            value += oscillator.value(advance, t);
+        }
+        for (coefficient, primitive) in &self.others {
+            value += coefficient * primitive.eval(t);
         }
         value
     }

@@ -162,7 +162,9 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
             &x,
             &mut x_next,
         );
-        if let Some(error) = check_state(&x_next, &layout, scenario.divergence_bound, t_next) {
+        let dim = system.dim();
+        if let Some(error) = check_state(&x_next[..dim], &layout, scenario.divergence_bound, t_next)
+        {
             failure = Some(error);
             break;
         }
@@ -273,6 +275,13 @@ fn update_metrics(
 /// The first component of `x` that is non-finite or beyond ±`bound`, as an integration error.
 #[inline]
 fn check_state(x: &[f64], layout: &Layout, bound: f64, t: f64) -> Option<Error> {
+    // One branch-free pass (vectorisable) per step; the culprit is searched only on failure.
+    let outside = x
+        .iter()
+        .fold(false, |outside, v| outside | v.is_nan() | (v.abs() > bound));
+    if !outside {
+        return None;
+    }
     let index = x.iter().position(|v| v.is_nan() || v.abs() > bound)?;
     let value = x[index];
     let reason = if value.is_finite() {

@@ -187,18 +187,20 @@ def build_random_scenario(
     return mmac.Scenario(**fields)
 
 
-def relative_error(a: np.ndarray, b: np.ndarray) -> float:
-    """max|a - b| / max(max|b|, 1e-12)."""
+def relative_error(a: np.ndarray, b: np.ndarray, floor: float = 1e-12) -> float:
+    """max|a - b| / max(max|b|, floor)."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.size == 0:
         return 0.0
-    return float(np.max(np.abs(a - b)) / max(float(np.max(np.abs(b))), 1e-12))
+    return float(np.max(np.abs(a - b)) / max(float(np.max(np.abs(b))), floor))
 
 
 def _assert_agree(actual: mmac.Result, expected: mmac.Result, rtol: float = 1e-9) -> None:
     """Every array field, metric, the step statistics and the status agree.
 
     Arrays: same shape and ``max|a - b| / max(max|b|, 1e-12) <= rtol``; None only with None.
+    The gains k of direct MRAC are compared on the scale of theta_hat = theta_m - k (same units):
+    k can stay at 1e-13 while its round-off is that of theta_m (hypothesis found such a case).
     Metrics: NaN only with NaN, otherwise ``|a - b| <= rtol * max(|b|, scale)`` with the scale of
     the measured quantity (states for tracking errors, theta_p for parameter errors, t_final for
     convergence times).
@@ -217,7 +219,10 @@ def _assert_agree(actual: mmac.Result, expected: mmac.Result, rtol: float = 1e-9
             if not np.array_equal(a, b, equal_nan=True):
                 problems.append(f"{name}: non-finite entries differ")
             continue
-        error = relative_error(a, b)
+        floor = 1e-12
+        if name == "k":
+            floor = max(floor, float(np.max(np.abs(expected.theta_hat))))
+        error = relative_error(a, b, floor)
         if not error <= rtol:
             index = np.unravel_index(np.argmax(np.abs(a - b)), a.shape)
             problems.append(

@@ -47,7 +47,10 @@ def test_model_banks_of_any_size_agree_with_reference(helpers, assert_agree, n, 
     models = theta_p + rng.normal(0.0, 3.0, (n_models, n))
     alpha0 = rng.uniform(0.5, 1.0, n_models)
     controller = mmac.SecondLevel(
-        models=models, adaptive=helpers.hybrid_mask(n_models), gamma=2.0, alpha_gain=3.0,
+        models=models,
+        adaptive=helpers.hybrid_mask(n_models),
+        gamma=2.0,
+        alpha_gain=3.0,
         alpha0=alpha0 / alpha0.sum(),
     )
     both = helpers.run_both(base.replace(controller=controller))

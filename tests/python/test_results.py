@@ -261,6 +261,8 @@ def test_convergence_times_are_the_last_exits_from_the_bands(helpers, backend):
     loose = mmac.simulate(scenario.replace(tracking_tolerance=1e3, parameter_tolerance=1e3), backend=backend)
     assert loose.metrics.tracking_convergence_time == 0.0
     assert loose.metrics.parameter_convergence_time == 0.0
-    tight = mmac.simulate(scenario.replace(tracking_tolerance=1e-12, parameter_tolerance=1e-12), backend=backend)
+    tight = mmac.simulate(
+        scenario.replace(tracking_tolerance=1e-12, parameter_tolerance=1e-12), backend=backend
+    )
     assert math.isnan(tight.metrics.tracking_convergence_time)
     assert math.isnan(tight.metrics.parameter_convergence_time)
