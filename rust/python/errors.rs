@@ -67,3 +67,9 @@ pub fn catch_panic<T>(f: impl FnOnce() -> T) -> Result<T, String> {
             .unwrap_or_else(|| "unknown panic".to_string())
     })
 }
+
+/// Runs a binding's body so that a panic in it becomes `MmacError` instead of pyo3's
+/// `PanicException` (which derives from `BaseException` and escapes `except Exception`).
+pub fn guard<T>(py: Python<'_>, body: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    catch_panic(body).unwrap_or_else(|message| Err(internal_error(py, &message)))
+}

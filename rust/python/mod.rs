@@ -15,12 +15,15 @@ use crate::simulate::simulate as simulate_core;
 /// Returns a dict of numpy arrays, metrics, statistics and status.
 #[pyfunction]
 fn simulate<'py>(py: Python<'py>, spec: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
-    let scenario = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
-    let outcome = py.detach(move || errors::catch_panic(|| simulate_core(&scenario)));
-    let simulation = outcome
-        .map_err(|message| errors::internal_error(py, &message))?
-        .map_err(|e| errors::to_py_err(py, e))?;
-    convert::simulation_to_dict(py, simulation)
+    errors::guard(py, || {
+        let scenario = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
+        // Everything the loop needs is owned by `scenario`; no Python object crosses.
+        let outcome = py.detach(move || errors::catch_panic(|| simulate_core(&scenario)));
+        let simulation = outcome
+            .map_err(|message| errors::internal_error(py, &message))?
+            .map_err(|e| errors::to_py_err(py, e))?;
+        convert::simulation_to_dict(py, simulation)
+    })
 }
 
 /// Evaluates a signal specification at the times `t` (s), shape (K,); returns shape (K,).
@@ -30,13 +33,17 @@ fn evaluate_signal<'py>(
     spec: &Bound<'py, PyAny>,
     t: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let signal = convert::signal_from_spec(spec, "signal").map_err(|e| errors::to_py_err(py, e))?;
-    signal
-        .validate("signal")
-        .map_err(|e| errors::to_py_err(py, e))?;
-    let times = t.as_slice()?;
-    let values: Vec<f64> = times.iter().map(|&time| signal.eval(time)).collect();
-    Ok(PyArray1::from_vec(py, values))
+    errors::guard(py, || {
+        let signal = convert::signal_from_spec(spec, "signal")
+            .and_then(|signal| signal.validate("signal").map(|()| signal))
+            .map_err(|e| errors::to_py_err(py, e))?;
+        let values: Vec<f64> = t
+            .as_slice()?
+            .iter()
+            .map(|&time| signal.eval(time))
+            .collect();
+        Ok(PyArray1::from_vec(py, values))
+    })
 }
 
 /// Solves A_mᵀP + PA_m = −Q for the companion matrix with last row `theta`; `q` row-major
@@ -44,29 +51,50 @@ fn evaluate_signal<'py>(
 #[pyfunction]
 #[pyo3(signature = (theta, q=None))]
 fn lyapunov(py: Python<'_>, theta: Vec<f64>, q: Option<Vec<f64>>) -> PyResult<Vec<f64>> {
-    use crate::companion::{companion_matrix, solve_lyapunov};
-    let n = theta.len();
-    let q = match q {
-        None => nalgebra::DMatrix::identity(n, n),
-        Some(values) if values.len() == n * n => nalgebra::DMatrix::from_row_slice(n, n, &values),
-        Some(values) => {
-            return Err(errors::to_py_err(
-                py,
-                crate::Error::config(
+    use crate::companion::{companion_matrix, is_hurwitz, solve_lyapunov};
+    errors::guard(py, || {
+        let n = theta.len();
+        let check = || -> crate::Result<nalgebra::DMatrix<f64>> {
+            if n == 0 {
+                return Err(crate::Error::config(
+                    "theta",
+                    "expected shape (n,) with n >= 1, got shape (0,)",
+                ));
+            }
+            crate::error::require_finite("theta", &theta)?;
+            if !is_hurwitz(&theta) {
+                return Err(crate::Error::config(
+                    "theta",
+                    "expected a Hurwitz companion matrix",
+                ));
+            }
+            match &q {
+                None => Ok(nalgebra::DMatrix::identity(n, n)),
+                Some(values) if values.len() == n * n => {
+                    crate::error::require_finite("q", values)?;
+                    Ok(nalgebra::DMatrix::from_row_slice(n, n, values))
+                }
+                Some(values) => Err(crate::Error::config(
                     "q",
-                    format!("expected {} entries, got {}", n * n, values.len()),
-                ),
-            ))
-        }
-    };
-    let p = solve_lyapunov(&companion_matrix(&theta), &q).map_err(|e| errors::to_py_err(py, e))?;
-    Ok(p.transpose().as_slice().to_vec())
+                    format!(
+                        "expected {} entries (shape ({n}, {n})), got {}",
+                        n * n,
+                        values.len()
+                    ),
+                )),
+            }
+        };
+        let q = check().map_err(|e| errors::to_py_err(py, e))?;
+        let p =
+            solve_lyapunov(&companion_matrix(&theta), &q).map_err(|e| errors::to_py_err(py, e))?;
+        Ok(p.transpose().as_slice().to_vec())
+    })
 }
 
 /// Whether the companion matrix with last row `theta` is Hurwitz (Routh test).
 #[pyfunction]
 fn is_hurwitz(theta: Vec<f64>) -> bool {
-    crate::companion::is_hurwitz(&theta)
+    !theta.is_empty() && crate::companion::is_hurwitz(&theta)
 }
 
 #[pymodule]
