@@ -47,6 +47,18 @@ pub fn require_finite(field: &str, values: &[f64]) -> Result<()> {
     }
 }
 
+/// Fails with a configuration error naming `field` unless the scalar `value` is finite.
+pub fn require_finite_scalar(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::config(
+            field,
+            format!("expected a finite number, got {value}"),
+        ))
+    }
+}
+
 /// Fails with a configuration error naming `field` unless `values` has `expected` entries.
 pub fn require_len(field: &str, values: &[f64], expected: usize) -> Result<()> {
     if values.len() == expected {

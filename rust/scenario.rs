@@ -110,23 +110,16 @@ const STEP_COUNT_TOLERANCE: f64 = 1e-6;
 impl Scenario {
     /// Validates every field and precomputes P and the initial state.
     pub fn prepare(&self) -> Result<Prepared> {
-        let n = self.plant.x0.len();
+        // The parameter vector defines the order; everything else is checked against it.
+        let n = self.plant.theta.len();
         if n == 0 {
             return Err(Error::config(
-                "plant.x0",
+                "plant.theta",
                 "expected shape (n,) with n >= 1, got shape (0,)",
             ));
         }
+        require_len("plant.x0", &self.plant.x0, n)?;
         require_finite("plant.x0", &self.plant.x0)?;
-        if self.plant.theta.len() != n {
-            return Err(Error::config(
-                "plant.theta",
-                format!(
-                    "expected shape ({n},) to match plant.x0, got shape ({},)",
-                    self.plant.theta.len()
-                ),
-            ));
-        }
         for (i, signal) in self.plant.theta.iter().enumerate() {
             signal.validate(&format!("plant.theta[{i}]"))?;
         }

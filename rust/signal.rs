@@ -6,7 +6,7 @@
 //! user can build has exactly this representation. Evaluation order (offset first, then the
 //! terms in order) is part of the contract: `mmac.reference` sums in the same order.
 
-use crate::error::{require_finite, Error, Result};
+use crate::error::{require_finite, require_finite_scalar, Error, Result};
 
 /// One waveform with unit amplitude (the amplitude lives in the term's coefficient).
 #[derive(Debug, Clone, PartialEq)]
@@ -75,10 +75,10 @@ impl Signal {
 
     /// Checks every number and table; `field` is the dotted path used in error messages.
     pub fn validate(&self, field: &str) -> Result<()> {
-        require_finite(&format!("{field}.offset"), &[self.offset])?;
+        require_finite_scalar(&format!("{field}.offset"), self.offset)?;
         for (k, (coefficient, primitive)) in self.terms.iter().enumerate() {
             let path = format!("{field}.terms[{k}]");
-            require_finite(&format!("{path}.coefficient"), &[*coefficient])?;
+            require_finite_scalar(&format!("{path}.coefficient"), *coefficient)?;
             primitive.validate(&path)?;
         }
         Ok(())
@@ -115,11 +115,11 @@ impl Primitive {
     fn validate(&self, path: &str) -> Result<()> {
         match self {
             Primitive::Sine { omega, phase } | Primitive::Cosine { omega, phase } => {
-                require_finite(&format!("{path}.omega"), &[*omega])?;
-                require_finite(&format!("{path}.phase"), &[*phase])
+                require_finite_scalar(&format!("{path}.omega"), *omega)?;
+                require_finite_scalar(&format!("{path}.phase"), *phase)
             }
             Primitive::Square { period, phase } => {
-                require_finite(&format!("{path}.phase"), &[*phase])?;
+                require_finite_scalar(&format!("{path}.phase"), *phase)?;
                 if period.is_finite() && *period > 0.0 {
                     Ok(())
                 } else {
@@ -129,7 +129,7 @@ impl Primitive {
                     ))
                 }
             }
-            Primitive::Step { t0 } => require_finite(&format!("{path}.t0"), &[*t0]),
+            Primitive::Step { t0 } => require_finite_scalar(&format!("{path}.t0"), *t0),
             Primitive::Piecewise { times, values } | Primitive::Table { times, values } => {
                 validate_table(path, times, values)
             }

@@ -21,6 +21,8 @@ __all__ = ["Plant", "ReferenceModel", "Scenario"]
 
 #: Largest relative gap between ``t_final / dt`` and a whole number of steps (as in the core).
 STEP_COUNT_TOLERANCE = 1e-6
+#: Most steps one run may take (as in the core): 1e10 RK4 steps are hours of compute.
+MAX_STEPS = 1e10
 
 
 @dataclass(frozen=True)
@@ -188,6 +190,8 @@ class Scenario:
                 "dt",
                 f"expected t_final / dt to be a whole number of steps, got {t_final} / {dt} = {steps}",
             )
+        if round(steps) > MAX_STEPS:
+            raise fail("dt", f"expected at most {MAX_STEPS:.0e} steps, got {steps:.3e}")
         object.__setattr__(self, "t_final", t_final)
         object.__setattr__(self, "dt", dt)
         object.__setattr__(self, "record_every", integer(self.record_every, "record_every", 1))
@@ -233,7 +237,9 @@ class Scenario:
             "reference_input": self.input_signal.to_core(),
             "t_final": self.t_final,
             "dt": self.dt,
-            "record_every": self.record_every,
+            # Recording less often than once per run is recording the ends only; capping keeps
+            # the count within the core's integer range.
+            "record_every": min(self.record_every, self.n_steps),
             "method": self.method,
             "parameter_tolerance": self.parameter_tolerance,
             "tracking_tolerance": self.tracking_tolerance,

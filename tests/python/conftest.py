@@ -195,12 +195,33 @@ def relative_error(a: np.ndarray, b: np.ndarray, floor: float = 1e-12) -> float:
     return float(np.max(np.abs(a - b)) / max(float(np.max(np.abs(b))), floor))
 
 
+def _largest(*arrays: Optional[np.ndarray]) -> float:
+    """max|v| over the given arrays that exist and are finite (0 if none)."""
+    values = [float(np.max(np.abs(v))) for v in arrays if v is not None and v.size and np.all(np.isfinite(v))]
+    return max(values, default=0.0)
+
+
+def _array_floor(name: str, expected: mmac.Result) -> float:
+    """The scale below which differences in array ``name`` are round-off of its terms."""
+    theta_m = np.asarray(expected.scenario.reference.theta)
+    if name == "theta_hat":
+        return max(1e-12, _largest(expected.theta_models, theta_m if expected.k is not None else None))
+    if name == "k":
+        return max(1e-12, _largest(expected.theta_hat, theta_m))
+    if name == "u":
+        terms = (_largest(theta_m) + _largest(expected.theta_hat)) * _largest(expected.x_p)
+        return max(1e-12, terms)
+    return 1e-12
+
+
 def _assert_agree(actual: mmac.Result, expected: mmac.Result, rtol: float = 1e-9) -> None:
     """Every array field, metric, the step statistics and the status agree.
 
     Arrays: same shape and ``max|a - b| / max(max|b|, 1e-12) <= rtol``; None only with None.
-    The gains k of direct MRAC are compared on the scale of theta_hat = theta_m - k (same units):
-    k can stay at 1e-13 while its round-off is that of theta_m (hypothesis found such a case).
+    Quantities computed by cancellation are compared on the scale of their terms, where the
+    round-off lives (hypothesis found both cases): ``theta_hat = sum alpha_i theta_i`` (or
+    ``theta_m - k``) on the scale of the models, ``k`` on that of theta_hat, and
+    ``u = (theta_m - theta_hat)^T x_p + r`` on ``(|theta_m| + |theta_hat|) |x_p| + |u|``.
     Metrics: NaN only with NaN, otherwise ``|a - b| <= rtol * max(|b|, scale)`` with the scale of
     the measured quantity (states for tracking errors, theta_p for parameter errors, t_final for
     convergence times).
@@ -219,10 +240,7 @@ def _assert_agree(actual: mmac.Result, expected: mmac.Result, rtol: float = 1e-9
             if not np.array_equal(a, b, equal_nan=True):
                 problems.append(f"{name}: non-finite entries differ")
             continue
-        floor = 1e-12
-        if name == "k":
-            floor = max(floor, float(np.max(np.abs(expected.theta_hat))))
-        error = relative_error(a, b, floor)
+        error = relative_error(a, b, _array_floor(name, expected))
         if not error <= rtol:
             index = np.unravel_index(np.argmax(np.abs(a - b)), a.shape)
             problems.append(

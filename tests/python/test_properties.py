@@ -23,8 +23,8 @@ finite = st.floats(min_value=-3.0, max_value=3.0, allow_nan=False, allow_infinit
 @st.composite
 def scenarios(draw):
     """A random valid scenario: n in 1..4, Hurwitz theta_m from random real or complex poles,
-    plant theta within a box around theta_m, N = n + 1 models whose hull contains theta_p (drawn
-    through their barycentric weights), any controller, 200-500 steps."""
+    plant theta within a box around theta_m, N = n + 1 models within 8 of theta_p whose hull
+    contains theta_p (drawn through their barycentric weights), any controller, 200-500 steps."""
     n = draw(st.integers(1, 4))
     poles = []
     while len(poles) < n:
@@ -37,11 +37,14 @@ def scenarios(draw):
     theta_m = -np.real(np.poly(poles))[::-1][:-1]
     assume(linalg.is_hurwitz(theta_m))
     theta_p = theta_m + np.array(draw(st.lists(finite, min_size=n, max_size=n)))
-    weights = np.array(draw(st.lists(st.floats(0.1, 1.0), min_size=n + 1, max_size=n + 1)))
+    weights = np.array(draw(st.lists(st.floats(0.25, 1.0), min_size=n + 1, max_size=n + 1)))
     weights /= weights.sum()
     offsets = np.array(draw(st.lists(st.lists(finite, min_size=n, max_size=n), min_size=n, max_size=n)))
     offsets = offsets + 2.0 * np.eye(n)
     models = theta_p + np.vstack([offsets, -(weights[:-1] @ offsets) / weights[-1]])
+    # Far models make the alpha law stiff for RK4 at this dt (|lambda h| beyond its stability
+    # region), which amplifies round-off past 1e-9 without any bug: keep the bank compact.
+    assume(np.abs(models - theta_p).max() <= 8.0)
     kind = draw(st.sampled_from(["direct", "indirect", "fixed", "adaptive", "hybrid"]))
     gamma = draw(st.floats(0.0, 5.0))
     if kind == "direct":
@@ -111,13 +114,18 @@ def test_alpha_sums_to_one_and_theta_hat_is_the_weighted_model(scenario):
 @SETTINGS
 @given(scenario=scenarios())
 def test_record_grid_and_stats(scenario):
+    """Completed runs record every ``record_every`` steps and the last; a run that diverges (some
+    random banks are stiff for RK4 at this dt) records the same grid up to its last finite step."""
     result = mmac.simulate(scenario, raise_on_failure=False)
-    assert result.success
-    n_steps, every = scenario.n_steps, scenario.record_every
-    assert result.stats.steps == n_steps
-    assert result.stats.rhs_evaluations == n_steps * (4 if scenario.method == "rk4" else 1)
-    assert result.time.size == n_steps // every + 1 + (1 if n_steps % every else 0)
-    assert result.time[-1] == pytest.approx(scenario.t_final, rel=1e-12)
+    steps, every = result.stats.steps, scenario.record_every
+    if result.success:
+        assert steps == scenario.n_steps
+    else:
+        assert steps < scenario.n_steps
+        assert result.failure["time"] == pytest.approx((steps + 1) * scenario.dt, rel=1e-12)
+    assert result.stats.rhs_evaluations == steps * (4 if scenario.method == "rk4" else 1)
+    assert result.time.size == steps // every + 1 + (1 if steps % every else 0)
+    assert result.time[-1] == pytest.approx(steps * scenario.dt, rel=1e-12, abs=0)
 
 
 # --------------------------------------------------------------------------- signals

@@ -288,7 +288,7 @@ fn bad_input_names_the_field() {
     let good = example1(second_level(true), 1.0, 10);
     let mut s = good.clone();
     s.plant.x0 = vec![1.0];
-    assert_eq!(config_field(&s), "plant.theta");
+    assert_eq!(config_field(&s), "plant.x0");
     let mut s = good.clone();
     s.plant.x0[1] = f64::NAN;
     assert_eq!(config_field(&s), "plant.x0[1]");
