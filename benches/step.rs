@@ -5,19 +5,20 @@
 //! Run with `cargo bench --bench step`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use mmac::scenario::{Controller, Method, Plant, ReferenceModel, Scenario};
-use mmac::signal::{Primitive, Signal};
+use mmac::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
+use mmac::scenario::{Controller, Scenario};
+use mmac::signal::Signal;
 use mmac::simulate::{run_prepared, run_prepared_dynamic};
 
 const STEPS: usize = 10_000;
 
-/// Example 1 of the paper for n = 2; a fourth-order analogue for n = 4.
+/// Example 1 of the paper for n = 2; a fourth-order analogue (same input) for n = 4.
 fn scenario(n: usize, controller: &str) -> Scenario {
     let (theta_p, theta_m, models): (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) = match n {
         2 => (
-            vec![5.0, 3.0],
-            vec![-24.0, -8.0],
-            vec![vec![-10.0, -10.0], vec![15.0, -10.0], vec![5.0, 15.0]],
+            EXAMPLE1_THETA_P.to_vec(),
+            EXAMPLE1_THETA_M.to_vec(),
+            EXAMPLE1_MODELS.iter().map(|m| m.to_vec()).collect(),
         ),
         4 => (
             vec![1.0, 2.0, 3.0, 4.0],
@@ -42,41 +43,13 @@ fn scenario(n: usize, controller: &str) -> Scenario {
             gamma: 1.0,
         },
     };
-    let mut x0 = vec![0.0; n];
-    x0[0] = 1.0;
-    Scenario {
-        plant: Plant {
-            theta: theta_p.into_iter().map(Signal::constant).collect(),
-            x0,
-        },
-        reference: ReferenceModel {
-            theta: theta_m,
-            q: None,
-            x0: None,
-        },
-        controller,
-        reference_input: Signal::term(
-            10.0,
-            Primitive::Sine {
-                omega: 1.0,
-                phase: 0.0,
-            },
-        )
-        .plus(Signal::term(
-            5.0,
-            Primitive::Sine {
-                omega: 3.0,
-                phase: 0.0,
-            },
-        )),
-        t_final: STEPS as f64 * 1e-3,
-        dt: 1e-3,
-        record_every: 10,
-        method: Method::Rk4,
-        parameter_tolerance: 0.02,
-        tracking_tolerance: 1e-2,
-        divergence_bound: 1e8,
+    let mut scenario = example1(controller, STEPS as f64 * 1e-3, 10);
+    if n == 4 {
+        scenario.plant.theta = theta_p.into_iter().map(Signal::constant).collect();
+        scenario.plant.x0 = vec![1.0, 0.0, 0.0, 0.0];
+        scenario.reference.theta = theta_m;
     }
+    scenario
 }
 
 fn single_run(c: &mut Criterion) {

@@ -65,13 +65,32 @@ impl<I: Clone> Workspace<I> {
     }
 }
 
-/// One classical RK4 step number `k` (from `t_k = k·dt` to `t_{k+1}`) with inputs
-/// `inputs_now` (at `t_k`); writes the inputs at `t_{k+1}` into `inputs_next` and the new state
-/// into `x_next`, leaving `x` intact (so a caller that finds `x_next` diverged still has the
-/// last good state). Four derivative evaluations.
+/// The fixed-step integration scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Classical fourth-order Runge–Kutta: four derivative evaluations per step.
+    Rk4,
+    /// Explicit Euler (what the MATLAB literature uses, with h = 1e-3): one evaluation.
+    Euler,
+}
+
+impl Method {
+    /// Derivative evaluations per step.
+    pub fn evaluations_per_step(self) -> usize {
+        match self {
+            Method::Rk4 => 4,
+            Method::Euler => 1,
+        }
+    }
+}
+
+/// Step number `k` of `method`, from `t_k = k·dt` to `t_{k+1}`, with inputs `inputs_now` (at
+/// `t_k`). Writes the inputs at `t_{k+1}` into `inputs_next` and the new state into `x_next`,
+/// leaving `x` intact, so a caller that finds `x_next` diverged still has the last good state.
 #[allow(clippy::too_many_arguments)]
 #[inline]
-pub fn rk4_step<S: System>(
+pub fn step<S: System>(
+    method: Method,
     system: &mut S,
     work: &mut Workspace<S::Inputs>,
     k: u64,
@@ -86,63 +105,46 @@ pub fn rk4_step<S: System>(
     let start = GridTime::step_start(k, dt);
     let end = GridTime::step_start(k + 1, dt);
     let h = end.t - start.t;
-    let half = 0.5 * h;
-    let midpoint = GridTime {
-        t: start.t + half,
-        half_steps: start.half_steps + 1,
-    };
-    system.inputs(midpoint, &mut work.midpoint_inputs);
     system.inputs(end, inputs_next);
-
     system.derivative(inputs_now, x, &mut work.k1[..dim]);
-    axpy_into(&mut work.stage[..dim], x, half, &work.k1[..dim]);
-    system.derivative(
-        &work.midpoint_inputs,
-        &work.stage[..dim],
-        &mut work.k2[..dim],
-    );
-    axpy_into(&mut work.stage[..dim], x, half, &work.k2[..dim]);
-    system.derivative(
-        &work.midpoint_inputs,
-        &work.stage[..dim],
-        &mut work.k3[..dim],
-    );
-    axpy_into(&mut work.stage[..dim], x, h, &work.k3[..dim]);
-    system.derivative(inputs_next, &work.stage[..dim], &mut work.k4[..dim]);
-
-    let sixth = h / 6.0;
-    let (k1, k2, k3, k4) = (
-        &work.k1[..dim],
-        &work.k2[..dim],
-        &work.k3[..dim],
-        &work.k4[..dim],
-    );
-    for j in 0..dim {
-        x_next[j] = x[j] + sixth * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
-    }
-}
-
-/// One explicit Euler step (same contract as [`rk4_step`]); one derivative evaluation.
-#[allow(clippy::too_many_arguments)]
-#[inline]
-pub fn euler_step<S: System>(
-    system: &mut S,
-    work: &mut Workspace<S::Inputs>,
-    k: u64,
-    dt: f64,
-    inputs_now: &S::Inputs,
-    inputs_next: &mut S::Inputs,
-    x: &[f64],
-    x_next: &mut [f64],
-) {
-    let dim = system.dim();
-    let (x, x_next) = (&x[..dim], &mut x_next[..dim]);
-    let end = GridTime::step_start(k + 1, dt);
-    let h = end.t - GridTime::step_start(k, dt).t;
-    system.inputs(end, inputs_next);
-    system.derivative(inputs_now, x, &mut work.k1);
-    for ((value, start), slope) in x_next.iter_mut().zip(x).zip(&work.k1) {
-        *value = start + h * slope;
+    match method {
+        Method::Euler => {
+            for j in 0..dim {
+                x_next[j] = x[j] + h * work.k1[j];
+            }
+        }
+        Method::Rk4 => {
+            let half = 0.5 * h;
+            let midpoint = GridTime {
+                t: start.t + half,
+                half_steps: start.half_steps + 1,
+            };
+            system.inputs(midpoint, &mut work.midpoint_inputs);
+            axpy_into(&mut work.stage[..dim], x, half, &work.k1[..dim]);
+            system.derivative(
+                &work.midpoint_inputs,
+                &work.stage[..dim],
+                &mut work.k2[..dim],
+            );
+            axpy_into(&mut work.stage[..dim], x, half, &work.k2[..dim]);
+            system.derivative(
+                &work.midpoint_inputs,
+                &work.stage[..dim],
+                &mut work.k3[..dim],
+            );
+            axpy_into(&mut work.stage[..dim], x, h, &work.k3[..dim]);
+            system.derivative(inputs_next, &work.stage[..dim], &mut work.k4[..dim]);
+            let sixth = h / 6.0;
+            let (k1, k2, k3, k4) = (
+                &work.k1[..dim],
+                &work.k2[..dim],
+                &work.k3[..dim],
+                &work.k4[..dim],
+            );
+            for j in 0..dim {
+                x_next[j] = x[j] + sixth * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+            }
+        }
     }
 }
 
@@ -174,7 +176,7 @@ mod tests {
         }
     }
 
-    fn integrate(h_steps: usize, rk4: bool) -> f64 {
+    fn integrate(h_steps: usize, method: Method) -> f64 {
         let t_final = 2.0;
         let h = t_final / h_steps as f64;
         let mut system = Forced;
@@ -184,29 +186,17 @@ mod tests {
         let mut now = 1.0;
         let mut next = 0.0;
         for k in 0..h_steps as u64 {
-            if rk4 {
-                rk4_step(
-                    &mut system,
-                    &mut work,
-                    k,
-                    h,
-                    &now,
-                    &mut next,
-                    &x,
-                    &mut x_next,
-                );
-            } else {
-                euler_step(
-                    &mut system,
-                    &mut work,
-                    k,
-                    h,
-                    &now,
-                    &mut next,
-                    &x,
-                    &mut x_next,
-                );
-            }
+            step(
+                method,
+                &mut system,
+                &mut work,
+                k,
+                h,
+                &now,
+                &mut next,
+                &x,
+                &mut x_next,
+            );
             std::mem::swap(&mut now, &mut next);
             std::mem::swap(&mut x, &mut x_next);
         }
@@ -216,14 +206,14 @@ mod tests {
 
     #[test]
     fn rk4_is_fourth_order_with_time_dependent_inputs() {
-        let ratio = integrate(20, true) / integrate(40, true);
+        let ratio = integrate(20, Method::Rk4) / integrate(40, Method::Rk4);
         let order = ratio.log2();
         assert!((order - 4.0).abs() < 0.15, "observed order {order}");
     }
 
     #[test]
     fn euler_is_first_order() {
-        let ratio = integrate(200, false) / integrate(400, false);
+        let ratio = integrate(200, Method::Euler) / integrate(400, Method::Euler);
         let order = ratio.log2();
         assert!((order - 1.0).abs() < 0.05, "observed order {order}");
     }

@@ -11,31 +11,13 @@
 //! [`simulate`], which records a decimated [`simulate::Trace`] and online [`metrics`].
 //!
 //! ```
-//! use mmac::scenario::{Controller, Method, Plant, ReferenceModel, Scenario};
-//! use mmac::signal::{Primitive, Signal};
+//! use mmac::paper::{example1, example1_second_level};
 //!
-//! let scenario = Scenario {
-//!     plant: Plant { theta: vec![Signal::constant(5.0), Signal::constant(3.0)], x0: vec![1.0, 0.0] },
-//!     reference: ReferenceModel { theta: vec![-24.0, -8.0], q: None, x0: None },
-//!     controller: Controller::SecondLevel {
-//!         models: vec![vec![-10.0, -10.0], vec![15.0, -10.0], vec![5.0, 15.0]],
-//!         adaptive: vec![false; 3],
-//!         gamma: 1.0,
-//!         alpha_gain: 1.0,
-//!         alpha0: None,
-//!     },
-//!     reference_input: Signal::term(10.0, Primitive::Sine { omega: 1.0, phase: 0.0 }),
-//!     t_final: 1.0,
-//!     dt: 1e-3,
-//!     record_every: 10,
-//!     method: Method::Rk4,
-//!     parameter_tolerance: 0.02,
-//!     tracking_tolerance: 1e-2,
-//!     divergence_bound: 1e8,
-//! };
-//! let run = mmac::simulate::simulate(&scenario).unwrap();
+//! // The paper's Example 1 with three adaptive models, 1 s, every 10th step recorded.
+//! let run = mmac::simulate::simulate(&example1(example1_second_level(true), 1.0, 10)).unwrap();
 //! assert!(run.success());
 //! assert_eq!(run.trace.len(), 101);
+//! assert_eq!(run.trace.alpha.len(), 101 * 3);
 //! ```
 
 pub mod companion;
@@ -45,6 +27,7 @@ pub mod error;
 pub mod integrate;
 pub mod layout;
 pub mod metrics;
+pub mod paper;
 pub mod scenario;
 pub mod signal;
 pub mod simulate;

@@ -10,6 +10,7 @@ use crate::companion::{
     companion_matrix, is_hurwitz, is_positive_definite, is_symmetric, solve_lyapunov,
 };
 use crate::error::{require_finite, require_len, Error, Result};
+pub use crate::integrate::Method;
 use crate::layout::{ControllerKind, Layout};
 use crate::signal::Signal;
 
@@ -53,15 +54,6 @@ pub enum Controller {
         /// α(0), shape (N,), summing to one; `None` is uniform 1/N.
         alpha0: Option<Vec<f64>>,
     },
-}
-
-/// The fixed-step integration scheme.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Method {
-    /// Classical fourth-order Runge–Kutta.
-    Rk4,
-    /// Explicit Euler (what the MATLAB literature uses, with h = 1e-3).
-    Euler,
 }
 
 /// One simulation, as given.

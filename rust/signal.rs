@@ -51,6 +51,16 @@ impl Signal {
         }
     }
 
+    /// `amplitude · sin(ω t + φ)`.
+    pub fn sine(amplitude: f64, omega: f64, phase: f64) -> Self {
+        Signal::term(amplitude, Primitive::Sine { omega, phase })
+    }
+
+    /// `amplitude · cos(ω t + φ)`.
+    pub fn cosine(amplitude: f64, omega: f64, phase: f64) -> Self {
+        Signal::term(amplitude, Primitive::Cosine { omega, phase })
+    }
+
     /// Sum of two signals (terms concatenated in order).
     pub fn plus(mut self, other: Signal) -> Self {
         self.offset += other.offset;
@@ -325,29 +335,10 @@ mod tests {
 
     #[test]
     fn sine_and_cosine_values() {
-        let s = Signal::term(
-            10.0,
-            Primitive::Sine {
-                omega: 1.0,
-                phase: 0.0,
-            },
-        )
-        .plus(Signal::term(
-            5.0,
-            Primitive::Sine {
-                omega: 3.0,
-                phase: 0.0,
-            },
-        ));
+        let s = Signal::sine(10.0, 1.0, 0.0).plus(Signal::sine(5.0, 3.0, 0.0));
         assert!(close(s.eval(0.0), 0.0));
         assert!(close(s.eval(PI / 2.0), 10.0 - 5.0));
-        let c = Signal::term(
-            2.0,
-            Primitive::Cosine {
-                omega: 2.0,
-                phase: PI / 2.0,
-            },
-        );
+        let c = Signal::cosine(2.0, 2.0, PI / 2.0);
         assert!(close(c.eval(0.0), 0.0));
         assert!(close(c.eval(PI / 4.0), -2.0));
     }
@@ -415,28 +406,16 @@ mod tests {
 
     #[test]
     fn grid_signal_agrees_with_exact_evaluation() {
-        let signal = Signal::term(
-            10.0,
-            Primitive::Sine {
-                omega: 1.0,
-                phase: 0.3,
-            },
-        )
-        .plus(Signal::term(
-            5.0,
-            Primitive::Cosine {
-                omega: 3.0,
-                phase: -1.0,
-            },
-        ))
-        .plus(Signal::term(
-            2.0,
-            Primitive::Square {
-                period: 4.0,
-                phase: 0.0,
-            },
-        ))
-        .plus(Signal::constant(0.5));
+        let signal = Signal::sine(10.0, 1.0, 0.3)
+            .plus(Signal::cosine(5.0, 3.0, -1.0))
+            .plus(Signal::term(
+                2.0,
+                Primitive::Square {
+                    period: 4.0,
+                    phase: 0.0,
+                },
+            ))
+            .plus(Signal::constant(0.5));
         let h = 1e-3;
         let mut grid = GridSignal::new(&signal, h);
         let mut worst: f64 = 0.0;

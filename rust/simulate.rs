@@ -6,10 +6,10 @@ use std::time::Instant;
 use crate::dims::{Dims, Dynamic, Fixed};
 use crate::dynamics::{ClosedLoop, Inputs, Observation};
 use crate::error::{Error, Result};
-use crate::integrate::{euler_step, rk4_step, GridTime, System, Workspace};
+use crate::integrate::{step, GridTime, System, Workspace};
 use crate::layout::{ControllerKind, Layout};
 use crate::metrics::{Metrics, MetricsAccumulator};
-use crate::scenario::{Method, Prepared, Scenario};
+use crate::scenario::{Prepared, Scenario};
 
 /// The recorded trajectory, time-first and flattened row-major.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -123,10 +123,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
     let layout = prepared.layout;
     let h = scenario.dt;
     let n_steps = prepared.n_steps;
-    let evaluations_per_step = match scenario.method {
-        Method::Rk4 => 4,
-        Method::Euler => 1,
-    };
+    let evaluations_per_step = scenario.method.evaluations_per_step();
 
     let mut x = prepared.x0.clone();
     let mut x_next = x.clone();
@@ -148,11 +145,8 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
     let mut steps = 0;
     for k in 0..n_steps {
         let t_next = (k + 1) as f64 * h;
-        let step = match scenario.method {
-            Method::Rk4 => rk4_step::<ClosedLoop<D>>,
-            Method::Euler => euler_step::<ClosedLoop<D>>,
-        };
         step(
+            scenario.method,
             &mut system,
             &mut work,
             k as u64,

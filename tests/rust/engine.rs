@@ -4,57 +4,16 @@
 
 use std::path::PathBuf;
 
-use mmac::scenario::{Controller, Method, Plant, ReferenceModel, Scenario};
+use mmac::paper::{example1, example1_second_level, EXAMPLE1_MODELS};
+use mmac::scenario::{Controller, Scenario};
 use mmac::signal::{Primitive, Signal};
 use mmac::simulate::{run_prepared, run_prepared_dynamic, simulate, Simulation};
 use mmac::Error;
 
-const MODELS: [[f64; 2]; 3] = [[-10.0, -10.0], [15.0, -10.0], [5.0, 15.0]];
-
-fn example1(controller: Controller, t_final: f64, record_every: usize) -> Scenario {
-    Scenario {
-        plant: Plant {
-            theta: vec![Signal::constant(5.0), Signal::constant(3.0)],
-            x0: vec![1.0, 0.0],
-        },
-        reference: ReferenceModel {
-            theta: vec![-24.0, -8.0],
-            q: None,
-            x0: None,
-        },
-        controller,
-        reference_input: Signal::term(
-            10.0,
-            Primitive::Sine {
-                omega: 1.0,
-                phase: 0.0,
-            },
-        )
-        .plus(Signal::term(
-            5.0,
-            Primitive::Sine {
-                omega: 3.0,
-                phase: 0.0,
-            },
-        )),
-        t_final,
-        dt: 1e-3,
-        record_every,
-        method: Method::Rk4,
-        parameter_tolerance: 0.02,
-        tracking_tolerance: 1e-2,
-        divergence_bound: 1e8,
-    }
-}
+const MODELS: [[f64; 2]; 3] = EXAMPLE1_MODELS;
 
 fn second_level(adaptive: bool) -> Controller {
-    Controller::SecondLevel {
-        models: MODELS.iter().map(|m| m.to_vec()).collect(),
-        adaptive: vec![adaptive; 3],
-        gamma: 1.0,
-        alpha_gain: 1.0,
-        alpha0: None,
-    }
+    example1_second_level(adaptive)
 }
 
 /// Columns of a fixture CSV by header name.
