@@ -10,7 +10,7 @@ Examples
 >>> from mmac import signals as sig
 >>> r = sig.sine(10.0, 1.0) + sig.sine(5.0, 3.0)
 >>> round(float(r(0.5)), 6)
-9.781149
+9.78173
 >>> theta_2 = 3.0 + sig.sine(1.0, 0.5)
 >>> float(theta_2(0.0))
 3.0

@@ -57,43 +57,36 @@ impl<'py> Node<'py> {
             .ok_or_else(|| Error::config(self.child_path(key), "missing required field"))
     }
 
-    fn f64(&self) -> Result<f64> {
-        self.value.extract::<f64>().map_err(|_| {
-            Error::config(
-                &self.path,
-                format!("expected a number, got {}", type_name(&self.value)),
-            )
+    /// The value as a `T`, or an error saying what was `expected` and what was given.
+    fn extract<'a, T: FromPyObject<'a, 'py>>(&'a self, expected: &str) -> Result<T> {
+        self.value.extract::<T>().map_err(|_| {
+            let given = self
+                .value
+                .repr()
+                .map(|r| r.to_string())
+                .unwrap_or_else(|_| type_name(&self.value));
+            let given = match given.char_indices().nth(80) {
+                Some((cut, _)) => format!("{}…", &given[..cut]),
+                None => given,
+            };
+            Error::config(&self.path, format!("expected {expected}, got {given}"))
         })
+    }
+
+    fn f64(&self) -> Result<f64> {
+        self.extract("a number")
     }
 
     fn usize(&self) -> Result<usize> {
-        self.value.extract::<usize>().map_err(|_| {
-            Error::config(
-                &self.path,
-                format!(
-                    "expected a non-negative integer, got {}",
-                    self.value.repr().map(|r| r.to_string()).unwrap_or_default()
-                ),
-            )
-        })
+        self.extract("a non-negative integer")
     }
 
     fn bool(&self) -> Result<bool> {
-        self.value.extract::<bool>().map_err(|_| {
-            Error::config(
-                &self.path,
-                format!("expected a bool, got {}", type_name(&self.value)),
-            )
-        })
+        self.extract("a bool")
     }
 
     fn string(&self) -> Result<String> {
-        self.value.extract::<String>().map_err(|_| {
-            Error::config(
-                &self.path,
-                format!("expected a string, got {}", type_name(&self.value)),
-            )
-        })
+        self.extract("a string")
     }
 
     fn items(&self) -> Result<Vec<Node<'py>>> {
