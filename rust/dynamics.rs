@@ -253,7 +253,9 @@ impl Bank {
         let weighted_error = if n <= STACK_ORDER {
             &mut on_stack[..n]
         } else {
-            &mut self.weighted_error[..n]
+            let on_heap = &mut self.weighted_error[..n];
+            on_heap.fill(0.0);
+            on_heap
         };
 
         let alpha_last = 1.0 - alpha_bar.iter().sum::<f64>();

@@ -105,10 +105,10 @@ pub fn step<S: System>(
     let start = GridTime::step_start(k, dt);
     let end = GridTime::step_start(k + 1, dt);
     let h = end.t - start.t;
-    system.inputs(end, inputs_next);
     system.derivative(inputs_now, x, &mut work.k1[..dim]);
     match method {
         Method::Euler => {
+            system.inputs(end, inputs_next);
             for j in 0..dim {
                 x_next[j] = x[j] + h * work.k1[j];
             }
@@ -119,7 +119,9 @@ pub fn step<S: System>(
                 t: start.t + half,
                 half_steps: start.half_steps + 1,
             };
+            // Midpoint before end: `System::inputs` sees increasing grid indices.
             system.inputs(midpoint, &mut work.midpoint_inputs);
+            system.inputs(end, inputs_next);
             axpy_into(&mut work.stage[..dim], x, half, &work.k1[..dim]);
             system.derivative(
                 &work.midpoint_inputs,
@@ -202,6 +204,53 @@ mod tests {
         }
         let exact = 0.5 * (t_final.cos() + t_final.sin()) + 0.5 * (-t_final).exp();
         (x[0] - exact).abs()
+    }
+
+    /// Records the grid indices it is asked for.
+    struct IndexProbe(Vec<u64>);
+
+    impl System for IndexProbe {
+        type Inputs = f64;
+        fn dim(&self) -> usize {
+            1
+        }
+        fn inputs(&mut self, time: GridTime, out: &mut f64) {
+            self.0.push(time.half_steps);
+            *out = time.t;
+        }
+        fn derivative(&mut self, _: &f64, _: &[f64], dx: &mut [f64]) {
+            dx[0] = 0.0;
+        }
+    }
+
+    #[test]
+    fn inputs_are_requested_in_increasing_grid_order() {
+        // GridSignal advances sinusoids by rotation only for the next point or the one after,
+        // so the integrator must ask for t_k + h/2 before t_{k+1}.
+        for (method, expected) in [
+            (Method::Rk4, vec![1, 2, 3, 4, 5, 6]),
+            (Method::Euler, vec![2, 4, 6]),
+        ] {
+            let mut probe = IndexProbe(Vec::new());
+            let mut work = Workspace::new(1, &0.0);
+            let (mut x, mut x_next, mut now, mut next) = ([0.0], [0.0], 0.0, 0.0);
+            for k in 0..3 {
+                step(
+                    method,
+                    &mut probe,
+                    &mut work,
+                    k,
+                    0.1,
+                    &now,
+                    &mut next,
+                    &x,
+                    &mut x_next,
+                );
+                std::mem::swap(&mut now, &mut next);
+                std::mem::swap(&mut x, &mut x_next);
+            }
+            assert_eq!(probe.0, expected, "{method:?}");
+        }
     }
 
     #[test]

@@ -89,6 +89,16 @@ impl Layout {
         start..start + self.n_models().saturating_sub(1)
     }
 
+    /// Values the trace holds per recorded time: time, x_p, x_m, θ̂, θ_p, u, and k (direct)
+    /// or α and θ_1 … θ_N (banks).
+    pub fn record_width(&self) -> usize {
+        let controller_part = match self.kind {
+            ControllerKind::Direct => self.n,
+            ControllerKind::Bank { n_models } => n_models + n_models * self.n,
+        };
+        2 + 4 * self.n + controller_part
+    }
+
     /// The name of state component `index`, e.g. `x_models[1][0]`, for error messages.
     pub fn describe(&self, index: usize) -> String {
         let n = self.n;

@@ -99,6 +99,10 @@ pub struct Prepared {
 /// The largest relative gap between `t_final / dt` and a whole number of steps that we accept.
 const STEP_COUNT_TOLERANCE: f64 = 1e-6;
 
+/// The most values a trace may hold (2 GB of f64): a larger record is refused up front rather
+/// than failing to allocate mid-run, which would abort the process.
+pub const MAX_RECORDED_VALUES: usize = 250_000_000;
+
 impl Scenario {
     /// Validates every field and precomputes P and the initial state.
     pub fn prepare(&self) -> Result<Prepared> {
@@ -123,6 +127,7 @@ impl Scenario {
         require_positive_finite("divergence_bound", self.divergence_bound)?;
         let kind = self.controller.validate(n)?;
         let layout = Layout::new(n, kind);
+        self.validate_record_size(&layout)?;
         let x0 = self.initial_state(&layout);
         let p_b = (0..n).map(|i| p[(i, n - 1)]).collect();
         Ok(Prepared {
@@ -173,6 +178,27 @@ impl Scenario {
             return Err(Error::config(
                 "record_every",
                 "expected an integer >= 1, got 0",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Recorded times, at most: every `record_every` steps, the last step and a failure's last
+    /// finite state.
+    pub fn max_records(&self) -> usize {
+        self.step_count() / self.record_every + 2
+    }
+
+    fn validate_record_size(&self, layout: &Layout) -> Result<()> {
+        let values = self.max_records().saturating_mul(layout.record_width());
+        if values > MAX_RECORDED_VALUES {
+            return Err(Error::config(
+                "record_every",
+                format!(
+                    "the record would hold {values} values ({:.1} GB), more than \
+                     {MAX_RECORDED_VALUES}; record less often or shorten the run",
+                    values as f64 * 8e-9
+                ),
             ));
         }
         Ok(())

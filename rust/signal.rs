@@ -15,8 +15,8 @@ pub enum Primitive {
     Sine { omega: f64, phase: f64 },
     /// cos(ω t + φ).
     Cosine { omega: f64, phase: f64 },
-    /// +1 on the first half of each period, −1 on the second half; the phase φ (radians)
-    /// shifts it like a sine: the value is sgn⁺(sin(2πt/T + φ)).
+    /// +1 on the first half of each period, −1 on the second, half-open: with
+    /// `c = t/T + φ/2π`, +1 if `c − ⌊c⌋ < ½`. The phase φ (radians) shifts it like a sine's.
     Square { period: f64, phase: f64 },
     /// 0 before `t0`, 1 from `t0` on.
     Step { t0: f64 },
@@ -148,7 +148,7 @@ impl Primitive {
 }
 
 /// How many grid points an oscillator may advance by rotation before it is re-anchored on an
-/// exact `sin`/`cos`: bounds the drift of the recurrence to ~1e-13 relative.
+/// exact `sin`/`cos`: bounds the drift of the recurrence to a few hundred ulps.
 const REANCHOR_EVERY: u64 = 512;
 
 /// A signal evaluated on the half-step grid `t_j ≈ j·h/2` of a fixed-step run, in increasing
@@ -156,8 +156,9 @@ const REANCHOR_EVERY: u64 = 512;
 /// `(sin, cos)(θ)` with four multiplications — instead of calling `sin`, which costs more than
 /// the whole vector field at small sizes; every [`REANCHOR_EVERY`] grid points, and whenever a
 /// point is not the next one or the one after, they are evaluated exactly at the true time.
-/// The values agree with [`Signal::eval`] to ~1e-13 (the oscillators are summed before the
-/// other terms); other primitives are evaluated directly.
+/// The values agree with [`Signal::eval`] to about ω·t·1e-16, the rounding error `sin(ωt)`
+/// itself carries (the oscillators are summed before the other terms); other primitives are
+/// evaluated directly.
 #[derive(Debug, Clone)]
 pub struct GridSignal {
     offset: f64,

@@ -133,7 +133,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
     let mut work = Workspace::new(system.dim(), &inputs_now);
     let mut metrics =
         MetricsAccumulator::new(scenario.parameter_tolerance, scenario.tracking_tolerance);
-    let mut trace = Trace::with_capacity(&layout, n_steps / scenario.record_every + 2);
+    let mut trace = Trace::with_capacity(&layout, scenario.max_records());
 
     let started = Instant::now();
     system.inputs(GridTime::step_start(0, h), &mut inputs_now);
@@ -157,9 +157,13 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
             &mut x_next,
         );
         let dim = system.dim();
-        if let Some(error) = check_state(&x_next[..dim], &layout, scenario.divergence_bound, t_next)
-        {
-            failure = Some(error);
+        if any_outside(&x_next[..dim], scenario.divergence_bound) {
+            failure = Some(divergence(
+                &x_next[..dim],
+                &layout,
+                scenario.divergence_bound,
+                t_next,
+            ));
             break;
         }
         std::mem::swap(&mut x, &mut x_next);
@@ -192,21 +196,33 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
 }
 
 impl Trace {
+    /// An empty trace with room for `records` recorded times, if that much memory is there
+    /// (otherwise it grows as it goes).
     fn with_capacity(layout: &Layout, records: usize) -> Self {
         let n = layout.n;
         let n_models = layout.n_models();
-        let is_direct = matches!(layout.kind, ControllerKind::Direct);
-        Trace {
-            time: Vec::with_capacity(records),
-            x_p: Vec::with_capacity(records * n),
-            x_m: Vec::with_capacity(records * n),
-            theta_hat: Vec::with_capacity(records * n),
-            theta_p: Vec::with_capacity(records * n),
-            u: Vec::with_capacity(records),
-            alpha: Vec::with_capacity(records * n_models),
-            theta_models: Vec::with_capacity(records * n_models * n),
-            k: Vec::with_capacity(if is_direct { records * n } else { 0 }),
+        let gains = if matches!(layout.kind, ControllerKind::Direct) {
+            n
+        } else {
+            0
+        };
+        let mut trace = Trace::default();
+        let reservations: [(&mut Vec<f64>, usize); 9] = [
+            (&mut trace.time, 1),
+            (&mut trace.x_p, n),
+            (&mut trace.x_m, n),
+            (&mut trace.theta_hat, n),
+            (&mut trace.theta_p, n),
+            (&mut trace.u, 1),
+            (&mut trace.alpha, n_models),
+            (&mut trace.theta_models, n_models * n),
+            (&mut trace.k, gains),
+        ];
+        for (values, width) in reservations {
+            // A failed reservation is not an error: the vector grows when values arrive.
+            let _ = values.try_reserve_exact(records * width);
         }
+        trace
     }
 
     /// Number of recorded times K.
@@ -266,27 +282,32 @@ fn update_metrics(
     metrics.update(t, tracking, parameter, theta_p_squared);
 }
 
-/// The first component of `x` that is non-finite or beyond ±`bound`, as an integration error.
-#[inline]
-fn check_state(x: &[f64], layout: &Layout, bound: f64, t: f64) -> Option<Error> {
-    // One branch-free pass (vectorisable) per step; the culprit is searched only on failure.
-    let outside = x
+/// Whether a component of `x` is NaN or beyond ±`bound`: one branch-free pass per step,
+/// inlined into the sized loop so that it vectorises.
+#[inline(always)]
+fn any_outside(x: &[f64], bound: f64) -> bool {
+    x.iter()
+        .fold(false, |outside, v| outside | v.is_nan() | (v.abs() > bound))
+}
+
+/// The integration error for the first component of `x` that is NaN or beyond ±`bound`
+/// (only called once [`any_outside`] said there is one).
+#[cold]
+fn divergence(x: &[f64], layout: &Layout, bound: f64, t: f64) -> Error {
+    let index = x
         .iter()
-        .fold(false, |outside, v| outside | v.is_nan() | (v.abs() > bound));
-    if !outside {
-        return None;
-    }
-    let index = x.iter().position(|v| v.is_nan() || v.abs() > bound)?;
+        .position(|v| v.is_nan() || v.abs() > bound)
+        .unwrap_or(0);
     let value = x[index];
     let reason = if value.is_finite() {
         format!("|value| exceeds the divergence bound {bound:e}")
     } else {
         "non-finite value".to_string()
     };
-    Some(Error::Integration {
+    Error::Integration {
         time: t,
         part: layout.describe(index),
         value,
         reason,
-    })
+    }
 }

@@ -24,8 +24,28 @@ def companion(theta: npt.ArrayLike) -> np.ndarray:
 
 
 def is_hurwitz(theta: npt.ArrayLike) -> bool:
-    """Whether all eigenvalues of ``companion(theta)`` have negative real part."""
-    return bool(np.max(np.linalg.eigvals(companion(theta)).real) < 0.0)
+    """Whether all eigenvalues of ``companion(theta)`` have negative real part.
+
+    Decided exactly on the characteristic polynomial ``s^n - theta_n s^(n-1) - ... - theta_1``
+    by the Routh array, the same test as the Rust core (``rust/companion.rs``), so both accept
+    the same reference models even at the margin, where eigenvalues computed in floating point
+    would be ambiguous.
+    """
+    row = np.asarray(theta, dtype=float).ravel()
+    coefficients = [1.0] + [-c for c in row[::-1]]
+    if row.size == 0 or any(not np.isfinite(c) or c <= 0.0 for c in coefficients):
+        return False
+    upper = coefficients[0::2]
+    lower = coefficients[1::2]
+    while lower:
+        if lower[0] <= 0.0:
+            return False
+        below = [*lower, 0.0]
+        upper, lower = (
+            lower,
+            [upper[j + 1] - upper[0] / lower[0] * below[j + 1] for j in range(len(upper) - 1)],
+        )
+    return True
 
 
 def solve_lyapunov(a: np.ndarray, q: Optional[np.ndarray] = None) -> np.ndarray:

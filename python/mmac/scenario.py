@@ -23,6 +23,8 @@ __all__ = ["Plant", "ReferenceModel", "Scenario"]
 STEP_COUNT_TOLERANCE = 1e-6
 #: Most steps one run may take (as in the core): 1e10 RK4 steps are hours of compute.
 MAX_STEPS = 1e10
+#: Most values a record may hold (as in the core): 2 GB of float64.
+MAX_RECORDED_VALUES = 250_000_000
 
 
 @dataclass(frozen=True)
@@ -98,10 +100,14 @@ class ReferenceModel:
         n = len(theta)
         if self.q is not None:
             q = np.array(matrix(self.q, "reference.q", n, n))
-            if not np.allclose(q, q.T, rtol=1e-12, atol=1e-12 * np.abs(q).max()):
+            # The core's test: max |Q - Q^T| <= 1e-12 max |Q|; the stored Q is symmetrised.
+            if np.abs(q - q.T).max() > 1e-12 * np.abs(q).max():
                 raise fail("reference.q", "expected a symmetric matrix")
-            if np.min(np.linalg.eigvalsh(q)) <= 0.0:
-                raise fail("reference.q", "expected a positive definite matrix")
+            q = 0.5 * (q + q.T)
+            try:
+                np.linalg.cholesky(q)
+            except np.linalg.LinAlgError:
+                raise fail("reference.q", "expected a positive definite matrix") from None
             object.__setattr__(self, "q", tuple(tuple(row) for row in q.tolist()))
         if self.x0 is not None:
             object.__setattr__(self, "x0", vector(self.x0, "reference.x0", n))
@@ -195,6 +201,7 @@ class Scenario:
         object.__setattr__(self, "t_final", t_final)
         object.__setattr__(self, "dt", dt)
         object.__setattr__(self, "record_every", integer(self.record_every, "record_every", 1))
+        self._check_record_size()
         if self.method not in ("rk4", "euler"):
             raise fail("method", f"expected 'rk4' or 'euler', got {self.method!r}")
         for name in ("parameter_tolerance", "tracking_tolerance", "divergence_bound"):
@@ -204,6 +211,28 @@ class Scenario:
     def n(self) -> int:
         """Plant order."""
         return self.plant.n
+
+    @property
+    def max_records(self) -> int:
+        """Recorded times at most: every ``record_every`` steps, the last step and, for a run
+        that diverges, its last finite state."""
+        return self.n_steps // self.record_every + 2
+
+    @property
+    def record_width(self) -> int:
+        """Values recorded per time: time, x_p, x_m, theta_hat, theta_p, u, and k (direct MRAC)
+        or alpha and the N model parameter vectors."""
+        n, n_models = self.n, self.controller.n_models
+        return 2 + 4 * n + (n if n_models == 0 else n_models + n_models * n)
+
+    def _check_record_size(self) -> None:
+        values = self.max_records * self.record_width
+        if values > MAX_RECORDED_VALUES:
+            raise fail(
+                "record_every",
+                f"the record would hold {values} values ({values * 8e-9:.1f} GB), more than "
+                f"{MAX_RECORDED_VALUES}; record less often or shorten the run",
+            )
 
     @property
     def input_signal(self) -> Signal:

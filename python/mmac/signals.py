@@ -57,36 +57,45 @@ class Primitive(abc.ABC):
 
 
 @dataclass(frozen=True)
-class Sine(Primitive):
-    """``sin(omega t + phase)``; omega in rad/s, phase in rad."""
-
+class _Oscillation(Primitive):
     omega: float
     phase: float = 0.0
-    kind = "sine"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "omega", scalar(self.omega, f"{self.kind}.omega"))
+        object.__setattr__(self, "phase", scalar(self.phase, f"{self.kind}.phase"))
 
     def to_core(self) -> Dict[str, Any]:
         return {"kind": self.kind, "omega": self.omega, "phase": self.phase}
 
 
 @dataclass(frozen=True)
-class Cosine(Primitive):
+class Sine(_Oscillation):
+    """``sin(omega t + phase)``; omega in rad/s, phase in rad."""
+
+    kind = "sine"
+
+
+@dataclass(frozen=True)
+class Cosine(_Oscillation):
     """``cos(omega t + phase)``; omega in rad/s, phase in rad."""
 
-    omega: float
-    phase: float = 0.0
     kind = "cosine"
-
-    def to_core(self) -> Dict[str, Any]:
-        return {"kind": self.kind, "omega": self.omega, "phase": self.phase}
 
 
 @dataclass(frozen=True)
 class Square(Primitive):
-    """+1 on the first half of each period, -1 on the second: ``sgn+(sin(2 pi t / period + phase))``."""
+    """+1 on ``[kT - s, kT - s + T/2)`` and -1 on ``[kT - s + T/2, (k+1)T - s)`` for every
+    integer k, with period T and shift ``s = phase T / (2 pi)``: a zero-mean square wave that a
+    phase moves like a sine's (``phase = pi`` starts it at -1)."""
 
     period: float
     phase: float = 0.0
     kind = "square"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "period", positive(self.period, "square.period"))
+        object.__setattr__(self, "phase", scalar(self.phase, "square.phase"))
 
     def to_core(self) -> Dict[str, Any]:
         return {"kind": self.kind, "period": self.period, "phase": self.phase}
@@ -94,38 +103,46 @@ class Square(Primitive):
 
 @dataclass(frozen=True)
 class Step(Primitive):
-    """0 before ``t0``, 1 from ``t0`` on."""
+    """0 before ``t0``, 1 from ``t0`` on (inclusive)."""
 
     t0: float
     kind = "step"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t0", scalar(self.t0, "step.t0"))
 
     def to_core(self) -> Dict[str, Any]:
         return {"kind": self.kind, "t0": self.t0}
 
 
 @dataclass(frozen=True)
-class Piecewise(Primitive):
-    """Zero-order hold: ``values[k]`` on ``[times[k], times[k+1])``; ``values[0]`` before the
-    first time, the last value after the last time."""
+class _Points(Primitive):
+    times: Sequence[float]
+    values: Sequence[float]
 
-    times: Tuple[float, ...]
-    values: Tuple[float, ...]
-    kind = "piecewise"
+    def __post_init__(self) -> None:
+        times, values = _points(self.kind, self.times, self.values)
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "values", values)
 
     def to_core(self) -> Dict[str, Any]:
         return {"kind": self.kind, "times": list(self.times), "values": list(self.values)}
 
 
 @dataclass(frozen=True)
-class Table(Primitive):
-    """Linear interpolation between ``(times[k], values[k])``, flat outside (like ``numpy.interp``)."""
+class Piecewise(_Points):
+    """Zero-order hold: ``values[k]`` on ``[times[k], times[k+1])``; ``values[0]`` before the
+    first time, the last value after the last time. Times strictly increasing."""
 
-    times: Tuple[float, ...]
-    values: Tuple[float, ...]
+    kind = "piecewise"
+
+
+@dataclass(frozen=True)
+class Table(_Points):
+    """Linear interpolation between ``(times[k], values[k])``, flat outside (like
+    ``numpy.interp``). Times strictly increasing."""
+
     kind = "table"
-
-    def to_core(self) -> Dict[str, Any]:
-        return {"kind": self.kind, "times": list(self.times), "values": list(self.values)}
 
 
 Term = Tuple[float, Primitive]
@@ -142,6 +159,22 @@ class Signal:
 
     offset: float = 0.0
     terms: Tuple[Term, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "offset", scalar(self.offset, "signal.offset"))
+        terms = []
+        for k, term in enumerate(self.terms):
+            try:
+                coefficient, primitive = term
+            except (TypeError, ValueError):
+                raise fail(f"signal.terms[{k}]", "expected a (coefficient, primitive) pair") from None
+            if not isinstance(primitive, Primitive):
+                raise fail(
+                    f"signal.terms[{k}]",
+                    f"expected an mmac.signals.Primitive, got {type(primitive).__name__}",
+                )
+            terms.append((scalar(coefficient, f"signal.terms[{k}].coefficient"), primitive))
+        object.__setattr__(self, "terms", tuple(terms))
 
     @property
     def is_constant(self) -> bool:
@@ -208,47 +241,24 @@ def constant(c: float) -> Signal:
 
 def sine(amplitude: float, omega: float, phase: float = 0.0) -> Signal:
     """``amplitude * sin(omega t + phase)``; omega in rad/s, phase in rad."""
-    return Signal(
-        0.0,
-        (
-            (
-                scalar(amplitude, "sine.amplitude"),
-                Sine(scalar(omega, "sine.omega"), scalar(phase, "sine.phase")),
-            ),
-        ),
-    )
+    return Signal(0.0, ((scalar(amplitude, "sine.amplitude"), Sine(omega, phase)),))
 
 
 def cosine(amplitude: float, omega: float, phase: float = 0.0) -> Signal:
     """``amplitude * cos(omega t + phase)``; omega in rad/s, phase in rad."""
-    return Signal(
-        0.0,
-        (
-            (
-                scalar(amplitude, "cosine.amplitude"),
-                Cosine(scalar(omega, "cosine.omega"), scalar(phase, "cosine.phase")),
-            ),
-        ),
-    )
+    return Signal(0.0, ((scalar(amplitude, "cosine.amplitude"), Cosine(omega, phase)),))
 
 
 def square(amplitude: float, period: float, phase: float = 0.0) -> Signal:
     """A zero-mean square wave: ``+amplitude`` on the first half of each ``period`` (s),
-    ``-amplitude`` on the second; ``phase`` (rad) shifts it like a sine's phase."""
-    return Signal(
-        0.0,
-        (
-            (
-                scalar(amplitude, "square.amplitude"),
-                Square(positive(period, "square.period"), scalar(phase, "square.phase")),
-            ),
-        ),
-    )
+    ``-amplitude`` on the second (half-open intervals, see :class:`Square`); ``phase`` (rad)
+    shifts it like a sine's phase."""
+    return Signal(0.0, ((scalar(amplitude, "square.amplitude"), Square(period, phase)),))
 
 
 def step(t0: float, amplitude: float = 1.0) -> Signal:
     """``amplitude`` from time ``t0`` (s) on, 0 before."""
-    return Signal(0.0, ((scalar(amplitude, "step.amplitude"), Step(scalar(t0, "step.t0"))),))
+    return Signal(0.0, ((scalar(amplitude, "step.amplitude"), Step(t0)),))
 
 
 def _points(
@@ -272,8 +282,7 @@ def piecewise(times: Sequence[float], values: Sequence[float]) -> Signal:
 
     ``times`` must be strictly increasing, shape (K,); ``values`` shape (K,).
     """
-    t, v = _points("piecewise", times, values)
-    return Signal(0.0, ((1.0, Piecewise(t, v)),))
+    return Signal(0.0, ((1.0, Piecewise(times, values)),))
 
 
 def table(times: Sequence[float], values: Sequence[float]) -> Signal:
@@ -281,5 +290,4 @@ def table(times: Sequence[float], values: Sequence[float]) -> Signal:
 
     ``times`` must be strictly increasing, shape (K,); ``values`` shape (K,).
     """
-    t, v = _points("table", times, values)
-    return Signal(0.0, ((1.0, Table(t, v)),))
+    return Signal(0.0, ((1.0, Table(times, values)),))

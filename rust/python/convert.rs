@@ -214,10 +214,24 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
     })
 }
 
+/// A matrix given as a list of rows of equal length, flattened row-major (its shape is
+/// checked against n by the scenario's validation).
 fn flatten_rows(node: &Node<'_>) -> Result<Vec<f64>> {
     let mut values = Vec::new();
+    let mut width = None;
     for row in node.items()? {
-        values.extend(row.vec_f64()?);
+        let row_values = row.vec_f64()?;
+        let expected = *width.get_or_insert(row_values.len());
+        if row_values.len() != expected {
+            return Err(Error::config(
+                &row.path,
+                format!(
+                    "expected every row to have {expected} entries like the first, got {}",
+                    row_values.len()
+                ),
+            ));
+        }
+        values.extend(row_values);
     }
     Ok(values)
 }

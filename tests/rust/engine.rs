@@ -272,6 +272,13 @@ fn bad_input_names_the_field() {
     let mut s = good.clone();
     s.record_every = 0;
     assert_eq!(config_field(&s), "record_every");
+    // 1e10 steps recorded at every step would need ~1 TB: refused before allocating.
+    let mut s = good.clone();
+    s.t_final = 1e7;
+    s.record_every = 1;
+    assert_eq!(config_field(&s), "record_every");
+    s.record_every = 1_000_000;
+    assert!(s.prepare().is_ok());
     let mut s = good.clone();
     s.controller = Controller::SecondLevel {
         models: vec![vec![0.0, 0.0]],
