@@ -138,7 +138,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
     let started = Instant::now();
     system.inputs(GridTime::step_start(0, h), &mut inputs_now);
     system.observe(&inputs_now, &x, &mut observation);
-    update_metrics(&mut metrics, 0.0, &layout, &x, &inputs_now, &observation);
+    update_metrics(&mut metrics, 0.0, dims.n(), &x, &inputs_now, &observation);
     trace.push(&layout, 0.0, &x, &inputs_now, &observation);
 
     let mut failure = None;
@@ -170,7 +170,14 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
         std::mem::swap(&mut inputs_now, &mut inputs_next);
         steps = k + 1;
         system.observe(&inputs_now, &x, &mut observation);
-        update_metrics(&mut metrics, t_next, &layout, &x, &inputs_now, &observation);
+        update_metrics(
+            &mut metrics,
+            t_next,
+            dims.n(),
+            &x,
+            &inputs_now,
+            &observation,
+        );
         if steps % scenario.record_every == 0 || steps == n_steps {
             trace.push(&layout, t_next, &x, &inputs_now, &observation);
         }
@@ -259,16 +266,17 @@ impl Trace {
     }
 }
 
-#[inline]
+/// Feeds the squared errors at step time `t` to the accumulator; `n` is the plant order
+/// (a constant in loops compiled for fixed sizes, hence the forced inlining).
+#[inline(always)]
 fn update_metrics(
     metrics: &mut MetricsAccumulator,
     t: f64,
-    layout: &Layout,
+    n: usize,
     x: &[f64],
     inputs: &Inputs,
     observation: &Observation,
 ) {
-    let n = layout.n;
     let (x_p, x_m) = (&x[..n], &x[n..2 * n]);
     let (theta_hat, theta_p) = (&observation.theta_hat[..n], &inputs.theta_p[..n]);
     let mut tracking = 0.0;
