@@ -182,15 +182,28 @@ mod tests {
         let t_final = 2.0;
         let h = t_final / h_steps as f64;
         let mut system = Forced;
+        let x = run_steps(method, &mut system, h_steps as u64, h, 1.0);
+        let exact = 0.5 * (t_final.cos() + t_final.sin()) + 0.5 * (-t_final).exp();
+        (x - exact).abs()
+    }
+
+    /// `steps` steps of a scalar system from x(0) = `x0`; returns the final state.
+    fn run_steps<S: System<Inputs = f64>>(
+        method: Method,
+        system: &mut S,
+        steps: u64,
+        h: f64,
+        x0: f64,
+    ) -> f64 {
         let mut work = Workspace::new(1, &0.0);
-        let mut x = [1.0];
-        let mut x_next = [0.0];
-        let mut now = 1.0;
+        let (mut x, mut x_next) = ([x0], [0.0]);
+        let mut now = 0.0;
+        system.inputs(GridTime::step_start(0, h), &mut now);
         let mut next = 0.0;
-        for k in 0..h_steps as u64 {
+        for k in 0..steps {
             step(
                 method,
-                &mut system,
+                system,
                 &mut work,
                 k,
                 h,
@@ -202,8 +215,7 @@ mod tests {
             std::mem::swap(&mut now, &mut next);
             std::mem::swap(&mut x, &mut x_next);
         }
-        let exact = 0.5 * (t_final.cos() + t_final.sin()) + 0.5 * (-t_final).exp();
-        (x[0] - exact).abs()
+        x[0]
     }
 
     /// Records the grid indices it is asked for.
@@ -232,23 +244,8 @@ mod tests {
             (Method::Euler, vec![2, 4, 6]),
         ] {
             let mut probe = IndexProbe(Vec::new());
-            let mut work = Workspace::new(1, &0.0);
-            let (mut x, mut x_next, mut now, mut next) = ([0.0], [0.0], 0.0, 0.0);
-            for k in 0..3 {
-                step(
-                    method,
-                    &mut probe,
-                    &mut work,
-                    k,
-                    0.1,
-                    &now,
-                    &mut next,
-                    &x,
-                    &mut x_next,
-                );
-                std::mem::swap(&mut now, &mut next);
-                std::mem::swap(&mut x, &mut x_next);
-            }
+            run_steps(method, &mut probe, 3, 0.1, 0.0);
+            probe.0.remove(0); // the initial evaluation at t = 0
             assert_eq!(probe.0, expected, "{method:?}");
         }
     }

@@ -273,9 +273,15 @@ fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
 
 /// Moves a finished simulation into a dict of numpy arrays (time-first shapes).
 pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bound<'_, PyDict>> {
-    let n = simulation.n;
-    let n_models = simulation.n_models;
-    let trace = simulation.trace;
+    let (success, message) = (simulation.success(), simulation.message());
+    let Simulation {
+        n,
+        n_models,
+        trace,
+        metrics: m,
+        stats: run_stats,
+        failure,
+    } = simulation;
     let records = trace.time.len();
     let out = PyDict::new(py);
     let matrix = |values: Vec<f64>, columns: usize| {
@@ -304,7 +310,6 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
     }
 
     let metrics = PyDict::new(py);
-    let m = simulation.metrics;
     metrics.set_item("ise", m.ise)?;
     metrics.set_item("max_tracking_error", m.max_tracking_error)?;
     metrics.set_item("final_tracking_error", m.final_tracking_error)?;
@@ -314,21 +319,14 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
     out.set_item("metrics", metrics)?;
 
     let stats = PyDict::new(py);
-    stats.set_item("steps", simulation.stats.steps)?;
-    stats.set_item("rhs_evaluations", simulation.stats.rhs_evaluations)?;
-    stats.set_item("wall_time", simulation.stats.wall_time)?;
+    stats.set_item("steps", run_stats.steps)?;
+    stats.set_item("rhs_evaluations", run_stats.rhs_evaluations)?;
+    stats.set_item("wall_time", run_stats.wall_time)?;
     out.set_item("stats", stats)?;
 
-    let success = simulation.failure.is_none();
     out.set_item("success", success)?;
-    out.set_item(
-        "message",
-        match &simulation.failure {
-            None => "completed".to_string(),
-            Some(error) => error.to_string(),
-        },
-    )?;
-    match simulation.failure {
+    out.set_item("message", message)?;
+    match failure {
         Some(Error::Integration {
             time, part, value, ..
         }) => {
