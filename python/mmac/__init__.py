@@ -18,10 +18,10 @@ equations in NumPy (:mod:`mmac.reference`) are available with ``backend="numpy"`
 (501, 3)
 """
 
-from . import signals
+from . import placement, signals
 from ._core import __version__
 from .controllers import DirectMRAC, IndirectMRAC, SecondLevel
-from .errors import ConfigurationError, IntegrationError, MmacError
+from .errors import ConfigurationError, HullWarning, IntegrationError, MmacError
 from .result import Metrics, Result, Stats
 from .scenario import Plant, ReferenceModel, Scenario
 from .simulation import simulate
@@ -29,6 +29,7 @@ from .simulation import simulate
 __all__ = [
     "__version__",
     "signals",
+    "placement",
     "Plant",
     "ReferenceModel",
     "Scenario",
@@ -42,4 +43,5 @@ __all__ = [
     "MmacError",
     "ConfigurationError",
     "IntegrationError",
+    "HullWarning",
 ]

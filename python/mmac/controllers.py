@@ -140,6 +140,16 @@ class SecondLevel:
             if abs(sum(alpha0) - 1.0) > 1e-9:
                 raise fail("controller.alpha0", f"expected weights summing to 1, got sum {sum(alpha0)}")
             object.__setattr__(self, "alpha0", alpha0)
+        if not any(self.adaptive_mask) and n_models == len(models[0]) + 1:
+            from .placement import affinely_independent
+
+            if not affinely_independent(models):
+                raise fail(
+                    "controller.models",
+                    f"expected {n_models} affinely independent fixed models (a simplex in "
+                    f"R^{len(models[0])}), got a degenerate one: the weights alpha* of theta_p "
+                    "would not be unique",
+                )
 
     @property
     def n_models(self) -> int:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any, Optional
 
-__all__ = ["MmacError", "ConfigurationError", "IntegrationError"]
+__all__ = ["MmacError", "ConfigurationError", "IntegrationError", "HullWarning"]
 
 
 class MmacError(Exception):
@@ -56,3 +56,9 @@ class IntegrationError(MmacError, RuntimeError):
         self.time = time
         self.part = part
         self.result = result
+
+
+class HullWarning(UserWarning):
+    """A constant theta_p lies outside the convex hull of a bank of fixed models: no convex
+    weights reproduce it, so second level adaptation cannot converge to it (the alpha law
+    then settles on the least-squares weights, which may leave the simplex)."""

@@ -6,6 +6,7 @@ All classes are frozen dataclasses that validate and convert on construction, so
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Dict, Optional, Sequence, Tuple, Union, cast
 
@@ -14,6 +15,7 @@ import numpy.typing as npt
 
 from ._validate import fail, floats, integer, matrix, positive, vector
 from .controllers import Controller, DirectMRAC, IndirectMRAC, SecondLevel
+from .errors import HullWarning
 from .linalg import companion, is_hurwitz, solve_lyapunov
 from .signals import Signal, as_signal
 
@@ -185,6 +187,7 @@ class Scenario:
                 f"expected shape ({n},) to match the plant, got shape ({self.reference.n},)",
             )
         self.controller._check_order(n)
+        self._warn_if_outside_hull()
         object.__setattr__(self, "reference_input", as_signal(self.reference_input, "reference_input"))
         t_final = positive(self.t_final, "t_final")
         dt = positive(self.dt, "dt")
@@ -224,6 +227,24 @@ class Scenario:
         or alpha and the N model parameter vectors."""
         n, n_models = self.n, self.controller.n_models
         return 2 + 4 * n + (n if n_models == 0 else n_models + n_models * n)
+
+    def _warn_if_outside_hull(self) -> None:
+        controller = self.controller
+        if not isinstance(controller, SecondLevel) or any(controller.adaptive_mask):
+            return
+        if self.plant.is_time_varying:
+            return
+        from .placement import contains
+
+        theta_p = [s.offset for s in self.plant.signals]
+        if not contains(controller.models, theta_p):
+            warnings.warn(
+                HullWarning(
+                    f"plant.theta = {theta_p} lies outside the convex hull of the "
+                    f"{controller.n_models} fixed models: no convex weights reproduce it"
+                ),
+                stacklevel=4,
+            )
 
     def _check_record_size(self) -> None:
         values = self.max_records * self.record_width

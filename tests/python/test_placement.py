@@ -1,0 +1,143 @@
+"""mmac.placement: hulls, barycentric coordinates, simplices around boxes, random hulls; the
+hull warning and the degenerate-simplex check of SecondLevel."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import mmac
+from mmac import placement
+
+SETTINGS = settings(max_examples=40, deadline=None)
+
+
+@st.composite
+def boxes(draw):
+    n = draw(st.integers(1, 4))
+    lower = np.array(draw(st.lists(st.floats(-50, 50), min_size=n, max_size=n)))
+    width = np.array(draw(st.lists(st.floats(0.01, 30), min_size=n, max_size=n)))
+    return lower, lower + width
+
+
+@given(boxes(), st.integers(0, 2**32 - 1))
+@SETTINGS
+def test_simplex_around_box_contains_the_whole_box(box, seed) -> None:
+    lower, upper = box
+    rng = np.random.default_rng(seed)
+    vertices = placement.simplex_around_box(lower, upper)
+    assert vertices.shape == (lower.size + 1, lower.size)
+    points = np.vstack([placement.box_vertices(lower, upper), rng.uniform(lower, upper, (5, lower.size))])
+    for point in points:
+        assert placement.contains(vertices, point)
+    # With a margin the box is strictly inside: every barycentric coordinate is positive.
+    loose = placement.simplex_around_box(lower, upper, margin=0.1)
+    for point in points:
+        assert np.all(placement.barycentric(loose, point) > 1e-9)
+
+
+@given(st.integers(1, 4), st.integers(0, 2**32 - 1), st.floats(0.1, 10.0))
+@SETTINGS
+def test_barycentric_coordinates_reproduce_theta(n, seed, spread) -> None:
+    rng = np.random.default_rng(seed)
+    theta = rng.uniform(-20, 20, n)
+    for n_models in (n + 1, n + 3):
+        models = placement.random_hull(theta, n_models, rng, spread=spread)
+        alpha = placement.barycentric(models, theta)
+        assert alpha.shape == (n_models,)
+        assert alpha.sum() == pytest.approx(1.0, abs=1e-9)
+        np.testing.assert_allclose(alpha @ models, theta, atol=1e-8 * (1 + np.abs(theta).max()))
+        assert placement.contains(models, theta)
+
+
+@given(st.integers(1, 4), st.integers(0, 2**32 - 1))
+@SETTINGS
+def test_contains_agrees_with_the_sign_of_barycentric_coordinates(n, seed) -> None:
+    rng = np.random.default_rng(seed)
+    simplex = rng.normal(0, 5, (n + 1, n))
+    if not placement.affinely_independent(simplex):
+        return
+    for point in rng.normal(0, 5, (10, n)):
+        alpha = placement.barycentric(simplex, point)
+        if np.min(alpha) > 1e-6:
+            assert placement.contains(simplex, point)
+        elif np.min(alpha) < -1e-6:
+            assert not placement.contains(simplex, point)
+
+
+def test_points_outside_a_wide_bank_are_detected() -> None:
+    square = placement.box_vertices([0.0, 0.0], [1.0, 1.0])
+    assert placement.contains(square, [0.5, 0.5]) and placement.contains(square, [1.0, 1.0])
+    assert not placement.contains(square, [1.0 + 1e-6, 0.5])
+    assert not placement.contains(square, [-0.2, 0.5])
+    # A small bank far from the origin is judged on its own scale.
+    far = 1e6 + placement.box_vertices([0.0, 0.0], [1e-3, 1e-3])
+    assert placement.contains(far, [1e6 + 5e-4, 1e6 + 5e-4])
+    assert not placement.contains(far, [1e6 + 2e-3, 1e6 + 5e-4])
+
+
+def test_minimum_norm_weights_for_wide_banks() -> None:
+    square = placement.box_vertices([-1.0, -1.0], [1.0, 1.0])
+    alpha = placement.barycentric(square, [0.0, 0.0])
+    np.testing.assert_allclose(alpha, np.full(4, 0.25), atol=1e-12)
+
+
+def test_box_vertices_are_the_corners() -> None:
+    corners = placement.box_vertices([0.0, -1.0, 2.0], [1.0, 1.0, 3.0])
+    assert corners.shape == (8, 3)
+    assert {tuple(c) for c in corners} == {
+        (a, b, c) for a in (0.0, 1.0) for b in (-1.0, 1.0) for c in (2.0, 3.0)
+    }
+
+
+@pytest.mark.parametrize(
+    ("call", "field"),
+    [
+        (lambda: placement.box_vertices([0.0, 0.0], [1.0, -1.0]), "upper[1]"),
+        (lambda: placement.simplex_around_box([0.0], [1.0, 2.0]), "upper"),
+        (lambda: placement.simplex_around_box([0.0], [1.0], margin=-1.0), "margin"),
+        (lambda: placement.random_hull([0.0, 0.0], 1), "n_models"),
+        (lambda: placement.barycentric([[0.0, 0.0], [1.0, 0.0]], [0.0]), "theta"),
+    ],
+)
+def test_bad_placement_input_names_the_field(call, field) -> None:
+    with pytest.raises(mmac.ConfigurationError) as info:
+        call()
+    assert info.value.field == field
+
+
+def _scenario(theta_p, controller) -> mmac.Scenario:
+    return mmac.Scenario(
+        plant=mmac.Plant(theta=theta_p, x0=[1.0, 0.0]),
+        reference=mmac.ReferenceModel(theta=[-24.0, -8.0]),
+        controller=controller,
+        t_final=0.1,
+    )
+
+
+MODELS = [[-10.0, -10.0], [15.0, -10.0], [5.0, 15.0]]
+
+
+def test_hull_warning_fires_for_a_constant_plant_outside_fixed_models() -> None:
+    with pytest.warns(mmac.HullWarning, match="outside the convex hull"):
+        _scenario([20.0, 20.0], mmac.SecondLevel(models=MODELS))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", mmac.HullWarning)
+        _scenario([5.0, 3.0], mmac.SecondLevel(models=MODELS))  # inside
+        _scenario([20.0, 20.0], mmac.SecondLevel(models=MODELS, adaptive=True))  # models move
+        _scenario([20.0 + mmac.signals.sine(1.0, 1.0), 20.0], mmac.SecondLevel(models=MODELS))
+
+
+def test_degenerate_fixed_simplex_is_refused() -> None:
+    collinear = [[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]
+    with pytest.raises(mmac.ConfigurationError) as info:
+        mmac.SecondLevel(models=collinear)
+    assert info.value.field == "controller.models"
+    assert "affinely independent" in str(info.value)
+    # Adaptive models move, and wide banks (N > n + 1) have non-unique weights by design.
+    mmac.SecondLevel(models=collinear, adaptive=True)
+    mmac.SecondLevel(models=[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 1.0]])
