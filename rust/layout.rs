@@ -94,7 +94,10 @@ impl Layout {
     pub fn record_width(&self) -> usize {
         let controller_part = match self.kind {
             ControllerKind::Direct => self.n,
-            ControllerKind::Bank { n_models } => n_models + n_models * self.n,
+            // α, θ_1 … θ_N and, for N ≥ 2, the smallest singular value of E.
+            ControllerKind::Bank { n_models } => {
+                n_models + n_models * self.n + usize::from(n_models >= 2)
+            }
         };
         2 + 4 * self.n + controller_part
     }

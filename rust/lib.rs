@@ -24,6 +24,7 @@ pub mod companion;
 pub mod dims;
 pub mod dynamics;
 pub mod error;
+pub mod excitation;
 pub mod integrate;
 pub mod layout;
 pub mod metrics;

@@ -6,6 +6,7 @@ use std::time::Instant;
 use crate::dims::{Dims, Dynamic, Fixed};
 use crate::dynamics::{ClosedLoop, Inputs, Observation};
 use crate::error::{Error, Result};
+use crate::excitation::ExcitationMeter;
 use crate::integrate::{step, GridTime, System, Workspace};
 use crate::layout::{ControllerKind, Layout};
 use crate::metrics::{Metrics, MetricsAccumulator};
@@ -32,6 +33,8 @@ pub struct Trace {
     pub theta_models: Vec<f64>,
     /// k, shape (K, n); empty unless direct MRAC.
     pub k: Vec<f64>,
+    /// The smallest singular value of E, shape (K,); empty unless N ≥ 2.
+    pub e_matrix_min_singular: Vec<f64>,
 }
 
 /// Solver statistics.
@@ -134,12 +137,13 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
     let mut metrics =
         MetricsAccumulator::new(scenario.parameter_tolerance, scenario.tracking_tolerance);
     let mut trace = Trace::with_capacity(&layout, scenario.max_records());
+    let mut meter = ExcitationMeter::default();
 
     let started = Instant::now();
     system.inputs(GridTime::step_start(0, h), &mut inputs_now);
     system.observe(&inputs_now, &x, &mut observation);
     update_metrics(&mut metrics, 0.0, dims.n(), &x, &inputs_now, &observation);
-    trace.push(&layout, 0.0, &x, &inputs_now, &observation);
+    trace.push(&layout, 0.0, &x, &inputs_now, &observation, &mut meter);
 
     let mut failure = None;
     let mut steps = 0;
@@ -179,13 +183,20 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
             &observation,
         );
         if steps % scenario.record_every == 0 || steps == n_steps {
-            trace.push(&layout, t_next, &x, &inputs_now, &observation);
+            trace.push(&layout, t_next, &x, &inputs_now, &observation, &mut meter);
         }
     }
     let last_time = steps as f64 * h;
     if failure.is_some() && trace.time.last() != Some(&last_time) {
         // The last finite state belongs to the partial result even off the record grid.
-        trace.push(&layout, last_time, &x, &inputs_now, &observation);
+        trace.push(
+            &layout,
+            last_time,
+            &x,
+            &inputs_now,
+            &observation,
+            &mut meter,
+        );
     }
     let wall_time = started.elapsed().as_secs_f64();
     Simulation {
@@ -214,7 +225,7 @@ impl Trace {
             0
         };
         let mut trace = Trace::default();
-        let reservations: [(&mut Vec<f64>, usize); 9] = [
+        let reservations: [(&mut Vec<f64>, usize); 10] = [
             (&mut trace.time, 1),
             (&mut trace.x_p, n),
             (&mut trace.x_m, n),
@@ -224,6 +235,7 @@ impl Trace {
             (&mut trace.alpha, n_models),
             (&mut trace.theta_models, n_models * n),
             (&mut trace.k, gains),
+            (&mut trace.e_matrix_min_singular, usize::from(n_models >= 2)),
         ];
         for (values, width) in reservations {
             // A failed reservation is not an error: the vector grows when values arrive.
@@ -248,6 +260,7 @@ impl Trace {
         x: &[f64],
         inputs: &Inputs,
         observation: &Observation,
+        meter: &mut ExcitationMeter,
     ) {
         self.time.push(t);
         self.x_p.extend_from_slice(&x[layout.x_p()]);
@@ -261,6 +274,8 @@ impl Trace {
                 self.alpha.extend_from_slice(&observation.alpha);
                 self.theta_models
                     .extend_from_slice(&x[layout.theta_models()]);
+                self.e_matrix_min_singular
+                    .extend(meter.e_matrix_min_singular(layout, x));
             }
         }
     }

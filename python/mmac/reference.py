@@ -171,6 +171,11 @@ class _ClosedLoop:
         theta_hat = alpha @ x[L.theta_models].reshape(self.n_models, self.n)
         return theta_hat, alpha, float((self.theta_m - theta_hat) @ x_p + r)
 
+    def e_matrix(self, x: np.ndarray) -> np.ndarray:
+        """E = [e_1 - e_N, ..., e_{N-1} - e_N] with e_i = x_i - x_p, shape (n, N-1)."""
+        errors = x[self.layout.x_models].reshape(self.n_models, self.n) - x[self.layout.x_p]
+        return (errors[:-1] - errors[-1]).T
+
     def derivative(self, inputs: Tuple[np.ndarray, float], x: np.ndarray) -> np.ndarray:
         theta_p, r = inputs
         L, b = self.layout, self.b
@@ -194,7 +199,7 @@ class _ClosedLoop:
         dx[L.x_models] = dx_models.ravel()
         dx[L.theta_models] = dthetas.ravel()
         if N > 1:
-            e_matrix = (errors[:-1] - errors[-1]).T  # E, shape (n, N-1)
+            e_matrix = self.e_matrix(x)
             alpha_bar = x[L.alpha_bar]
             dx[L.alpha_bar] = -self.alpha_gain * (e_matrix.T @ (e_matrix @ alpha_bar + errors[-1]))
         return dx
@@ -263,9 +268,8 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
     L = system.layout
     h_nominal, n_steps = scenario.dt, scenario.n_steps
     rk4 = scenario.method == "rk4"
-    records: Dict[str, List[Any]] = {
-        k: [] for k in ("time", "x_p", "x_m", "theta_hat", "theta_p", "u", "alpha", "theta_models", "k")
-    }
+    fields = ("time", "x_p", "x_m", "theta_hat", "theta_p", "u", "alpha", "theta_models", "k")
+    records: Dict[str, List[Any]] = {name: [] for name in (*fields, "e_matrix_min_singular")}
 
     def record(
         t: float,
@@ -285,6 +289,9 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
         else:
             records["alpha"].append(alpha)
             records["theta_models"].append(x[L.theta_models].reshape(system.n_models, system.n).copy())
+            if system.n_models >= 2:
+                singular_values = np.linalg.svd(system.e_matrix(x), compute_uv=False)
+                records["e_matrix_min_singular"].append(singular_values.min())
 
     def measure(t: float, x: np.ndarray, inputs: Tuple[np.ndarray, float], theta_hat: np.ndarray) -> None:
         theta_p = inputs[0]
@@ -354,6 +361,7 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
         "alpha": stack("alpha"),
         "theta_models": stack("theta_models"),
         "k": stack("k"),
+        "e_matrix_min_singular": stack("e_matrix_min_singular"),
         "metrics": metrics.finish(failure is None),
         "stats": {
             "steps": steps,

@@ -76,6 +76,10 @@ class Result:
         Model parameters for model banks.
     k : ndarray, shape (K, n) or None
         Gains of direct MRAC.
+    e_matrix_min_singular : ndarray, shape (K,) or None
+        For banks of N >= 2 models, the smallest singular value of
+        ``E = [e_1 - e_N, ..., e_{N-1} - e_N]``, which governs how fast alpha converges
+        (``d(alpha_err)/dt = -alpha_gain E^T E alpha_err``).
     metrics : Metrics
     stats : Stats
     success : bool
@@ -95,6 +99,7 @@ class Result:
         self.alpha: Optional[np.ndarray] = data["alpha"]
         self.theta_models: Optional[np.ndarray] = data["theta_models"]
         self.k: Optional[np.ndarray] = data["k"]
+        self.e_matrix_min_singular: Optional[np.ndarray] = data["e_matrix_min_singular"]
         self.metrics = Metrics(**{k: float(v) for k, v in data["metrics"].items()})
         stats = data["stats"]
         self.stats = Stats(
@@ -139,6 +144,8 @@ class Result:
         if self.k is not None:
             for j in range(self.k.shape[1]):
                 columns[f"k[{j}]"] = self.k[:, j]
+        if self.e_matrix_min_singular is not None:
+            columns["e_matrix_min_singular"] = self.e_matrix_min_singular
         return pd.DataFrame(columns, index=pd.Index(self.time, name="time"))
 
     def plot(self, axes: Any = None, figsize: Any = None, label: Optional[str] = None) -> Figure:

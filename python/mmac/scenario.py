@@ -224,9 +224,11 @@ class Scenario:
     @property
     def record_width(self) -> int:
         """Values recorded per time: time, x_p, x_m, theta_hat, theta_p, u, and k (direct MRAC)
-        or alpha and the N model parameter vectors."""
+        or alpha, the N model parameter vectors and (N >= 2) the smallest singular value of E."""
         n, n_models = self.n, self.controller.n_models
-        return 2 + 4 * n + (n if n_models == 0 else n_models + n_models * n)
+        if n_models == 0:
+            return 2 + 5 * n
+        return 2 + 4 * n + n_models + n_models * n + (1 if n_models >= 2 else 0)
 
     def _warn_if_outside_hull(self) -> None:
         controller = self.controller

@@ -303,6 +303,14 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
         out.set_item("alpha", py.None())?;
         out.set_item("theta_models", py.None())?;
     }
+    if trace.e_matrix_min_singular.is_empty() {
+        out.set_item("e_matrix_min_singular", py.None())?;
+    } else {
+        out.set_item(
+            "e_matrix_min_singular",
+            PyArray1::from_vec(py, trace.e_matrix_min_singular),
+        )?;
+    }
     if trace.k.is_empty() {
         out.set_item("k", py.None())?;
     } else {

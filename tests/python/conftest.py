@@ -39,7 +39,18 @@ EXAMPLE1_MODELS = ((-10.0, -10.0), (15.0, -10.0), (5.0, 15.0))
 CONTROLLER_KINDS = ("direct", "indirect", "fixed", "adaptive", "hybrid")
 
 #: Array fields of :class:`mmac.Result`.
-ARRAY_FIELDS = ("time", "x_p", "x_m", "theta_hat", "theta_p", "u", "alpha", "theta_models", "k")
+ARRAY_FIELDS = (
+    "time",
+    "x_p",
+    "x_m",
+    "theta_hat",
+    "theta_p",
+    "u",
+    "alpha",
+    "theta_models",
+    "k",
+    "e_matrix_min_singular",
+)
 
 METRIC_FIELDS = (
     "ise",
@@ -211,6 +222,11 @@ def _array_floor(name: str, expected: mmac.Result) -> float:
     if name == "u":
         terms = (_largest(theta_m) + _largest(expected.theta_hat)) * _largest(expected.x_p)
         return max(1e-12, terms)
+    if name == "e_matrix_min_singular":
+        # Singular values are perturbed by round-off of the order of |E|, whose entries are
+        # differences of model states: a nearly rank-deficient E has a smallest singular value
+        # that is itself round-off. The states' scale bounds |E|.
+        return max(1e-12, _largest(expected.x_p, expected.x_m))
     return 1e-12
 
 

@@ -129,3 +129,27 @@ def test_long_runs_still_agree_with_exact_sines(helpers, example1) -> None:
     )
     both = helpers.run_both(scenario)
     assert np.max(np.abs(both.rust.u - both.numpy.u)) < 1e-9 * np.max(np.abs(both.numpy.u))
+
+
+def test_e_matrix_min_singular_is_recorded_for_banks_only(example1) -> None:
+    bank = mmac.simulate(example1(mmac.SecondLevel(models=[[-10, -10], [15, -10], [5, 15]]), t_final=2.0))
+    sigma = bank.e_matrix_min_singular
+    assert sigma is not None and sigma.shape == bank.time.shape
+    # All models start at x_p(0), so E(0) = 0; the reference input then excites them.
+    assert sigma[0] == 0.0
+    assert np.all(sigma[bank.time >= 0.5] > 1e-4)
+    for controller in (mmac.IndirectMRAC(theta0=[0.0, 0.0]), mmac.DirectMRAC()):
+        assert mmac.simulate(example1(controller, t_final=0.1)).e_matrix_min_singular is None
+
+
+def test_e_matrix_min_singular_of_a_wide_bank_is_the_smaller_dimension(example1) -> None:
+    # N - 1 = 4 > n = 2: E is 2 x 4 and has two singular values, both recorded as the minimum.
+    corners = [[-10.0, -10.0], [15.0, -10.0], [15.0, 15.0], [-10.0, 15.0], [5.0, 3.0]]
+    both = [
+        mmac.simulate(example1(mmac.SecondLevel(models=corners), t_final=1.0), backend=backend)
+        for backend in ("rust", "numpy")
+    ]
+    np.testing.assert_allclose(
+        both[0].e_matrix_min_singular, both[1].e_matrix_min_singular, rtol=1e-9, atol=1e-15
+    )
+    assert np.all(both[0].e_matrix_min_singular[1:] > 0.0)

@@ -38,6 +38,7 @@ def test_to_pandas_second_level(second_level_result):
         + ["u"]
         + [f"alpha[{i}]" for i in range(3)]
         + [f"theta_models[{i}][{j}]" for i in range(3) for j in range(2)]
+        + ["e_matrix_min_singular"]
     )
     assert list(frame.columns) == expected_columns
     np.testing.assert_array_equal(frame["x_p[0]"], result.x_p[:, 0])

@@ -1,0 +1,178 @@
+//! How well the models' errors excite the second level law.
+//!
+//! The α error obeys `d(α̃)/dt = −γ_α EᵀE α̃`, so its convergence speed is governed by the
+//! spectrum of EᵀE, that is by the singular values of `E = [e_1 − e_N, …, e_{N−1} − e_N]`
+//! (shape n × (N−1)). [`ExcitationMeter`] computes the smallest of them at record times by a
+//! one-sided Jacobi SVD in a buffer allocated once per run: accurate for small singular values
+//! (no Gram matrix, whose rounding would swamp them) and free of allocation in the loop.
+
+use crate::layout::Layout;
+
+/// Sweeps of the one-sided Jacobi method before giving up (it converges quadratically; a
+/// handful of sweeps suffice for the small matrices here).
+const MAX_SWEEPS: usize = 60;
+
+/// Computes the smallest singular value of E for one bank, reusing its scratch buffer.
+#[derive(Debug, Clone, Default)]
+pub struct ExcitationMeter {
+    /// The columns being orthogonalised, column-major.
+    columns: Vec<f64>,
+}
+
+impl ExcitationMeter {
+    /// The smallest of the min(n, N−1) singular values of E at state `x` of a bank with
+    /// N ≥ 2 models (`None` for direct MRAC and single-model banks). E is formed as `e_i − e_N`
+    /// with `e_i = x_i − x_p`, the paper's definition, as `mmac.reference` does.
+    pub fn e_matrix_min_singular(&mut self, layout: &Layout, x: &[f64]) -> Option<f64> {
+        let n = layout.n;
+        let n_models = layout.n_models();
+        if n_models < 2 {
+            return None;
+        }
+        let x_p = &x[layout.x_p()];
+        let last = layout.x_model(n_models - 1);
+        let entry = |j: usize, i: usize| {
+            let e_i = x[layout.x_model(i).start + j] - x_p[j];
+            let e_last = x[last.start + j] - x_p[j];
+            e_i - e_last
+        };
+        // Orthogonalise the shorter side: columns of E if N − 1 ≤ n, else columns of Eᵀ.
+        let (count, length) = if n_models - 1 <= n {
+            (n_models - 1, n)
+        } else {
+            (n, n_models - 1)
+        };
+        self.columns.clear();
+        for c in 0..count {
+            for r in 0..length {
+                let value = if n_models - 1 <= n {
+                    entry(r, c)
+                } else {
+                    entry(c, r)
+                };
+                self.columns.push(value);
+            }
+        }
+        Some(min_column_norm_after_jacobi(
+            &mut self.columns,
+            count,
+            length,
+        ))
+    }
+}
+
+/// One-sided Jacobi (Hestenes): rotates pairs of columns until all are orthogonal; the column
+/// norms are then the singular values. Returns the smallest.
+fn min_column_norm_after_jacobi(columns: &mut [f64], count: usize, length: usize) -> f64 {
+    for _ in 0..MAX_SWEEPS {
+        let mut rotated = false;
+        for p in 0..count {
+            for q in p + 1..count {
+                let (head, tail) = columns.split_at_mut(q * length);
+                let column_p = &mut head[p * length..(p + 1) * length];
+                let column_q = &mut tail[..length];
+                let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
+                for r in 0..length {
+                    alpha += column_p[r] * column_p[r];
+                    beta += column_q[r] * column_q[r];
+                    gamma += column_p[r] * column_q[r];
+                }
+                if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+                    continue;
+                }
+                rotated = true;
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+                let cos = 1.0 / (1.0 + t * t).sqrt();
+                let sin = cos * t;
+                for r in 0..length {
+                    let (a, b) = (column_p[r], column_q[r]);
+                    column_p[r] = cos * a - sin * b;
+                    column_q[r] = sin * a + cos * b;
+                }
+            }
+        }
+        if !rotated {
+            break;
+        }
+    }
+    columns
+        .chunks(length)
+        .map(|column| column.iter().map(|v| v * v).sum::<f64>().sqrt())
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::layout::ControllerKind;
+    use nalgebra::DMatrix;
+
+    #[test]
+    fn smallest_singular_value_of_a_known_e_matrix() {
+        // n = 2, N = 3: x_p = (1, 2), x_1 = x_p + (3, 0), x_2 = x_p + (0, 4), x_3 = x_p, so
+        // E = diag(3, 4) and its smallest singular value is 3.
+        let layout = Layout::new(2, ControllerKind::Bank { n_models: 3 });
+        let mut x = vec![0.0; layout.dim()];
+        x[layout.x_p()].copy_from_slice(&[1.0, 2.0]);
+        x[layout.x_model(0)].copy_from_slice(&[4.0, 2.0]);
+        x[layout.x_model(1)].copy_from_slice(&[1.0, 6.0]);
+        x[layout.x_model(2)].copy_from_slice(&[1.0, 2.0]);
+        let sigma = ExcitationMeter::default()
+            .e_matrix_min_singular(&layout, &x)
+            .unwrap();
+        assert!((sigma - 3.0).abs() < 1e-14, "{sigma}");
+    }
+
+    #[test]
+    fn identical_models_give_zero_and_single_models_none() {
+        let mut meter = ExcitationMeter::default();
+        let layout = Layout::new(3, ControllerKind::Bank { n_models: 5 });
+        let x = vec![1.0; layout.dim()];
+        assert_eq!(meter.e_matrix_min_singular(&layout, &x), Some(0.0));
+        let single = Layout::new(3, ControllerKind::Bank { n_models: 1 });
+        assert_eq!(
+            meter.e_matrix_min_singular(&single, &vec![0.0; single.dim()]),
+            None
+        );
+        let direct = Layout::new(3, ControllerKind::Direct);
+        assert_eq!(
+            meter.e_matrix_min_singular(&direct, &vec![0.0; direct.dim()]),
+            None
+        );
+    }
+
+    #[test]
+    fn jacobi_agrees_with_a_full_svd_on_tall_wide_and_nearly_singular_matrices() {
+        let mut meter = ExcitationMeter::default();
+        let mut seed = 12345_u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for (n, n_models) in [(2, 3), (4, 5), (3, 7), (6, 3), (5, 6), (1, 4)] {
+            for scale_of_last_direction in [1.0, 1e-6, 1e-12] {
+                let layout = Layout::new(n, ControllerKind::Bank { n_models });
+                let mut x: Vec<f64> = (0..layout.dim()).map(|_| next()).collect();
+                // Shrink the last model's offset along one direction to make E nearly singular.
+                let last = layout.x_model(n_models - 1);
+                for j in 0..n {
+                    let p = x[j];
+                    x[last.start + j] = p + scale_of_last_direction * (x[last.start + j] - p);
+                }
+                let e = DMatrix::from_fn(n, n_models - 1, |j, i| {
+                    (x[layout.x_model(i).start + j] - x[j]) - (x[last.start + j] - x[j])
+                });
+                let reference = e.singular_values().min();
+                let sigma = meter.e_matrix_min_singular(&layout, &x).unwrap();
+                let scale = e.norm();
+                assert!(
+                    (sigma - reference).abs() <= 1e-13 * scale,
+                    "(n, N) = ({n}, {n_models}): {sigma:e} vs {reference:e}"
+                );
+            }
+        }
+    }
+}
