@@ -4,7 +4,10 @@
 //! spectrum of EᵀE, that is by the singular values of `E = [e_1 − e_N, …, e_{N−1} − e_N]`
 //! (shape n × (N−1)). [`ExcitationMeter`] computes the smallest of them at record times by a
 //! one-sided Jacobi SVD in a buffer allocated once per run: accurate for small singular values
-//! (no Gram matrix, whose rounding would swamp them) and free of allocation in the loop.
+//! (no Gram matrix, whose rounding would swamp them) and free of allocation in the loop. It
+//! costs about 0.1 µs per record at (n, N) = (2, 3) and 0.6 µs at (4, 5) (about five sweeps;
+//! a warm start from the previous record's rotations saved only ~20% and was not kept), so
+//! long recorded runs should record every 10th step or less often; sweeps record nothing.
 
 use crate::layout::Layout;
 
@@ -80,9 +83,15 @@ fn min_column_norm_after_jacobi(columns: &mut [f64], count: usize, length: usize
                 if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
                     continue;
                 }
-                rotated = true;
                 let zeta = (beta - alpha) / (2.0 * gamma);
                 let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+                // Between columns of very different norms, rounding leaves a γ of order
+                // ε·max(α, β) that the test above never accepts; a rotation by less than ε
+                // changes nothing, so it counts as converged (otherwise the sweeps never end).
+                if t.abs() <= f64::EPSILON {
+                    continue;
+                }
+                rotated = true;
                 let cos = 1.0 / (1.0 + t * t).sqrt();
                 let sin = cos * t;
                 for r in 0..length {
