@@ -6,7 +6,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use mmac::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
-use mmac::scenario::{Controller, Scenario};
+use mmac::scenario::{Controller, Estimator, Scenario};
 use mmac::signal::Signal;
 use mmac::simulate::{run_prepared, run_prepared_dynamic};
 
@@ -37,6 +37,7 @@ fn scenario(n: usize, controller: &str) -> Scenario {
             gamma: 1.0,
             alpha_gain: 1.0,
             alpha0: None,
+            estimator: Estimator::Differential,
         },
         _ => Controller::Indirect {
             theta0: vec![0.0; n],

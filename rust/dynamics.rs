@@ -18,7 +18,7 @@
 use crate::companion::dot;
 use crate::dims::Dims;
 use crate::integrate::{GridTime, System};
-use crate::scenario::{Controller, Prepared};
+use crate::scenario::{Controller, Estimator, Prepared};
 use crate::signal::GridSignal;
 
 /// Orders up to this keep their scratch vector on the stack.
@@ -56,8 +56,12 @@ struct Reference {
 struct Bank {
     /// γ for adaptive models and 0 for fixed ones, shape (N,): one branch-free law for both.
     model_gains: Vec<f64>,
-    /// γ_α (unused for N = 1, indirect MRAC).
+    /// γ_α (unused for N = 1, indirect MRAC; 0 for the algebraic estimator, whose ᾱ is held
+    /// between estimates).
     alpha_gain: f64,
+    /// Whether u feeds back the estimate; false until the algebraic estimator's first
+    /// estimate (u = r before it), always true otherwise.
+    feedback: bool,
     /// Σ α_i e_i for orders above [`STACK_ORDER`], allocated once so the loop never allocates.
     weighted_error: Vec<f64>,
 }
@@ -88,28 +92,34 @@ impl<D: Dims> ClosedLoop<D> {
         debug_assert_eq!(dims.n(), prepared.n);
         debug_assert_eq!(dims.n_models(), prepared.layout.n_models());
         let scenario = &prepared.scenario;
-        let bank = |model_gains: Vec<f64>, alpha_gain: f64| {
+        let bank = |model_gains: Vec<f64>, alpha_gain: f64, feedback: bool| {
             Law::Bank(Bank {
                 model_gains,
                 alpha_gain,
+                feedback,
                 weighted_error: vec![0.0; prepared.n],
             })
         };
         let law = match &scenario.controller {
             Controller::Direct { gamma, .. } => Law::Direct { gamma: *gamma },
-            Controller::Indirect { gamma, .. } => bank(vec![*gamma], 0.0),
+            Controller::Indirect { gamma, .. } => bank(vec![*gamma], 0.0, true),
             Controller::SecondLevel {
                 adaptive,
                 gamma,
                 alpha_gain,
+                estimator,
                 ..
-            } => bank(
-                adaptive
-                    .iter()
-                    .map(|&a| if a { *gamma } else { 0.0 })
-                    .collect(),
-                *alpha_gain,
-            ),
+            } => {
+                let differential = matches!(estimator, Estimator::Differential);
+                bank(
+                    adaptive
+                        .iter()
+                        .map(|&a| if a { *gamma } else { 0.0 })
+                        .collect(),
+                    if differential { *alpha_gain } else { 0.0 },
+                    differential,
+                )
+            }
         };
         let theta = &scenario.plant.theta;
         ClosedLoop {
@@ -147,6 +157,14 @@ impl<D: Dims> ClosedLoop<D> {
         }
     }
 
+    /// Switches the control from u = r to the estimate-based law (after the algebraic
+    /// estimator's first estimate).
+    pub fn enable_feedback(&mut self) {
+        if let Law::Bank(bank) = &mut self.law {
+            bank.feedback = true;
+        }
+    }
+
     /// θ̂, α and u at state `x` under `inputs`.
     #[inline]
     pub fn observe(&self, inputs: &Inputs, x: &[f64], out: &mut Observation) {
@@ -163,7 +181,7 @@ impl<D: Dims> ClosedLoop<D> {
                 }
                 out.u = dot(k, x_p) + inputs.r;
             }
-            Law::Bank(_) => {
+            Law::Bank(ref bank) => {
                 let thetas_start = (2 + n_models) * n;
                 let thetas = &x[thetas_start..thetas_start + n_models * n];
                 let alpha_start = thetas_start + n_models * n;
@@ -179,8 +197,10 @@ impl<D: Dims> ClosedLoop<D> {
                     }
                 }
                 let mut u = inputs.r;
-                for j in 0..n {
-                    u += (theta_m[j] - theta_hat[j]) * x_p[j];
+                if bank.feedback {
+                    for j in 0..n {
+                        u += (theta_m[j] - theta_hat[j]) * x_p[j];
+                    }
                 }
                 out.u = u;
             }
@@ -267,11 +287,14 @@ impl Bank {
             }
         };
 
-        // u = (θ_m − Σα_iθ_i)ᵀ x_p + r
+        // u = (θ_m − Σα_iθ_i)ᵀ x_p + r, or u = r before the first algebraic estimate.
         let theta_m_x_p = dot(theta_m, x_p);
-        let mut u = theta_m_x_p + inputs.r;
-        for i in 0..n_models {
-            u -= alpha(i) * dot(&thetas[i * n..(i + 1) * n], x_p);
+        let mut u = inputs.r;
+        if self.feedback {
+            u += theta_m_x_p;
+            for i in 0..n_models {
+                u -= alpha(i) * dot(&thetas[i * n..(i + 1) * n], x_p);
+            }
         }
         plant_and_reference(
             &inputs.theta_p[..n],

@@ -20,6 +20,7 @@
 //! assert_eq!(run.trace.alpha.len(), 101 * 3);
 //! ```
 
+pub mod algebraic;
 pub mod companion;
 pub mod dims;
 pub mod dynamics;

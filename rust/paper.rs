@@ -1,7 +1,7 @@
 //! Scenarios of the paper, for Rust users, benches and tests (the Python package has the same
 //! in `mmac.experiments`).
 
-use crate::scenario::{Controller, Method, Plant, ReferenceModel, Scenario};
+use crate::scenario::{Controller, Estimator, Method, Plant, ReferenceModel, Scenario};
 use crate::signal::Signal;
 
 /// Example 1: the unstable plant, last row of A_p.
@@ -24,6 +24,7 @@ pub fn example1_second_level(adaptive: bool) -> Controller {
         gamma: 1.0,
         alpha_gain: 1.0,
         alpha0: None,
+        estimator: Estimator::Differential,
     }
 }
 

@@ -53,6 +53,27 @@ pub enum Controller {
         alpha_gain: f64,
         /// α(0), shape (N,), summing to one; `None` is uniform 1/N.
         alpha0: Option<Vec<f64>>,
+        /// How ᾱ is estimated.
+        estimator: Estimator,
+    },
+}
+
+/// How the second level estimates the weights.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Estimator {
+    /// The differential law ᾱ̇ = −γ_α(EᵀEᾱ + Eᵀe_N).
+    Differential,
+    /// For fixed models: solve E(t)ᾱ = −e_N(t) by least squares at the first step time at or
+    /// after each instant of `at` (or at every step), skipping instants where the smallest
+    /// singular value of E is below `min_singular`; the estimate is held in between, and
+    /// until the first estimate the control is u = r (no feedback).
+    Algebraic {
+        /// Estimation instants (s), strictly increasing, within [0, t_final].
+        at: Vec<f64>,
+        /// Estimate at every step where E is well conditioned (then `at` may be empty).
+        every_step: bool,
+        /// The conditioning guard on E's smallest singular value.
+        min_singular: f64,
     },
 }
 
@@ -125,7 +146,7 @@ impl Scenario {
         require_positive_finite("parameter_tolerance", self.parameter_tolerance)?;
         require_positive_finite("tracking_tolerance", self.tracking_tolerance)?;
         require_positive_finite("divergence_bound", self.divergence_bound)?;
-        let kind = self.controller.validate(n)?;
+        let kind = self.controller.validate(n, self.t_final)?;
         let layout = Layout::new(n, kind);
         self.validate_record_size(&layout)?;
         let x0 = self.initial_state(&layout);
@@ -281,8 +302,9 @@ impl ReferenceModel {
 }
 
 impl Controller {
-    /// Checks shapes, gains and weights against the plant order `n`.
-    fn validate(&self, n: usize) -> Result<ControllerKind> {
+    /// Checks shapes, gains and weights against the plant order `n` (and the estimation
+    /// instants against `t_final`).
+    fn validate(&self, n: usize, t_final: f64) -> Result<ControllerKind> {
         match self {
             Controller::Direct { k0, gamma } => {
                 require_len("controller.k0", k0, n)?;
@@ -302,6 +324,7 @@ impl Controller {
                 gamma,
                 alpha_gain,
                 alpha0,
+                estimator,
             } => {
                 let n_models = models.len();
                 if n_models < 2 {
@@ -337,6 +360,7 @@ impl Controller {
                         ));
                     }
                 }
+                estimator.validate(adaptive, t_final)?;
                 Ok(ControllerKind::Bank { n_models })
             }
         }
@@ -362,5 +386,55 @@ fn require_nonnegative(field: &str, value: f64) -> Result<()> {
             field,
             format!("expected a non-negative finite gain, got {value}"),
         ))
+    }
+}
+
+impl Estimator {
+    fn validate(&self, adaptive: &[bool], t_final: f64) -> Result<()> {
+        let Estimator::Algebraic {
+            at,
+            every_step,
+            min_singular,
+        } = self
+        else {
+            return Ok(());
+        };
+        if let Some(i) = adaptive.iter().position(|&a| a) {
+            return Err(Error::config(
+                "controller.estimator",
+                format!(
+                    "the algebraic estimator needs fixed models, got adaptive model {i} (the \
+                     two-instant form for adaptive models is not available yet)"
+                ),
+            ));
+        }
+        require_finite("controller.estimator.at", at)?;
+        if let Some(k) = at.windows(2).position(|w| w[1] <= w[0]) {
+            return Err(Error::config(
+                "controller.estimator.at",
+                format!(
+                    "expected strictly increasing instants, got at[{}] = {} after at[{k}] = {}",
+                    k + 1,
+                    at[k + 1],
+                    at[k]
+                ),
+            ));
+        }
+        if let Some(k) = at.iter().position(|&t| !(0.0..=t_final).contains(&t)) {
+            return Err(Error::config(
+                "controller.estimator.at",
+                format!(
+                    "expected instants within [0, {t_final}], got at[{k}] = {}",
+                    at[k]
+                ),
+            ));
+        }
+        if at.is_empty() && !every_step {
+            return Err(Error::config(
+                "controller.estimator.at",
+                "expected at least one instant (or every_step = true)",
+            ));
+        }
+        require_positive_finite("controller.estimator.min_singular", *min_singular)
     }
 }

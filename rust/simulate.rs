@@ -3,6 +3,7 @@
 
 use std::time::Instant;
 
+use crate::algebraic::{self, Due, Estimate, Schedule};
 use crate::dims::{Dims, Dynamic, Fixed};
 use crate::dynamics::{ClosedLoop, Inputs, Observation};
 use crate::error::{Error, Result};
@@ -10,7 +11,7 @@ use crate::excitation::ExcitationMeter;
 use crate::integrate::{step, GridTime, System, Workspace};
 use crate::layout::{ControllerKind, Layout};
 use crate::metrics::{Metrics, MetricsAccumulator};
-use crate::scenario::{Prepared, Scenario};
+use crate::scenario::{Controller, Estimator, Prepared, Scenario};
 
 /// The recorded trajectory, time-first and flattened row-major.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -58,6 +59,8 @@ pub struct Simulation {
     pub metrics: Metrics,
     pub stats: Stats,
     pub failure: Option<Error>,
+    /// Events worth telling the user: algebraic estimates made or skipped, with times.
+    pub log: Vec<String>,
 }
 
 impl Simulation {
@@ -136,11 +139,16 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
     let mut work = Workspace::new(system.dim(), &inputs_now);
     let mut metrics =
         MetricsAccumulator::new(scenario.parameter_tolerance, scenario.tracking_tolerance);
+    let mut schedule = algebraic_schedule(scenario);
+    let mut log = Vec::new();
     let mut trace = Trace::with_capacity(&layout, scenario.max_records());
     let mut meter = ExcitationMeter::default();
 
     let started = Instant::now();
     system.inputs(GridTime::step_start(0, h), &mut inputs_now);
+    if let Some(schedule) = &mut schedule {
+        run_algebraic(schedule, &mut system, &layout, 0.0, h, &mut x, &mut log);
+    }
     system.observe(&inputs_now, &x, &mut observation);
     update_metrics(&mut metrics, 0.0, dims.n(), &x, &inputs_now, &observation);
     trace.push(&layout, 0.0, &x, &inputs_now, &observation, &mut meter);
@@ -173,6 +181,9 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
         std::mem::swap(&mut x, &mut x_next);
         std::mem::swap(&mut inputs_now, &mut inputs_next);
         steps = k + 1;
+        if let Some(schedule) = &mut schedule {
+            run_algebraic(schedule, &mut system, &layout, t_next, h, &mut x, &mut log);
+        }
         system.observe(&inputs_now, &x, &mut observation);
         update_metrics(
             &mut metrics,
@@ -186,6 +197,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
             trace.push(&layout, t_next, &x, &inputs_now, &observation, &mut meter);
         }
     }
+    log.extend(schedule.as_ref().and_then(Schedule::summary));
     let last_time = steps as f64 * h;
     if failure.is_some() && trace.time.last() != Some(&last_time) {
         // The last finite state belongs to the partial result even off the record grid.
@@ -210,6 +222,63 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
             wall_time,
         },
         failure,
+        log,
+    }
+}
+
+/// The algebraic estimator's schedule, if the scenario uses it.
+fn algebraic_schedule(scenario: &Scenario) -> Option<Schedule> {
+    match &scenario.controller {
+        Controller::SecondLevel {
+            estimator:
+                Estimator::Algebraic {
+                    at,
+                    every_step,
+                    min_singular,
+                },
+            ..
+        } => Some(Schedule::new(at.clone(), *every_step, *min_singular)),
+        _ => None,
+    }
+}
+
+/// Estimates ᾱ algebraically at step time `t` if the schedule says so: writes it into the
+/// state, switches the feedback on, and logs listed instants.
+fn run_algebraic<D: Dims>(
+    schedule: &mut Schedule,
+    system: &mut ClosedLoop<D>,
+    layout: &Layout,
+    t: f64,
+    h: f64,
+    x: &mut [f64],
+    log: &mut Vec<String>,
+) {
+    let Some(due) = schedule.due(t, h) else {
+        return;
+    };
+    match algebraic::estimate(layout, x, schedule.min_singular) {
+        Estimate::Solved {
+            alpha_bar,
+            min_singular,
+        } => {
+            x[layout.alpha_bar()].copy_from_slice(&alpha_bar);
+            system.enable_feedback();
+            match due {
+                Due::Instant => log.push(format!(
+                    "t = {t}: alpha estimated algebraically, alpha_bar = {alpha_bar:?} \
+                     (smallest singular value of E {min_singular:.3e})"
+                )),
+                Due::EveryStep => schedule.estimated_steps += 1,
+            }
+        }
+        Estimate::IllConditioned { min_singular } => match due {
+            Due::Instant => log.push(format!(
+                "t = {t}: algebraic estimate skipped: smallest singular value of E \
+                 {min_singular:.3e} < min_singular {:e}",
+                schedule.min_singular
+            )),
+            Due::EveryStep => schedule.skipped_steps += 1,
+        },
     }
 }
 

@@ -20,7 +20,7 @@ equations in NumPy (:mod:`mmac.reference`) are available with ``backend="numpy"`
 
 from . import placement, signals
 from ._core import __version__
-from .controllers import DirectMRAC, IndirectMRAC, SecondLevel
+from .controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel
 from .errors import ConfigurationError, HullWarning, IntegrationError, MmacError
 from .result import Metrics, Result, Stats
 from .scenario import Plant, ReferenceModel, Scenario
@@ -36,6 +36,7 @@ __all__ = [
     "DirectMRAC",
     "IndirectMRAC",
     "SecondLevel",
+    "Algebraic",
     "simulate",
     "Result",
     "Metrics",

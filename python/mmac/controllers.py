@@ -12,9 +12,9 @@ from typing import Any, Dict, Optional, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-from ._validate import fail, floats, matrix, nonnegative_gain, rows, vector
+from ._validate import fail, floats, matrix, nonnegative_gain, positive, rows, vector
 
-__all__ = ["DirectMRAC", "IndirectMRAC", "SecondLevel", "Controller"]
+__all__ = ["DirectMRAC", "IndirectMRAC", "SecondLevel", "Algebraic", "Controller"]
 
 
 @dataclass(frozen=True)
@@ -87,6 +87,59 @@ class IndirectMRAC:
 
 
 @dataclass(frozen=True)
+class Algebraic:
+    """The algebraic second level estimator, for fixed models.
+
+    At the first step time at or after each instant of ``at`` (or at every step with
+    ``every_step=True``) it solves ``E(t) alpha_bar = -e_N(t)`` by least squares (minimum norm
+    when N - 1 > n) and holds the estimate until the next instant. An instant where the
+    smallest singular value of E is below ``min_singular`` is skipped, and ``result.log`` says
+    so. Until the first estimate the controller applies ``u = r`` (no feedback), as in the
+    paper's simulation where the unstable plant runs open loop until alpha is estimated.
+
+    Parameters
+    ----------
+    at : sequence of float
+        Estimation instants (s), strictly increasing, within [0, t_final].
+    every_step : bool
+        Estimate at every step where E is well conditioned.
+    min_singular : float
+        The conditioning guard (> 0).
+    """
+
+    at: Sequence[float] = ()
+    every_step: bool = False
+    min_singular: float = 1e-8
+
+    def __post_init__(self) -> None:
+        at = () if len(self.at) == 0 else vector(self.at, "controller.estimator.at")
+        for k in range(1, len(at)):
+            if not at[k] > at[k - 1]:
+                raise fail(
+                    "controller.estimator.at",
+                    f"expected strictly increasing instants, got at[{k}] = {at[k]} after "
+                    f"at[{k - 1}] = {at[k - 1]}",
+                )
+        if not isinstance(self.every_step, (bool, np.bool_)):
+            raise fail("controller.estimator.every_step", f"expected a bool, got {self.every_step!r}")
+        if not at and not self.every_step:
+            raise fail("controller.estimator.at", "expected at least one instant (or every_step=True)")
+        object.__setattr__(self, "at", at)
+        object.__setattr__(self, "every_step", bool(self.every_step))
+        object.__setattr__(
+            self, "min_singular", positive(self.min_singular, "controller.estimator.min_singular")
+        )
+
+    def _to_core(self) -> Dict[str, Any]:
+        return {
+            "kind": "algebraic",
+            "at": list(self.at),
+            "every_step": self.every_step,
+            "min_singular": self.min_singular,
+        }
+
+
+@dataclass(frozen=True)
 class SecondLevel:
     """Second level adaptation over N >= 2 identification models.
 
@@ -115,6 +168,7 @@ class SecondLevel:
     gamma: float = 1.0
     alpha_gain: float = 1.0
     alpha0: Optional[npt.ArrayLike] = None
+    estimator: Union[str, Algebraic] = "differential"
 
     def __post_init__(self) -> None:
         models = matrix(self.models, "controller.models", None, None)
@@ -135,6 +189,19 @@ class SecondLevel:
             object.__setattr__(self, "adaptive", tuple(bool(f) for f in flags))
         object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
         object.__setattr__(self, "alpha_gain", nonnegative_gain(self.alpha_gain, "controller.alpha_gain"))
+        if isinstance(self.estimator, Algebraic):
+            adaptive = [i for i, flag in enumerate(self.adaptive_mask) if flag]
+            if adaptive:
+                raise fail(
+                    "controller.estimator",
+                    f"the algebraic estimator needs fixed models, got adaptive model {adaptive[0]} "
+                    "(the two-instant form for adaptive models is not available yet)",
+                )
+        elif self.estimator != "differential":
+            raise fail(
+                "controller.estimator",
+                f"expected 'differential' or mmac.Algebraic(...), got {self.estimator!r}",
+            )
         if self.alpha0 is not None:
             alpha0 = vector(self.alpha0, "controller.alpha0", n_models)
             if abs(sum(alpha0) - 1.0) > 1e-9:
@@ -173,6 +240,11 @@ class SecondLevel:
             "gamma": self.gamma,
             "alpha_gain": self.alpha_gain,
             "alpha0": floats(self.alpha0) if self.alpha0 is not None else None,
+            "estimator": (
+                self.estimator._to_core()
+                if isinstance(self.estimator, Algebraic)
+                else {"kind": "differential"}
+            ),
         }
 
 

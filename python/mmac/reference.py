@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from .controllers import DirectMRAC, IndirectMRAC, SecondLevel
+from .controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel
 from .linalg import companion
 from .signals import Cosine, Piecewise, Primitive, Signal, Sine, Square, Step, Table
 
@@ -117,9 +117,15 @@ class _ClosedLoop:
         self.b = np.eye(n)[-1]
         self.direct = isinstance(controller, DirectMRAC)
         self.gamma = controller.gamma
+        # The algebraic estimator holds alpha between estimates (no alpha law) and applies
+        # u = r until its first estimate.
+        self.algebraic = getattr(controller, "estimator", None)
+        if not isinstance(self.algebraic, Algebraic):
+            self.algebraic = None
+        self.feedback = self.algebraic is None
         if isinstance(controller, SecondLevel):
             self.adaptive = np.array(controller.adaptive_mask, dtype=float)
-            self.alpha_gain = controller.alpha_gain
+            self.alpha_gain = controller.alpha_gain if self.algebraic is None else 0.0
         else:  # indirect: one adaptive model; direct: no models
             self.adaptive = np.ones(1)
             self.alpha_gain = 0.0
@@ -169,7 +175,8 @@ class _ClosedLoop:
             return self.theta_m - k, np.zeros(0), float(k @ x_p + r)
         alpha = self.alpha(x)
         theta_hat = alpha @ x[L.theta_models].reshape(self.n_models, self.n)
-        return theta_hat, alpha, float((self.theta_m - theta_hat) @ x_p + r)
+        u = float((self.theta_m - theta_hat) @ x_p + r) if self.feedback else r
+        return theta_hat, alpha, u
 
     def e_matrix(self, x: np.ndarray) -> np.ndarray:
         """E = [e_1 - e_N, ..., e_{N-1} - e_N] with e_i = x_i - x_p, shape (n, N-1)."""
@@ -203,6 +210,67 @@ class _ClosedLoop:
             alpha_bar = x[L.alpha_bar]
             dx[L.alpha_bar] = -self.alpha_gain * (e_matrix.T @ (e_matrix @ alpha_bar + errors[-1]))
         return dx
+
+
+# --------------------------------------------------------------------------- algebraic
+
+
+class _AlgebraicSchedule:
+    """Mirror of ``rust/algebraic.rs``: when to solve ``E alpha_bar = -e_N`` and what to log."""
+
+    def __init__(self, estimator: Algebraic) -> None:
+        self.at = list(estimator.at)
+        self.next = 0
+        self.every_step = estimator.every_step
+        self.min_singular = estimator.min_singular
+        self.estimated_steps = 0
+        self.skipped_steps = 0
+
+    def due(self, t: float, h: float) -> Optional[str]:
+        """ "instant" when one or more listed instants were reached, "every_step", or None."""
+        reached = False
+        while self.next < len(self.at) and t + 1e-9 * h >= self.at[self.next]:
+            self.next += 1
+            reached = True
+        if reached:
+            return "instant"
+        return "every_step" if self.every_step else None
+
+    def run(self, system: _ClosedLoop, t: float, h: float, x: np.ndarray, log: List[str]) -> None:
+        """Estimates alpha_bar into ``x`` if due; switches the feedback on."""
+        due = self.due(t, h)
+        if due is None:
+            return
+        e_matrix = system.e_matrix(x)
+        e_last = x[system.layout.x_models][-system.n :] - x[system.layout.x_p]
+        smallest = float(np.linalg.svd(e_matrix, compute_uv=False).min())
+        if not smallest >= self.min_singular:
+            if due == "instant":
+                log.append(
+                    f"t = {t}: algebraic estimate skipped: smallest singular value of E "
+                    f"{smallest:.3e} < min_singular {self.min_singular:e}"
+                )
+            else:
+                self.skipped_steps += 1
+            return
+        alpha_bar, *_ = np.linalg.lstsq(e_matrix, -e_last, rcond=None)
+        x[system.layout.alpha_bar] = alpha_bar
+        system.feedback = True
+        if due == "instant":
+            log.append(
+                f"t = {t}: alpha estimated algebraically, alpha_bar = {[float(a) for a in alpha_bar]} "
+                f"(smallest singular value of E {smallest:.3e})"
+            )
+        else:
+            self.estimated_steps += 1
+
+    def summary(self) -> Optional[str]:
+        if not self.every_step:
+            return None
+        return (
+            f"every_step: alpha estimated algebraically at {self.estimated_steps} steps, skipped at "
+            f"{self.skipped_steps} (smallest singular value of E below min_singular {self.min_singular:e})"
+        )
 
 
 # --------------------------------------------------------------------------- metrics
@@ -306,6 +374,10 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
     started = _time.perf_counter()
     x = system.initial_state()
     inputs = system.inputs(0.0)
+    log: List[str] = []
+    schedule = None if system.algebraic is None else _AlgebraicSchedule(system.algebraic)
+    if schedule is not None:
+        schedule.run(system, 0.0, h_nominal, x, log)
     observation = system.observe(inputs, x)
     measure(0.0, x, inputs, observation[0])
     record(0.0, x, inputs, observation)
@@ -339,10 +411,15 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
             message = f"simulation diverged at t = {t_next}: {failure['part']} = {value} ({reason})"
             break
         x, inputs, steps = x_next, inputs_next, k + 1
+        if schedule is not None:
+            schedule.run(system, t_next, h_nominal, x, log)
         observation = system.observe(inputs, x)
         measure(t_next, x, inputs, observation[0])
         if steps % scenario.record_every == 0 or steps == n_steps:
             record(t_next, x, inputs, observation)
+    summary = None if schedule is None else schedule.summary()
+    if summary is not None:
+        log.append(summary)
     last_time = steps * h_nominal
     if failure is not None and records["time"][-1] != last_time:
         record(last_time, x, inputs, observation)
@@ -371,4 +448,5 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
         "success": failure is None,
         "message": message,
         "failure": failure,
+        "log": log,
     }

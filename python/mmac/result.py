@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any, Dict, Optional
+from typing import TYPE_CHECKING, Any, Dict, List, Optional
 
 import numpy as np
 
@@ -85,6 +85,8 @@ class Result:
     success : bool
     message : str
         ``"completed"`` or where and when the run diverged.
+    log : list of str
+        Events of the run worth reading: algebraic estimates made or skipped, with times.
     scenario : Scenario
     """
 
@@ -111,6 +113,7 @@ class Result:
         self.success: bool = bool(data["success"])
         self.message: str = str(data["message"])
         self.failure: Optional[Dict[str, Any]] = data.get("failure")
+        self.log: List[str] = list(data.get("log", []))
 
     @property
     def tracking_error(self) -> np.ndarray:

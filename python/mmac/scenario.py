@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._validate import fail, floats, integer, matrix, positive, vector
-from .controllers import Controller, DirectMRAC, IndirectMRAC, SecondLevel
+from .controllers import Algebraic, Controller, DirectMRAC, IndirectMRAC, SecondLevel
 from .errors import HullWarning
 from .linalg import companion, is_hurwitz, solve_lyapunov
 from .signals import Signal, as_signal
@@ -187,6 +187,7 @@ class Scenario:
                 f"expected shape ({n},) to match the plant, got shape ({self.reference.n},)",
             )
         self.controller._check_order(n)
+        self._check_estimator_instants()
         self._warn_if_outside_hull()
         object.__setattr__(self, "reference_input", as_signal(self.reference_input, "reference_input"))
         t_final = positive(self.t_final, "t_final")
@@ -229,6 +230,18 @@ class Scenario:
         if n_models == 0:
             return 2 + 5 * n
         return 2 + 4 * n + n_models + n_models * n + (1 if n_models >= 2 else 0)
+
+    def _check_estimator_instants(self) -> None:
+        estimator = getattr(self.controller, "estimator", None)
+        if not isinstance(estimator, Algebraic):
+            return
+        t_final = positive(self.t_final, "t_final")
+        for k, instant in enumerate(estimator.at):
+            if not 0.0 <= instant <= t_final:
+                raise fail(
+                    "controller.estimator.at",
+                    f"expected instants within [0, {t_final}], got at[{k}] = {instant}",
+                )
 
     def _warn_if_outside_hull(self) -> None:
         controller = self.controller

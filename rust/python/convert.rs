@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::error::{Error, Result};
-use crate::scenario::{Controller, Method, Plant, ReferenceModel, Scenario};
+use crate::scenario::{Controller, Estimator, Method, Plant, ReferenceModel, Scenario};
 use crate::signal::{Primitive, Signal};
 use crate::simulate::Simulation;
 
@@ -263,10 +263,27 @@ fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
             gamma: node.get("gamma")?.f64()?,
             alpha_gain: node.get("alpha_gain")?.f64()?,
             alpha0: node.optional("alpha0")?.map(|a| a.vec_f64()).transpose()?,
+            estimator: estimator_from_node(&node.get("estimator")?)?,
         }),
         other => Err(Error::config(
             kind.path,
             format!("expected \"direct\", \"indirect\" or \"second_level\", got {other:?}"),
+        )),
+    }
+}
+
+fn estimator_from_node(node: &Node<'_>) -> Result<Estimator> {
+    let kind = node.get("kind")?;
+    match kind.string()?.as_str() {
+        "differential" => Ok(Estimator::Differential),
+        "algebraic" => Ok(Estimator::Algebraic {
+            at: node.get("at")?.vec_f64()?,
+            every_step: node.get("every_step")?.bool()?,
+            min_singular: node.get("min_singular")?.f64()?,
+        }),
+        other => Err(Error::config(
+            kind.path,
+            format!("expected \"differential\" or \"algebraic\", got {other:?}"),
         )),
     }
 }
@@ -281,6 +298,7 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
         metrics: m,
         stats: run_stats,
         failure,
+        log,
     } = simulation;
     let records = trace.time.len();
     let out = PyDict::new(py);
@@ -334,6 +352,7 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
 
     out.set_item("success", success)?;
     out.set_item("message", message)?;
+    out.set_item("log", log)?;
     match failure {
         Some(Error::Integration {
             time, part, value, ..

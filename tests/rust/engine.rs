@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use mmac::paper::{example1, example1_second_level, EXAMPLE1_MODELS};
-use mmac::scenario::{Controller, Scenario};
+use mmac::scenario::{Controller, Estimator, Scenario};
 use mmac::signal::{Primitive, Signal};
 use mmac::simulate::{run_prepared, run_prepared_dynamic, simulate, Simulation};
 use mmac::Error;
@@ -168,6 +168,7 @@ fn true_weights_are_an_equilibrium_of_the_alpha_law_for_fixed_models() {
         gamma: 1.0,
         alpha_gain: 5.0,
         alpha0: Some(alpha_star.clone()),
+        estimator: Estimator::Differential,
     };
     let run = simulate(&example1(controller, 5.0, 100)).unwrap();
     for (k, alpha) in run.trace.alpha.chunks(3).enumerate() {
@@ -286,6 +287,7 @@ fn bad_input_names_the_field() {
         gamma: 1.0,
         alpha_gain: 1.0,
         alpha0: None,
+        estimator: Estimator::Differential,
     };
     assert_eq!(config_field(&s), "controller.models");
     let mut s = good.clone();

@@ -1,0 +1,165 @@
+//! The algebraic second level estimator for fixed models: ᾱ from `E(t) ᾱ = −e_N(t)`.
+//!
+//! With fixed models and the true weights α*, `Σ α*_i e_i ≡ 0`, i.e. `E α̅* = −e_N` at every
+//! instant: one well-conditioned E gives α̅* exactly, without waiting for an adaptive law. The
+//! solve is a least-squares one by SVD (E is n × (N−1); for N − 1 > n the minimum-norm
+//! solution, for which θ̂ is still unique), guarded by E's smallest singular value. It runs at
+//! the chosen instants only (it allocates), or at every step when asked to.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::layout::Layout;
+
+/// The result of one attempt at an estimate.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Estimate {
+    /// ᾱ = (α_1, …, α_{N−1}) solving E ᾱ = −e_N, with E's smallest singular value.
+    Solved {
+        alpha_bar: Vec<f64>,
+        min_singular: f64,
+    },
+    /// E's smallest singular value is below the guard: no estimate.
+    IllConditioned { min_singular: f64 },
+}
+
+/// Solves `E ᾱ = −e_N` at state `x` of a bank of N ≥ 2 models.
+pub fn estimate(layout: &Layout, x: &[f64], min_singular: f64) -> Estimate {
+    let n = layout.n;
+    let n_models = layout.n_models();
+    let x_p = &x[layout.x_p()];
+    let error = |i: usize, j: usize| x[layout.x_model(i).start + j] - x_p[j];
+    let e_matrix = DMatrix::from_fn(n, n_models - 1, |j, i| error(i, j) - error(n_models - 1, j));
+    let e_last = DVector::from_fn(n, |j, _| error(n_models - 1, j));
+    let svd = e_matrix.svd(true, true);
+    let smallest = svd
+        .singular_values
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    if smallest.is_nan() || smallest < min_singular {
+        return Estimate::IllConditioned {
+            min_singular: smallest,
+        };
+    }
+    // Singular values at the guard or above are kept; SVD::solve zeroes the others.
+    match svd.solve(&(-e_last), 0.5 * min_singular) {
+        Ok(alpha_bar) => Estimate::Solved {
+            alpha_bar: alpha_bar.iter().copied().collect(),
+            min_singular: smallest,
+        },
+        Err(_) => Estimate::IllConditioned {
+            min_singular: smallest,
+        },
+    }
+}
+
+/// When the algebraic estimator runs: the pending instants of `at` and/or every step.
+#[derive(Debug, Clone)]
+pub struct Schedule {
+    at: Vec<f64>,
+    next: usize,
+    every_step: bool,
+    pub min_singular: f64,
+    /// Steps (with `every_step`) at which E was ill-conditioned.
+    pub skipped_steps: usize,
+    /// Steps (with `every_step`) with a new estimate.
+    pub estimated_steps: usize,
+}
+
+/// Why an estimate is attempted at a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Due {
+    /// One or more listed instants were reached (reported in the log).
+    Instant,
+    /// `every_step` (counted, summarised in the log at the end).
+    EveryStep,
+}
+
+impl Schedule {
+    pub fn new(at: Vec<f64>, every_step: bool, min_singular: f64) -> Self {
+        Schedule {
+            at,
+            next: 0,
+            every_step,
+            min_singular,
+            skipped_steps: 0,
+            estimated_steps: 0,
+        }
+    }
+
+    /// A line for the log on the every-step estimates, if there were any to make.
+    pub fn summary(&self) -> Option<String> {
+        self.every_step.then(|| {
+            format!(
+                "every_step: alpha estimated algebraically at {} steps, skipped at {} \
+                 (smallest singular value of E below min_singular {:e})",
+                self.estimated_steps, self.skipped_steps, self.min_singular
+            )
+        })
+    }
+
+    /// Whether an estimate is due at step time `t` (s) of a run with step `h`: a listed
+    /// instant is taken at the first step time at or after it (up to rounding of k·h).
+    pub fn due(&mut self, t: f64, h: f64) -> Option<Due> {
+        let mut reached = false;
+        while self.next < self.at.len() && t + 1e-9 * h >= self.at[self.next] {
+            self.next += 1;
+            reached = true;
+        }
+        if reached {
+            Some(Due::Instant)
+        } else if self.every_step {
+            Some(Due::EveryStep)
+        } else {
+            None
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::layout::ControllerKind;
+
+    #[test]
+    fn recovers_known_weights_and_guards_singular_e() {
+        // n = 2, N = 3 with e_1 = (1, 0), e_2 = (0, 1), e_3 = −(α_1 e_1 + α_2 e_2)/α_3 for
+        // α = (0.2, 0.3, 0.5), so that Σ α_i e_i = 0.
+        let layout = Layout::new(2, ControllerKind::Bank { n_models: 3 });
+        let mut x = vec![0.0; layout.dim()];
+        let x_p = [0.5, -1.0];
+        x[layout.x_p()].copy_from_slice(&x_p);
+        let e3 = [-0.2 / 0.5, -0.3 / 0.5];
+        let set = |x: &mut Vec<f64>, i: usize, e: [f64; 2]| {
+            let range = layout.x_model(i);
+            x[range].copy_from_slice(&[x_p[0] + e[0], x_p[1] + e[1]]);
+        };
+        set(&mut x, 0, [1.0, 0.0]);
+        set(&mut x, 1, [0.0, 1.0]);
+        set(&mut x, 2, e3);
+        match estimate(&layout, &x, 1e-8) {
+            Estimate::Solved { alpha_bar, .. } => {
+                assert!((alpha_bar[0] - 0.2).abs() < 1e-14 && (alpha_bar[1] - 0.3).abs() < 1e-14);
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+        // All errors equal: E = 0.
+        set(&mut x, 0, e3);
+        set(&mut x, 1, e3);
+        assert!(matches!(
+            estimate(&layout, &x, 1e-8),
+            Estimate::IllConditioned { .. }
+        ));
+    }
+
+    #[test]
+    fn schedule_takes_each_instant_once_at_the_first_step_at_or_after_it() {
+        let mut schedule = Schedule::new(vec![0.0, 0.5, 0.5005, 1.0], false, 1e-8);
+        let h = 1e-3;
+        let due: Vec<usize> = (0..=1500)
+            .filter(|&k| schedule.due(k as f64 * h, h).is_some())
+            .collect();
+        // 0.5 and 0.5005 fall into steps 500 and 501; 1.0 is step 1000 (k·h rounding aside).
+        assert_eq!(due, vec![0, 500, 501, 1000]);
+    }
+}
