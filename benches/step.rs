@@ -38,6 +38,7 @@ fn scenario(n: usize, controller: &str) -> Scenario {
             alpha_gain: 1.0,
             alpha0: None,
             estimator: Estimator::Differential,
+            simplex_constraint: false,
         },
         _ => Controller::Indirect {
             theta0: vec![0.0; n],

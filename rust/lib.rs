@@ -22,6 +22,7 @@
 
 pub mod algebraic;
 pub mod companion;
+pub mod constraint;
 pub mod dims;
 pub mod dynamics;
 pub mod error;

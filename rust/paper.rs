@@ -25,6 +25,7 @@ pub fn example1_second_level(adaptive: bool) -> Controller {
         alpha_gain: 1.0,
         alpha0: None,
         estimator: Estimator::Differential,
+        simplex_constraint: false,
     }
 }
 

@@ -55,6 +55,8 @@ pub enum Controller {
         alpha0: Option<Vec<f64>>,
         /// How ᾱ is estimated.
         estimator: Estimator,
+        /// Whether α is projected onto the probability simplex after every step.
+        simplex_constraint: bool,
     },
 }
 
@@ -325,6 +327,7 @@ impl Controller {
                 alpha_gain,
                 alpha0,
                 estimator,
+                ..
             } => {
                 let n_models = models.len();
                 if n_models < 2 {

@@ -4,6 +4,7 @@
 use std::time::Instant;
 
 use crate::algebraic::{self, Due, Estimate, Schedule};
+use crate::constraint::project_onto_simplex;
 use crate::dims::{Dims, Dynamic, Fixed};
 use crate::dynamics::{ClosedLoop, Inputs, Observation};
 use crate::error::{Error, Result};
@@ -140,6 +141,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
     let mut metrics =
         MetricsAccumulator::new(scenario.parameter_tolerance, scenario.tracking_tolerance);
     let mut schedule = algebraic_schedule(scenario);
+    let mut simplex = simplex_projection(scenario, &layout);
     let mut log = Vec::new();
     let mut trace = Trace::with_capacity(&layout, scenario.max_records());
     let mut meter = ExcitationMeter::default();
@@ -148,6 +150,9 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
     system.inputs(GridTime::step_start(0, h), &mut inputs_now);
     if let Some(schedule) = &mut schedule {
         run_algebraic(schedule, &mut system, &layout, 0.0, h, &mut x, &mut log);
+    }
+    if let Some(projection) = &mut simplex {
+        projection.apply(&layout, &mut x);
     }
     system.observe(&inputs_now, &x, &mut observation);
     update_metrics(&mut metrics, 0.0, dims.n(), &x, &inputs_now, &observation);
@@ -183,6 +188,9 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
         steps = k + 1;
         if let Some(schedule) = &mut schedule {
             run_algebraic(schedule, &mut system, &layout, t_next, h, &mut x, &mut log);
+        }
+        if let Some(projection) = &mut simplex {
+            projection.apply(&layout, &mut x);
         }
         system.observe(&inputs_now, &x, &mut observation);
         update_metrics(
@@ -223,6 +231,38 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
         },
         failure,
         log,
+    }
+}
+
+/// Projection of α onto the simplex after every step, with its scratch space.
+struct SimplexProjection {
+    alpha: Vec<f64>,
+    sorted: Vec<f64>,
+}
+
+impl SimplexProjection {
+    /// Projects all N weights (ᾱ and α_N = 1 − Σᾱ) and writes ᾱ back into the state.
+    fn apply(&mut self, layout: &Layout, x: &mut [f64]) {
+        let alpha_bar = &mut x[layout.alpha_bar()];
+        let last = self.alpha.len() - 1;
+        self.alpha[..last].copy_from_slice(alpha_bar);
+        self.alpha[last] = 1.0 - alpha_bar.iter().sum::<f64>();
+        project_onto_simplex(&mut self.alpha, &mut self.sorted);
+        alpha_bar.copy_from_slice(&self.alpha[..last]);
+    }
+}
+
+/// The simplex projection, if the scenario asks for it.
+fn simplex_projection(scenario: &Scenario, layout: &Layout) -> Option<SimplexProjection> {
+    match &scenario.controller {
+        Controller::SecondLevel {
+            simplex_constraint: true,
+            ..
+        } => Some(SimplexProjection {
+            alpha: vec![0.0; layout.n_models()],
+            sorted: vec![0.0; layout.n_models()],
+        }),
+        _ => None,
     }
 }
 

@@ -161,6 +161,12 @@ class SecondLevel:
         Gain of the alpha law (>= 0).
     alpha0 : array_like, shape (N,), optional
         Initial weights summing to 1; uniform ``1/N`` if omitted.
+    estimator : "differential" or Algebraic
+        The differential law above (the default), or :class:`Algebraic` for fixed models.
+    alpha_constraint : None or "simplex"
+        ``"simplex"`` projects alpha onto ``{alpha >= 0, sum(alpha) = 1}`` (Euclidean) after
+        every step, keeping theta_hat in the models' hull; the paper's law is unconstrained
+        (None, the default) and may leave the simplex transiently.
     """
 
     models: npt.ArrayLike
@@ -169,6 +175,7 @@ class SecondLevel:
     alpha_gain: float = 1.0
     alpha0: Optional[npt.ArrayLike] = None
     estimator: Union[str, Algebraic] = "differential"
+    alpha_constraint: Optional[str] = None
 
     def __post_init__(self) -> None:
         models = matrix(self.models, "controller.models", None, None)
@@ -201,6 +208,11 @@ class SecondLevel:
             raise fail(
                 "controller.estimator",
                 f"expected 'differential' or mmac.Algebraic(...), got {self.estimator!r}",
+            )
+        if self.alpha_constraint not in (None, "simplex"):
+            raise fail(
+                "controller.alpha_constraint",
+                f"expected None or 'simplex', got {self.alpha_constraint!r}",
             )
         if self.alpha0 is not None:
             alpha0 = vector(self.alpha0, "controller.alpha0", n_models)
@@ -240,6 +252,7 @@ class SecondLevel:
             "gamma": self.gamma,
             "alpha_gain": self.alpha_gain,
             "alpha0": floats(self.alpha0) if self.alpha0 is not None else None,
+            "simplex_constraint": self.alpha_constraint == "simplex",
             "estimator": (
                 self.estimator._to_core()
                 if isinstance(self.estimator, Algebraic)

@@ -123,6 +123,7 @@ class _ClosedLoop:
         if not isinstance(self.algebraic, Algebraic):
             self.algebraic = None
         self.feedback = self.algebraic is None
+        self.simplex_constraint = getattr(controller, "alpha_constraint", None) == "simplex"
         if isinstance(controller, SecondLevel):
             self.adaptive = np.array(controller.adaptive_mask, dtype=float)
             self.alpha_gain = controller.alpha_gain if self.algebraic is None else 0.0
@@ -273,6 +274,20 @@ class _AlgebraicSchedule:
         )
 
 
+def project_onto_simplex(values: np.ndarray) -> np.ndarray:
+    """The Euclidean projection onto ``{alpha >= 0, sum(alpha) = 1}`` (sort-based algorithm,
+    as ``rust/constraint.rs``)."""
+    ordered = np.sort(values)[::-1]
+    candidates = (np.cumsum(ordered) - 1.0) / np.arange(1, values.size + 1)
+    threshold = candidates[ordered - candidates > 0.0][-1]
+    return np.maximum(values - threshold, 0.0)
+
+
+def _constrain_alpha(system: _ClosedLoop, x: np.ndarray) -> None:
+    if system.simplex_constraint:
+        x[system.layout.alpha_bar] = project_onto_simplex(system.alpha(x))[:-1]
+
+
 # --------------------------------------------------------------------------- metrics
 
 
@@ -378,6 +393,7 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
     schedule = None if system.algebraic is None else _AlgebraicSchedule(system.algebraic)
     if schedule is not None:
         schedule.run(system, 0.0, h_nominal, x, log)
+    _constrain_alpha(system, x)
     observation = system.observe(inputs, x)
     measure(0.0, x, inputs, observation[0])
     record(0.0, x, inputs, observation)
@@ -413,6 +429,7 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
         x, inputs, steps = x_next, inputs_next, k + 1
         if schedule is not None:
             schedule.run(system, t_next, h_nominal, x, log)
+        _constrain_alpha(system, x)
         observation = system.observe(inputs, x)
         measure(t_next, x, inputs, observation[0])
         if steps % scenario.record_every == 0 or steps == n_steps:

@@ -264,6 +264,7 @@ fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
             alpha_gain: node.get("alpha_gain")?.f64()?,
             alpha0: node.optional("alpha0")?.map(|a| a.vec_f64()).transpose()?,
             estimator: estimator_from_node(&node.get("estimator")?)?,
+            simplex_constraint: node.get("simplex_constraint")?.bool()?,
         }),
         other => Err(Error::config(
             kind.path,

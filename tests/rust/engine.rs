@@ -169,6 +169,7 @@ fn true_weights_are_an_equilibrium_of_the_alpha_law_for_fixed_models() {
         alpha_gain: 5.0,
         alpha0: Some(alpha_star.clone()),
         estimator: Estimator::Differential,
+        simplex_constraint: false,
     };
     let run = simulate(&example1(controller, 5.0, 100)).unwrap();
     for (k, alpha) in run.trace.alpha.chunks(3).enumerate() {
@@ -288,6 +289,7 @@ fn bad_input_names_the_field() {
         alpha_gain: 1.0,
         alpha0: None,
         estimator: Estimator::Differential,
+        simplex_constraint: false,
     };
     assert_eq!(config_field(&s), "controller.models");
     let mut s = good.clone();
