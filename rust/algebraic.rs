@@ -26,10 +26,8 @@ pub enum Estimate {
 pub fn estimate(layout: &Layout, x: &[f64], min_singular: f64) -> Estimate {
     let n = layout.n;
     let n_models = layout.n_models();
-    let x_p = &x[layout.x_p()];
-    let error = |i: usize, j: usize| x[layout.x_model(i).start + j] - x_p[j];
-    let e_matrix = DMatrix::from_fn(n, n_models - 1, |j, i| error(i, j) - error(n_models - 1, j));
-    let e_last = DVector::from_fn(n, |j, _| error(n_models - 1, j));
+    let e_matrix = DMatrix::from_fn(n, n_models - 1, |j, i| layout.e_matrix_entry(x, j, i));
+    let e_last = DVector::from_fn(n, |j, _| layout.identification_error(x, n_models - 1, j));
     let svd = e_matrix.svd(true, true);
     let smallest = svd
         .singular_values

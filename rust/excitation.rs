@@ -32,13 +32,7 @@ impl ExcitationMeter {
         if n_models < 2 {
             return None;
         }
-        let x_p = &x[layout.x_p()];
-        let last = layout.x_model(n_models - 1);
-        let entry = |j: usize, i: usize| {
-            let e_i = x[layout.x_model(i).start + j] - x_p[j];
-            let e_last = x[last.start + j] - x_p[j];
-            e_i - e_last
-        };
+        let entry = |j: usize, i: usize| layout.e_matrix_entry(x, j, i);
         // Orthogonalise the shorter side: columns of E if N − 1 ≤ n, else columns of Eᵀ.
         let (count, length) = if n_models - 1 <= n {
             (n_models - 1, n)

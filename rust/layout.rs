@@ -89,6 +89,18 @@ impl Layout {
         start..start + self.n_models().saturating_sub(1)
     }
 
+    /// `e_i[j] = x_i[j] − x_p[j]`: component j of model i's identification error at state `x`.
+    pub fn identification_error(&self, x: &[f64], i: usize, j: usize) -> f64 {
+        x[self.x_model(i).start + j] - x[self.x_p().start + j]
+    }
+
+    /// Entry (j, i) of `E = [e_1 − e_N, …, e_{N−1} − e_N]` (shape n × (N−1)) at state `x`,
+    /// formed as `e_i − e_N` like the paper (and `mmac.reference`).
+    pub fn e_matrix_entry(&self, x: &[f64], j: usize, i: usize) -> f64 {
+        let last = self.n_models() - 1;
+        self.identification_error(x, i, j) - self.identification_error(x, last, j)
+    }
+
     /// Values the trace holds per recorded time: time, x_p, x_m, θ̂, θ_p, u, and k (direct)
     /// or α and θ_1 … θ_N (banks).
     pub fn record_width(&self) -> usize {
