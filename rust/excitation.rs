@@ -58,6 +58,63 @@ impl ExcitationMeter {
     }
 }
 
+/// Accumulates the excitation Gram matrix `∫ EᵀE dt` (shape (N−1) × (N−1), row-major) by the
+/// trapezoidal rule over the step times; its smallest eigenvalue ranks candidate placements
+/// of the models (how strongly a pilot run excites every direction of the α error).
+#[derive(Debug, Clone)]
+pub struct ExcitationGram {
+    size: usize,
+    integral: Vec<f64>,
+    current: Vec<f64>,
+    previous: Vec<f64>,
+    previous_time: Option<f64>,
+}
+
+impl ExcitationGram {
+    /// A zero integral for a bank of `layout`, or `None` if it has fewer than two models.
+    pub fn new(layout: &Layout) -> Option<Self> {
+        let size = layout.n_models().checked_sub(1).filter(|&m| m > 0)?;
+        Some(ExcitationGram {
+            size,
+            integral: vec![0.0; size * size],
+            current: vec![0.0; size * size],
+            previous: vec![0.0; size * size],
+            previous_time: None,
+        })
+    }
+
+    /// Adds the trapezoid from the previous step time to `t` for the state `x` at `t`.
+    pub fn accumulate(&mut self, layout: &Layout, x: &[f64], t: f64) {
+        let m = self.size;
+        for a in 0..m {
+            for b in a..m {
+                let value: f64 = (0..layout.n)
+                    .map(|j| layout.e_matrix_entry(x, j, a) * layout.e_matrix_entry(x, j, b))
+                    .sum();
+                self.current[a * m + b] = value;
+                self.current[b * m + a] = value;
+            }
+        }
+        if let Some(t_previous) = self.previous_time {
+            let half_step = 0.5 * (t - t_previous);
+            for (total, (now, before)) in self
+                .integral
+                .iter_mut()
+                .zip(self.current.iter().zip(&self.previous))
+            {
+                *total += half_step * (now + before);
+            }
+        }
+        std::mem::swap(&mut self.current, &mut self.previous);
+        self.previous_time = Some(t);
+    }
+
+    /// `∫ EᵀE dt`, row-major (N−1) × (N−1).
+    pub fn into_integral(self) -> Vec<f64> {
+        self.integral
+    }
+}
+
 /// One-sided Jacobi (Hestenes): rotates pairs of columns until all are orthogonal; the column
 /// norms are then the singular values. Returns the smallest.
 fn min_column_norm_after_jacobi(columns: &mut [f64], count: usize, length: usize) -> f64 {

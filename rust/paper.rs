@@ -54,5 +54,6 @@ pub fn example1(controller: Controller, t_final: f64, record_every: usize) -> Sc
         parameter_tolerance: 0.02,
         tracking_tolerance: 1e-2,
         divergence_bound: 1e8,
+        accumulate_excitation: false,
     }
 }

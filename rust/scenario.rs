@@ -100,6 +100,8 @@ pub struct Scenario {
     pub tracking_tolerance: f64,
     /// A state component beyond ± this bound stops the run as diverged.
     pub divergence_bound: f64,
+    /// Accumulate the excitation Gram matrix ∫EᵀE dt over the run (banks of N ≥ 2 models).
+    pub accumulate_excitation: bool,
 }
 
 /// A validated scenario with everything the step loop needs precomputed.

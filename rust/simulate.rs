@@ -8,7 +8,7 @@ use crate::constraint::project_onto_simplex;
 use crate::dims::{Dims, Dynamic, Fixed};
 use crate::dynamics::{ClosedLoop, Inputs, Observation};
 use crate::error::{Error, Result};
-use crate::excitation::ExcitationMeter;
+use crate::excitation::{ExcitationGram, ExcitationMeter};
 use crate::integrate::{step, GridTime, System, Workspace};
 use crate::layout::{ControllerKind, Layout};
 use crate::metrics::{Metrics, MetricsAccumulator};
@@ -62,6 +62,9 @@ pub struct Simulation {
     pub failure: Option<Error>,
     /// Events worth telling the user: algebraic estimates made or skipped, with times.
     pub log: Vec<String>,
+    /// `∫ EᵀE dt` over the steps reached, row-major (N−1) × (N−1), when the scenario asked for
+    /// it (banks of N ≥ 2 models).
+    pub excitation_gram: Option<Vec<f64>>,
 }
 
 impl Simulation {
@@ -142,6 +145,11 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
         MetricsAccumulator::new(scenario.parameter_tolerance, scenario.tracking_tolerance);
     let mut schedule = algebraic_schedule(scenario);
     let mut simplex = simplex_projection(scenario, &layout);
+    let mut gram = if scenario.accumulate_excitation {
+        ExcitationGram::new(&layout)
+    } else {
+        None
+    };
     let mut log = Vec::new();
     let mut trace = Trace::with_capacity(&layout, scenario.max_records());
     let mut meter = ExcitationMeter::default();
@@ -153,6 +161,9 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
     }
     if let Some(projection) = &mut simplex {
         projection.apply(&layout, &mut x);
+    }
+    if let Some(gram) = &mut gram {
+        gram.accumulate(&layout, &x, 0.0);
     }
     system.observe(&inputs_now, &x, &mut observation);
     update_metrics(&mut metrics, 0.0, dims.n(), &x, &inputs_now, &observation);
@@ -191,6 +202,9 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
         }
         if let Some(projection) = &mut simplex {
             projection.apply(&layout, &mut x);
+        }
+        if let Some(gram) = &mut gram {
+            gram.accumulate(&layout, &x, t_next);
         }
         system.observe(&inputs_now, &x, &mut observation);
         update_metrics(
@@ -231,6 +245,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
         },
         failure,
         log,
+        excitation_gram: gram.map(ExcitationGram::into_integral),
     }
 }
 

@@ -19,7 +19,7 @@ array([0.5 , 0.25, 0.25])
 from __future__ import annotations
 
 import itertools
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 import numpy.typing as npt
@@ -33,6 +33,7 @@ __all__ = [
     "box_vertices",
     "random_hull",
     "affinely_independent",
+    "excitation",
 ]
 
 
@@ -200,3 +201,41 @@ def random_hull(
     offsets = rng.normal(0.0, spread, (n_models, center.size))
     offsets[-1] = -(weights[:-1] @ offsets[:-1]) / weights[-1]
     return center + offsets
+
+
+def excitation(scenario: Any, t_window: float, *, backend: str = "rust") -> float:
+    """How strongly a pilot run excites the second level: the smallest eigenvalue of
+    ``integral_0^t_window E^T E dt``.
+
+    The alpha error obeys ``d(alpha_err)/dt = -alpha_gain E^T E alpha_err``, so this number
+    bounds how much every direction of it has decayed over the window: a number to rank
+    candidate placements of the models by (larger is better), e.g. "where should additional
+    models be located for maximal marginal benefit".
+
+    Parameters
+    ----------
+    scenario : mmac.Scenario
+        With a :class:`mmac.SecondLevel` controller of N >= 2 models.
+    t_window : float
+        Length of the pilot run (s), a whole number of steps.
+    backend : {"rust", "numpy"}
+
+    Returns
+    -------
+    float
+        The smallest eigenvalue of the (N-1, N-1) Gram integral (0 for N - 1 > n, where E^T E
+        is singular by construction).
+    """
+    from .controllers import SecondLevel
+    from .simulation import simulate
+
+    if not isinstance(scenario.controller, SecondLevel):
+        raise fail(
+            "scenario.controller",
+            f"expected mmac.SecondLevel, got {type(scenario.controller).__name__}",
+        )
+    pilot = scenario.replace(t_final=t_window, record_every=10**9, accumulate_excitation=True)
+    gram = simulate(pilot, backend=backend).excitation_gram
+    if gram is None:  # SecondLevel guarantees N >= 2, for which the core always returns it
+        raise RuntimeError("the pilot run returned no excitation Gram matrix")
+    return float(np.linalg.eigvalsh(gram).min())

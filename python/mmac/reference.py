@@ -288,6 +288,25 @@ def _constrain_alpha(system: _ClosedLoop, x: np.ndarray) -> None:
         x[system.layout.alpha_bar] = project_onto_simplex(system.alpha(x))[:-1]
 
 
+class _ExcitationGram:
+    """Mirror of ``ExcitationGram`` in ``rust/excitation.rs``: the trapezoidal integral of
+    ``E^T E`` over the step times."""
+
+    def __init__(self) -> None:
+        self.integral: Any = None
+        self.previous: Optional[Tuple[float, np.ndarray]] = None
+
+    def accumulate(self, system: _ClosedLoop, x: np.ndarray, t: float) -> None:
+        e_matrix = system.e_matrix(x)
+        current = e_matrix.T @ e_matrix
+        if self.previous is None:
+            self.integral = np.zeros_like(current)
+        else:
+            t_previous, before = self.previous
+            self.integral = self.integral + 0.5 * (t - t_previous) * (current + before)
+        self.previous = (t, current)
+
+
 # --------------------------------------------------------------------------- metrics
 
 
@@ -394,6 +413,9 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
     if schedule is not None:
         schedule.run(system, 0.0, h_nominal, x, log)
     _constrain_alpha(system, x)
+    gram = _ExcitationGram() if scenario.accumulate_excitation and system.n_models >= 2 else None
+    if gram is not None:
+        gram.accumulate(system, x, 0.0)
     observation = system.observe(inputs, x)
     measure(0.0, x, inputs, observation[0])
     record(0.0, x, inputs, observation)
@@ -430,6 +452,8 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
         if schedule is not None:
             schedule.run(system, t_next, h_nominal, x, log)
         _constrain_alpha(system, x)
+        if gram is not None:
+            gram.accumulate(system, x, t_next)
         observation = system.observe(inputs, x)
         measure(t_next, x, inputs, observation[0])
         if steps % scenario.record_every == 0 or steps == n_steps:
@@ -466,4 +490,5 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
         "message": message,
         "failure": failure,
         "log": log,
+        "excitation_gram": None if gram is None else gram.integral,
     }

@@ -87,6 +87,9 @@ class Result:
         ``"completed"`` or where and when the run diverged.
     log : list of str
         Events of the run worth reading: algebraic estimates made or skipped, with times.
+    excitation_gram : ndarray, shape (N-1, N-1) or None
+        The integral of ``E^T E`` dt over the run (trapezoidal rule over the steps), when the
+        scenario set ``accumulate_excitation``.
     scenario : Scenario
     """
 
@@ -114,6 +117,7 @@ class Result:
         self.message: str = str(data["message"])
         self.failure: Optional[Dict[str, Any]] = data.get("failure")
         self.log: List[str] = list(data.get("log", []))
+        self.excitation_gram: Optional[np.ndarray] = data.get("excitation_gram")
 
     @property
     def tracking_error(self) -> np.ndarray:

@@ -155,6 +155,9 @@ class Scenario:
         Band of the tracking convergence time, ``|e_c| <= tol``.
     divergence_bound : float
         A state component beyond this magnitude stops the run as diverged.
+    accumulate_excitation : bool
+        Accumulate ``result.excitation_gram`` = integral of ``E^T E`` dt over the run (banks of
+        N >= 2 models); see :func:`mmac.placement.excitation`.
     """
 
     plant: Plant
@@ -168,6 +171,7 @@ class Scenario:
     parameter_tolerance: float = 0.02
     tracking_tolerance: float = 1e-2
     divergence_bound: float = 1e8
+    accumulate_excitation: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.plant, Plant):
@@ -210,6 +214,9 @@ class Scenario:
             raise fail("method", f"expected 'rk4' or 'euler', got {self.method!r}")
         for name in ("parameter_tolerance", "tracking_tolerance", "divergence_bound"):
             object.__setattr__(self, name, positive(getattr(self, name), name))
+        if not isinstance(self.accumulate_excitation, (bool, np.bool_)):
+            raise fail("accumulate_excitation", f"expected a bool, got {self.accumulate_excitation!r}")
+        object.__setattr__(self, "accumulate_excitation", bool(self.accumulate_excitation))
 
     @property
     def n(self) -> int:
@@ -309,4 +316,5 @@ class Scenario:
             "parameter_tolerance": self.parameter_tolerance,
             "tracking_tolerance": self.tracking_tolerance,
             "divergence_bound": self.divergence_bound,
+            "accumulate_excitation": self.accumulate_excitation,
         }

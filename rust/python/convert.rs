@@ -211,6 +211,7 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
         parameter_tolerance: root.get("parameter_tolerance")?.f64()?,
         tracking_tolerance: root.get("tracking_tolerance")?.f64()?,
         divergence_bound: root.get("divergence_bound")?.f64()?,
+        accumulate_excitation: root.get("accumulate_excitation")?.bool()?,
     })
 }
 
@@ -300,6 +301,7 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
         stats: run_stats,
         failure,
         log,
+        excitation_gram,
     } = simulation;
     let records = trace.time.len();
     let out = PyDict::new(py);
@@ -354,6 +356,16 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
     out.set_item("success", success)?;
     out.set_item("message", message)?;
     out.set_item("log", log)?;
+    match excitation_gram {
+        Some(values) => {
+            let size = n_models - 1;
+            out.set_item(
+                "excitation_gram",
+                PyArray1::from_vec(py, values).reshape([size, size])?,
+            )?;
+        }
+        None => out.set_item("excitation_gram", py.None())?,
+    }
     match failure {
         Some(Error::Integration {
             time, part, value, ..

@@ -141,3 +141,51 @@ def test_degenerate_fixed_simplex_is_refused() -> None:
     # Adaptive models move, and wide banks (N > n + 1) have non-unique weights by design.
     mmac.SecondLevel(models=collinear, adaptive=True)
     mmac.SecondLevel(models=[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 1.0]])
+
+
+def _example1_with(models, **options) -> mmac.Scenario:
+    return mmac.Scenario(
+        plant=mmac.Plant(theta=[5.0, 3.0], x0=[1.0, 0.0]),
+        reference=mmac.ReferenceModel(theta=[-24.0, -8.0]),
+        controller=mmac.SecondLevel(models=models, **options),
+        reference_input=mmac.signals.sine(10.0, 1.0) + mmac.signals.sine(5.0, 3.0),
+        t_final=2.0,
+    )
+
+
+def test_excitation_scales_with_the_square_of_the_models_distance() -> None:
+    # With alpha held at alpha* (theta_hat = theta_p), the plant's trajectory does not depend on
+    # where the models are, and e_i is linear in theta_i - theta_p: doubling every distance to
+    # theta_p doubles E and multiplies the Gram integral by four.
+    theta_p = np.array([5.0, 3.0])
+    models = np.array(MODELS)
+    alpha_star = placement.barycentric(models, theta_p)
+    near = _example1_with(models, alpha0=alpha_star, alpha_gain=0.0)
+    far = _example1_with(theta_p + 2.0 * (models - theta_p), alpha0=alpha_star, alpha_gain=0.0)
+    assert placement.excitation(far, 2.0) == pytest.approx(4.0 * placement.excitation(near, 2.0), rel=1e-9)
+
+
+def test_excitation_agrees_between_backends_and_is_zero_for_wide_banks() -> None:
+    scenario = _example1_with(MODELS)
+    rust = placement.excitation(scenario, 1.0)
+    assert rust > 0.0
+    assert rust == pytest.approx(placement.excitation(scenario, 1.0, backend="numpy"), rel=1e-9)
+    wide = _example1_with(placement.box_vertices([-10.0, -10.0], [15.0, 15.0]))
+    # For fixed models e_i(t) = M(t)(theta_i - theta_p), so E(t) = M(t) D with the constant
+    # D = [theta_i - theta_N] (2 x 3): the integral D^T (int M^T M) D keeps D's null space.
+    assert abs(placement.excitation(wide, 1.0)) < 1e-9
+
+
+def test_excitation_needs_a_second_level_controller() -> None:
+    scenario = _example1_with(MODELS).replace(controller=mmac.IndirectMRAC(theta0=[0.0, 0.0]))
+    with pytest.raises(mmac.ConfigurationError) as info:
+        placement.excitation(scenario, 1.0)
+    assert info.value.field == "scenario.controller"
+
+
+def test_the_gram_integral_is_returned_only_when_asked() -> None:
+    assert mmac.simulate(_example1_with(MODELS)).excitation_gram is None
+    gram = mmac.simulate(_example1_with(MODELS).replace(accumulate_excitation=True)).excitation_gram
+    assert gram is not None and gram.shape == (2, 2)
+    np.testing.assert_allclose(gram, gram.T, rtol=0, atol=0)
+    assert np.all(np.linalg.eigvalsh(gram) >= 0.0)

@@ -43,6 +43,7 @@ fn scenario(dt: f64, method: Method) -> Scenario {
         parameter_tolerance: 0.02,
         tracking_tolerance: 1e-2,
         divergence_bound: 1e8,
+        accumulate_excitation: false,
     }
 }
 
