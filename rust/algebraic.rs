@@ -28,7 +28,35 @@ pub fn estimate(layout: &Layout, x: &[f64], min_singular: f64) -> Estimate {
     let n_models = layout.n_models();
     let e_matrix = DMatrix::from_fn(n, n_models - 1, |j, i| layout.e_matrix_entry(x, j, i));
     let e_last = DVector::from_fn(n, |j, _| layout.identification_error(x, n_models - 1, j));
-    let svd = e_matrix.svd(true, true);
+    solve_guarded(e_matrix, -e_last, min_singular)
+}
+
+/// The two-instant form for adaptive models: from identical initial states
+/// `Σ α*_i θ_i(t) = θ_p` at every t, i.e. `Φ(t) ᾱ + θ_N(t) = θ_p` with Φ's columns θ_i − θ_N,
+/// so `[Φ(t1) − Φ(t2)] ᾱ = θ_N(t2) − θ_N(t1)` (the issue and some papers print the right-hand
+/// side with the opposite sign). `thetas_then` are θ_1 … θ_N at t1 (N·n values), `x` the state
+/// at t2.
+pub fn estimate_pair(
+    layout: &Layout,
+    thetas_then: &[f64],
+    x: &[f64],
+    min_singular: f64,
+) -> Estimate {
+    let n = layout.n;
+    let n_models = layout.n_models();
+    let thetas_now = &x[layout.theta_models()];
+    let last = (n_models - 1) * n;
+    let phi = |thetas: &[f64], j: usize, i: usize| thetas[i * n + j] - thetas[last + j];
+    let matrix = DMatrix::from_fn(n, n_models - 1, |j, i| {
+        phi(thetas_then, j, i) - phi(thetas_now, j, i)
+    });
+    let rhs = DVector::from_fn(n, |j, _| thetas_now[last + j] - thetas_then[last + j]);
+    solve_guarded(matrix, rhs, min_singular)
+}
+
+/// Least squares `matrix · ᾱ = rhs` by SVD, refused below the singular-value guard.
+fn solve_guarded(matrix: DMatrix<f64>, rhs: DVector<f64>, min_singular: f64) -> Estimate {
+    let svd = matrix.svd(true, true);
     let smallest = svd
         .singular_values
         .iter()
@@ -40,7 +68,7 @@ pub fn estimate(layout: &Layout, x: &[f64], min_singular: f64) -> Estimate {
         };
     }
     // Singular values at the guard or above are kept; SVD::solve zeroes the others.
-    match svd.solve(&(-e_last), 0.5 * min_singular) {
+    match svd.solve(&rhs, 0.5 * min_singular) {
         Ok(alpha_bar) => Estimate::Solved {
             alpha_bar: alpha_bar.iter().copied().collect(),
             min_singular: smallest,
@@ -58,6 +86,11 @@ pub struct Schedule {
     next: usize,
     every_step: bool,
     pub min_singular: f64,
+    /// Δ of the two-instant form: the first instant of each pair is `at[i] − Δ`.
+    pub pair_spacing: Option<f64>,
+    /// θ_1 … θ_N at `at[i] − Δ`, once reached.
+    snapshots: Vec<Option<Vec<f64>>>,
+    next_snapshot: usize,
     /// Steps (with `every_step`) at which E was ill-conditioned.
     pub skipped_steps: usize,
     /// Steps (with `every_step`) with a new estimate.
@@ -67,15 +100,24 @@ pub struct Schedule {
 /// Why an estimate is attempted at a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Due {
-    /// One or more listed instants were reached (reported in the log).
-    Instant,
+    /// One or more listed instants were reached, the last of them `at[index]` (reported in
+    /// the log).
+    Instant { index: usize },
     /// `every_step` (counted, summarised in the log at the end).
     EveryStep,
 }
 
 impl Schedule {
-    pub fn new(at: Vec<f64>, every_step: bool, min_singular: f64) -> Self {
+    pub fn new(
+        at: Vec<f64>,
+        every_step: bool,
+        min_singular: f64,
+        pair_spacing: Option<f64>,
+    ) -> Self {
         Schedule {
+            snapshots: vec![None; at.len()],
+            next_snapshot: 0,
+            pair_spacing,
             at,
             next: 0,
             every_step,
@@ -83,6 +125,25 @@ impl Schedule {
             skipped_steps: 0,
             estimated_steps: 0,
         }
+    }
+
+    /// For the two-instant form: keeps the model parameters `thetas` (θ_1 … θ_N) at step time
+    /// `t` for every pair whose first instant `at[i] − Δ` has been reached.
+    pub fn take_snapshots(&mut self, t: f64, h: f64, thetas: &[f64]) {
+        let Some(spacing) = self.pair_spacing else {
+            return;
+        };
+        while self.next_snapshot < self.at.len()
+            && t + 1e-9 * h >= self.at[self.next_snapshot] - spacing
+        {
+            self.snapshots[self.next_snapshot] = Some(thetas.to_vec());
+            self.next_snapshot += 1;
+        }
+    }
+
+    /// The parameters kept for pair `index`.
+    pub fn snapshot(&self, index: usize) -> Option<&[f64]> {
+        self.snapshots.get(index)?.as_deref()
     }
 
     /// A line for the log on the every-step estimates, if there were any to make.
@@ -105,7 +166,9 @@ impl Schedule {
             reached = true;
         }
         if reached {
-            Some(Due::Instant)
+            Some(Due::Instant {
+                index: self.next - 1,
+            })
         } else if self.every_step {
             Some(Due::EveryStep)
         } else {
@@ -152,7 +215,7 @@ mod tests {
 
     #[test]
     fn schedule_takes_each_instant_once_at_the_first_step_at_or_after_it() {
-        let mut schedule = Schedule::new(vec![0.0, 0.5, 0.5005, 1.0], false, 1e-8);
+        let mut schedule = Schedule::new(vec![0.0, 0.5, 0.5005, 1.0], false, 1e-8, None);
         let h = 1e-3;
         let due: Vec<usize> = (0..=1500)
             .filter(|&k| schedule.due(k as f64 * h, h).is_some())

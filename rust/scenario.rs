@@ -74,8 +74,12 @@ pub enum Estimator {
         at: Vec<f64>,
         /// Estimate at every step where E is well conditioned (then `at` may be empty).
         every_step: bool,
-        /// The conditioning guard on E's smallest singular value.
+        /// The conditioning guard on the smallest singular value of the regressor.
         min_singular: f64,
+        /// Δ (s) of the two-instant form for adaptive models: estimate at `at[i]` from the
+        /// model parameters at `at[i] − Δ` and `at[i]`; `None` for the one-instant form (fixed
+        /// models).
+        pair_spacing: Option<f64>,
     },
 }
 
@@ -400,18 +404,42 @@ impl Estimator {
             at,
             every_step,
             min_singular,
+            pair_spacing,
         } = self
         else {
             return Ok(());
         };
-        if let Some(i) = adaptive.iter().position(|&a| a) {
-            return Err(Error::config(
-                "controller.estimator",
-                format!(
-                    "the algebraic estimator needs fixed models, got adaptive model {i} (the \
-                     two-instant form for adaptive models is not available yet)"
-                ),
-            ));
+        match pair_spacing {
+            None => {
+                if let Some(i) = adaptive.iter().position(|&a| a) {
+                    return Err(Error::config(
+                        "controller.estimator",
+                        format!(
+                            "the one-instant algebraic estimator needs fixed models, got \
+                             adaptive model {i} (give pair_spacing for the two-instant form)"
+                        ),
+                    ));
+                }
+            }
+            Some(spacing) => {
+                require_positive_finite("controller.estimator.pair_spacing", *spacing)?;
+                if *every_step {
+                    return Err(Error::config(
+                        "controller.estimator.every_step",
+                        "the two-instant form estimates at listed instants only",
+                    ));
+                }
+                if let Some(k) = at.iter().position(|&t| t - spacing < 0.0) {
+                    return Err(Error::config(
+                        "controller.estimator.pair_spacing",
+                        format!(
+                            "expected at[k] - pair_spacing >= 0, got at[{k}] = {} with \
+                             pair_spacing = {spacing}",
+                            at[k]
+                        ),
+                    ));
+                }
+            }
         }
         require_finite("controller.estimator.at", at)?;
         if let Some(k) = at.windows(2).position(|w| w[1] <= w[0]) {

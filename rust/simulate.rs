@@ -290,9 +290,15 @@ fn algebraic_schedule(scenario: &Scenario) -> Option<Schedule> {
                     at,
                     every_step,
                     min_singular,
+                    pair_spacing,
                 },
             ..
-        } => Some(Schedule::new(at.clone(), *every_step, *min_singular)),
+        } => Some(Schedule::new(
+            at.clone(),
+            *every_step,
+            *min_singular,
+            *pair_spacing,
+        )),
         _ => None,
     }
 }
@@ -308,10 +314,21 @@ fn run_algebraic<D: Dims>(
     x: &mut [f64],
     log: &mut Vec<String>,
 ) {
+    schedule.take_snapshots(t, h, &x[layout.theta_models()]);
     let Some(due) = schedule.due(t, h) else {
         return;
     };
-    match algebraic::estimate(layout, x, schedule.min_singular) {
+    let (estimate, regressor) = match (due, schedule.pair_spacing) {
+        (Due::Instant { index }, Some(_)) => match schedule.snapshot(index) {
+            Some(then) => (
+                algebraic::estimate_pair(layout, then, x, schedule.min_singular),
+                "Phi(t1) - Phi(t2)",
+            ),
+            None => return,
+        },
+        _ => (algebraic::estimate(layout, x, schedule.min_singular), "E"),
+    };
+    match estimate {
         Estimate::Solved {
             alpha_bar,
             min_singular,
@@ -319,16 +336,16 @@ fn run_algebraic<D: Dims>(
             x[layout.alpha_bar()].copy_from_slice(&alpha_bar);
             system.enable_feedback();
             match due {
-                Due::Instant => log.push(format!(
+                Due::Instant { .. } => log.push(format!(
                     "t = {t}: alpha estimated algebraically, alpha_bar = {alpha_bar:?} \
-                     (smallest singular value of E {min_singular:.3e})"
+                     (smallest singular value of {regressor} {min_singular:.3e})"
                 )),
                 Due::EveryStep => schedule.estimated_steps += 1,
             }
         }
         Estimate::IllConditioned { min_singular } => match due {
-            Due::Instant => log.push(format!(
-                "t = {t}: algebraic estimate skipped: smallest singular value of E \
+            Due::Instant { .. } => log.push(format!(
+                "t = {t}: algebraic estimate skipped: smallest singular value of {regressor} \
                  {min_singular:.3e} < min_singular {:e}",
                 schedule.min_singular
             )),

@@ -105,11 +105,18 @@ class Algebraic:
         Estimate at every step where E is well conditioned.
     min_singular : float
         The conditioning guard (> 0).
+    pair_spacing : float, optional
+        The two-instant form for adaptive models: at ``at[i]`` solve
+        ``[Phi(t1) - Phi(t2)] alpha_bar = theta_N(t2) - theta_N(t1)`` with ``t2 = at[i]``,
+        ``t1 = at[i] - pair_spacing`` and Phi's columns ``theta_i - theta_N`` (from
+        ``sum_i alpha*_i theta_i(t) = theta_p`` at both instants; note the sign of the right-hand
+        side, printed the other way round in places). Needs ``at[i] >= pair_spacing``.
     """
 
     at: Sequence[float] = ()
     every_step: bool = False
     min_singular: float = 1e-8
+    pair_spacing: Optional[float] = None
 
     def __post_init__(self) -> None:
         at = () if len(self.at) == 0 else vector(self.at, "controller.estimator.at")
@@ -124,6 +131,21 @@ class Algebraic:
             raise fail("controller.estimator.every_step", f"expected a bool, got {self.every_step!r}")
         if not at and not self.every_step:
             raise fail("controller.estimator.at", "expected at least one instant (or every_step=True)")
+        if self.pair_spacing is not None:
+            spacing = positive(self.pair_spacing, "controller.estimator.pair_spacing")
+            if self.every_step:
+                raise fail(
+                    "controller.estimator.every_step",
+                    "the two-instant form estimates at listed instants only",
+                )
+            for k, instant in enumerate(at):
+                if instant - spacing < 0.0:
+                    raise fail(
+                        "controller.estimator.pair_spacing",
+                        f"expected at[k] - pair_spacing >= 0, got at[{k}] = {instant} with "
+                        f"pair_spacing = {spacing}",
+                    )
+            object.__setattr__(self, "pair_spacing", spacing)
         object.__setattr__(self, "at", at)
         object.__setattr__(self, "every_step", bool(self.every_step))
         object.__setattr__(
@@ -136,6 +158,7 @@ class Algebraic:
             "at": list(self.at),
             "every_step": self.every_step,
             "min_singular": self.min_singular,
+            "pair_spacing": self.pair_spacing,
         }
 
 
@@ -198,11 +221,11 @@ class SecondLevel:
         object.__setattr__(self, "alpha_gain", nonnegative_gain(self.alpha_gain, "controller.alpha_gain"))
         if isinstance(self.estimator, Algebraic):
             adaptive = [i for i, flag in enumerate(self.adaptive_mask) if flag]
-            if adaptive:
+            if adaptive and self.estimator.pair_spacing is None:
                 raise fail(
                     "controller.estimator",
-                    f"the algebraic estimator needs fixed models, got adaptive model {adaptive[0]} "
-                    "(the two-instant form for adaptive models is not available yet)",
+                    f"the one-instant algebraic estimator needs fixed models, got adaptive model "
+                    f"{adaptive[0]} (give pair_spacing for the two-instant form)",
                 )
         elif self.estimator != "differential":
             raise fail(

@@ -221,6 +221,9 @@ class _AlgebraicSchedule:
 
     def __init__(self, estimator: Algebraic) -> None:
         self.at = list(estimator.at)
+        self.pair_spacing = estimator.pair_spacing
+        self.snapshots: List[Optional[np.ndarray]] = [None] * len(self.at)
+        self.next_snapshot = 0
         self.next = 0
         self.every_step = estimator.every_step
         self.min_singular = estimator.min_singular
@@ -228,7 +231,8 @@ class _AlgebraicSchedule:
         self.skipped_steps = 0
 
     def due(self, t: float, h: float) -> Optional[str]:
-        """ "instant" when one or more listed instants were reached, "every_step", or None."""
+        """Which estimate is due: "instant" (one or more listed instants reached), "every_step",
+        or None."""
         reached = False
         while self.next < len(self.at) and t + 1e-9 * h >= self.at[self.next]:
             self.next += 1
@@ -237,30 +241,52 @@ class _AlgebraicSchedule:
             return "instant"
         return "every_step" if self.every_step else None
 
+    def take_snapshots(self, t: float, h: float, thetas: np.ndarray) -> None:
+        """Keeps theta_1..theta_N for every pair whose first instant at[i] - spacing is reached."""
+        if self.pair_spacing is None:
+            return
+        while (
+            self.next_snapshot < len(self.at)
+            and t + 1e-9 * h >= self.at[self.next_snapshot] - self.pair_spacing
+        ):
+            self.snapshots[self.next_snapshot] = thetas.copy()
+            self.next_snapshot += 1
+
     def run(self, system: _ClosedLoop, t: float, h: float, x: np.ndarray, log: List[str]) -> None:
         """Estimates alpha_bar into ``x`` if due; switches the feedback on."""
+        thetas_now = x[system.layout.theta_models].reshape(system.n_models, system.n)
+        self.take_snapshots(t, h, thetas_now)
         due = self.due(t, h)
         if due is None:
             return
-        e_matrix = system.e_matrix(x)
-        e_last = x[system.layout.x_models][-system.n :] - x[system.layout.x_p]
-        smallest = float(np.linalg.svd(e_matrix, compute_uv=False).min())
+        if self.pair_spacing is not None:
+            # [Phi(t1) - Phi(t2)] alpha_bar = theta_N(t2) - theta_N(t1), Phi = [theta_i - theta_N].
+            then = self.snapshots[self.next - 1]
+            assert then is not None  # taken at the same step or earlier
+            matrix = ((then[:-1] - then[-1]) - (thetas_now[:-1] - thetas_now[-1])).T
+            rhs = thetas_now[-1] - then[-1]
+            regressor = "Phi(t1) - Phi(t2)"
+        else:
+            matrix = system.e_matrix(x)
+            rhs = -(x[system.layout.x_models][-system.n :] - x[system.layout.x_p])
+            regressor = "E"
+        smallest = float(np.linalg.svd(matrix, compute_uv=False).min())
         if not smallest >= self.min_singular:
             if due == "instant":
                 log.append(
-                    f"t = {t}: algebraic estimate skipped: smallest singular value of E "
+                    f"t = {t}: algebraic estimate skipped: smallest singular value of {regressor} "
                     f"{smallest:.3e} < min_singular {self.min_singular:e}"
                 )
             else:
                 self.skipped_steps += 1
             return
-        alpha_bar, *_ = np.linalg.lstsq(e_matrix, -e_last, rcond=None)
+        alpha_bar, *_ = np.linalg.lstsq(matrix, rhs, rcond=None)
         x[system.layout.alpha_bar] = alpha_bar
         system.feedback = True
         if due == "instant":
             log.append(
                 f"t = {t}: alpha estimated algebraically, alpha_bar = {[float(a) for a in alpha_bar]} "
-                f"(smallest singular value of E {smallest:.3e})"
+                f"(smallest singular value of {regressor} {smallest:.3e})"
             )
         else:
             self.estimated_steps += 1

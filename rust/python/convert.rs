@@ -282,6 +282,10 @@ fn estimator_from_node(node: &Node<'_>) -> Result<Estimator> {
             at: node.get("at")?.vec_f64()?,
             every_step: node.get("every_step")?.bool()?,
             min_singular: node.get("min_singular")?.f64()?,
+            pair_spacing: node
+                .optional("pair_spacing")?
+                .map(|d| d.f64())
+                .transpose()?,
         }),
         other => Err(Error::config(
             kind.path,

@@ -145,3 +145,59 @@ def test_the_core_validates_the_estimator_too() -> None:
     with pytest.raises(mmac.ConfigurationError) as info:
         mmac._core.simulate(spec)
     assert info.value.field == "controller.estimator.kind"
+
+
+def _adaptive(estimator, **changes):
+    scenario = _scenario(estimator, **changes)
+    # A high model gain moves the models enough by t = 1 s for a well-conditioned pair; later
+    # instants would let the open-loop plant (u = r until the estimate) grow too far.
+    controller = mmac.SecondLevel(models=EXAMPLE1_MODELS, adaptive=True, gamma=20.0, estimator=estimator)
+    return scenario.replace(controller=controller)
+
+
+def test_the_two_instant_form_recovers_the_true_weights_of_adaptive_models() -> None:
+    # Sum alpha*_i theta_i(t) = theta_p for adaptive models from identical initial states, so
+    # [Phi(t1) - Phi(t2)] alpha_bar = theta_N(t2) - theta_N(t1) (this sign, not the other).
+    result = mmac.simulate(_adaptive(mmac.Algebraic(at=[1.0], pair_spacing=0.8), t_final=3.0))
+    alpha_star = placement.barycentric(EXAMPLE1_MODELS, [5.0, 3.0])
+    after = result.time >= 1.0
+    np.testing.assert_allclose(result.alpha[after], np.tile(alpha_star, (after.sum(), 1)), atol=1e-6)
+    np.testing.assert_allclose(result.theta_hat[-1], [5.0, 3.0], atol=1e-5)
+    assert "Phi(t1) - Phi(t2)" in result.log[0]
+
+
+def test_the_two_instant_form_agrees_with_the_reference(assert_agree) -> None:
+    estimator = mmac.Algebraic(at=[1.0, 1.5], pair_spacing=0.8)
+    scenario = _adaptive(estimator, t_final=2.0, record_every=9)
+    rust, numpy = mmac.simulate(scenario), mmac.simulate(scenario, backend="numpy")
+    assert_agree(rust, numpy)
+    assert len(rust.log) == len(numpy.log) == 2
+
+
+def test_the_guard_skips_a_pair_whose_models_have_barely_moved() -> None:
+    estimator = mmac.Algebraic(at=[0.9], pair_spacing=0.01, min_singular=1e-2)
+    result = mmac.simulate(_adaptive(estimator, t_final=1.0))
+    assert len(result.log) == 1 and "skipped" in result.log[0]
+
+
+def test_fixed_models_give_no_two_instant_information() -> None:
+    # Phi is constant for fixed models: Phi(t1) - Phi(t2) = 0 and every instant is skipped.
+    result = mmac.simulate(_scenario(mmac.Algebraic(at=[1.0], pair_spacing=0.5)))
+    assert len(result.log) == 1 and "skipped" in result.log[0]
+
+
+@pytest.mark.parametrize(
+    ("build", "field"),
+    [
+        (lambda: mmac.Algebraic(at=[1.0], pair_spacing=0.0), "controller.estimator.pair_spacing"),
+        (lambda: mmac.Algebraic(at=[0.2], pair_spacing=0.5), "controller.estimator.pair_spacing"),
+        (
+            lambda: mmac.Algebraic(at=[1.0], every_step=True, pair_spacing=0.5),
+            "controller.estimator.every_step",
+        ),
+    ],
+)
+def test_bad_pair_spacing_names_the_field(build, field) -> None:
+    with pytest.raises(mmac.ConfigurationError) as info:
+        build()
+    assert info.value.field == field
