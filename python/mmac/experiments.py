@@ -6,7 +6,9 @@ experiment can run on either backend, be swept, or be modified with ``scenario.r
 
 from __future__ import annotations
 
-from typing import Dict, List, Sequence
+from typing import Any, Dict, List, Sequence
+
+import numpy as np
 
 from .controllers import Controller, IndirectMRAC, SecondLevel
 from .scenario import Plant, ReferenceModel, Scenario
@@ -19,6 +21,11 @@ __all__ = [
     "example1_reference_input",
     "example1",
     "example1_controllers",
+    "algebraic_estimation",
+    "number_and_placement",
+    "fixed_adaptive_hybrid",
+    "run_design_experiments",
+    "markdown_table",
 ]
 
 #: Example 1 (Narendra, Wang & Chen): the unstable plant, last row of A_p.
@@ -42,14 +49,15 @@ def example1(
     dt: float = 1e-3,
     record_every: int = 10,
     method: str = "rk4",
+    theta_p: Sequence[float] = EXAMPLE1_THETA_P,
 ) -> Scenario:
     """Example 1 of the paper with the given controller.
 
-    Plant ``theta_p = [5, 3]``, ``x_p(0) = [1, 0]``; reference model ``theta_m = [-24, -8]``
-    with Q = I; input :func:`example1_reference_input`.
+    Plant ``theta_p = [5, 3]`` (or another constant ``theta_p``), ``x_p(0) = [1, 0]``;
+    reference model ``theta_m = [-24, -8]`` with Q = I; input :func:`example1_reference_input`.
     """
     return Scenario(
-        plant=Plant(theta=list(EXAMPLE1_THETA_P), x0=[1.0, 0.0]),
+        plant=Plant(theta=list(theta_p), x0=[1.0, 0.0]),
         reference=ReferenceModel(theta=list(EXAMPLE1_THETA_M)),
         controller=controller,
         reference_input=example1_reference_input(),
@@ -73,3 +81,230 @@ def example1_controllers(gamma: float = 1.0, alpha_gain: float = 1.0) -> Dict[st
             models=EXAMPLE1_MODELS, adaptive=True, gamma=gamma, alpha_gain=alpha_gain
         ),
     }
+
+
+# --------------------------------------------------------------------------- design questions
+#
+# Each experiment returns plain data: a list of table rows (dicts) plus the results a figure
+# needs. ``mmac.plotting`` draws them; ``run_design_experiments`` writes tables and figures.
+
+#: The paper's algebraic simulation: reference model and plant (its models are not given).
+ALGEBRAIC_THETA_M: Sequence[float] = (-1.0, -3.0)
+ALGEBRAIC_THETA_P: Sequence[float] = (2.0, 1.0)
+#: Our choice of its three fixed models: a triangle around theta_p = (2, 1), with
+#: alpha* = (0.33, 0.33, 0.33).
+ALGEBRAIC_MODELS: List[List[float]] = [[0.0, 0.0], [4.0, 0.0], [2.0, 3.0]]
+
+#: The time-varying plant of the paper: theta_p(t) = [3 + sin 0.5t, 4 + cos 0.5t, 3].
+VARYING_THETA_M: Sequence[float] = (-15.0, -23.0, -9.0)
+
+
+def varying_plant_theta() -> List[Signal]:
+    """theta_p(t) = [3 + sin 0.5t, 4 + cos 0.5t, 3]."""
+    from .signals import cosine
+
+    return [3.0 + sine(1.0, 0.5), 4.0 + cosine(1.0, 0.5), Signal(3.0)]
+
+
+def _row_vector(values: Any) -> List[float]:
+    return [round(float(v), 4) for v in values]
+
+
+def algebraic_estimation(
+    instants: Sequence[float] = (0.5, 1.0, 1.5), t_final: float = 5.0, backend: str = "rust"
+) -> Dict[str, Any]:
+    """The paper's simulation of the algebraic estimator: theta_m = [-1, -3], theta_p = [2, 1],
+    three fixed models (:data:`ALGEBRAIC_MODELS`), alpha estimated once at each instant (one
+    run per instant) with the control switched on at that instant (u = r before).
+
+    Returns
+    -------
+    dict
+        ``rows``: per instant the estimated and true alpha, the peak of the first state's
+        tracking error after the switch and its value at ``t_final``; ``results``: the runs.
+    """
+    from . import placement
+    from .controllers import Algebraic
+    from .simulation import simulate
+
+    alpha_star = placement.barycentric(ALGEBRAIC_MODELS, ALGEBRAIC_THETA_P)
+    rows, results = [], {}
+    for instant in instants:
+        scenario = Scenario(
+            plant=Plant(theta=list(ALGEBRAIC_THETA_P), x0=[1.0, 0.0]),
+            reference=ReferenceModel(theta=list(ALGEBRAIC_THETA_M)),
+            controller=SecondLevel(models=ALGEBRAIC_MODELS, estimator=Algebraic(at=[instant])),
+            reference_input=example1_reference_input(),
+            t_final=t_final,
+            record_every=10,
+        )
+        result = simulate(scenario, backend=backend)
+        after = result.time >= instant
+        assert result.alpha is not None  # a bank always records its weights
+        error = np.abs(result.tracking_error[:, 0])
+        rows.append(
+            {
+                "instant (s)": instant,
+                "alpha estimated": _row_vector(result.alpha[after][0]),
+                "alpha*": _row_vector(alpha_star),
+                "peak abs(e_c1) after the switch": round(float(error[after].max()), 4),
+                f"abs(e_c1) at {t_final:g} s": float(f"{error[-1]:.3g}"),
+            }
+        )
+        results[instant] = result
+    return {"rows": rows, "results": results}
+
+
+def number_and_placement(
+    n_plants: int = 6, t_final: float = 30.0, seed: int = 0, backend: str = "rust"
+) -> Dict[str, Any]:
+    """Question (iii): convergence time of theta_hat versus the number and placement of fixed
+    models, over ``n_plants`` plants drawn uniformly from the box S = [0, 10] x [0, 6] around
+    Example 1's plant (reference model, input and gains of Example 1, alpha_gain = 5).
+
+    Placements: the tight simplex around S (``simplex_around_box``), a loose one (margin 1),
+    the box's 2^n corners, and random hulls of n + 1, 2n + 1 and 8 models around each plant.
+
+    Returns
+    -------
+    dict
+        ``rows``: per placement N, the median and worst parameter convergence time and how
+        many plants converged; ``times``: the convergence times per placement.
+    """
+    from . import placement
+    from .simulation import simulate
+
+    rng = np.random.default_rng(seed)
+    lower, upper = np.array([0.0, 0.0]), np.array([10.0, 6.0])
+    plants = rng.uniform(lower, upper, (n_plants, 2))
+    fixed_banks = {
+        "tight simplex": placement.simplex_around_box(lower, upper),
+        "loose simplex (margin 1)": placement.simplex_around_box(lower, upper, margin=1.0),
+        "box corners": placement.box_vertices(lower - 1.0, upper + 1.0),
+    }
+    # Each placement gives the bank for a plant: fixed banks ignore it, random hulls surround it.
+    banks: Dict[str, Any] = {name: (lambda theta_p, m=models: m) for name, models in fixed_banks.items()}
+    for n_models in (3, 5, 8):
+        banks[f"random hulls, N = {n_models}"] = lambda theta_p, n_models=n_models: placement.random_hull(
+            theta_p, n_models, rng, spread=5.0
+        )
+    times: Dict[str, List[float]] = {}
+    sizes: Dict[str, int] = {}
+    for name, bank_for in banks.items():
+        times[name] = []
+        for theta_p in plants:
+            models = bank_for(theta_p)
+            sizes[name] = len(models)
+            controller = SecondLevel(models=models, alpha_gain=5.0)
+            scenario = example1(controller, t_final=t_final, record_every=1000, theta_p=theta_p)
+            times[name].append(simulate(scenario, backend=backend).metrics.parameter_convergence_time)
+    rows = []
+    for name, values in times.items():
+        finite = np.array([v for v in values if np.isfinite(v)])
+        rows.append(
+            {
+                "placement": name,
+                "N": sizes[name],
+                "converged": f"{finite.size}/{len(values)}",
+                "median time (s)": round(float(np.median(finite)), 2) if finite.size else float("nan"),
+                "worst time (s)": round(float(finite.max()), 2) if finite.size else float("nan"),
+            }
+        )
+    return {"rows": rows, "times": times, "plants": plants}
+
+
+def fixed_adaptive_hybrid(t_final: float = 60.0, backend: str = "rust") -> Dict[str, Any]:
+    """Question (iv): fixed, adaptive and hybrid banks of four models (a simplex around the
+    variation of theta_p) on the third-order plant, constant (theta_p = [3, 4, 3]) and
+    time-varying (theta_p(t) = [3 + sin 0.5t, 4 + cos 0.5t, 3]), theta_m = [-15, -23, -9].
+    Same gains for all (gamma = 5, alpha_gain = 200), r = 10 sin t + 5 sin 3t. (With
+    dt = 1e-3 the alpha law is stiff: alpha_gain = 2000 already makes RK4 unstable.)
+
+    Returns
+    -------
+    dict
+        ``rows``: per plant and bank the parameter convergence time, the RMS parameter error
+        over the second half, the RMS tracking error over the run and the total variation of
+        theta_hat (a roughness measure); ``results``: the runs.
+    """
+    from . import placement
+    from .simulation import simulate
+
+    models = placement.simplex_around_box([2.0, 3.0, 3.0], [4.0, 5.0, 3.0], margin=0.5)
+    banks = {
+        "fixed": SecondLevel(models=models, adaptive=False, gamma=5.0, alpha_gain=200.0),
+        "adaptive": SecondLevel(models=models, adaptive=True, gamma=5.0, alpha_gain=200.0),
+        "hybrid": SecondLevel(
+            models=models, adaptive=[True, False, True, False], gamma=5.0, alpha_gain=200.0
+        ),
+    }
+    plants: Dict[str, List[Any]] = {"constant": [3.0, 4.0, 3.0], "time-varying": varying_plant_theta()}
+    rows, results = [], {}
+    for plant_name, theta in plants.items():
+        for bank_name, controller in banks.items():
+            scenario = Scenario(
+                plant=Plant(theta=theta, x0=[1.0, 0.0, 0.0]),
+                reference=ReferenceModel(theta=list(VARYING_THETA_M)),
+                controller=controller,
+                reference_input=example1_reference_input(),
+                t_final=t_final,
+                record_every=20,
+            )
+            result = simulate(scenario, backend=backend)
+            second_half = result.time >= 0.5 * t_final
+            parameter_error = np.linalg.norm(result.parameter_error, axis=1)
+            tracking_error = np.linalg.norm(result.tracking_error, axis=1)
+            assert result.theta_models is not None  # a bank always records its models
+            final_models = result.theta_models[-1]
+            spread = np.linalg.norm(final_models - final_models.mean(axis=0), axis=1).max()
+            rows.append(
+                {
+                    "plant": plant_name,
+                    "bank": bank_name,
+                    "parameter convergence (s)": round(result.metrics.parameter_convergence_time, 2),
+                    "RMS norm(theta_hat - theta_p), 2nd half": float(
+                        f"{np.sqrt(np.mean(parameter_error[second_half] ** 2)):.3g}"
+                    ),
+                    "RMS norm(e_c)": float(f"{np.sqrt(np.mean(tracking_error**2)):.3g}"),
+                    "total variation of theta_hat": round(
+                        float(np.abs(np.diff(result.theta_hat, axis=0)).sum()), 2
+                    ),
+                    "final spread of the models": round(float(spread), 3),
+                }
+            )
+            results[(plant_name, bank_name)] = result
+    return {"rows": rows, "results": results, "models": models}
+
+
+def markdown_table(rows: Sequence[Dict[str, Any]]) -> str:
+    """A GitHub-flavoured Markdown table of ``rows`` (dicts with the same keys)."""
+    header = list(rows[0])
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(row[k]) for k in header) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def run_design_experiments(out: str = "mmac-design", backend: str = "rust") -> Dict[str, Any]:
+    """Runs the three experiments of issue 3 and writes ``<name>.md`` tables and ``<name>.png``
+    figures into the folder ``out``; returns the data of each experiment by name.
+
+    >>> import mmac.experiments  # doctest: +SKIP
+    >>> data = mmac.experiments.run_design_experiments("mmac-design")  # doctest: +SKIP
+    """
+    import pathlib
+
+    from . import plotting
+
+    folder = pathlib.Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    experiments: Dict[str, Any] = {
+        "algebraic_estimation": (algebraic_estimation, plotting.plot_algebraic_estimation),
+        "number_and_placement": (number_and_placement, plotting.plot_number_and_placement),
+        "fixed_adaptive_hybrid": (fixed_adaptive_hybrid, plotting.plot_fixed_adaptive_hybrid),
+    }
+    data = {}
+    for name, (run, draw) in experiments.items():
+        data[name] = run(backend=backend)
+        (folder / f"{name}.md").write_text(markdown_table(data[name]["rows"]) + "\n")
+        draw(data[name]).savefig(folder / f"{name}.png", dpi=110)
+    return data
