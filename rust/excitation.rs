@@ -5,15 +5,19 @@
 //! (shape n × (N−1)). [`ExcitationMeter`] computes the smallest of them at record times by a
 //! one-sided Jacobi SVD in a buffer allocated once per run: accurate for small singular values
 //! (no Gram matrix, whose rounding would swamp them) and free of allocation in the loop. It
-//! costs about 0.1 µs per record at (n, N) = (2, 3) and 0.6 µs at (4, 5) (about five sweeps;
-//! a warm start from the previous record's rotations saved only ~20% and was not kept), so
-//! long recorded runs should record every 10th step or less often; sweeps record nothing.
+//! costs about 0.1 µs per record at (n, N) = (2, 3) and a few tenths of a µs at (4, 5) (the
+//! sweeps stop at √ε orthogonality, which already gives the singular values to round-off; a
+//! warm start from the previous record's rotations saved only ~20% and was not kept), so long
+//! recorded runs should record every 10th step or less often; sweeps record nothing.
 
 use crate::layout::Layout;
 
 /// Sweeps of the one-sided Jacobi method before giving up (it converges quadratically; a
 /// handful of sweeps suffice for the small matrices here).
 const MAX_SWEEPS: usize = 60;
+
+/// Columns count as orthogonal when |cᵢ·cⱼ| ≤ this · |cᵢ||cⱼ| (about √ε).
+const ORTHOGONALITY: f64 = 1.5e-8;
 
 /// Computes the smallest singular value of E for one bank, reusing its scratch buffer.
 #[derive(Debug, Clone, Default)]
@@ -131,7 +135,9 @@ fn min_column_norm_after_jacobi(columns: &mut [f64], count: usize, length: usize
                     beta += column_q[r] * column_q[r];
                     gamma += column_p[r] * column_q[r];
                 }
-                if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+                // Rotating out a relative off-diagonal τ changes the singular values by O(τ²)
+                // only, so τ below √ε already gives them to round-off: stop there.
+                if gamma == 0.0 || gamma.abs() <= ORTHOGONALITY * (alpha * beta).sqrt() {
                     continue;
                 }
                 let zeta = (beta - alpha) / (2.0 * gamma);
