@@ -106,7 +106,8 @@ impl Layout {
     pub fn record_width(&self) -> usize {
         let controller_part = match self.kind {
             ControllerKind::Direct => self.n,
-            // α, θ_1 … θ_N and, for N ≥ 2, the smallest singular value of E.
+            // α, θ_1 … θ_N and, for N ≥ 2, the smallest singular value of E (counted even
+            // when not recorded: the bound is on what a run may hold).
             ControllerKind::Bank { n_models } => {
                 n_models + n_models * self.n + usize::from(n_models >= 2)
             }

@@ -55,5 +55,6 @@ pub fn example1(controller: Controller, t_final: f64, record_every: usize) -> Sc
         tracking_tolerance: 1e-2,
         divergence_bound: 1e8,
         accumulate_excitation: false,
+        record_excitation: true,
     }
 }

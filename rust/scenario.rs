@@ -106,6 +106,8 @@ pub struct Scenario {
     pub divergence_bound: f64,
     /// Accumulate the excitation Gram matrix ∫EᵀE dt over the run (banks of N ≥ 2 models).
     pub accumulate_excitation: bool,
+    /// Record E's smallest singular value at every recorded time (banks of N ≥ 2 models).
+    pub record_excitation: bool,
 }
 
 /// A validated scenario with everything the step loop needs precomputed.

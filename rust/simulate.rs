@@ -152,7 +152,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
     };
     let mut log = Vec::new();
     let mut trace = Trace::with_capacity(&layout, scenario.max_records());
-    let mut meter = ExcitationMeter::default();
+    let mut meter = scenario.record_excitation.then(ExcitationMeter::default);
 
     let started = Instant::now();
     system.inputs(GridTime::step_start(0, h), &mut inputs_now);
@@ -401,7 +401,7 @@ impl Trace {
         x: &[f64],
         inputs: &Inputs,
         observation: &Observation,
-        meter: &mut ExcitationMeter,
+        meter: &mut Option<ExcitationMeter>,
     ) {
         self.time.push(t);
         self.x_p.extend_from_slice(&x[layout.x_p()]);
@@ -415,8 +415,10 @@ impl Trace {
                 self.alpha.extend_from_slice(&observation.alpha);
                 self.theta_models
                     .extend_from_slice(&x[layout.theta_models()]);
-                self.e_matrix_min_singular
-                    .extend(meter.e_matrix_min_singular(layout, x));
+                if let Some(meter) = meter {
+                    self.e_matrix_min_singular
+                        .extend(meter.e_matrix_min_singular(layout, x));
+                }
             }
         }
     }

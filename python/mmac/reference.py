@@ -417,7 +417,7 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
         else:
             records["alpha"].append(alpha)
             records["theta_models"].append(x[L.theta_models].reshape(system.n_models, system.n).copy())
-            if system.n_models >= 2:
+            if system.n_models >= 2 and scenario.record_excitation:
                 singular_values = np.linalg.svd(system.e_matrix(x), compute_uv=False)
                 records["e_matrix_min_singular"].append(singular_values.min())
 

@@ -158,6 +158,10 @@ class Scenario:
     accumulate_excitation : bool
         Accumulate ``result.excitation_gram`` = integral of ``E^T E`` dt over the run (banks of
         N >= 2 models); see :func:`mmac.placement.excitation`.
+    record_excitation : bool
+        Record ``result.e_matrix_min_singular`` (banks of N >= 2 models). It costs about 0.1 us
+        per record at (n, N) = (2, 3) and 0.65 us at (4, 5); turn it off for long runs that
+        record often.
     """
 
     plant: Plant
@@ -172,6 +176,7 @@ class Scenario:
     tracking_tolerance: float = 1e-2
     divergence_bound: float = 1e8
     accumulate_excitation: bool = False
+    record_excitation: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.plant, Plant):
@@ -214,9 +219,11 @@ class Scenario:
             raise fail("method", f"expected 'rk4' or 'euler', got {self.method!r}")
         for name in ("parameter_tolerance", "tracking_tolerance", "divergence_bound"):
             object.__setattr__(self, name, positive(getattr(self, name), name))
-        if not isinstance(self.accumulate_excitation, (bool, np.bool_)):
-            raise fail("accumulate_excitation", f"expected a bool, got {self.accumulate_excitation!r}")
-        object.__setattr__(self, "accumulate_excitation", bool(self.accumulate_excitation))
+        for name in ("accumulate_excitation", "record_excitation"):
+            flag = getattr(self, name)
+            if not isinstance(flag, (bool, np.bool_)):
+                raise fail(name, f"expected a bool, got {flag!r}")
+            object.__setattr__(self, name, bool(flag))
 
     @property
     def n(self) -> int:
@@ -317,4 +324,5 @@ class Scenario:
             "tracking_tolerance": self.tracking_tolerance,
             "divergence_bound": self.divergence_bound,
             "accumulate_excitation": self.accumulate_excitation,
+            "record_excitation": self.record_excitation,
         }

@@ -212,6 +212,7 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
         tracking_tolerance: root.get("tracking_tolerance")?.f64()?,
         divergence_bound: root.get("divergence_bound")?.f64()?,
         accumulate_excitation: root.get("accumulate_excitation")?.bool()?,
+        record_excitation: root.get("record_excitation")?.bool()?,
     })
 }
 

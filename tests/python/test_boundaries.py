@@ -153,3 +153,15 @@ def test_e_matrix_min_singular_of_a_wide_bank_is_the_smaller_dimension(example1)
         both[0].e_matrix_min_singular, both[1].e_matrix_min_singular, rtol=1e-9, atol=1e-15
     )
     assert np.all(both[0].e_matrix_min_singular[1:] > 0.0)
+
+
+def test_recording_the_excitation_can_be_turned_off(example1, assert_agree) -> None:
+    scenario = example1(mmac.SecondLevel(models=[[-10, -10], [15, -10], [5, 15]]), t_final=1.0)
+    quiet = scenario.replace(record_excitation=False)
+    for backend in ("rust", "numpy"):
+        assert mmac.simulate(quiet, backend=backend).e_matrix_min_singular is None
+    # Everything else is unchanged.
+    full, reduced = mmac.simulate(scenario), mmac.simulate(quiet)
+    np.testing.assert_array_equal(full.x_p, reduced.x_p)
+    np.testing.assert_array_equal(full.alpha, reduced.alpha)
+    assert_agree(reduced, mmac.simulate(quiet, backend="numpy"))

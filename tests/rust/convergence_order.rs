@@ -44,6 +44,7 @@ fn scenario(dt: f64, method: Method) -> Scenario {
         tracking_tolerance: 1e-2,
         divergence_bound: 1e8,
         accumulate_excitation: false,
+        record_excitation: true,
     }
 }
 
