@@ -9,6 +9,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::layout::Layout;
+use crate::svd::{column_norms, orthogonalise};
 
 /// The result of one attempt at an estimate.
 #[derive(Debug, Clone, PartialEq)]
@@ -54,28 +55,58 @@ pub fn estimate_pair(
     solve_guarded(matrix, rhs, min_singular)
 }
 
-/// Least squares `matrix · ᾱ = rhs` by SVD, refused below the singular-value guard.
+/// E (or Φ(t1) − Φ(t2)) counts as numerically singular below this condition: its smallest
+/// singular value must exceed this fraction of its largest, besides the absolute guard.
+pub const MIN_RELATIVE_SINGULAR: f64 = 1e-12;
+
+/// Least squares `matrix · ᾱ = rhs` (minimum norm) by one-sided Jacobi SVD, refused when the
+/// smallest of the min(rows, columns) singular values is below `min_singular` or below
+/// [`MIN_RELATIVE_SINGULAR`] times the largest.
 fn solve_guarded(matrix: DMatrix<f64>, rhs: DVector<f64>, min_singular: f64) -> Estimate {
-    let svd = matrix.svd(true, true);
-    let smallest = svd
-        .singular_values
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min);
-    if smallest.is_nan() || smallest < min_singular {
+    let (length, count) = matrix.shape();
+    let mut columns = matrix.as_slice().to_vec(); // nalgebra stores column-major
+    let mut basis: Vec<f64> = (0..count * count)
+        .map(|k| f64::from(k % (count + 1) == 0))
+        .collect();
+    orthogonalise(&mut columns, Some(&mut basis), count, length);
+    let mut singular: Vec<f64> = column_norms(&columns, length).collect();
+    let largest = singular.iter().copied().fold(0.0, f64::max);
+    // For a wide matrix the extra columns collapse to (numerically) zero: the smallest
+    // singular value is the min(rows, columns)-th largest.
+    let mut sorted = singular.clone();
+    sorted.sort_by(|a, b| b.total_cmp(a));
+    let smallest = if singular.iter().any(|v| v.is_nan()) {
+        f64::NAN
+    } else {
+        sorted[length.min(count) - 1]
+    };
+    if smallest.is_nan() || smallest < min_singular || smallest < MIN_RELATIVE_SINGULAR * largest {
         return Estimate::IllConditioned {
             min_singular: smallest,
         };
     }
-    // Singular values at the guard or above are kept; SVD::solve zeroes the others.
-    match svd.solve(&rhs, 0.5 * min_singular) {
-        Ok(alpha_bar) => Estimate::Solved {
-            alpha_bar: alpha_bar.iter().copied().collect(),
-            min_singular: smallest,
-        },
-        Err(_) => Estimate::IllConditioned {
-            min_singular: smallest,
-        },
+    // ᾱ = V Σ⁺ Uᵀ rhs with U Σ = the rotated columns: sum over the kept singular values of
+    // V_i (w_iᵀ rhs) / σ_i².
+    let cutoff = 0.5 * smallest;
+    let mut alpha_bar = vec![0.0; count];
+    for (i, sigma) in singular.iter_mut().enumerate() {
+        if *sigma <= cutoff {
+            continue;
+        }
+        let column = &columns[i * length..(i + 1) * length];
+        let coefficient = column
+            .iter()
+            .zip(rhs.iter())
+            .map(|(w, b)| w * b)
+            .sum::<f64>()
+            / (*sigma * *sigma);
+        for (a, v) in alpha_bar.iter_mut().zip(&basis[i * count..(i + 1) * count]) {
+            *a += coefficient * v;
+        }
+    }
+    Estimate::Solved {
+        alpha_bar,
+        min_singular: smallest,
     }
 }
 
@@ -211,6 +242,43 @@ mod tests {
             estimate(&layout, &x, 1e-8),
             Estimate::IllConditioned { .. }
         ));
+    }
+
+    #[test]
+    fn ill_conditioned_but_regular_e_is_solved_accurately() {
+        // A 2 × 2 E of condition number ~4e8 (from the paper's open-loop unstable plant at
+        // t = 10 s) whose exact solution is (1/3, 1/3): nalgebra's SVD returned (0.23, 0.53).
+        let e = DMatrix::from_row_slice(2, 2, &[1.0, 1.0 + 5e-9, 1.0e3, 1.0e3 * (1.0 - 2e-9)]);
+        let alpha = DVector::from_column_slice(&[1.0 / 3.0, 1.0 / 3.0]);
+        let rhs = &e * &alpha;
+        match solve_guarded(e.clone(), rhs, 1e-12) {
+            Estimate::Solved { alpha_bar, .. } => {
+                let exact = e.clone().lu().solve(&(&e * &alpha)).unwrap();
+                for k in 0..2 {
+                    assert!(
+                        (alpha_bar[k] - exact[k]).abs() < 1e-6,
+                        "{alpha_bar:?} vs {exact:?}"
+                    );
+                }
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+    }
+
+    #[test]
+    fn wide_e_gets_the_minimum_norm_solution() {
+        // E = [1 1] (n = 1, N − 1 = 2): the minimum-norm solution of a + b = 2 is (1, 1).
+        let e = DMatrix::from_row_slice(1, 2, &[1.0, 1.0]);
+        match solve_guarded(e, DVector::from_column_slice(&[2.0]), 1e-8) {
+            Estimate::Solved {
+                alpha_bar,
+                min_singular,
+            } => {
+                assert!((alpha_bar[0] - 1.0).abs() < 1e-15 && (alpha_bar[1] - 1.0).abs() < 1e-15);
+                assert!((min_singular - 2f64.sqrt()).abs() < 1e-15);
+            }
+            other => panic!("unexpected {other:?}"),
+        }
     }
 
     #[test]

@@ -9,10 +9,17 @@
 /// algorithm of Held, Wolfe & Crowder; Duchi et al. 2008). `sorted` is scratch space of the
 /// same length, so nothing is allocated.
 pub fn project_onto_simplex(values: &mut [f64], sorted: &mut [f64]) {
+    if values.iter().any(|v| !v.is_finite()) {
+        // Left to the divergence check, which reports the component.
+        values.fill(f64::NAN);
+        return;
+    }
     sorted.copy_from_slice(values);
     sorted.sort_unstable_by(|a, b| b.total_cmp(a));
     let mut cumulative = 0.0;
-    let mut threshold = 0.0;
+    // The first candidate always qualifies in exact arithmetic; starting from it keeps the
+    // result on the simplex when rounding makes the test fail for huge values.
+    let mut threshold = sorted[0] - 1.0;
     for (j, &value) in sorted.iter().enumerate() {
         cumulative += value;
         let candidate = (cumulative - 1.0) / (j + 1) as f64;

@@ -6,18 +6,12 @@
 //! one-sided Jacobi SVD in a buffer allocated once per run: accurate for small singular values
 //! (no Gram matrix, whose rounding would swamp them) and free of allocation in the loop. It
 //! costs about 0.1 µs per record at (n, N) = (2, 3) and a few tenths of a µs at (4, 5) (the
-//! sweeps stop at √ε orthogonality, which already gives the singular values to round-off; a
+//! sweeps run to ε orthogonality, which small singular values need; a
 //! warm start from the previous record's rotations saved only ~20% and was not kept), so long
 //! recorded runs should record every 10th step or less often; sweeps record nothing.
 
 use crate::layout::Layout;
-
-/// Sweeps of the one-sided Jacobi method before giving up (it converges quadratically; a
-/// handful of sweeps suffice for the small matrices here).
-const MAX_SWEEPS: usize = 60;
-
-/// Columns count as orthogonal when |cᵢ·cⱼ| ≤ this · |cᵢ||cⱼ| (about √ε).
-const ORTHOGONALITY: f64 = 1.5e-8;
+use crate::svd::{column_norms, min_propagating_nan, orthogonalise};
 
 /// Computes the smallest singular value of E for one bank, reusing its scratch buffer.
 #[derive(Debug, Clone, Default)]
@@ -54,11 +48,8 @@ impl ExcitationMeter {
                 self.columns.push(value);
             }
         }
-        Some(min_column_norm_after_jacobi(
-            &mut self.columns,
-            count,
-            length,
-        ))
+        orthogonalise(&mut self.columns, None, count, length);
+        Some(min_propagating_nan(column_norms(&self.columns, length)))
     }
 }
 
@@ -117,55 +108,6 @@ impl ExcitationGram {
     pub fn into_integral(self) -> Vec<f64> {
         self.integral
     }
-}
-
-/// One-sided Jacobi (Hestenes): rotates pairs of columns until all are orthogonal; the column
-/// norms are then the singular values. Returns the smallest.
-fn min_column_norm_after_jacobi(columns: &mut [f64], count: usize, length: usize) -> f64 {
-    for _ in 0..MAX_SWEEPS {
-        let mut rotated = false;
-        for p in 0..count {
-            for q in p + 1..count {
-                let (head, tail) = columns.split_at_mut(q * length);
-                let column_p = &mut head[p * length..(p + 1) * length];
-                let column_q = &mut tail[..length];
-                let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
-                for r in 0..length {
-                    alpha += column_p[r] * column_p[r];
-                    beta += column_q[r] * column_q[r];
-                    gamma += column_p[r] * column_q[r];
-                }
-                // Rotating out a relative off-diagonal τ changes the singular values by O(τ²)
-                // only, so τ below √ε already gives them to round-off: stop there.
-                if gamma == 0.0 || gamma.abs() <= ORTHOGONALITY * (alpha * beta).sqrt() {
-                    continue;
-                }
-                let zeta = (beta - alpha) / (2.0 * gamma);
-                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
-                // Between columns of very different norms, rounding leaves a γ of order
-                // ε·max(α, β) that the test above never accepts; a rotation by less than ε
-                // changes nothing, so it counts as converged (otherwise the sweeps never end).
-                if t.abs() <= f64::EPSILON {
-                    continue;
-                }
-                rotated = true;
-                let cos = 1.0 / (1.0 + t * t).sqrt();
-                let sin = cos * t;
-                for r in 0..length {
-                    let (a, b) = (column_p[r], column_q[r]);
-                    column_p[r] = cos * a - sin * b;
-                    column_q[r] = sin * a + cos * b;
-                }
-            }
-        }
-        if !rotated {
-            break;
-        }
-    }
-    columns
-        .chunks(length)
-        .map(|column| column.iter().map(|v| v * v).sum::<f64>().sqrt())
-        .fold(f64::INFINITY, f64::min)
 }
 
 #[cfg(test)]

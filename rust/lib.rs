@@ -34,6 +34,7 @@ pub mod paper;
 pub mod scenario;
 pub mod signal;
 pub mod simulate;
+pub mod svd;
 
 #[cfg(feature = "python")]
 mod python;

@@ -425,6 +425,15 @@ impl Estimator {
             }
             Some(spacing) => {
                 require_positive_finite("controller.estimator.pair_spacing", *spacing)?;
+                if let Some(i) = adaptive.iter().position(|&a| !a) {
+                    return Err(Error::config(
+                        "controller.estimator",
+                        format!(
+                            "the two-instant form needs every model adaptive (Σα*θ_i(t) = θ_p \
+                             holds only then), got fixed model {i}"
+                        ),
+                    ));
+                }
                 if *every_step {
                     return Err(Error::config(
                         "controller.estimator.every_step",

@@ -119,6 +119,8 @@ class Algebraic:
     pair_spacing: Optional[float] = None
 
     def __post_init__(self) -> None:
+        if np.ndim(self.at) != 1:
+            raise fail("controller.estimator.at", f"expected a sequence of instants, got {self.at!r}")
         at = () if len(self.at) == 0 else vector(self.at, "controller.estimator.at")
         for k in range(1, len(at)):
             if not at[k] > at[k - 1]:
@@ -226,6 +228,13 @@ class SecondLevel:
                     "controller.estimator",
                     f"the one-instant algebraic estimator needs fixed models, got adaptive model "
                     f"{adaptive[0]} (give pair_spacing for the two-instant form)",
+                )
+            fixed = [i for i, flag in enumerate(self.adaptive_mask) if not flag]
+            if fixed and self.estimator.pair_spacing is not None:
+                raise fail(
+                    "controller.estimator",
+                    "the two-instant form needs every model adaptive (sum alpha*_i theta_i(t) = "
+                    f"theta_p holds only then), got fixed model {fixed[0]}",
                 )
         elif self.estimator != "differential":
             raise fail(

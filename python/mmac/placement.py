@@ -45,8 +45,17 @@ def _augmented(models: npt.ArrayLike, theta: npt.ArrayLike) -> tuple[np.ndarray,
     m = np.array(matrix(models, "models", None, None))
     t = np.array(vector(theta, "theta", m.shape[1]))
     center = m.mean(axis=0)
-    spread = float(np.abs(m - center).max()) or 1.0
-    d, dt = (m - center) / spread, (t - center) / spread
+    # Whiten the centred models along their principal axes, so that a thin hull is as well
+    # conditioned as a round one; directions without spread keep their raw scale.
+    _, widths, axes = np.linalg.svd(m - center, full_matrices=False)
+    scale = np.where(widths > 1e-12 * max(widths.max(initial=0.0), 1e-300), widths, 1.0)
+    scale = scale / np.sqrt(m.shape[0])
+    project = lambda points: ((points - center) @ axes.T) / scale  # noqa: E731
+    residual = (t - center) - ((t - center) @ axes.T) @ axes  # the part outside the models' span
+    d, dt = project(m), project(t)
+    if residual.size and np.linalg.norm(residual) > 0.0:
+        d = np.hstack([d, np.zeros((m.shape[0], 1))])
+        dt = np.append(dt, np.linalg.norm(residual) / max(float(np.abs(m - center).max()), 1e-300))
     return np.vstack([d.T, np.ones(m.shape[0])]), np.append(dt, 1.0)
 
 

@@ -270,8 +270,10 @@ class _AlgebraicSchedule:
             matrix = system.e_matrix(x)
             rhs = -(x[system.layout.x_models][-system.n :] - x[system.layout.x_p])
             regressor = "E"
-        smallest = float(np.linalg.svd(matrix, compute_uv=False).min())
-        if not smallest >= self.min_singular:
+        singular_values = np.linalg.svd(matrix, compute_uv=False)
+        smallest = float(singular_values.min())
+        # The core's guard: absolute, and relative to the largest singular value.
+        if not (smallest >= self.min_singular and smallest >= 1e-12 * singular_values.max()):
             if due == "instant":
                 log.append(
                     f"t = {t}: algebraic estimate skipped: smallest singular value of {regressor} "
@@ -303,6 +305,8 @@ class _AlgebraicSchedule:
 def project_onto_simplex(values: np.ndarray) -> np.ndarray:
     """The Euclidean projection onto ``{alpha >= 0, sum(alpha) = 1}`` (sort-based algorithm,
     as ``rust/constraint.rs``)."""
+    if not np.all(np.isfinite(values)):
+        return np.full_like(values, np.nan)  # left to the divergence check, like the core
     ordered = np.sort(values)[::-1]
     candidates = (np.cumsum(ordered) - 1.0) / np.arange(1, values.size + 1)
     threshold = candidates[ordered - candidates > 0.0][-1]

@@ -12,14 +12,22 @@ from mmac import signals as sig
 EXAMPLE1_MODELS = [[-10.0, -10.0], [15.0, -10.0], [5.0, 15.0]]
 
 
-def _scenario(estimator, *, models=EXAMPLE1_MODELS, theta_p=(5.0, 3.0), theta_m=(-24.0, -8.0), **changes):
+def _scenario(
+    estimator,
+    *,
+    models=EXAMPLE1_MODELS,
+    theta_p=(5.0, 3.0),
+    theta_m=(-24.0, -8.0),
+    controller=None,
+    **changes,
+):
     n = len(theta_p)
     x0 = np.zeros(n)
     x0[0] = 1.0
     fields = dict(
         plant=mmac.Plant(theta=list(theta_p), x0=x0),
         reference=mmac.ReferenceModel(theta=list(theta_m)),
-        controller=mmac.SecondLevel(models=models, estimator=estimator),
+        controller=controller or mmac.SecondLevel(models=models, estimator=estimator),
         reference_input=sig.sine(10.0, 1.0) + sig.sine(5.0, 3.0),
         t_final=2.0,
         dt=1e-3,
@@ -148,11 +156,10 @@ def test_the_core_validates_the_estimator_too() -> None:
 
 
 def _adaptive(estimator, **changes):
-    scenario = _scenario(estimator, **changes)
     # A high model gain moves the models enough by t = 1 s for a well-conditioned pair; later
     # instants would let the open-loop plant (u = r until the estimate) grow too far.
     controller = mmac.SecondLevel(models=EXAMPLE1_MODELS, adaptive=True, gamma=20.0, estimator=estimator)
-    return scenario.replace(controller=controller)
+    return _scenario(estimator, controller=controller, **changes)
 
 
 def test_the_two_instant_form_recovers_the_true_weights_of_adaptive_models() -> None:
@@ -180,10 +187,40 @@ def test_the_guard_skips_a_pair_whose_models_have_barely_moved() -> None:
     assert len(result.log) == 1 and "skipped" in result.log[0]
 
 
-def test_fixed_models_give_no_two_instant_information() -> None:
-    # Phi is constant for fixed models: Phi(t1) - Phi(t2) = 0 and every instant is skipped.
-    result = mmac.simulate(_scenario(mmac.Algebraic(at=[1.0], pair_spacing=0.5)))
-    assert len(result.log) == 1 and "skipped" in result.log[0]
+def test_the_two_instant_form_needs_every_model_adaptive() -> None:
+    # Sum alpha*_i theta_i(t) = theta_p holds only when all models adapt: fixed models make
+    # Phi(t1) - Phi(t2) vanish, a hybrid bank gives wrong weights without any warning.
+    for adaptive in (False, [True, False, True]):
+        with pytest.raises(mmac.ConfigurationError) as info:
+            mmac.SecondLevel(
+                models=EXAMPLE1_MODELS,
+                adaptive=adaptive,
+                estimator=mmac.Algebraic(at=[1.0], pair_spacing=0.5),
+            )
+        assert info.value.field == "controller.estimator"
+    spec = _adaptive(mmac.Algebraic(at=[1.0], pair_spacing=0.5))._to_core()
+    spec["controller"]["adaptive"] = [True, False, True]
+    with pytest.raises(mmac.ConfigurationError) as info:
+        mmac._core.simulate(spec)
+    assert info.value.field == "controller.estimator"
+
+
+def test_an_ill_conditioned_e_is_solved_as_accurately_as_numpy() -> None:
+    # The paper's open-loop unstable plant, estimated late: E grows ill-conditioned (nalgebra's
+    # SVD lost up to 1e-4 here; the core's Jacobi SVD stays at NumPy's accuracy).
+    models = [[0.0, 0.0], [4.0, 0.0], [2.0, 3.0]]
+    for instant in (4.0, 6.0, 8.0):
+        scenario = _scenario(
+            mmac.Algebraic(at=[instant]),
+            models=models,
+            theta_p=(2.0, 1.0),
+            theta_m=(-1.0, -3.0),
+            t_final=instant,
+            record_every=10,
+        )
+        estimates = [mmac.simulate(scenario, backend=b).alpha[-1] for b in ("rust", "numpy")]
+        for estimate in estimates:
+            np.testing.assert_allclose(estimate, [1 / 3, 1 / 3, 1 / 3], atol=1e-7)
 
 
 @pytest.mark.parametrize(
