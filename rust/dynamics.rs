@@ -15,7 +15,7 @@
 //! evaluation costs O(nN) and never forms a matrix. State offsets follow `layout.rs` but are
 //! computed from [`Dims`] so that they are compile-time constants for fixed sizes.
 
-use crate::companion::dot;
+use crate::companion::{companion_apply, dot};
 use crate::dims::Dims;
 use crate::integrate::{GridTime, System};
 use crate::scenario::{Controller, Estimator, Prepared};
@@ -347,10 +347,10 @@ fn plant_and_reference(
     (dx_p, dx_m): (&mut [f64], &mut [f64]),
 ) {
     let n = x_p.len();
-    dx_p[..n - 1].copy_from_slice(&x_p[1..n]);
-    dx_p[n - 1] = dot(theta_p, x_p) + u;
-    dx_m[..n - 1].copy_from_slice(&x_m[1..n]);
-    dx_m[n - 1] = dot(theta_m, x_m) + r;
+    companion_apply(theta_p, x_p, dx_p);
+    dx_p[n - 1] += u;
+    companion_apply(theta_m, x_m, dx_m);
+    dx_m[n - 1] += r;
 }
 
 impl<D: Dims> System for ClosedLoop<D> {
