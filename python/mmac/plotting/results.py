@@ -1,17 +1,4 @@
-"""Figures of simulation results, drawn with matplotlib's object-oriented API.
-
-matplotlib is an optional dependency (``pip install mmac[plot]``); it is imported only when a
-figure is made. The figures are built on :class:`matplotlib.figure.Figure` directly, so no
-pyplot state or GUI backend is involved and :func:`matplotlib.pyplot.show` is never called:
-save a figure with ``fig.savefig(...)`` or display it by returning it in a notebook.
-
-The palette is shared across the project: :data:`FIRST_LEVEL_COLOR` for first level
-adaptation (:class:`~mmac.DirectMRAC`, :class:`~mmac.IndirectMRAC`), :data:`SECOND_LEVEL_COLOR`
-for :class:`~mmac.SecondLevel`; :func:`method_color` picks between them.
-
-In figure legends components are numbered from 1 as in the equations (``x_{p,1}`` is
-``result.x_p[:, 0]``, ``alpha_1`` is ``result.alpha[:, 0]``).
-"""
+"""Figures of one or several simulation results: :func:`plot_result`, :func:`compare_results`."""
 
 from __future__ import annotations
 
@@ -19,46 +6,16 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .controllers import DirectMRAC, IndirectMRAC, SecondLevel
-from .errors import ConfigurationError
+from ..errors import ConfigurationError
+from .style import COMPONENT_COLORS, EXTRA_RUN_COLORS, method_color, new_figure, require_matplotlib, shade
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from .result import Result
+    from ..result import Result
 
-__all__ = [
-    "BANK_COLORS",
-    "COMPONENT_COLORS",
-    "EXTRA_RUN_COLORS",
-    "FIRST_LEVEL_COLOR",
-    "SECOND_LEVEL_COLOR",
-    "compare_results",
-    "method_color",
-    "plot_result",
-    "plot_algebraic_estimation",
-    "plot_number_and_placement",
-    "plot_fixed_adaptive_hybrid",
-]
-
-#: Colour of first level adaptation (direct and indirect MRAC): Okabe-Ito vermillion.
-FIRST_LEVEL_COLOR = "#D55E00"
-#: Colour of second level adaptation (model banks): Okabe-Ito blue.
-SECOND_LEVEL_COLOR = "#0072B2"
-#: Colours of the components of one run (states, parameters, model weights), in order.
-COMPONENT_COLORS: Tuple[str, ...] = (
-    "#1B9E77",
-    "#7570B3",
-    "#E7298A",
-    "#66A61E",
-    "#E6AB02",
-    "#A6761D",
-    "#666666",
-    "#56B4E9",
-)
-#: Colours of further runs overlaid on one figure once their method colour is taken.
-EXTRA_RUN_COLORS: Tuple[str, ...] = ("#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#999933")
+__all__ = ["compare_results", "plot_result"]
 
 #: Colour (and shades) of the reference model states and true parameters in overlays.
 _REFERENCE_COLOR = "#333333"
@@ -82,65 +39,6 @@ _GID_RUN = "mmac:run"
 _GID_REFERENCE = "mmac:reference"
 
 
-def _require_matplotlib() -> Any:
-    try:
-        import matplotlib  # noqa: F401
-        from matplotlib.figure import Figure
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "mmac plotting needs matplotlib, an optional dependency: pip install mmac[plot]"
-        ) from exc
-    return Figure
-
-
-def _controller_of(obj: Any) -> Any:
-    """The controller (instance or class) behind a Result, a Scenario or a controller."""
-    scenario = getattr(obj, "scenario", None)
-    if scenario is not None:
-        obj = scenario
-    controller = getattr(obj, "controller", None)
-    return obj if controller is None else controller
-
-
-def method_color(controller: Any) -> str:
-    """The project colour of an adaptation method.
-
-    Parameters
-    ----------
-    controller : DirectMRAC, IndirectMRAC, SecondLevel, their class, Scenario or Result
-        The controller, or an object carrying one (``scenario.controller``).
-
-    Returns
-    -------
-    str
-        :data:`FIRST_LEVEL_COLOR` for direct and indirect MRAC, :data:`SECOND_LEVEL_COLOR` for
-        second level adaptation (a hex colour string).
-
-    Raises
-    ------
-    ConfigurationError
-        ``field="controller"`` if it is none of the three controllers.
-
-    Examples
-    --------
-    >>> import mmac
-    >>> method_color(mmac.DirectMRAC()) == FIRST_LEVEL_COLOR
-    True
-    >>> method_color(mmac.SecondLevel) == SECOND_LEVEL_COLOR
-    True
-    """
-    controller = _controller_of(controller)
-    kind = controller if isinstance(controller, type) else type(controller)
-    if issubclass(kind, SecondLevel):
-        return SECOND_LEVEL_COLOR
-    if issubclass(kind, (DirectMRAC, IndirectMRAC)):
-        return FIRST_LEVEL_COLOR
-    raise ConfigurationError(
-        f"controller: expected mmac.DirectMRAC, IndirectMRAC or SecondLevel, got {kind.__name__}",
-        field="controller",
-    )
-
-
 def _kind(result: Result) -> str:
     return type(result.scenario.controller).__name__
 
@@ -151,28 +49,6 @@ def _has_weights(result: Result) -> bool:
 
 def _n_panels(result: Result) -> int:
     return 4 if _has_weights(result) else 3
-
-
-def _new_figure(n_rows: int, figsize: Any) -> Tuple[Any, List[Any]]:
-    """A constrained-layout figure with ``n_rows`` axes in one column sharing x."""
-    Figure = _require_matplotlib()
-    if figsize is None:
-        figsize = (9.0, 0.5 + 1.9 * n_rows)
-    fig = Figure(figsize=figsize, layout="constrained")
-    axes = fig.subplots(n_rows, 1, sharex=True, squeeze=False)
-    return fig, list(axes[:, 0])
-
-
-def _shade(
-    color: str, j: int, n: int, towards: Tuple[float, float, float] = (1.0, 1.0, 1.0), amount: float = 0.5
-) -> Tuple[float, float, float]:
-    """Shade j of n of a colour: the colour itself, then mixed up to ``amount`` towards
-    ``towards`` (white by default) for the last."""
-    from matplotlib.colors import to_rgb
-
-    rgb = np.array(to_rgb(color))
-    mix = 0.0 if n <= 1 else amount * j / (n - 1)
-    return tuple(float(c) for c in rgb + (np.array(towards) - rgb) * mix)  # type: ignore[return-value]
 
 
 def _component_color(j: int) -> str:
@@ -505,11 +381,11 @@ def plot_result(
     >>> plot_result(first, axes=fig.axes, label="first level") is fig
     True
     """
-    _require_matplotlib()
+    require_matplotlib()
     weights = _has_weights(result)
     if axes is None:
         n_rows = _n_panels(result)
-        fig, axs = _new_figure(n_rows, figsize)
+        fig, axs = new_figure(n_rows, figsize)
     else:
         axs = _check_axes(result, axes)
         fig = axs[0].figure
@@ -527,10 +403,10 @@ def plot_result(
     prefix = f"{label}: " if overlay else ""
 
     def run_color(j: int, count: int) -> Any:
-        return _shade(base, j, count) if overlay else _component_color(j)
+        return shade(base, j, count) if overlay else _component_color(j)
 
     def reference_color(j: int, count: int) -> Any:
-        return _shade(_REFERENCE_COLOR, j, count) if overlay else _component_color(j)
+        return shade(_REFERENCE_COLOR, j, count) if overlay else _component_color(j)
 
     def draw_reference(ax: Axes, y: np.ndarray, j: int, text: str) -> None:
         if overlay and _has_same_line(ax, t, y, _GID_REFERENCE):
@@ -581,7 +457,7 @@ def plot_result(
         alpha = np.asarray(result.alpha, dtype=float)
         n_models = alpha.shape[1]
         for i in range(n_models):
-            color = _shade(base, i, n_models) if overlay else _component_color(i)
+            color = shade(base, i, n_models) if overlay else _component_color(i)
             ax_a.plot(
                 t, alpha[:, i], color=color, lw=1.4, label=f"{prefix}$\\alpha_{{{i + 1}}}$", gid=_GID_RUN
             )
@@ -642,7 +518,7 @@ def compare_results(results: Dict[str, Result], figsize: Optional[Tuple[float, f
                 f"results[{key!r}]: expected mmac.Result, got {type(value).__name__}",
                 field=f"results[{key!r}]",
             )
-    fig, (ax_p, ax_e) = _new_figure(2, figsize if figsize is not None else (9.0, 5.6))
+    fig, (ax_p, ax_e) = new_figure(2, figsize if figsize is not None else (9.0, 5.6))
     styles = ("-", "--", "-.", ":")
     seen: Dict[str, int] = {}
     for key, result in results.items():
@@ -650,9 +526,7 @@ def compare_results(results: Dict[str, Result], figsize: Optional[Tuple[float, f
         preferred = method_color(result)
         k = seen.get(preferred, 0)
         seen[preferred] = k + 1
-        color = (
-            _shade(preferred, 1, 2, towards=(0.0, 0.0, 0.0), amount=min(0.35 * k, 0.7)) if k else preferred
-        )
+        color = shade(preferred, 1, 2, towards=(0.0, 0.0, 0.0), amount=min(0.35 * k, 0.7)) if k else preferred
         style = styles[k % len(styles)]
         t = np.asarray(result.time, dtype=float)
         parameter_error = np.linalg.norm(np.asarray(result.theta_hat) - np.asarray(result.theta_p), axis=1)
@@ -672,67 +546,4 @@ def compare_results(results: Dict[str, Result], figsize: Optional[Tuple[float, f
         ax.grid(True, which="major", alpha=0.3)
         _legend(ax)
     _fit_time_axis([ax_p, ax_e])
-    return fig
-
-
-# --------------------------------------------------------------------------- design experiments
-#
-# Figures of the experiments in ``mmac.experiments`` (issue 3); each takes the dict the
-# experiment returned.
-
-#: Colours of the three kinds of bank in the fixed/adaptive/hybrid comparison.
-BANK_COLORS: Dict[str, str] = {"fixed": "#0072B2", "adaptive": "#009E73", "hybrid": "#CC79A7"}
-
-
-def plot_algebraic_estimation(data: Dict[str, Any]) -> Figure:
-    """The first state's tracking error for each estimation instant, on one axis (the
-    paper's figure of the algebraic simulation); dotted lines mark the instants."""
-    fig, (ax,) = _new_figure(1, (9.0, 3.6))
-    for k, (instant, result) in enumerate(data["results"].items()):
-        color = COMPONENT_COLORS[k % len(COMPONENT_COLORS)]
-        ax.plot(
-            result.time, result.tracking_error[:, 0], color=color, label=f"alpha estimated at {instant:g} s"
-        )
-        ax.axvline(instant, color=color, linestyle=":", linewidth=1.0)
-    ax.set_xlabel("time t (s)")
-    ax.set_ylabel("first state error $e_{c,1} = x_{p,1} - x_{m,1}$")
-    ax.set_title("Algebraic estimation: control switched on at the estimate (u = r before)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best")
-    return fig
-
-
-def plot_number_and_placement(data: Dict[str, Any]) -> Figure:
-    """Parameter convergence time per placement of the models, one dot per plant, the
-    median as a bar."""
-    fig, (ax,) = _new_figure(1, (9.0, 3.8))
-    names = list(data["times"])
-    for k, name in enumerate(names):
-        values = np.array(data["times"][name], dtype=float)
-        finite = values[np.isfinite(values)]
-        if finite.size:
-            ax.bar(k, np.median(finite), color=SECOND_LEVEL_COLOR, alpha=0.35, width=0.6)
-        ax.scatter(np.full(finite.size, k), finite, color=SECOND_LEVEL_COLOR, s=18, zorder=3)
-    ax.set_xticks(range(len(names)))
-    ax.set_xticklabels([name.replace(", ", ",\n") for name in names], fontsize=8)
-    ax.set_ylabel("parameter convergence time (s)")
-    ax.set_title("Number and placement of fixed models (dots: plants, bars: median)")
-    ax.grid(True, axis="y", alpha=0.3)
-    return fig
-
-
-def plot_fixed_adaptive_hybrid(data: Dict[str, Any]) -> Figure:
-    """The parameter error norm of fixed, adaptive and hybrid banks, for the constant plant
-    (top) and the time-varying plant (bottom), log scale."""
-    fig, axes = _new_figure(2, (9.0, 5.6))
-    for ax, plant in zip(axes, ("constant", "time-varying")):
-        for bank, color in BANK_COLORS.items():
-            result = data["results"][(plant, bank)]
-            error = np.linalg.norm(result.parameter_error, axis=1)
-            ax.semilogy(result.time, np.maximum(error, 1e-8), color=color, label=f"{bank} models")
-        ax.set_ylabel(r"$\|\hat\theta - \theta_p\|$")
-        ax.set_title(f"{plant} plant", fontsize=10)
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("time t (s)")
     return fig

@@ -1,7 +1,9 @@
-"""The paper's experiments as named scenarios.
+"""The paper's design questions (issue 3): algebraic estimation, number and placement of
+models, fixed/adaptive/hybrid banks.
 
-Each function returns :class:`~mmac.Scenario` objects (data, not results), so the same
-experiment can run on either backend, be swept, or be modified with ``scenario.replace``.
+Each experiment returns plain data: a list of table rows (dicts) plus the results a figure
+needs. :mod:`mmac.plotting.design` draws them; :func:`run_design_experiments` writes tables and
+figures.
 """
 
 from __future__ import annotations
@@ -10,104 +12,31 @@ from typing import Any, Dict, List, Sequence
 
 import numpy as np
 
-from .controllers import Controller, IndirectMRAC, SecondLevel
-from .scenario import Plant, ReferenceModel, Scenario
-from .signals import Signal, sine
+from .. import placement
+from ..controllers import Algebraic, SecondLevel
+from ..scenario import Plant, ReferenceModel, Scenario
+from ..simulation import simulate
+from ._common import markdown_table, rounded
+from .example1 import example1, example1_reference_input
+from .time_varying import time_varying_scenario, varying_models, varying_plant_theta
 
 __all__ = [
-    "EXAMPLE1_THETA_P",
-    "EXAMPLE1_THETA_M",
-    "EXAMPLE1_MODELS",
-    "example1_reference_input",
-    "example1",
-    "example1_controllers",
+    "ALGEBRAIC_MODELS",
+    "ALGEBRAIC_THETA_M",
+    "ALGEBRAIC_THETA_P",
     "algebraic_estimation",
-    "number_and_placement",
     "fixed_adaptive_hybrid",
+    "number_and_placement",
     "run_design_experiments",
-    "markdown_table",
 ]
-
-#: Example 1 (Narendra, Wang & Chen): the unstable plant, last row of A_p.
-EXAMPLE1_THETA_P: Sequence[float] = (5.0, 3.0)
-#: Example 1: the reference model, last row of A_m (poles -4 ± 2.83j).
-EXAMPLE1_THETA_M: Sequence[float] = (-24.0, -8.0)
-#: Example 1: the three identification models, whose triangle contains theta_p.
-EXAMPLE1_MODELS: List[List[float]] = [[-10.0, -10.0], [15.0, -10.0], [5.0, 15.0]]
-
-
-def example1_reference_input() -> Signal:
-    """r(t) = 10 sin t + 5 sin 3t. The paper does not state its input; two sinusoids give the
-    persistent excitation that a 2-parameter identification needs."""
-    return sine(10.0, 1.0) + sine(5.0, 3.0)
-
-
-def example1(
-    controller: Controller,
-    *,
-    t_final: float = 30.0,
-    dt: float = 1e-3,
-    record_every: int = 10,
-    method: str = "rk4",
-    theta_p: Sequence[float] = EXAMPLE1_THETA_P,
-) -> Scenario:
-    """Example 1 of the paper with the given controller.
-
-    Plant ``theta_p = [5, 3]`` (or another constant ``theta_p``), ``x_p(0) = [1, 0]``;
-    reference model ``theta_m = [-24, -8]`` with Q = I; input :func:`example1_reference_input`.
-    """
-    return Scenario(
-        plant=Plant(theta=list(theta_p), x0=[1.0, 0.0]),
-        reference=ReferenceModel(theta=list(EXAMPLE1_THETA_M)),
-        controller=controller,
-        reference_input=example1_reference_input(),
-        t_final=t_final,
-        dt=dt,
-        record_every=record_every,
-        method=method,
-    )
-
-
-def example1_controllers(gamma: float = 1.0, alpha_gain: float = 1.0) -> Dict[str, Controller]:
-    """The three controllers compared on Example 1, with the same first level gain ``gamma``:
-    first level indirect MRAC from ``theta0 = 0``, and second level adaptation with the three
-    models fixed and adaptive."""
-    return {
-        "first level (indirect)": IndirectMRAC(theta0=[0.0, 0.0], gamma=gamma),
-        "second level, fixed models": SecondLevel(
-            models=EXAMPLE1_MODELS, adaptive=False, gamma=gamma, alpha_gain=alpha_gain
-        ),
-        "second level, adaptive models": SecondLevel(
-            models=EXAMPLE1_MODELS, adaptive=True, gamma=gamma, alpha_gain=alpha_gain
-        ),
-    }
-
-
-# --------------------------------------------------------------------------- design questions
-#
-# Each experiment returns plain data: a list of table rows (dicts) plus the results a figure
-# needs. ``mmac.plotting`` draws them; ``run_design_experiments`` writes tables and figures.
 
 #: The paper's algebraic simulation: reference model and plant (its models are not given).
 ALGEBRAIC_THETA_M: Sequence[float] = (-1.0, -3.0)
 ALGEBRAIC_THETA_P: Sequence[float] = (2.0, 1.0)
-#: Our choice of its three fixed models: a triangle around theta_p = (2, 1), with
-#: alpha* = (0.33, 0.33, 0.33).
-ALGEBRAIC_MODELS: List[List[float]] = [[0.0, 0.0], [4.0, 0.0], [2.0, 3.0]]
-
-#: The time-varying plant of the paper: theta_p(t) = [3 + sin 0.5t, 4 + cos 0.5t, 3].
-VARYING_THETA_M: Sequence[float] = (-15.0, -23.0, -9.0)
-
-
-def varying_plant_theta() -> List[Signal]:
-    """theta_p(t) = [3 + sin 0.5t, 4 + cos 0.5t, 3]."""
-    from .signals import cosine
-
-    return [3.0 + sine(1.0, 0.5), 4.0 + cosine(1.0, 0.5), Signal(3.0)]
-
-
-def _row_vector(values: Any) -> List[float]:
-    return [round(float(v), 4) for v in values]
+#: Our choice of its three fixed models (the paper does not give them): a triangle around
+#: theta_p = (2, 1) whose barycentric coordinates of theta_p are the paper's estimate,
+#: alpha* = (0.347, 0.253, 0.400): theta_3 fixes alpha_3 = 1 / 2.5, then theta_2 fixes alpha_2.
+ALGEBRAIC_MODELS: List[List[float]] = [[0.0, 0.0], [4.0, 0.0], [2.47, 2.5]]
 
 
 def algebraic_estimation(
@@ -123,10 +52,6 @@ def algebraic_estimation(
         ``rows``: per instant the estimated and true alpha, the peak of the first state's
         tracking error after the switch and its value at ``t_final``; ``results``: the runs.
     """
-    from . import placement
-    from .controllers import Algebraic
-    from .simulation import simulate
-
     alpha_star = placement.barycentric(ALGEBRAIC_MODELS, ALGEBRAIC_THETA_P)
     rows, results = [], {}
     for instant in instants:
@@ -145,8 +70,8 @@ def algebraic_estimation(
         rows.append(
             {
                 "instant (s)": instant,
-                "alpha estimated": _row_vector(result.alpha[after][0]),
-                "alpha*": _row_vector(alpha_star),
+                "alpha estimated": rounded(result.alpha[after][0]),
+                "alpha*": rounded(alpha_star),
                 "peak abs(e_c1) after the switch": round(float(error[after].max()), 4),
                 f"abs(e_c1) at {t_final:g} s": float(f"{error[-1]:.3g}"),
             }
@@ -171,9 +96,6 @@ def number_and_placement(
         ``rows``: per placement N, the median and worst parameter convergence time and how
         many plants converged; ``times``: the convergence times per placement.
     """
-    from . import placement
-    from .simulation import simulate
-
     rng = np.random.default_rng(seed)
     lower, upper = np.array([0.0, 0.0]), np.array([10.0, 6.0])
     plants = rng.uniform(lower, upper, (n_plants, 2))
@@ -227,10 +149,7 @@ def fixed_adaptive_hybrid(t_final: float = 60.0, backend: str = "rust") -> Dict[
         over the second half, the RMS tracking error over the run and the total variation of
         theta_hat (a roughness measure); ``results``: the runs.
     """
-    from . import placement
-    from .simulation import simulate
-
-    models = placement.simplex_around_box([2.0, 3.0, 3.0], [4.0, 5.0, 3.0], margin=0.5)
+    models = varying_models()
     banks = {
         "fixed": SecondLevel(models=models, adaptive=False, gamma=5.0, alpha_gain=200.0),
         "adaptive": SecondLevel(models=models, adaptive=True, gamma=5.0, alpha_gain=200.0),
@@ -242,14 +161,7 @@ def fixed_adaptive_hybrid(t_final: float = 60.0, backend: str = "rust") -> Dict[
     rows, results = [], {}
     for plant_name, theta in plants.items():
         for bank_name, controller in banks.items():
-            scenario = Scenario(
-                plant=Plant(theta=theta, x0=[1.0, 0.0, 0.0]),
-                reference=ReferenceModel(theta=list(VARYING_THETA_M)),
-                controller=controller,
-                reference_input=example1_reference_input(),
-                t_final=t_final,
-                record_every=20,
-            )
+            scenario = time_varying_scenario(theta, controller, t_final=t_final, record_every=20)
             result = simulate(scenario, backend=backend)
             second_half = result.time >= 0.5 * t_final
             parameter_error = np.linalg.norm(result.parameter_error, axis=1)
@@ -276,14 +188,6 @@ def fixed_adaptive_hybrid(t_final: float = 60.0, backend: str = "rust") -> Dict[
     return {"rows": rows, "results": results, "models": models}
 
 
-def markdown_table(rows: Sequence[Dict[str, Any]]) -> str:
-    """A GitHub-flavoured Markdown table of ``rows`` (dicts with the same keys)."""
-    header = list(rows[0])
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(row[k]) for k in header) + " |" for row in rows]
-    return "\n".join(lines)
-
-
 def run_design_experiments(out: str = "mmac-design", backend: str = "rust") -> Dict[str, Any]:
     """Runs the three experiments of issue 3 and writes ``<name>.md`` tables and ``<name>.png``
     figures into the folder ``out``; returns the data of each experiment by name.
@@ -293,7 +197,7 @@ def run_design_experiments(out: str = "mmac-design", backend: str = "rust") -> D
     """
     import pathlib
 
-    from . import plotting
+    from .. import plotting
 
     folder = pathlib.Path(out)
     folder.mkdir(parents=True, exist_ok=True)

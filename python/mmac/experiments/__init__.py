@@ -1,0 +1,60 @@
+"""The paper's experiments as named scenarios.
+
+Each function returns :class:`~mmac.Scenario` objects (data, not results) or the measured
+data of an experiment, so the same experiment can run on either backend, be swept, or be
+modified with ``scenario.replace``.
+
+Modules: :mod:`.example1` (Example 1), :mod:`.time_varying` (the third order time-varying
+plant), :mod:`.design` (the design questions of issue 3), :mod:`.paper` (the paper's figures
+and claims, run by ``mmac reproduce``).
+"""
+
+from ._common import markdown_table
+from .design import (
+    ALGEBRAIC_MODELS,
+    ALGEBRAIC_THETA_M,
+    ALGEBRAIC_THETA_P,
+    algebraic_estimation,
+    fixed_adaptive_hybrid,
+    number_and_placement,
+    run_design_experiments,
+)
+from .example1 import (
+    EXAMPLE1_MODELS,
+    EXAMPLE1_THETA_M,
+    EXAMPLE1_THETA_P,
+    example1,
+    example1_controllers,
+    example1_reference_input,
+)
+from .time_varying import (
+    SQUARE_PERIOD,
+    VARYING_THETA_M,
+    square_wave_theta,
+    time_varying_scenario,
+    varying_models,
+    varying_plant_theta,
+)
+
+__all__ = [
+    "ALGEBRAIC_MODELS",
+    "ALGEBRAIC_THETA_M",
+    "ALGEBRAIC_THETA_P",
+    "EXAMPLE1_MODELS",
+    "EXAMPLE1_THETA_M",
+    "EXAMPLE1_THETA_P",
+    "SQUARE_PERIOD",
+    "VARYING_THETA_M",
+    "algebraic_estimation",
+    "example1",
+    "example1_controllers",
+    "example1_reference_input",
+    "fixed_adaptive_hybrid",
+    "markdown_table",
+    "number_and_placement",
+    "run_design_experiments",
+    "square_wave_theta",
+    "time_varying_scenario",
+    "varying_models",
+    "varying_plant_theta",
+]
