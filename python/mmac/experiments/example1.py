@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Dict, List, Sequence
 
+import numpy as np
+
 from ..controllers import Controller, IndirectMRAC, SecondLevel
 from ..scenario import Plant, ReferenceModel, Scenario
 from ..signals import Signal, sine
@@ -14,6 +16,7 @@ __all__ = [
     "EXAMPLE1_THETA_P",
     "example1",
     "example1_controllers",
+    "example1_models_centroid",
     "example1_reference_input",
 ]
 
@@ -58,12 +61,19 @@ def example1(
     )
 
 
+def example1_models_centroid() -> List[float]:
+    """The mean of :data:`EXAMPLE1_MODELS`, [3.33, -1.67]: second level's initial estimate
+    (alpha(0) = 1/N), and so first level's starting point in a fair comparison."""
+    return [float(v) for v in np.mean(EXAMPLE1_MODELS, axis=0)]
+
+
 def example1_controllers(gamma: float = 1.0, alpha_gain: float = 1.0) -> Dict[str, Controller]:
-    """The three controllers compared on Example 1, with the same first level gain ``gamma``:
-    first level indirect MRAC from ``theta0 = 0``, and second level adaptation with the three
-    models fixed and adaptive."""
+    """The three controllers compared on Example 1, with the same first level gain ``gamma``
+    and the same initial estimate (the models' centroid, :func:`example1_models_centroid`):
+    first level indirect MRAC, and second level adaptation with the three models fixed and
+    adaptive."""
     return {
-        "first level (indirect)": IndirectMRAC(theta0=[0.0, 0.0], gamma=gamma),
+        "first level (indirect)": IndirectMRAC(theta0=example1_models_centroid(), gamma=gamma),
         "second level, fixed models": SecondLevel(
             models=EXAMPLE1_MODELS, adaptive=False, gamma=gamma, alpha_gain=alpha_gain
         ),
