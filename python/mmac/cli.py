@@ -1,13 +1,17 @@
-"""The ``mmac`` command line: ``mmac demo``."""
+"""The ``mmac`` command line: ``mmac reproduce`` (the paper's figures and report) and
+``mmac demo`` (Example 1's metrics in the terminal)."""
 
 from __future__ import annotations
 
 import argparse
 import math
-from typing import Dict, Optional, Sequence
+import sys
+from typing import Any, Dict, Optional, Sequence
 
 from . import __version__
+from .errors import MmacError
 from .experiments import example1, example1_controllers
+from .experiments.paper import PaperSettings
 from .result import Result
 from .simulation import simulate
 
@@ -61,10 +65,73 @@ def demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def reproduce(args: argparse.Namespace) -> int:
+    """The paper's experiments: figures, report.md and report.json in ``args.out``."""
+    from .reproduce import reproduce as run
+
+    settings = PaperSettings(square_period=args.square_period, backend=args.backend)
+    done = run(
+        args.out,
+        only=args.only,
+        format=args.format,
+        settings=settings,
+        progress=None if args.quiet else sys.stderr,
+    )
+    summary = done.report["summary"]
+    print(
+        f"mmac reproduce: wrote {len(done.files)} files to {done.out} in {done.wall_time:.1f} s; "
+        f"{summary['holding']} of {summary['claims']} claims of the paper hold here "
+        f"(see {done.out / 'report.md'})"
+    )
+    return 0
+
+
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return value
+
+
+def _add_reproduce(commands: Any) -> None:
+    from .reproduce import FORMATS, STEPS
+
+    parser = commands.add_parser(
+        "reproduce",
+        help="reproduce the paper's figures 1-7 and write report.md / report.json",
+        description="Runs the experiments of Narendra, Wang & Chen, 'The Rationale for Second Level "
+        "Adaptation', draws one figure per paper figure and writes report.md and report.json with "
+        "the paper's claims next to the measured numbers.",
+    )
+    parser.add_argument("--out", default="mmac-results", help="output folder (default mmac-results/)")
+    parser.add_argument(
+        "--only",
+        nargs="+",
+        choices=list(STEPS),
+        metavar="NAME",
+        help=f"run only these: {', '.join(STEPS)} (default: all)",
+    )
+    parser.add_argument("--format", choices=list(FORMATS), default="png", help="image format (default png)")
+    parser.add_argument(
+        "--square-period",
+        type=_positive_seconds,
+        default=PaperSettings.square_period,
+        help="period of Experiment 2's square wave in s (default 40, the paper's 'period of 40 "
+        "units'; 20 is its 'intervals of 10 units')",
+    )
+    parser.add_argument("--backend", choices=("rust", "numpy"), default="rust")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.set_defaults(handler=reproduce)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mmac", description=__doc__)
     parser.add_argument("--version", action="version", version=f"mmac {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
+    _add_reproduce(commands)
     demo_parser = commands.add_parser("demo", help="run the paper's Example 1 and print the metrics")
     demo_parser.add_argument("--t-final", type=float, default=30.0, help="duration in s (default 30)")
     demo_parser.add_argument("--gamma", type=float, default=1.0, help="first level gain (default 1)")
@@ -84,3 +151,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return int(args.handler(args))
     except KeyboardInterrupt:
         return 130
+    except (MmacError, ImportError, OSError) as exc:
+        # Bad input, a failed run, a missing optional dependency or a full disk: a message, not
+        # a traceback.
+        print(f"mmac {args.command}: error: {exc}", file=sys.stderr)
+        return 1

@@ -30,8 +30,14 @@ def rms(time: np.ndarray, values: np.ndarray, since: Optional[float] = None) -> 
 
 
 def markdown_table(rows: Sequence[Dict[str, Any]]) -> str:
-    """A GitHub-flavoured Markdown table of ``rows`` (dicts with the same keys)."""
+    """A GitHub-flavoured Markdown table of ``rows`` (dicts with the same keys); pipes in cells are
+    escaped."""
     header = list(rows[0])
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(row[k]) for k in header) + " |" for row in rows]
+
+    def cell(value: Any) -> str:
+        # A bare "|" (as in |e_c|) would end the cell.
+        return str(value).replace("|", "\\|")
+
+    lines = ["| " + " | ".join(cell(k) for k in header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cell(row[k]) for k in header) + " |" for row in rows]
     return "\n".join(lines)

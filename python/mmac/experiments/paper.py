@@ -22,7 +22,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..controllers import IndirectMRAC, SecondLevel
+from ..controllers import Controller, IndirectMRAC, SecondLevel
 from ..result import Result
 from ..signals import Signal, sine, square
 from ..simulation import simulate
@@ -98,8 +98,8 @@ class PaperSettings:
     varying_gain: float = 200.0
     square_period: float = 40.0
     example1_t_final: float = 30.0
-    varying_t_final: float = 120.0
-    algebraic_t_final: float = 5.0
+    varying_t_final: float = 125.0
+    algebraic_t_final: float = 10.0
     reference_input: str = "two sines"
     backend: str = "rust"
 
@@ -254,7 +254,7 @@ class PaperRuns:
 def example1_pair(settings: PaperSettings, reference_input: Signal) -> Dict[str, Result]:
     """Example 1 under ``settings``: {"first level": ..., "second level": ...}."""
     gain = settings.example1_gain
-    controllers = {
+    controllers: Dict[str, Controller] = {
         FIRST: IndirectMRAC(theta0=example1_models_centroid(), gamma=gain),
         SECOND: SecondLevel(models=EXAMPLE1_MODELS, adaptive=True, gamma=gain, alpha_gain=gain),
     }
@@ -277,7 +277,7 @@ def experiment_pair(number: int, settings: PaperSettings, reference_input: Signa
     """Experiment ``number`` under ``settings``: {"first level": ..., "second level": ...}."""
     models = varying_models()
     gain = settings.varying_gain
-    controllers = {
+    controllers: Dict[str, Controller] = {
         FIRST: IndirectMRAC(theta0=[float(v) for v in models.mean(axis=0)], gamma=gain),
         SECOND: SecondLevel(models=models, adaptive=False, alpha_gain=gain),
     }
@@ -359,7 +359,11 @@ def figure1(runs: PaperRuns) -> FigureReport:
         )
         for row in rows
     ]
-    worst = max(float(np.abs(np.array(row["alpha estimated"]) - alpha_star).max()) for row in rows)
+    # From the runs, not the rounded table: the estimate is alpha at the first record after t_e.
+    worst = max(
+        float(np.abs(result.alpha[result.time >= instant][0] - alpha_star).max())
+        for instant, result in data["results"].items()
+    )
     peaks = [row["peak abs(e_c1) after the switch"] for row in rows]
     claims = [
         Claim(
@@ -462,14 +466,18 @@ def figure2(runs: PaperRuns) -> FigureReport:
     holds_fast = t_second is not None and (t_first is None or t_first > t_second)
     claims = [
         Claim(
-            "Second level adaptation converges in about 16 s while first level has barely commenced.",
+            "Second level adaptation converges while first level has barely commenced.",
             holds_fast and removed < 0.5,
             f"second level enters the 2 % band for good at {_seconds(t_second)}, first level "
             f"{'never' if t_first is None else 'at ' + _seconds(t_first)} within "
-            f"{s.example1_t_final:g} s and removes only {100 * removed:.0f} % of its initial error."
-            + " The paper's time is about 16 s; our input and gains are not the paper's (it gives"
-            " neither); the sensitivity table shows how the time moves with them.",
-        )
+            f"{s.example1_t_final:g} s and removes only {100 * removed:.0f} % of its initial error.",
+        ),
+        Claim(
+            "Second level adaptation converges in about 16 s.",
+            _about(t_second, 16.0),
+            f"{_seconds(t_second)} ({_ABOUT_RULE}). Our input and gains are not the paper's (it gives "
+            "neither); the sensitivity table shows how the time moves with them.",
+        ),
     ]
     text, parameters = _example1_parameters(s)
     return FigureReport(
@@ -512,10 +520,10 @@ def figure3(runs: PaperRuns) -> FigureReport:
     claims = [
         Claim(
             "The tracking error of second level adaptation converges in about 3 s.",
-            t_rel is not None and t_rel <= 6.0,
-            f"second level's |e_c| stays below 10 % of its peak from {_seconds(t_rel)} and below "
-            f"0.01 from {_seconds(settle[SECOND]['absolute'])}; how soon depends on the band, "
-            "which the paper does not state.",
+            _about(t_rel, 3.0),
+            f"second level's |e_c| stays below 10 % of its peak from {_seconds(t_rel)} ({_ABOUT_RULE}) "
+            f"and below 0.01 from {_seconds(settle[SECOND]['absolute'])}; how soon depends on the "
+            "band, which the paper does not state.",
         ),
         Claim(
             "Second level adaptation tracks better than first level.",
@@ -535,6 +543,14 @@ def figure3(runs: PaperRuns) -> FigureReport:
         claims,
         {"pair": pair},
     )
+
+
+#: How a measured time is held to the paper's "about T".
+_ABOUT_RULE = "we count 'about T' as between T / 1.5 and 1.5 T"
+
+
+def _about(measured: Optional[float], paper: float) -> bool:
+    return measured is not None and paper / 1.5 <= measured <= 1.5 * paper
 
 
 def _less(a: Optional[float], b: Optional[float]) -> bool:
@@ -589,7 +605,7 @@ def figure4(runs: PaperRuns) -> FigureReport:
     }
     f = paths[2][:, 0] - 3.0
     models = varying_models()
-    inside = bool(all(_in_corner_simplex(models, p) for path in paths.values() for p in path))
+    inside = all(_in_simplex(models, path) for path in paths.values())
     claims = [
         Claim(
             "The parameters of both experiments stay in the hull of the models.",
@@ -626,10 +642,12 @@ def figure4(runs: PaperRuns) -> FigureReport:
     )
 
 
-def _in_corner_simplex(models: np.ndarray, theta: np.ndarray) -> bool:
-    from .. import placement
-
-    return placement.contains(models, theta)
+def _in_simplex(models: np.ndarray, points: np.ndarray) -> bool:
+    """Whether every point (rows of ``points``, shape (K, n)) is in the hull of the n + 1
+    affinely independent ``models``: all barycentric coordinates nonnegative (to 1e-12)."""
+    augmented = np.vstack([models.T, np.ones(len(models))])
+    weights = np.linalg.solve(augmented, np.vstack([points.T, np.ones(len(points))]))
+    return bool(np.all(weights >= -1e-12))
 
 
 def _tracking_figure(runs: PaperRuns, number: int, name: str) -> FigureReport:
@@ -656,7 +674,7 @@ def _tracking_figure(runs: PaperRuns, number: int, name: str) -> FigureReport:
             and _less(tracking[SECOND]["rms_last_half"], tracking[FIRST]["rms_last_half"]),
             f"RMS |e_c| {tracking[SECOND]['rms']} vs {tracking[FIRST]['rms']} over the run "
             f"({ratio}x smaller), {tracking[SECOND]['rms_last_half']} vs "
-            f"{tracking[FIRST]['rms_last_half']} over the last half.",
+            f"{tracking[FIRST]['rms_last_half']} over the last half." + _peak_note(tracking),
         )
     ]
     text, parameters = _varying_parameters(number, s)
@@ -667,6 +685,17 @@ def _tracking_figure(runs: PaperRuns, number: int, name: str) -> FigureReport:
 
 
 _METHOD_NAMES = {FIRST: "single model", SECOND: "multiple models"}
+
+
+def _peak_note(tracking: Dict[str, Dict[str, Optional[float]]]) -> str:
+    """A remark when the peak error disagrees with the RMS ordering."""
+    first, second = tracking[FIRST]["peak"], tracking[SECOND]["peak"]
+    if first is not None and second is not None and second > first:
+        return (
+            f" The peak error, though, is larger with multiple models ({second} vs {first}): the "
+            "transient right after a jump, before alpha has moved."
+        )
+    return ""
 
 
 def figure5(runs: PaperRuns) -> FigureReport:
@@ -754,10 +783,9 @@ def _recovery_times(result: Result, period: float) -> Dict[str, Any]:
     t = result.time
     half = 0.5 * period
     times, settled = [], []
-    for start in np.arange(0.0, float(t[-1]), half):
+    # Whole intervals only: the last one may be cut short by the end of the run.
+    for start in np.arange(0.0, float(t[-1]) - half + 1e-9, half):
         window = (t >= start) & (t < start + half)
-        if not window.any():
-            continue
         settled.append(float(error[window][-1]))
         if start > 0.0:
             times.append(settle_time(t[window] - start, error[window], 0.1 * _JUMP))
@@ -814,22 +842,32 @@ def sensitivity(
         paper's conclusion holds); ``holds``/``cases``: how many cases support it.
     """
     base = settings if settings is not None else PaperSettings()
-    cases: List[Tuple[str, PaperSettings]] = []
+    gain_text = "gamma = alpha_gain = {:g}"
+    cases: List[Tuple[str, str, PaperSettings]] = []
     for gain in example1_gains:
-        cases.append(("Example 1", replace(base, example1_gain=gain)))
+        cases.append(("Example 1", gain_text.format(gain), replace(base, example1_gain=gain)))
     for name in inputs:
-        cases.append(("Example 1", replace(base, reference_input=name)))
+        cases.append(("Example 1", f"r(t) = {_INPUT_FORMULAS[name]}", replace(base, reference_input=name)))
     for number in (1, 2):
+        experiment = f"Experiment {number}"
         for gain in varying_gains:
-            cases.append((f"Experiment {number}", replace(base, varying_gain=gain)))
+            cases.append((experiment, gain_text.format(gain), replace(base, varying_gain=gain)))
         for name in inputs:
-            cases.append((f"Experiment {number}", replace(base, reference_input=name)))
-    rows = [_sensitivity_row(experiment, case) for experiment, case in cases]
+            cases.append((experiment, f"r(t) = {_INPUT_FORMULAS[name]}", replace(base, reference_input=name)))
+    other_period = 20.0 if base.square_period != 20.0 else 40.0
+    cases.append(
+        ("Experiment 2", f"square period {other_period:g} s", replace(base, square_period=other_period))
+    )
+    rows = [_sensitivity_row(experiment, change, case, base) for experiment, change, case in cases]
     return {"rows": rows, "holds": sum(row["conclusion holds"] == "yes" for row in rows), "cases": len(rows)}
 
 
-def _sensitivity_row(experiment: str, s: PaperSettings) -> Dict[str, Any]:
+def _sensitivity_row(experiment: str, change: str, s: PaperSettings, base: PaperSettings) -> Dict[str, Any]:
     runs = PaperRuns(s)
+    row: Dict[str, Any] = {
+        "experiment": experiment,
+        "changed": change if s != base else f"nothing ({change})",
+    }
     if experiment == "Example 1":
         pair = runs.example1()
         times = {m: _finite_or_none(r.metrics.parameter_convergence_time) for m, r in pair.items()}
@@ -843,32 +881,33 @@ def _sensitivity_row(experiment: str, s: PaperSettings) -> Dict[str, Any]:
         if second is not None:
             holds = first is None or second < first
         else:  # neither in the band by the end: compare how far each got
+            first_final = finals[FIRST]
             holds = first is None and _less(
-                finals[SECOND], None if finals[FIRST] is None else 0.5 * finals[FIRST]
+                finals[SECOND], None if first_final is None else 0.5 * first_final
             )
-        return {
-            "experiment": experiment,
-            "input r(t)": _INPUT_FORMULAS[s.reference_input],
-            "gain (gamma = alpha_gain)": s.example1_gain,
-            "measure": "parameter convergence time",
-            "first level / single model": cell(FIRST),
-            "second level / multiple models": cell(SECOND),
-            "conclusion holds": "yes" if holds and pair[SECOND].success else "no",
-        }
+        row.update(
+            {
+                "measure": "parameter convergence time",
+                "first level / single model": cell(FIRST),
+                "second level / multiple models": cell(SECOND),
+                "conclusion holds": "yes" if holds and pair[SECOND].success else "no",
+            }
+        )
+        return row
     pair = runs.experiment(int(experiment[-1]))
     tracking = _tracking_summary(pair)
-    return {
-        "experiment": experiment,
-        "input r(t)": _INPUT_FORMULAS[s.reference_input],
-        "gain (gamma = alpha_gain)": s.varying_gain,
-        "measure": "RMS tracking error",
-        "first level / single model": _failure_or(pair[FIRST], tracking[FIRST]["rms"]),
-        "second level / multiple models": _failure_or(pair[SECOND], tracking[SECOND]["rms"]),
-        "conclusion holds": "yes"
-        if pair[SECOND].success
-        and (not pair[FIRST].success or _less(tracking[SECOND]["rms"], tracking[FIRST]["rms"]))
-        else "no",
-    }
+    holds = pair[SECOND].success and (
+        not pair[FIRST].success or _less(tracking[SECOND]["rms"], tracking[FIRST]["rms"])
+    )
+    row.update(
+        {
+            "measure": "RMS tracking error",
+            "first level / single model": _failure_or(pair[FIRST], tracking[FIRST]["rms"]),
+            "second level / multiple models": _failure_or(pair[SECOND], tracking[SECOND]["rms"]),
+            "conclusion holds": "yes" if holds else "no",
+        }
+    )
+    return row
 
 
 def _failure_or(result: Result, value: Any) -> Any:

@@ -1,0 +1,269 @@
+"""``mmac reproduce``: the files it writes, the paper's claims it measures, its error messages.
+
+The claims are asserted as orderings with margins taken from the measured values (defaults:
+RK4, dt = 1e-3, r = 10 sin t + 5 sin 3t; Example 1 gamma = alpha_gain = 1, Experiments 1 and
+2 gamma = alpha_gain = 200, square period 40 s):
+
+=====================================================  ==========  =====================
+quantity                                               measured    asserted
+=====================================================  ==========  =====================
+Fig. 1: max |alpha-hat - alpha*| over three instants   < 1e-12     < 1e-9
+Fig. 2: second level parameter convergence             20.5 s      < 25 s
+Fig. 2: first level                                    never       never, < 20 % removed
+Fig. 2: share of the error first level removes         7.5 %       < 20 %
+Fig. 3: RMS |e_c| second / first level                 0.10        < 0.2
+Fig. 3: |e_c| within 10 % of its peak, second level    4.35 s      < 6 s
+Fig. 5: RMS |e_c| single / multiple (run, last half)   1.84, 1.69  > 1.5, > 1.4
+Fig. 6: the same for Experiment 2                      1.85, 1.87  > 1.5, > 1.5
+Fig. 7: jumps recovered within 10 %, multiple/single   5/5, 0/5    all, none
+Fig. 7: error just before a jump, multiple / single    1e-8, 0.77  < 1e-4, > 0.3
+=====================================================  ==========  =====================
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import subprocess
+import sys
+from typing import Any, Dict
+
+import numpy as np
+import pytest
+
+import mmac
+from mmac import cli
+from mmac.experiments import paper
+from mmac.experiments._common import markdown_table
+from mmac.reproduce import STEPS, reproduce
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def full(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    """The whole reproduction, once, into a temporary folder."""
+    out = tmp_path_factory.mktemp("reproduce")
+    return reproduce(out, progress=None)
+
+
+@pytest.fixture(scope="module")
+def report(full: Any) -> Dict[str, Any]:
+    return json.loads((full.out / "report.json").read_text(encoding="utf-8"))
+
+
+def quantity(report: Dict[str, Any], figure: str, name: str) -> Any:
+    """The measured value of the quantity called ``name`` in ``figure`` of report.json."""
+    matches = [q["measured"] for q in report["figures"][figure]["quantities"] if q["quantity"] == name]
+    assert len(matches) == 1, (figure, name)
+    return matches[0]
+
+
+def test_writes_seven_figures_and_both_reports(full: Any) -> None:
+    names = sorted(p.name for p in full.out.iterdir())
+    assert names == sorted([f"figure{k}.png" for k in range(1, 8)] + ["report.json", "report.md"])
+    for k in range(1, 8):
+        data = (full.out / f"figure{k}.png").read_bytes()
+        assert data.startswith(PNG_SIGNATURE) and len(data) > 20_000
+    assert sorted(full.files) == sorted(full.out / n for n in names)
+
+
+def test_report_json_holds_every_figure_with_its_file_settings_and_sensitivity(
+    report: Dict[str, Any],
+) -> None:
+    assert list(report["figures"]) == [f"figure{k}" for k in range(1, 8)]
+    for name, entry in report["figures"].items():
+        assert entry["file"] == f"{name}.png"
+        assert entry["scenario"] and entry["quantities"] and entry["claims"]
+        for claim in entry["claims"]:
+            assert isinstance(claim["holds"], bool) and claim["evidence"]
+    assert report["settings"]["square_period"] == 40.0
+    assert report["steps"] == list(STEPS)
+    assert report["mmac_version"] == mmac.__version__
+    assert report["summary"]["claims"] == sum(len(e["claims"]) for e in report["figures"].values())
+    assert report["sensitivity"]["cases"] == len(report["sensitivity"]["rows"]) >= 15
+
+
+def test_report_json_has_no_nan(full: Any) -> None:
+    def refuse(constant: str) -> None:
+        raise AssertionError(f"report.json holds {constant}")
+
+    json.loads((full.out / "report.json").read_text(encoding="utf-8"), parse_constant=refuse)
+
+
+def test_report_md_shows_every_figure_and_the_measured_numbers(full: Any, report: Dict[str, Any]) -> None:
+    text = (full.out / "report.md").read_text(encoding="utf-8")
+    for name, entry in report["figures"].items():
+        assert f"]({name}.png)" in text
+        assert entry["title"] in text
+        for q in entry["quantities"]:
+            if isinstance(q["measured"], float):
+                assert f"{q['measured']:.4g}" in text, q
+    assert "Sensitivity" in text and "Choices the paper leaves open" in text
+    # Tables keep their columns: a pipe inside a cell is escaped.
+    assert "RMS \\|e_c\\|" in text
+
+
+def test_figure1_algebraic_estimate_is_alpha_star_and_the_papers_value(full: Any) -> None:
+    figure = next(f for f in full.figures if f.name == "figure1")
+    alpha_star = mmac.placement.barycentric(paper.ALGEBRAIC_MODELS, paper.ALGEBRAIC_THETA_P)
+    np.testing.assert_allclose(alpha_star, [0.347, 0.253, 0.400], atol=1e-12)
+    for instant, result in figure.data["results"].items():
+        estimate = result.alpha[result.time >= instant][0]
+        np.testing.assert_allclose(estimate, alpha_star, atol=1e-9)
+
+
+def test_figure2_second_level_converges_and_first_level_barely_starts(report: Dict[str, Any]) -> None:
+    second = quantity(report, "figure2", "parameter convergence time, second level")
+    assert second is not None and second < 25.0
+    assert quantity(report, "figure2", "parameter convergence time, first level") is None
+    removed = quantity(report, "figure2", "share of the initial parameter error removed at 30 s, first level")
+    assert 0.0 < removed < 0.2
+
+
+def test_figure3_second_level_tracks_better_and_settles_within_seconds(report: Dict[str, Any]) -> None:
+    second = quantity(report, "figure3", "RMS |e_c| over the run, second level")
+    first = quantity(report, "figure3", "RMS |e_c| over the run, first level")
+    assert second < 0.2 * first
+    settle = quantity(report, "figure3", "|e_c| <= 10 % of its peak from, second level")
+    assert settle is not None and settle < 6.0
+
+
+@pytest.mark.parametrize(
+    ("figure", "run_margin", "half_margin"), [("figure5", 1.5, 1.4), ("figure6", 1.5, 1.5)]
+)
+def test_multiple_models_have_the_smaller_rms_tracking_error(
+    report: Dict[str, Any], figure: str, run_margin: float, half_margin: float
+) -> None:
+    def rms(label: str, method: str) -> float:
+        return float(quantity(report, figure, f"RMS |e_c| over {label}, {method}"))
+
+    assert rms("the run", "single model") > run_margin * rms("the run", "multiple models")
+    assert rms("the last half", "single model") > half_margin * rms("the last half", "multiple models")
+
+
+def test_figure7_multiple_models_recover_from_every_jump_and_a_single_model_from_none(
+    report: Dict[str, Any],
+) -> None:
+    def get(name: str, method: str) -> Any:
+        return quantity(report, "figure7", f"{name}, {method}")
+
+    assert get("jumps recovered from before the next", "multiple models") == "5/5"
+    assert get("jumps recovered from before the next", "single model") == "0/5"
+    assert get("median |theta-hat - theta_p| just before each jump", "multiple models") < 1e-4
+    assert get("median |theta-hat - theta_p| just before each jump", "single model") > 0.3
+
+
+def test_every_claim_and_every_sensitivity_case_holds_with_the_defaults(report: Dict[str, Any]) -> None:
+    failing = [c["statement"] for e in report["figures"].values() for c in e["claims"] if not c["holds"]]
+    assert failing == []
+    assert report["summary"]["holding"] == report["summary"]["claims"]
+    assert [r for r in report["sensitivity"]["rows"] if r["conclusion holds"] != "yes"] == []
+
+
+def test_the_other_square_period_is_one_flag_away(tmp_path: pathlib.Path) -> None:
+    code = cli.main(
+        [
+            "reproduce",
+            "--out",
+            str(tmp_path),
+            "--only",
+            "figure6",
+            "figure7",
+            "--square-period",
+            "20",
+            "--quiet",
+        ]
+    )
+    assert code == 0
+    data = json.loads((tmp_path / "report.json").read_text())
+    assert data["settings"]["square_period"] == 20.0
+    assert data["figures"]["figure7"]["parameters"]["square_period"] == 20.0
+    # Jumps every 10 s over 125 s: 11 whole intervals after the first, all recovered from.
+    recovered = quantity(data, "figure7", "jumps recovered from before the next, multiple models")
+    assert recovered == "11/11"
+    assert all(c["holds"] for e in data["figures"].values() for c in e["claims"])
+
+
+def test_only_runs_a_subset_in_the_chosen_format(
+    tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert (
+        cli.main(["reproduce", "--out", str(tmp_path), "--only", "figure4", "figure1", "--format", "svg"])
+        == 0
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "figure1.svg",
+        "figure4.svg",
+        "report.json",
+        "report.md",
+    ]
+    assert (tmp_path / "figure1.svg").read_text().lstrip().startswith("<?xml")
+    data = json.loads((tmp_path / "report.json").read_text())
+    assert data["steps"] == ["figure1", "figure4"] and "sensitivity" not in data
+    captured = capsys.readouterr()
+    assert "[1/3] Figure 1" in captured.err and "[3/3] report.md" in captured.err
+    assert "wrote 4 files" in captured.out
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:  # type: ignore[type-arg]
+    return subprocess.run(
+        [sys.executable, "-m", "mmac", "reproduce", *args], capture_output=True, text=True, check=False
+    )
+
+
+def test_help_lists_the_options() -> None:
+    done = run_cli("--help")
+    assert done.returncode == 0
+    for option in ("--out", "--only", "--format", "--square-period"):
+        assert option in done.stdout
+
+
+def test_a_bad_only_name_is_a_usage_error_without_a_traceback() -> None:
+    done = run_cli("--only", "figure9")
+    assert done.returncode == 2
+    assert "invalid choice: 'figure9'" in done.stderr and "figure7" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_an_unwritable_out_folder_is_a_clear_error_without_a_traceback(tmp_path: pathlib.Path) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    done = run_cli("--out", str(blocker / "results"), "--only", "figure4")
+    assert done.returncode == 1
+    assert "cannot write to" in done.stderr and str(blocker / "results") in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_a_bad_square_period_is_a_usage_error() -> None:
+    done = run_cli("--square-period", "-1")
+    assert done.returncode == 2 and "positive number of seconds" in done.stderr
+
+
+def test_the_python_api_names_the_bad_field(tmp_path: pathlib.Path) -> None:
+    with pytest.raises(mmac.ConfigurationError) as info:
+        reproduce(tmp_path, only=["figure0"], progress=None)
+    assert info.value.field == "only" and "figure0" in str(info.value)
+    with pytest.raises(mmac.ConfigurationError) as info:
+        reproduce(tmp_path, format="jpg", progress=None)
+    assert info.value.field == "format"
+    (tmp_path / "file").write_text("")
+    with pytest.raises(mmac.ConfigurationError) as info:
+        reproduce(tmp_path / "file" / "out", only=["figure4"], progress=None)
+    assert info.value.field == "out"
+    with pytest.raises(mmac.ConfigurationError) as info:
+        paper.PaperRuns(paper.PaperSettings(reference_input="white noise"))
+    assert info.value.field == "settings.reference_input"
+
+
+def test_settle_time_is_the_first_time_from_which_the_values_stay_below() -> None:
+    t = np.arange(6.0)
+    assert paper.settle_time(t, np.array([5.0, 3.0, 0.5, 2.0, 0.1, 0.1]), 1.0) == 4.0
+    assert paper.settle_time(t, np.full(6, 0.5), 1.0) == 0.0
+    assert paper.settle_time(t, np.array([0.0, 0, 0, 0, 0, 2.0]), 1.0) is None
+    assert paper.settle_time(t, np.array([0.0, 0, np.nan, 0, 0, 0]), 1.0) == 3.0
+
+
+def test_markdown_table_escapes_pipes() -> None:
+    table = markdown_table([{"a|b": "|x|", "c": 1}])
+    assert table.splitlines() == ["| a\\|b | c |", "|---|---|", "| \\|x\\| | 1 |"]
