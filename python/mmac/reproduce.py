@@ -147,7 +147,10 @@ def reproduce(
         )
     settings = settings if settings is not None else PaperSettings()
     runs = PaperRuns(settings)
-    from .plotting.paper import draw_paper_figure  # needs matplotlib; fail before any work
+    from .plotting.paper import draw_paper_figure
+    from .plotting.style import require_matplotlib
+
+    require_matplotlib()  # an ImportError naming the extra to install, before any work
 
     folder = _prepare_folder(out)
     done = Reproduction(out=folder)
