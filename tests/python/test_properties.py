@@ -41,6 +41,8 @@ def scenarios(draw):
     weights /= weights.sum()
     offsets = np.array(draw(st.lists(st.lists(finite, min_size=n, max_size=n), min_size=n, max_size=n)))
     offsets = offsets + 2.0 * np.eye(n)
+    # A (nearly) singular set of offsets is a degenerate simplex, which SecondLevel refuses.
+    assume(np.linalg.cond(offsets) < 1e6)
     models = theta_p + np.vstack([offsets, -(weights[:-1] @ offsets) / weights[-1]])
     # Far models make the alpha law stiff for RK4 at this dt (|lambda h| beyond its stability
     # region), which amplifies round-off past 1e-9 without any bug: keep the bank compact.
