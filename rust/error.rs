@@ -21,6 +21,10 @@ pub enum Error {
         value: f64,
         reason: String,
     },
+
+    /// The run was stopped from outside (a sweep interrupted by Ctrl-C) at step time `time`.
+    #[error("run cancelled at t = {time}")]
+    Cancelled { time: f64 },
 }
 
 impl Error {

@@ -21,6 +21,7 @@
 //! ```
 
 pub mod algebraic;
+pub mod batch;
 pub mod companion;
 pub mod constraint;
 pub mod dims;

@@ -1,6 +1,7 @@
 //! The simulation loop: prepare, integrate step by step, update metrics at every step, record
 //! every `record_every` steps, stop on divergence.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use crate::algebraic::{self, Due, Estimate, Schedule};
@@ -90,13 +91,22 @@ pub fn simulate(scenario: &Scenario) -> Result<Simulation> {
 
 /// Runs a prepared scenario, choosing a loop compiled for its sizes where one exists.
 pub fn run_prepared(prepared: &Prepared) -> Simulation {
+    run_prepared_cancellable(prepared, None)
+}
+
+/// Steps between two looks at the cancellation flag: at ~0.1-1 µs per step, a few ms.
+const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
+
+/// [`run_prepared`] that stops (with `failure = Some(Error::Cancelled)`) soon after `cancel`
+/// is set: the flag is read every [`CANCEL_CHECK_INTERVAL`] steps.
+pub fn run_prepared_cancellable(prepared: &Prepared, cancel: Option<&AtomicBool>) -> Simulation {
     let n = prepared.n;
     let n_models = prepared.layout.n_models();
     macro_rules! dispatch {
         ($(($n:literal, $m:literal)),*) => {
             match (n, n_models) {
-                $(($n, $m) => run_with(prepared, Fixed::<$n, $m>),)*
-                _ => run_with(prepared, Dynamic { n, n_models }),
+                $(($n, $m) => run_with(prepared, Fixed::<$n, $m>, cancel),)*
+                _ => run_with(prepared, Dynamic { n, n_models }, cancel),
             }
         };
     }
@@ -124,10 +134,10 @@ pub fn run_prepared_dynamic(prepared: &Prepared) -> Simulation {
         n: prepared.n,
         n_models: prepared.layout.n_models(),
     };
-    run_with(prepared, dims)
+    run_with(prepared, dims, None)
 }
 
-fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
+fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) -> Simulation {
     let scenario = &prepared.scenario;
     let mut system = ClosedLoop::new(prepared, dims);
     let layout = prepared.layout;
@@ -172,6 +182,11 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D) -> Simulation {
     let mut failure = None;
     let mut steps = 0;
     for k in 0..n_steps {
+        if k % CANCEL_CHECK_INTERVAL == 0 && cancel.is_some_and(|flag| flag.load(Ordering::Relaxed))
+        {
+            failure = Some(Error::Cancelled { time: k as f64 * h });
+            break;
+        }
         let t_next = (k + 1) as f64 * h;
         step(
             scenario.method,

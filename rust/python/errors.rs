@@ -48,6 +48,9 @@ pub fn to_py_err(py: Python<'_>, error: Error) -> PyErr {
                 ("part", PyString::new(py, &part).into_any()),
             ],
         ),
+        // Only a sweep cancels runs, and it raises KeyboardInterrupt itself; should a
+        // cancelled run ever surface here, it is an mmac error, not the user's.
+        Error::Cancelled { .. } => python_error(py, "MmacError", &message, &[]),
     }
 }
 

@@ -2,6 +2,7 @@
 //! specification (dicts, lists, floats) into a core [`Scenario`], runs it with the interpreter
 //! lock released, and converts the result back into numpy arrays.
 
+mod batch;
 mod convert;
 mod errors;
 
@@ -101,6 +102,7 @@ fn is_hurwitz(theta: Vec<f64>) -> bool {
 fn _core(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add("__version__", env!("CARGO_PKG_VERSION"))?;
     module.add_function(wrap_pyfunction!(simulate, module)?)?;
+    module.add_function(wrap_pyfunction!(batch::simulate_batch, module)?)?;
     module.add_function(wrap_pyfunction!(evaluate_signal, module)?)?;
     module.add_function(wrap_pyfunction!(lyapunov, module)?)?;
     module.add_function(wrap_pyfunction!(is_hurwitz, module)?)?;

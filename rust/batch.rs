@@ -1,0 +1,507 @@
+//! Many runs of one scenario: per-run overrides of numeric fields, rayon across threads,
+//! metrics only (no traces unless asked), faults kept to their run, cancellation.
+//!
+//! A [`Batch`] is a base [`Scenario`] plus [`Override`]s, each a dotted field and one row of
+//! values per run. Run `i` is the base with every override's row `i` written in; it is
+//! validated like any scenario, so a bad row is a configuration error naming the run and the
+//! field. Runs are independent, so the results do not depend on the thread count or on how a
+//! sweep is cut into chunks: [`run_batch`] over `0..R` equals the concatenation of
+//! [`run_batch`] over any partition of `0..R`.
+
+use std::ops::Range;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use rayon::prelude::*;
+
+use crate::error::{require_finite, Error, Result};
+use crate::metrics::Metrics;
+use crate::scenario::{Controller, Scenario};
+use crate::signal::Signal;
+use crate::simulate::{run_prepared_cancellable, Simulation};
+
+/// A numeric field of a scenario that a sweep may vary from run to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Field {
+    /// `plant.theta`, shape (n,): constant plant parameters (replacing any signal).
+    PlantTheta,
+    /// `plant.x0`, shape (n,).
+    PlantX0,
+    /// `reference.theta`, shape (n,).
+    ReferenceTheta,
+    /// `reference.x0`, shape (n,).
+    ReferenceX0,
+    /// `controller.gamma`, a scalar.
+    Gamma,
+    /// `controller.alpha_gain`, a scalar (second level).
+    AlphaGain,
+    /// `controller.theta0`, shape (n,) (indirect MRAC).
+    Theta0,
+    /// `controller.k0`, shape (n,) (direct MRAC).
+    K0,
+    /// `controller.alpha0`, shape (N,) (second level).
+    Alpha0,
+    /// `controller.models`, shape (N, n) flattened row-major (second level).
+    Models,
+    /// `t_final`, a scalar (s).
+    TFinal,
+    /// `parameter_tolerance`, a scalar.
+    ParameterTolerance,
+    /// `tracking_tolerance`, a scalar.
+    TrackingTolerance,
+}
+
+impl Field {
+    /// Every field a sweep may vary, by its dotted name.
+    pub const ALL: [(&'static str, Field); 13] = [
+        ("plant.theta", Field::PlantTheta),
+        ("plant.x0", Field::PlantX0),
+        ("reference.theta", Field::ReferenceTheta),
+        ("reference.x0", Field::ReferenceX0),
+        ("controller.gamma", Field::Gamma),
+        ("controller.alpha_gain", Field::AlphaGain),
+        ("controller.theta0", Field::Theta0),
+        ("controller.k0", Field::K0),
+        ("controller.alpha0", Field::Alpha0),
+        ("controller.models", Field::Models),
+        ("t_final", Field::TFinal),
+        ("parameter_tolerance", Field::ParameterTolerance),
+        ("tracking_tolerance", Field::TrackingTolerance),
+    ];
+
+    /// The field called `name`, or a configuration error listing the ones there are.
+    pub fn parse(name: &str, path: &str) -> Result<Field> {
+        Self::ALL
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, field)| *field)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|(n, _)| *n).collect();
+                Error::config(
+                    path,
+                    format!(
+                        "cannot vary {name:?}; the fields a sweep can vary are {}",
+                        names.join(", ")
+                    ),
+                )
+            })
+    }
+
+    /// The dotted name.
+    pub fn name(self) -> &'static str {
+        Self::ALL
+            .iter()
+            .find(|(_, field)| *field == self)
+            .map(|(n, _)| *n)
+            .unwrap_or("?")
+    }
+
+    /// How many values one run's row holds for `base`, or an error if `base` has no such
+    /// field (e.g. `controller.alpha_gain` of an indirect controller).
+    fn width(self, base: &Scenario) -> Result<usize> {
+        let n = base.plant.theta.len();
+        let scalar_or_vector = match self {
+            Field::PlantTheta | Field::PlantX0 | Field::ReferenceTheta | Field::ReferenceX0 => {
+                Some(n)
+            }
+            Field::TFinal | Field::ParameterTolerance | Field::TrackingTolerance => Some(1),
+            Field::Gamma => Some(1),
+            _ => None,
+        };
+        if let Some(width) = scalar_or_vector {
+            return Ok(width);
+        }
+        match (self, &base.controller) {
+            (Field::Theta0, Controller::Indirect { .. })
+            | (Field::K0, Controller::Direct { .. }) => Ok(n),
+            (Field::AlphaGain, Controller::SecondLevel { .. }) => Ok(1),
+            (Field::Alpha0, Controller::SecondLevel { models, .. }) => Ok(models.len()),
+            (Field::Models, Controller::SecondLevel { models, .. }) => Ok(models.len() * n),
+            _ => Err(Error::config(
+                self.name(),
+                format!(
+                    "the scenario's controller ({}) has no such field",
+                    controller_kind(&base.controller)
+                ),
+            )),
+        }
+    }
+
+    /// Writes one run's row into `scenario` (whose controller kind has the field).
+    fn apply(self, scenario: &mut Scenario, row: &[f64]) {
+        match (self, &mut scenario.controller) {
+            (Field::PlantTheta, _) => {
+                scenario.plant.theta = row.iter().map(|&v| Signal::constant(v)).collect();
+            }
+            (Field::PlantX0, _) => scenario.plant.x0 = row.to_vec(),
+            (Field::ReferenceTheta, _) => scenario.reference.theta = row.to_vec(),
+            (Field::ReferenceX0, _) => scenario.reference.x0 = Some(row.to_vec()),
+            (Field::TFinal, _) => scenario.t_final = row[0],
+            (Field::ParameterTolerance, _) => scenario.parameter_tolerance = row[0],
+            (Field::TrackingTolerance, _) => scenario.tracking_tolerance = row[0],
+            (Field::Gamma, Controller::Direct { gamma, .. })
+            | (Field::Gamma, Controller::Indirect { gamma, .. })
+            | (Field::Gamma, Controller::SecondLevel { gamma, .. }) => *gamma = row[0],
+            (Field::Theta0, Controller::Indirect { theta0, .. }) => *theta0 = row.to_vec(),
+            (Field::K0, Controller::Direct { k0, .. }) => *k0 = row.to_vec(),
+            (Field::AlphaGain, Controller::SecondLevel { alpha_gain, .. }) => *alpha_gain = row[0],
+            (Field::Alpha0, Controller::SecondLevel { alpha0, .. }) => *alpha0 = Some(row.to_vec()),
+            (Field::Models, Controller::SecondLevel { models, .. }) => {
+                let n = models.first().map_or(0, Vec::len);
+                for (model, values) in models.iter_mut().zip(row.chunks(n.max(1))) {
+                    model.copy_from_slice(values);
+                }
+            }
+            // `width` refused every other pairing when the batch was built.
+            _ => {}
+        }
+    }
+}
+
+fn controller_kind(controller: &Controller) -> &'static str {
+    match controller {
+        Controller::Direct { .. } => "direct MRAC",
+        Controller::Indirect { .. } => "indirect MRAC",
+        Controller::SecondLevel { .. } => "second level",
+    }
+}
+
+/// One varied field: `values` holds one row of `width` numbers per run, row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Override {
+    pub field: Field,
+    pub values: Vec<f64>,
+    pub width: usize,
+}
+
+/// A base scenario and what changes from run to run.
+#[derive(Debug, Clone)]
+pub struct Batch {
+    base: Scenario,
+    overrides: Vec<Override>,
+    runs: usize,
+    /// The sweep-wide index of this batch's run 0 (a chunk of a larger sweep starts later):
+    /// used in messages and to pick the traced runs.
+    first_run: usize,
+    /// Runs whose sweep-wide index is below this keep the base's recording; the others record
+    /// only their first and last state (the metrics are kept at every step either way).
+    traced_runs: usize,
+}
+
+/// What a sweep keeps of one run.
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    pub metrics: Metrics,
+    /// `None` if the run completed, else its failure (divergence) as a message.
+    pub failure: Option<String>,
+    /// The time of the failure (s); NaN if the run completed.
+    pub failure_time: f64,
+    /// Steps taken.
+    pub steps: usize,
+    /// Wall time of the run's loop (s).
+    pub wall_time: f64,
+    /// The whole simulation, for the first `traced_runs` runs only.
+    pub simulation: Option<Simulation>,
+}
+
+impl Batch {
+    /// A batch of `runs` runs of `base` (sweep-wide indices `first_run..first_run + runs`),
+    /// with each override's field checked to exist for the base's controller, its rows to have
+    /// the field's width and its values to be finite.
+    pub fn new(
+        base: Scenario,
+        overrides: Vec<(String, Vec<f64>)>,
+        runs: usize,
+        first_run: usize,
+        traced_runs: usize,
+    ) -> Result<Batch> {
+        let mut checked = Vec::with_capacity(overrides.len());
+        for (name, values) in overrides {
+            let path = format!("overrides[{name:?}]");
+            let field = Field::parse(&name, &path)?;
+            if checked.iter().any(|o: &Override| o.field == field) {
+                return Err(Error::config(path, "given twice"));
+            }
+            let width = field
+                .width(&base)
+                .map_err(|e| Error::config(&path, e.to_string()))?;
+            if values.len() != runs * width {
+                return Err(Error::config(
+                    &path,
+                    format!(
+                        "expected {runs} runs of {width} value(s) ({} numbers), got {}",
+                        runs * width,
+                        values.len()
+                    ),
+                ));
+            }
+            require_finite(&path, &values)?;
+            checked.push(Override {
+                field,
+                values,
+                width,
+            });
+        }
+        Ok(Batch {
+            base,
+            overrides: checked,
+            runs,
+            first_run,
+            traced_runs,
+        })
+    }
+
+    /// Number of runs.
+    pub fn runs(&self) -> usize {
+        self.runs
+    }
+
+    /// Whether run `run` (of this batch) keeps its recording.
+    fn is_traced(&self, run: usize) -> bool {
+        self.first_run + run < self.traced_runs
+    }
+
+    /// Run `run`'s scenario: the base with each override's row written in, recording only the
+    /// first and last state unless the run is traced.
+    pub fn scenario(&self, run: usize) -> Scenario {
+        let mut scenario = self.base.clone();
+        for o in &self.overrides {
+            o.field
+                .apply(&mut scenario, &o.values[run * o.width..(run + 1) * o.width]);
+        }
+        if !self.is_traced(run) {
+            scenario.record_every = usize::MAX;
+            scenario.record_excitation = false;
+            scenario.accumulate_excitation = false;
+        }
+        scenario
+    }
+
+    /// Validates every run's scenario before any runs (so a bad row fails the sweep at once
+    /// with the run it is in, not after hours): `runs[17].controller.gamma: ...`.
+    pub fn validate(&self, range: Range<usize>) -> Result<()> {
+        for run in range {
+            self.scenario(run)
+                .prepare()
+                .map_err(|error| with_run(error, self.first_run + run))?;
+        }
+        Ok(())
+    }
+}
+
+fn with_run(error: Error, run: usize) -> Error {
+    match error {
+        Error::Configuration { field, message } => Error::Configuration {
+            field: format!("runs[{run}].{field}"),
+            message,
+        },
+        other => other,
+    }
+}
+
+/// Runs `range` of the batch on `threads` threads (0: as many as cores), in order. `done`
+/// counts finished runs (for a progress display); setting `cancel` stops the sweep within
+/// a few ms and returns `Err(Error::Cancelled)`.
+pub fn run_batch(
+    batch: &Batch,
+    range: Range<usize>,
+    threads: usize,
+    cancel: &AtomicBool,
+    done: &AtomicUsize,
+) -> Result<Vec<RunSummary>> {
+    if range.end > batch.runs || range.start > range.end {
+        return Err(Error::config(
+            "range",
+            format!(
+                "expected a range within 0..{}, got {}..{}",
+                batch.runs, range.start, range.end
+            ),
+        ));
+    }
+    batch.validate(range.clone())?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::config("threads", e.to_string()))?;
+    let outcomes: Vec<Option<RunSummary>> = pool.install(|| {
+        range
+            .into_par_iter()
+            .map(|run| {
+                if cancel.load(Ordering::Relaxed) {
+                    return None;
+                }
+                let summary = run_one(batch, run, cancel);
+                done.fetch_add(1, Ordering::Relaxed);
+                summary
+            })
+            .collect()
+    });
+    if cancel.load(Ordering::Relaxed) {
+        return Err(Error::Cancelled { time: f64::NAN });
+    }
+    Ok(outcomes.into_iter().flatten().collect())
+}
+
+/// One run; `None` if it was cancelled.
+fn run_one(batch: &Batch, run: usize, cancel: &AtomicBool) -> Option<RunSummary> {
+    // `validate` has prepared this scenario once already, so this cannot fail.
+    let prepared = batch.scenario(run).prepare().ok()?;
+    let simulation = run_prepared_cancellable(&prepared, Some(cancel));
+    let failure_time = match &simulation.failure {
+        None => f64::NAN,
+        Some(Error::Cancelled { .. }) => return None,
+        Some(Error::Integration { time, .. }) => *time,
+        Some(Error::Configuration { .. }) => f64::NAN,
+    };
+    Some(RunSummary {
+        metrics: simulation.metrics,
+        failure: simulation.failure.as_ref().map(Error::to_string),
+        failure_time,
+        steps: simulation.stats.steps,
+        wall_time: simulation.stats.wall_time,
+        simulation: batch.is_traced(run).then_some(simulation),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::paper::{example1, example1_second_level};
+    use crate::simulate::simulate;
+
+    /// The metrics bit for bit (NaN equals NaN: "not reached" is NaN).
+    fn bits(m: &Metrics) -> [u64; 6] {
+        [
+            m.ise,
+            m.max_tracking_error,
+            m.final_tracking_error,
+            m.final_parameter_error,
+            m.parameter_convergence_time,
+            m.tracking_convergence_time,
+        ]
+        .map(f64::to_bits)
+    }
+
+    fn batch(runs: usize, theta: Vec<f64>) -> Batch {
+        let base = example1(example1_second_level(true), 2.0, 10);
+        Batch::new(base, vec![("plant.theta".into(), theta)], runs, 0, 0).unwrap()
+    }
+
+    #[test]
+    fn a_batch_run_has_the_metrics_of_the_same_scenario_simulated_alone() {
+        let theta = vec![5.0, 3.0, 2.0, 1.0, 7.0, 4.0];
+        let b = batch(3, theta.clone());
+        let results =
+            run_batch(&b, 0..3, 2, &AtomicBool::new(false), &AtomicUsize::new(0)).unwrap();
+        for (run, summary) in results.iter().enumerate() {
+            let mut alone = example1(example1_second_level(true), 2.0, 10);
+            alone.plant.theta = theta[2 * run..2 * run + 2]
+                .iter()
+                .map(|&v| Signal::constant(v))
+                .collect();
+            let expected = simulate(&alone).unwrap().metrics;
+            assert_eq!(bits(&summary.metrics), bits(&expected), "run {run}");
+        }
+    }
+
+    #[test]
+    fn results_do_not_depend_on_threads_or_chunks() {
+        let theta: Vec<f64> = (0..16).map(|i| 1.0 + 0.5 * i as f64).collect();
+        let b = batch(8, theta);
+        let none = AtomicBool::new(false);
+        let count = AtomicUsize::new(0);
+        let one = run_batch(&b, 0..8, 1, &none, &count).unwrap();
+        let two = run_batch(&b, 0..8, 2, &none, &count).unwrap();
+        let mut chunks = run_batch(&b, 0..3, 2, &none, &count).unwrap();
+        chunks.extend(run_batch(&b, 3..8, 1, &none, &count).unwrap());
+        for ((a, b), c) in one.iter().zip(&two).zip(&chunks) {
+            assert_eq!(bits(&a.metrics), bits(&b.metrics));
+            assert_eq!(bits(&a.metrics), bits(&c.metrics));
+        }
+        assert_eq!(count.load(Ordering::Relaxed), 24);
+    }
+
+    #[test]
+    fn a_bad_row_names_its_run_and_field_and_a_wrong_width_its_override() {
+        let base = example1(example1_second_level(true), 1.0, 10);
+        let gamma = Batch::new(
+            base.clone(),
+            vec![("controller.gamma".into(), vec![1.0, -1.0])],
+            2,
+            10,
+            0,
+        )
+        .unwrap();
+        let error = gamma.validate(0..2).unwrap_err();
+        assert!(
+            error.to_string().starts_with("runs[11].controller.gamma"),
+            "{error}"
+        );
+        let wide = Batch::new(
+            base.clone(),
+            vec![("plant.x0".into(), vec![1.0; 3])],
+            2,
+            0,
+            0,
+        );
+        assert!(wide
+            .unwrap_err()
+            .to_string()
+            .starts_with("overrides[\"plant.x0\"]"));
+        let unknown = Batch::new(base.clone(), vec![("plant.mass".into(), vec![])], 0, 0, 0);
+        assert!(unknown
+            .unwrap_err()
+            .to_string()
+            .contains("cannot vary \"plant.mass\""));
+        let theta0 = Batch::new(
+            base,
+            vec![("controller.theta0".into(), vec![0.0; 2])],
+            1,
+            0,
+            0,
+        );
+        assert!(theta0
+            .unwrap_err()
+            .to_string()
+            .contains("has no such field"));
+    }
+
+    #[test]
+    fn a_diverging_run_fails_alone() {
+        // alpha_gain 1e6 with RK4 at dt = 1e-3 is far outside the stability region.
+        let base = example1(example1_second_level(true), 2.0, 10);
+        let b = Batch::new(
+            base,
+            vec![("controller.alpha_gain".into(), vec![1.0, 1e6, 1.0])],
+            3,
+            0,
+            0,
+        )
+        .unwrap();
+        let results =
+            run_batch(&b, 0..3, 2, &AtomicBool::new(false), &AtomicUsize::new(0)).unwrap();
+        assert!(results[0].failure.is_none() && results[2].failure.is_none());
+        assert!(results[1].failure.as_deref().unwrap().contains("diverged"));
+        assert!(results[1].failure_time > 0.0 && results[1].failure_time < 2.0);
+        assert_eq!(bits(&results[0].metrics), bits(&results[2].metrics));
+    }
+
+    #[test]
+    fn a_cancelled_batch_stops_and_says_so() {
+        let b = batch(4, [5.0, 3.0].repeat(4));
+        let cancel = AtomicBool::new(true);
+        let outcome = run_batch(&b, 0..4, 1, &cancel, &AtomicUsize::new(0));
+        assert!(matches!(outcome, Err(Error::Cancelled { .. })));
+    }
+
+    #[test]
+    fn traced_runs_keep_their_record_and_the_others_only_the_ends() {
+        let base = example1(example1_second_level(true), 1.0, 10);
+        let b = Batch::new(base, vec![], 3, 0, 1).unwrap();
+        let results =
+            run_batch(&b, 0..3, 1, &AtomicBool::new(false), &AtomicUsize::new(0)).unwrap();
+        assert_eq!(results[0].simulation.as_ref().unwrap().trace.len(), 101);
+        assert!(results[1].simulation.is_none());
+        assert_eq!(b.scenario(1).prepare().unwrap().scenario.max_records(), 2);
+        assert_eq!(bits(&results[0].metrics), bits(&results[1].metrics));
+    }
+}

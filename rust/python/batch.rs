@@ -1,0 +1,157 @@
+//! The sweep binding: one call runs a chunk of runs on rayon threads, with the interpreter lock
+//! released, while the calling thread reports progress and watches for Ctrl-C.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use numpy::{PyArray1, PyReadonlyArrayDyn};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use super::{convert, errors};
+use crate::batch::{run_batch, Batch, RunSummary};
+
+/// How often the calling thread looks for Ctrl-C and updates the progress callback.
+const POLL_INTERVAL: Duration = Duration::from_millis(100);
+
+/// Runs `runs` runs of the scenario `spec`, run `i` with row `i` of every array in
+/// `overrides` (dotted field -> float array of shape (runs, ...)), on `threads` threads (0: one
+/// per core). `first_run` is the sweep-wide index of run 0 (for messages and for
+/// `traced_runs`: runs with a sweep-wide index below it return their whole record).
+/// `progress(done)` is called about every 0.1 s with the number of finished runs.
+///
+/// Returns a dict: one float array (runs,) per metric, `success` (bool), `message` (str list),
+/// `failure_time`, `steps`, `wall_time`, and `traces` (list of result dicts of traced runs).
+/// Ctrl-C stops every thread within a few ms and raises KeyboardInterrupt.
+#[pyfunction]
+#[pyo3(signature = (spec, overrides, runs, first_run=0, threads=0, traced_runs=0, progress=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_batch<'py>(
+    py: Python<'py>,
+    spec: &Bound<'py, PyAny>,
+    overrides: &Bound<'py, PyDict>,
+    runs: usize,
+    first_run: usize,
+    threads: usize,
+    traced_runs: usize,
+    progress: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    errors::guard(py, || {
+        let base = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
+        let mut fields = Vec::with_capacity(overrides.len());
+        for (key, value) in overrides.iter() {
+            let name: String = key.extract()?;
+            let array: PyReadonlyArrayDyn<'py, f64> = value.extract()?;
+            fields.push((name, array.as_array().iter().copied().collect::<Vec<f64>>()));
+        }
+        let batch = Batch::new(base, fields, runs, first_run, traced_runs)
+            .map_err(|e| errors::to_py_err(py, e))?;
+        let summaries = run_watched(py, &batch, threads, progress.as_ref())?;
+        summaries_to_dict(py, summaries)
+    })
+}
+
+/// Runs the whole batch on a scoped worker thread; this thread polls for signals and calls
+/// `progress`. On Ctrl-C (or an exception in `progress`) it cancels the workers, waits for
+/// them and returns the Python error.
+fn run_watched(
+    py: Python<'_>,
+    batch: &Batch,
+    threads: usize,
+    progress: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Vec<RunSummary>> {
+    let cancel = AtomicBool::new(false);
+    let done = AtomicUsize::new(0);
+    let finished = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        let worker = scope.spawn(|| {
+            let outcome =
+                errors::catch_panic(|| run_batch(batch, 0..batch.runs(), threads, &cancel, &done));
+            finished.store(true, Ordering::Release);
+            outcome
+        });
+        let mut interrupted = None;
+        while !finished.load(Ordering::Acquire) {
+            py.detach(|| {
+                let until = Instant::now() + POLL_INTERVAL;
+                while !finished.load(Ordering::Acquire) && Instant::now() < until {
+                    std::thread::sleep(Duration::from_millis(2));
+                }
+            });
+            let polled = py.check_signals().and_then(|()| match progress {
+                Some(callback) => callback.call1((done.load(Ordering::Relaxed),)).map(drop),
+                None => Ok(()),
+            });
+            if let Err(error) = polled {
+                cancel.store(true, Ordering::Relaxed);
+                interrupted = Some(error);
+                break;
+            }
+        }
+        // The workers stop within a few ms of `cancel`; wait without the lock.
+        let outcome = py.detach(|| worker.join());
+        if let Some(error) = interrupted {
+            return Err(error);
+        }
+        let outcome = outcome
+            .map_err(|_| errors::internal_error(py, "sweep worker thread panicked"))?
+            .map_err(|message| errors::internal_error(py, &message))?;
+        let summaries = outcome.map_err(|e| errors::to_py_err(py, e))?;
+        if let Some(callback) = progress {
+            callback.call1((done.load(Ordering::Relaxed),))?;
+        }
+        Ok(summaries)
+    })
+}
+
+/// Per-run summaries as arrays (runs,) plus the traced runs' result dicts.
+fn summaries_to_dict(py: Python<'_>, summaries: Vec<RunSummary>) -> PyResult<Bound<'_, PyDict>> {
+    let out = PyDict::new(py);
+    let column = |get: fn(&RunSummary) -> f64| -> Bound<'_, PyArray1<f64>> {
+        PyArray1::from_vec(py, summaries.iter().map(get).collect())
+    };
+    out.set_item("ise", column(|s| s.metrics.ise))?;
+    out.set_item(
+        "max_tracking_error",
+        column(|s| s.metrics.max_tracking_error),
+    )?;
+    out.set_item(
+        "final_tracking_error",
+        column(|s| s.metrics.final_tracking_error),
+    )?;
+    out.set_item(
+        "final_parameter_error",
+        column(|s| s.metrics.final_parameter_error),
+    )?;
+    out.set_item(
+        "parameter_convergence_time",
+        column(|s| s.metrics.parameter_convergence_time),
+    )?;
+    out.set_item(
+        "tracking_convergence_time",
+        column(|s| s.metrics.tracking_convergence_time),
+    )?;
+    out.set_item("failure_time", column(|s| s.failure_time))?;
+    out.set_item("wall_time", column(|s| s.wall_time))?;
+    out.set_item(
+        "steps",
+        PyArray1::from_vec(py, summaries.iter().map(|s| s.steps as u64).collect()),
+    )?;
+    out.set_item(
+        "success",
+        PyArray1::from_vec(py, summaries.iter().map(|s| s.failure.is_none()).collect()),
+    )?;
+    let messages: Vec<String> = summaries
+        .iter()
+        .map(|s| s.failure.clone().unwrap_or_else(|| "completed".to_string()))
+        .collect();
+    out.set_item("message", messages)?;
+    let traces = PyList::empty(py);
+    for summary in summaries {
+        if let Some(simulation) = summary.simulation {
+            traces.append(convert::simulation_to_dict(py, simulation)?)?;
+        }
+    }
+    out.set_item("traces", traces)?;
+    Ok(out)
+}
