@@ -78,10 +78,16 @@ def reproduce(args: argparse.Namespace) -> int:
         progress=None if args.quiet else sys.stderr,
     )
     summary = done.report["summary"]
+    verdicts = []
+    if summary["claims"]:
+        verdicts.append(f"{summary['holding']} of {summary['claims']} claims of the paper hold here")
+    if "sensitivity" in done.report:
+        table = done.report["sensitivity"]
+        verdicts.append(f"the conclusions hold in {table['holds']} of {table['cases']} sensitivity cases")
     print(
         f"mmac reproduce: wrote {len(done.files)} files to {done.out} in {done.wall_time:.1f} s; "
-        f"{summary['holding']} of {summary['claims']} claims of the paper hold here "
-        f"(see {done.out / 'report.md'})"
+        + "; ".join(verdicts)
+        + f" (see {done.out / 'report.md'})"
     )
     return 0
 

@@ -1,9 +1,10 @@
 """The reproduction report: ``report.md`` for people, ``report.json`` for machines.
 
-Both are written from the same :class:`~mmac.experiments.paper.FigureReport` objects and
-sensitivity table, so they always hold the same numbers. Values that were not reached
-(a convergence time of a method that never converged) are ``null`` in JSON and "not reached"
-in Markdown; the JSON has no NaN.
+Both are written from the same :class:`~mmac.experiments.reporting.FigureReport` objects and
+sensitivity table, so they always hold the same numbers: JSON at full precision, Markdown
+rounded to four significant figures. Values that were not reached (a convergence time of a
+method that never converged) are ``null`` in JSON and "not reached" in Markdown; the JSON has
+no NaN.
 """
 
 from __future__ import annotations
@@ -12,23 +13,32 @@ import json
 from typing import Any, Dict, List, Optional, Sequence
 
 from .experiments._common import markdown_table
-from .experiments.paper import REFERENCE_INPUTS, FigureReport, PaperSettings
+from .experiments.paper import FIRST, INPUT_FORMULAS, SECOND, PaperSettings
+from .experiments.reporting import ABOUT_RULE, FigureReport
 
 __all__ = ["render_json", "render_markdown", "report_data"]
 
 PAPER = 'K. S. Narendra, Y. Wang and W. Chen, "The Rationale for Second Level Adaptation"'
 
 
-def _cell(value: Any, unit: str = "") -> str:
+def _number(value: Any) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def cell(value: Any, unit: str = "") -> str:
+    """A measured value for a Markdown table: 4 significant figures, lists in brackets, None
+    as "not reached"."""
     if value is None:
         return "not reached"
-    if isinstance(value, float):
-        text = f"{value:.4g}"
-    elif isinstance(value, (list, tuple)):
-        text = "[" + ", ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in value) + "]"
+    if isinstance(value, (list, tuple)):
+        text = "[" + ", ".join(_number(v) for v in value) + "]"
     else:
-        text = str(value)
-    return f"{text} {unit}".strip()
+        text = _number(value)
+    return f"{text} {unit}".strip() if unit != "%" else f"{text} %"
 
 
 def report_data(
@@ -46,25 +56,28 @@ def report_data(
     files : dict
         Figure name -> file name of its image in the output folder.
     sensitivity : dict or None
-        :func:`~mmac.experiments.paper.sensitivity`'s result, if it ran.
+        :func:`~mmac.experiments.sensitivity.sensitivity`'s result, if it ran.
     settings : PaperSettings
     meta : dict
         Version, date, wall time and the like.
     """
     claims = [claim for figure in figures for claim in figure.claims]
+    paper = [c for c in claims if c.kind == "paper"]
+    ours = [c for c in claims if c.kind != "paper"]
     data: Dict[str, Any] = {
         "paper": PAPER,
         **meta,
         "settings": settings.to_dict(),
         "figures": {figure.name: {**figure.to_dict(), "file": files.get(figure.name)} for figure in figures},
-        "summary": {"claims": len(claims), "holding": sum(claim.holds for claim in claims)},
+        "summary": {
+            "claims": len(paper),
+            "holding": sum(c.holds for c in paper),
+            "checks": len(ours),
+            "checks_holding": sum(c.holds for c in ours),
+        },
     }
     if sensitivity is not None:
-        data["sensitivity"] = {
-            "rows": sensitivity["rows"],
-            "holds": sensitivity["holds"],
-            "cases": sensitivity["cases"],
-        }
+        data["sensitivity"] = dict(sensitivity)
     return data
 
 
@@ -74,24 +87,27 @@ def render_json(data: Dict[str, Any]) -> str:
 
 
 def _choices(settings: PaperSettings) -> List[str]:
+    others = ", ".join(
+        f"r = {formula}" for key, formula in INPUT_FORMULAS.items() if key != settings.reference_input
+    )
     return [
         "## Choices the paper leaves open",
         "",
-        "* **Reference input**: the paper gives none. Default r(t) = 10 sin t + 5 sin 3t, the same "
-        "for both methods: two sinusoids excite the two (Example 1) and three (Experiments 1, 2) "
-        f"unknown parameters. This run: `{settings.reference_input}`; the sensitivity table "
-        f"also uses {', '.join(f'`{k}`' for k in REFERENCE_INPUTS if k != settings.reference_input)}.",
+        "* **Reference input**: the paper gives none. This run: r(t) = "
+        f"{settings.input_formula} for both methods (two sinusoids excite the two unknown "
+        f"parameters of Example 1 and the three of Experiments 1 and 2); the sensitivity table also "
+        f"uses {others}.",
         f"* **Gains**: the paper gives none. Example 1: gamma = alpha_gain = {settings.example1_gain:g} "
         "(the same first level gain for first level and for the adaptive models of second level). "
         f"Experiments 1 and 2: gamma = alpha_gain = {settings.varying_gain:g}. Both methods start "
         "from the same estimate, the centroid of the models.",
         "* **Models**: the paper gives neither Figure 1's three models nor Figures 4-7's four; ours "
         "are in each figure's paragraph below.",
-        f'* **Square wave of Experiment 2**: the paper says both "a period of 40 units" and "vary '
+        '* **Square wave of Experiment 2**: the paper says both "a period of 40 units" and "vary '
         f'discontinuously over intervals of 10 units". This run uses period {settings.square_period:g} s '
         "(default 40; `mmac reproduce --square-period 20` gives the other reading).",
-        "* **Integration**: RK4, dt = 1e-3 s, the Rust core; bands: parameter 2 % of |theta_p|, "
-        "tracking 0.01.",
+        f"* **Integration**: RK4, dt = 1e-3 s, the {settings.backend} backend; bands: parameter 2 % of "
+        f"|theta_p|, tracking 0.01. Timing claims: {ABOUT_RULE}.",
         "",
     ]
 
@@ -101,34 +117,75 @@ def _figure_section(figure: FigureReport, file: Optional[str]) -> List[str]:
     if file is not None:
         lines += [f"![{figure.title}]({file})", ""]
     rows = [
-        {"quantity": q.name, "paper": q.paper, "measured": _cell(q.measured, q.unit)}
+        {"quantity": q.name, "paper": q.paper, "measured": cell(q.measured, q.unit)}
         for q in figure.quantities
     ]
     lines += [markdown_table(rows), ""]
     for claim in figure.claims:
         verdict = "**Holds here.**" if claim.holds else "**Does not hold here.**"
-        lines += [f"*The paper*: {claim.statement} {verdict} Measured: {claim.evidence}", ""]
+        who = "*The paper*" if claim.kind == "paper" else "*Our check*"
+        lines += [f"{who}: {claim.statement} {verdict} Measured: {claim.evidence}", ""]
     return lines
+
+
+def _method_cell(values: Dict[str, Any]) -> str:
+    if values.get("failure"):
+        return f"failed: {values['failure']}"
+    if "convergence_time" in values:
+        time = values["convergence_time"]
+        return f"{cell(time, 's')} (final error {cell(values['final_parameter_error'])})"
+    return cell(values["rms_tracking_error"])
+
+
+def sensitivity_rows(sensitivity: Dict[str, Any]) -> List[Dict[str, str]]:
+    """The sensitivity table's rows as Markdown cells."""
+    return [
+        {
+            "experiment": row["experiment"],
+            "changed": row["changed"],
+            "measure": row["measure"],
+            "first level / single model": _method_cell(row[FIRST]),
+            "second level / multiple models": _method_cell(row[SECOND]),
+            "conclusion holds": "yes" if row["conclusion_holds"] else "no",
+        }
+        for row in sensitivity["rows"]
+    ]
+
+
+def _summary_lines(data: Dict[str, Any]) -> List[str]:
+    summary = data["summary"]
+    lines = []
+    if summary["claims"]:
+        lines.append(
+            f"**{summary['holding']} of the {summary['claims']} claims of the paper checked hold here**"
+        )
+    if summary["checks"]:
+        lines.append(
+            f"{summary['checks_holding']} of our {summary['checks']} own checks and observations hold."
+        )
+    if "sensitivity" in data:
+        s = data["sensitivity"]
+        lines.append(f"The comparisons' conclusions hold in {s['holds']} of {s['cases']} sensitivity cases.")
+    return [" ".join(lines), ""] if lines else []
 
 
 def render_markdown(data: Dict[str, Any], figures: Sequence[FigureReport], settings: PaperSettings) -> str:
     """``report.md``: a summary of the claims, the choices made, one section per figure (its
     scenario, image, quantity/paper/measured table and verdicts) and the sensitivity table."""
-    summary = data["summary"]
     lines = [
         f"# Reproduction of {PAPER}",
         "",
         f"Written by `mmac reproduce` (mmac {data['mmac_version']}) on {data['generated']}, in "
         f"{data['wall_time_s']:.1f} s. Every number below is measured in this run; `report.json` "
-        "holds the same numbers.",
+        "holds the same numbers at full precision.",
         "",
-        f"**{summary['holding']} of the {summary['claims']} claims checked hold here.**",
-        "",
+        *_summary_lines(data),
     ]
     claim_rows = [
         {
             "figure": figure.title.split(" — ")[0],
             "claim": claim.statement,
+            "whose": "paper" if claim.kind == "paper" else "ours",
             "holds": "yes" if claim.holds else "no",
         }
         for figure in figures
@@ -145,13 +202,12 @@ def render_markdown(data: Dict[str, Any], figures: Sequence[FigureReport], setti
         lines += [
             "## Sensitivity: other gains and inputs",
             "",
-            "Example 1: the parameter convergence time (final parameter error in brackets); the "
-            "conclusion holds when second level enters the 2 % band sooner, or, if neither does "
-            "within the run, ends with less than half of first level's error. Experiments 1 and 2: "
-            "the RMS tracking error over the run; the conclusion holds when multiple models have "
-            "the smaller error. Each row changes one thing from the defaults above.",
+            "Each row changes one thing from the defaults above. Example 1: the conclusion holds when "
+            "second level enters the 2 % band sooner, or, if neither does within the run, ends with "
+            "less than half of first level's parameter error. Experiments 1 and 2: the conclusion holds "
+            "when multiple models have the smaller RMS tracking error over the run.",
             "",
-            markdown_table(sensitivity["rows"]),
+            markdown_table(sensitivity_rows(sensitivity)),
             "",
             f"The conclusion holds in **{sensitivity['holds']} of {sensitivity['cases']}** cases.",
             "",

@@ -17,7 +17,9 @@ from typing import IO, Any, Dict, List, Optional, Sequence
 
 from ._core import __version__
 from .errors import ConfigurationError
-from .experiments.paper import FIGURES, FigureReport, PaperRuns, PaperSettings, sensitivity
+from .experiments.paper import FIGURES, PaperRuns, PaperSettings
+from .experiments.reporting import FigureReport
+from .experiments.sensitivity import sensitivity
 from .report import render_json, render_markdown, report_data
 
 __all__ = ["FORMATS", "STEPS", "Reproduction", "reproduce"]
@@ -155,7 +157,9 @@ def reproduce(
     folder = _prepare_folder(out)
     done = Reproduction(out=folder)
     bar = _Progress(len(steps) + 1, progress)
-    images: Dict[str, str] = {}
+    # Everything is measured and drawn before the first file is written, so a failure leaves
+    # no half-written folder behind.
+    drawings: Dict[str, Any] = {}
     table = None
     for name in steps:
         if name == "sensitivity":
@@ -166,13 +170,11 @@ def reproduce(
         bar.begin(name)
         figure = FIGURES[name](runs)
         bar.label = figure.title
-        image = folder / f"{name}.{format}"
-        draw_paper_figure(figure).savefig(image, dpi=DPI)
-        done.files.append(image)
+        drawings[name] = draw_paper_figure(figure)
         done.figures.append(figure)
-        images[name] = image.name
         bar.end()
-    bar.begin("report.md and report.json")
+    bar.begin("writing the figures, report.md and report.json")
+    images = {name: f"{name}.{format}" for name in drawings}
     meta = {
         "mmac_version": __version__,
         "generated": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
@@ -181,12 +183,16 @@ def reproduce(
         "wall_time_s": round(time.perf_counter() - started, 2),
     }
     done.report = report_data(done.figures, images, table, settings, meta)
-    for path, text in (
-        (folder / "report.json", render_json(done.report)),
-        (folder / "report.md", render_markdown(done.report, done.figures, settings)),
-    ):
-        path.write_text(text, encoding="utf-8")
-        done.files.append(path)
+    texts = {
+        "report.json": render_json(done.report),
+        "report.md": render_markdown(done.report, done.figures, settings),
+    }
+    for name, drawing in drawings.items():
+        drawing.savefig(folder / images[name], dpi=DPI)
+        done.files.append(folder / images[name])
+    for file_name, text in texts.items():
+        (folder / file_name).write_text(text, encoding="utf-8")
+        done.files.append(folder / file_name)
     bar.end()
     done.wall_time = time.perf_counter() - started
     return done

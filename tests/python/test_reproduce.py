@@ -9,8 +9,10 @@ quantity                                               measured    asserted
 =====================================================  ==========  =====================
 Fig. 1: max |alpha-hat - alpha*| over three instants   < 1e-12     < 1e-9
 Fig. 2: second level parameter convergence             20.5 s      < 25 s
-Fig. 2: first level                                    never       never, < 20 % removed
+Fig. 2: first level                                    never       never
 Fig. 2: share of the error first level removes         7.5 %       < 20 %
+Fig. 2: "about 16 s" (within 25 %)                     20.5 s      does not hold
+Fig. 3: "about 3 s" (10 % of peak / 0.01 band)         4.35/13.7   does not hold
 Fig. 3: RMS |e_c| second / first level                 0.10        < 0.2
 Fig. 3: |e_c| within 10 % of its peak, second level    4.35 s      < 6 s
 Fig. 5: RMS |e_c| single / multiple (run, last half)   1.84, 1.69  > 1.5, > 1.4
@@ -33,8 +35,10 @@ import pytest
 
 import mmac
 from mmac import cli
-from mmac.experiments import paper
+from mmac.experiments import paper, reporting, sensitivity
 from mmac.experiments._common import markdown_table
+from mmac.plotting import FIRST_LEVEL_COLOR, SECOND_LEVEL_COLOR
+from mmac.plotting import paper as paper_plots
 from mmac.reproduce import STEPS, reproduce
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -80,7 +84,9 @@ def test_report_json_holds_every_figure_with_its_file_settings_and_sensitivity(
     assert report["settings"]["square_period"] == 40.0
     assert report["steps"] == list(STEPS)
     assert report["mmac_version"] == mmac.__version__
-    assert report["summary"]["claims"] == sum(len(e["claims"]) for e in report["figures"].values())
+    claims = [c for e in report["figures"].values() for c in e["claims"]]
+    assert report["summary"]["claims"] == sum(c["kind"] == "paper" for c in claims)
+    assert report["summary"]["checks"] == sum(c["kind"] == "ours" for c in claims) == 2
     assert report["sensitivity"]["cases"] == len(report["sensitivity"]["rows"]) >= 15
 
 
@@ -104,12 +110,13 @@ def test_report_md_shows_every_figure_and_the_measured_numbers(full: Any, report
     assert "RMS \\|e_c\\|" in text
 
 
-def test_figure1_algebraic_estimate_is_alpha_star_and_the_papers_value(full: Any) -> None:
-    figure = next(f for f in full.figures if f.name == "figure1")
+def test_figure1_algebraic_estimate_is_alpha_star(report: Dict[str, Any]) -> None:
     alpha_star = mmac.placement.barycentric(paper.ALGEBRAIC_MODELS, paper.ALGEBRAIC_THETA_P)
-    np.testing.assert_allclose(alpha_star, [0.347, 0.253, 0.400], atol=1e-12)
-    for instant, result in figure.data["results"].items():
-        estimate = result.alpha[result.time >= instant][0]
+    np.testing.assert_allclose(
+        quantity(report, "figure1", "alpha* (barycentric coordinates of theta_p)"), alpha_star
+    )
+    for instant in (0.5, 1, 1.5):
+        estimate = quantity(report, "figure1", f"alpha estimated at {instant:g} s")
         np.testing.assert_allclose(estimate, alpha_star, atol=1e-9)
 
 
@@ -117,8 +124,8 @@ def test_figure2_second_level_converges_and_first_level_barely_starts(report: Di
     second = quantity(report, "figure2", "parameter convergence time, second level")
     assert second is not None and second < 25.0
     assert quantity(report, "figure2", "parameter convergence time, first level") is None
-    removed = quantity(report, "figure2", "share of the initial parameter error removed at 30 s, first level")
-    assert 0.0 < removed < 0.2
+    removed = quantity(report, "figure2", "share of the initial parameter error removed by 30 s, first level")
+    assert 0.0 < removed < 20.0  # percent
 
 
 def test_figure3_second_level_tracks_better_and_settles_within_seconds(report: Dict[str, Any]) -> None:
@@ -148,17 +155,32 @@ def test_figure7_multiple_models_recover_from_every_jump_and_a_single_model_from
     def get(name: str, method: str) -> Any:
         return quantity(report, "figure7", f"{name}, {method}")
 
-    assert get("jumps recovered from before the next", "multiple models") == "5/5"
-    assert get("jumps recovered from before the next", "single model") == "0/5"
+    recovered = "jumps recovered from (within 10 % of the jump) before the next"
+    assert quantity(report, "figure7", "jumps followed by a whole interval") == 5
+    assert get(recovered, "multiple models") == 5
+    assert get(recovered, "single model") == 0
+    assert get("median time to within 10 % of the jump", "single model") is None
     assert get("median |theta-hat - theta_p| just before each jump", "multiple models") < 1e-4
     assert get("median |theta-hat - theta_p| just before each jump", "single model") > 0.3
 
 
-def test_every_claim_and_every_sensitivity_case_holds_with_the_defaults(report: Dict[str, Any]) -> None:
-    failing = [c["statement"] for e in report["figures"].values() for c in e["claims"] if not c["holds"]]
-    assert failing == []
-    assert report["summary"]["holding"] == report["summary"]["claims"]
-    assert [r for r in report["sensitivity"]["rows"] if r["conclusion holds"] != "yes"] == []
+def test_qualitative_claims_hold_and_timing_claims_follow_the_rule(report: Dict[str, Any]) -> None:
+    claims = {c["statement"]: c for e in report["figures"].values() for c in e["claims"]}
+    timing = {
+        "Second level adaptation converges in about 16 s.": 16.0,
+        "The tracking error of second level adaptation converges in about 3 s.": 3.0,
+    }
+    for statement, claim in claims.items():
+        if statement not in timing:
+            assert claim["holds"], statement
+    # 20.5 s is 28 % over 16 s; 4.35 s (10 % of peak) and 13.7 s (0.01 band) are far from 3 s.
+    assert not claims["Second level adaptation converges in about 16 s."]["holds"]
+    assert not claims["The tracking error of second level adaptation converges in about 3 s."]["holds"]
+    second = quantity(report, "figure2", "parameter convergence time, second level")
+    assert reporting.about(second, 16.0) is False and 16.0 * 1.25 < second < 25.0
+    assert report["summary"]["holding"] == report["summary"]["claims"] - len(timing)
+    assert report["summary"]["checks_holding"] == report["summary"]["checks"]
+    assert all(row["conclusion_holds"] is True for row in report["sensitivity"]["rows"])
 
 
 def test_the_other_square_period_is_one_flag_away(tmp_path: pathlib.Path) -> None:
@@ -180,8 +202,10 @@ def test_the_other_square_period_is_one_flag_away(tmp_path: pathlib.Path) -> Non
     assert data["settings"]["square_period"] == 20.0
     assert data["figures"]["figure7"]["parameters"]["square_period"] == 20.0
     # Jumps every 10 s over 125 s: 11 whole intervals after the first, all recovered from.
-    recovered = quantity(data, "figure7", "jumps recovered from before the next, multiple models")
-    assert recovered == "11/11"
+    assert quantity(data, "figure7", "jumps followed by a whole interval") == 11
+    recovered = "jumps recovered from (within 10 % of the jump) before the next"
+    assert quantity(data, "figure7", f"{recovered}, multiple models") == 11
+    assert quantity(data, "figure7", f"{recovered}, single model") == 0
     assert all(c["holds"] for e in data["figures"].values() for c in e["claims"])
 
 
@@ -202,7 +226,7 @@ def test_only_runs_a_subset_in_the_chosen_format(
     data = json.loads((tmp_path / "report.json").read_text())
     assert data["steps"] == ["figure1", "figure4"] and "sensitivity" not in data
     captured = capsys.readouterr()
-    assert "[1/3] Figure 1" in captured.err and "[3/3] report.md" in captured.err
+    assert "[1/3] Figure 1" in captured.err and "[3/3] writing the figures" in captured.err
     assert "wrote 4 files" in captured.out
 
 
@@ -240,6 +264,17 @@ def test_a_bad_square_period_is_a_usage_error() -> None:
     assert done.returncode == 2 and "positive number of seconds" in done.stderr
 
 
+@pytest.mark.parametrize("period", ["1e-9", "0.5", "300", "1e9"])
+def test_a_square_period_the_run_cannot_hold_is_refused_without_a_traceback(
+    tmp_path: pathlib.Path, period: str
+) -> None:
+    done = run_cli("--out", str(tmp_path), "--only", "figure7", "--square-period", period)
+    assert done.returncode == 1, done.stderr
+    assert "settings.square_period: expected a period between 1 s and the run length" in done.stderr
+    assert "Traceback" not in done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_the_python_api_names_the_bad_field(tmp_path: pathlib.Path) -> None:
     with pytest.raises(mmac.ConfigurationError) as info:
         reproduce(tmp_path, only=["figure0"], progress=None)
@@ -251,17 +286,79 @@ def test_the_python_api_names_the_bad_field(tmp_path: pathlib.Path) -> None:
     with pytest.raises(mmac.ConfigurationError) as info:
         reproduce(tmp_path / "file" / "out", only=["figure4"], progress=None)
     assert info.value.field == "out"
-    with pytest.raises(mmac.ConfigurationError) as info:
-        paper.PaperRuns(paper.PaperSettings(reference_input="white noise"))
-    assert info.value.field == "settings.reference_input"
 
 
 def test_settle_time_is_the_first_time_from_which_the_values_stay_below() -> None:
     t = np.arange(6.0)
-    assert paper.settle_time(t, np.array([5.0, 3.0, 0.5, 2.0, 0.1, 0.1]), 1.0) == 4.0
-    assert paper.settle_time(t, np.full(6, 0.5), 1.0) == 0.0
-    assert paper.settle_time(t, np.array([0.0, 0, 0, 0, 0, 2.0]), 1.0) is None
-    assert paper.settle_time(t, np.array([0.0, 0, np.nan, 0, 0, 0]), 1.0) == 3.0
+    assert reporting.settle_time(t, np.array([5.0, 3.0, 0.5, 2.0, 0.1, 0.1]), 1.0) == 4.0
+    assert reporting.settle_time(t, np.full(6, 0.5), 1.0) == 0.0
+    assert reporting.settle_time(t, np.array([0.0, 0, 0, 0, 0, 2.0]), 1.0) is None
+    assert reporting.settle_time(t, np.array([0.0, 0, np.nan, 0, 0, 0]), 1.0) == 3.0
+    # A dip at the very end is not settling when the band must hold for a while.
+    assert reporting.settle_time(t, np.array([5.0, 5, 5, 5, 5, 0.1]), 1.0, min_hold=1.0) is None
+    assert reporting.settle_time(t, np.array([5.0, 5, 5, 5, 0.1, 0.1]), 1.0, min_hold=1.0) == 4.0
+
+
+def test_about_is_within_a_quarter_of_the_papers_value() -> None:
+    assert reporting.about(16.0, 16.0) and reporting.about(20.0, 16.0) and reporting.about(12.0, 16.0)
+    assert not reporting.about(20.5, 16.0) and not reporting.about(11.9, 16.0)
+    assert not reporting.about(None, 16.0)
+
+
+def test_the_hull_check_finds_points_outside() -> None:
+    models = paper.varying_models()
+    inside = paper._in_simplex(
+        models, np.array([[3.0, 4.0, 3.0], [2.0, 3.0, 3.0], [0.5, 4.0, 3.0], [3, 4, 9.0]])
+    )
+    assert inside.tolist() == [True, True, False, False]
+
+
+def test_the_hull_section_of_the_varying_models_is_their_triangle_at_theta3_3() -> None:
+    # The corner simplex {x >= (1, 2, 2.5), (x1-1)/12 + (x2-2)/12 + (x3-2.5)/6 <= 1} at x3 = 3.
+    section = paper_plots._hull_section(paper.varying_models(), 2, 3.0)
+    corners = {tuple(np.round(p, 9)) for p in section[:-1]}
+    assert corners == {(1.0, 2.0), (12.0, 2.0), (1.0, 13.0)}
+    np.testing.assert_array_equal(section[0], section[-1])
+    # A vertex on the cutting plane is one corner of the section, not several.
+    on_plane = np.array([[0.0, 0.0, 1.0], [4.0, 0.0, 0.0], [0.0, 4.0, 0.0], [0.0, 0.0, -1.0]])
+    assert len(paper_plots._hull_section(on_plane, 2, 0.0)) == 4  # a triangle, closed
+    assert paper_plots._hull_section(on_plane, 2, 5.0) is None
+
+
+def test_example1_sensitivity_rule() -> None:
+    def cell(time: Any, final: float, failure: Any = None) -> Dict[str, Any]:
+        return {"convergence_time": time, "final_parameter_error": final, "failure": failure}
+
+    rule = sensitivity.example1_conclusion_holds
+    assert rule(cell(None, 4.0), cell(20.0, 0.01))
+    assert not rule(cell(10.0, 0.0), cell(20.0, 0.01))
+    assert rule(cell(None, 4.0), cell(None, 1.9))  # neither converges: less than half the error
+    assert not rule(cell(None, 4.0), cell(None, 2.1))
+    assert not rule(cell(None, 4.0), cell(None, 0.1, failure="diverged"))
+
+
+def test_the_methods_keep_their_colours_in_the_figures(full: Any) -> None:
+    def line_colours(figure: Any) -> set:
+        from matplotlib.colors import to_hex
+
+        return {to_hex(line.get_color()) for ax in figure.axes for line in ax.get_lines()}
+
+    for figure in full.figures:
+        if "pair" in figure.data:
+            colours = line_colours(paper_plots.draw_paper_figure(figure))
+            assert FIRST_LEVEL_COLOR.lower() in colours and SECOND_LEVEL_COLOR.lower() in colours, figure.name
+
+
+def test_settings_are_validated_with_the_field_named() -> None:
+    for changes, field in (
+        ({"varying_gain": 0.0}, "settings.varying_gain"),
+        ({"square_period": 200.0}, "settings.square_period"),
+        ({"reference_input": "white noise"}, "settings.reference_input"),
+        ({"backend": "julia"}, "settings.backend"),
+    ):
+        with pytest.raises(mmac.ConfigurationError) as info:
+            paper.PaperSettings(**changes)
+        assert info.value.field == field
 
 
 def test_markdown_table_escapes_pipes() -> None:

@@ -22,12 +22,17 @@ def plot_algebraic_estimation(data: Dict[str, Any]) -> Figure:
     for k, (instant, result) in enumerate(data["results"].items()):
         color = COMPONENT_COLORS[k % len(COMPONENT_COLORS)]
         ax.plot(
-            result.time, result.tracking_error[:, 0], color=color, label=f"alpha estimated at {instant:g} s"
+            result.time,
+            result.tracking_error[:, 0],
+            color=color,
+            label=rf"$\alpha$ estimated at {instant:g} s",
         )
         ax.axvline(instant, color=color, linestyle=":", linewidth=1.0)
+    # One legend entry explains the dotted lines of every instant.
+    ax.plot([], [], color="#555555", linestyle=":", linewidth=1.0, label="estimate and switch-on instant")
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("first state error $e_{c,1} = x_{p,1} - x_{m,1}$")
-    ax.set_title("Algebraic estimation: control switched on at the estimate (u = r before)")
+    ax.set_title(r"Algebraic estimation: control switched on at the estimate of $\alpha$ (u = r before)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best")
     return fig

@@ -19,7 +19,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from ..experiments.paper import FigureReport
+    from ..experiments.reporting import FigureReport
     from ..result import Result
 
 __all__ = ["PAPER_FIGURES", "draw_paper_figure"]
@@ -61,7 +61,7 @@ def figure1(report: FigureReport) -> Figure:
     fig = plot_algebraic_estimation(report.data)
     fig.set_size_inches(*_WIDE)
     ax = fig.axes[0]
-    ax.set_title("Figure 1 — algebraic estimation: alpha estimated once, control switched on then")
+    ax.set_title(r"Figure 1 — algebraic estimation: $\alpha$ estimated once, control switched on then")
     return fig
 
 
@@ -103,6 +103,18 @@ def figure3(report: FigureReport) -> Figure:
     log.axhline(
         pair["second level"].scenario.tracking_tolerance, color=_TRUE_COLOR, ls=":", lw=1, label="band 0.01"
     )
+    settled = report.data.get("settle", {}).get("second level", {}).get("relative")
+    if settled is not None:
+        for ax in (linear, log):
+            ax.axvline(settled, color=SECOND_LEVEL_COLOR, ls="--", lw=1.0)
+        linear.plot(
+            [],
+            [],
+            color=SECOND_LEVEL_COLOR,
+            ls="--",
+            lw=1.0,
+            label=f"second level within 10 % of its peak ({settled:.3g} s)",
+        )
     _panel_title(linear, "a", "linear scale")
     _panel_title(log, "b", "logarithmic scale")
     _finish(linear, r"$\|e_c\| = \|x_p - x_m\|$")
@@ -134,13 +146,15 @@ def figure4(report: FigureReport) -> Figure:
         ax.set_aspect("equal")
         ax.grid(True, alpha=0.3)
         if small:
-            ax.set_xlim(1.5, 4.5)
-            ax.set_ylim(2.5, 5.5)
-            ax.tick_params(labelsize=7)
+            both = np.vstack([one[:, :2], two[:, :2]])
+            centre, reach = both.mean(axis=0), 0.5 * float(np.ptp(both, axis=0).max()) + 0.4
+            ax.set_xlim(centre[0] - reach, centre[0] + reach)
+            ax.set_ylim(centre[1] - reach, centre[1] + reach)
+            ax.tick_params(labelsize=8)
     plane.indicate_inset_zoom(zoom, edgecolor="#555555")
     plane.set_xlabel(r"$\theta_{p,1}$")
     plane.set_ylabel(r"$\theta_{p,2}$")
-    fig.legend(*plane.get_legend_handles_labels(), loc="outside lower left", ncols=3, fontsize=8)
+    fig.legend(*plane.get_legend_handles_labels(), loc="outside lower center", ncols=3, fontsize=9)
     _panel_title(plane, "a", r"path of $(\theta_{p,1}, \theta_{p,2})$, $\theta_{p,3} = 3$")
     wave.plot(data["time"], data["f"], color=COMPONENT_COLORS[1], lw=1.6, label="f(t), Experiment 2")
     wave.plot(
@@ -164,18 +178,19 @@ def _hull_section(models: np.ndarray, axis: int, value: float) -> Any:
     ``theta[axis] = value``, as its vertices in the other two coordinates in angular order;
     None if it does not meet it in a polygon."""
     keep = [k for k in range(models.shape[1]) if k != axis]
-    points = []
+    offsets = models[:, axis] - value
+    # Vertices on the plane belong to the section; edges crossing it add one point each.
+    points = [models[i][keep] for i in range(len(models)) if offsets[i] == 0.0]
     for i in range(len(models)):
         for j in range(i + 1, len(models)):
-            a, b = models[i], models[j]
-            da, db = a[axis] - value, b[axis] - value
-            if da == 0.0:
-                points.append(a[keep])
-            if da * db < 0.0:
-                points.append((a + (b - a) * da / (da - db))[keep])
+            if offsets[i] * offsets[j] < 0.0:
+                a, b = models[i], models[j]
+                points.append((a + (b - a) * offsets[i] / (offsets[i] - offsets[j]))[keep])
     if len(points) < 3:
         return None
-    points_array = np.array(points)
+    points_array = np.unique(np.round(np.array(points), 12), axis=0)
+    if len(points_array) < 3:
+        return None
     centre = points_array.mean(axis=0)
     order = np.argsort(np.arctan2(points_array[:, 1] - centre[1], points_array[:, 0] - centre[0]))
     closed = points_array[order]
@@ -196,6 +211,7 @@ def _two_methods(
         if report.data.get("experiment") == 2:
             _mark_jumps(ax, result, float(report.parameters["square_period"]))
         _finish(ax, ylabel, legend=False)
+        ax.legend(loc="upper right", fontsize=9, framealpha=0.9)
     if symmetric:
         top = max(float(np.nanmax(np.abs(values(r)))) for r in pair.values())
         axes[0].set_ylim(-1.05 * top, 1.05 * top)
@@ -205,8 +221,10 @@ def _two_methods(
 
 
 def _mark_jumps(ax: Axes, result: Result, period: float) -> None:
-    for t in np.arange(0.5 * period, float(result.time[-1]) + 1e-9, 0.5 * period):
-        ax.axvline(t, color="#999999", ls=":", lw=1.0)
+    """Dotted grey lines at the jumps of theta_p (one legend entry for all)."""
+    jumps = np.arange(0.5 * period, float(result.time[-1]) + 1e-9, 0.5 * period)
+    for k, t in enumerate(jumps):
+        ax.axvline(t, color="#999999", ls=":", lw=1.0, label=r"jump of $\theta_p$" if k == 0 else None)
 
 
 def _output_error(result: Result) -> np.ndarray:
