@@ -221,9 +221,10 @@ impl Batch {
             if checked.iter().any(|o: &Override| o.field == field) {
                 return Err(Error::config(path, "given twice"));
             }
-            let width = field
-                .width(&base)
-                .map_err(|e| Error::config(&path, e.to_string()))?;
+            let width = field.width(&base).map_err(|e| match e {
+                Error::Configuration { message, .. } => Error::config(&path, message),
+                other => other,
+            })?;
             if values.len() != runs * width {
                 return Err(Error::config(
                     &path,

@@ -18,18 +18,21 @@ equations in NumPy (:mod:`mmac.reference`) are available with ``backend="numpy"`
 (501, 3)
 """
 
-from . import placement, signals
+from . import placement, sampling, signals
 from ._core import __version__
 from .controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel
 from .errors import ConfigurationError, HullWarning, IntegrationError, MmacError
 from .result import Metrics, Result, Stats
 from .scenario import Plant, ReferenceModel, Scenario
 from .simulation import simulate
+from .sweep import compare, simulate_many, sweep
+from .sweep_result import Comparison, SweepResult
 
 __all__ = [
     "__version__",
     "signals",
     "placement",
+    "sampling",
     "Plant",
     "ReferenceModel",
     "Scenario",
@@ -38,6 +41,11 @@ __all__ = [
     "SecondLevel",
     "Algebraic",
     "simulate",
+    "simulate_many",
+    "sweep",
+    "compare",
+    "SweepResult",
+    "Comparison",
     "Result",
     "Metrics",
     "Stats",

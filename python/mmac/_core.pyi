@@ -4,16 +4,30 @@ The functions take and return the plain specification and result dicts described
 docs/architecture.md; the public API in :mod:`mmac` wraps them.
 """
 
-from typing import Any, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Optional
 
 import numpy as np
 import numpy.typing as npt
 
 __version__: str
-__all__ = ["__version__", "evaluate_signal", "is_hurwitz", "lyapunov", "simulate"]
+__all__ = ["__version__", "evaluate_signal", "is_hurwitz", "lyapunov", "simulate", "simulate_batch"]
 
 def simulate(spec: Dict[str, Any]) -> Dict[str, Any]:
     """Runs one scenario given as ``Scenario._to_core()``; returns arrays, metrics, stats, status."""
+
+def simulate_batch(
+    spec: Dict[str, Any],
+    overrides: Dict[str, npt.NDArray[np.float64]],
+    runs: int,
+    first_run: int = 0,
+    threads: int = 0,
+    traced_runs: int = 0,
+    progress: Optional[Callable[[int], Any]] = None,
+) -> Dict[str, Any]:
+    """Runs ``runs`` runs of ``spec``, run i with row i of every override (dotted field ->
+    array (runs, ...)), on ``threads`` threads (0: all cores); ``first_run`` is the sweep-wide
+    index of run 0. Returns per-run metric arrays, success, message, failure_time, steps,
+    wall_time and the result dicts of runs with a sweep-wide index below ``traced_runs``."""
 
 def evaluate_signal(spec: Dict[str, Any], t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Evaluates a signal specification at the times ``t`` (s), shape (K,)."""

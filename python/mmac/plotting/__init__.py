@@ -14,7 +14,7 @@ In figure legends components are numbered from 1 as in the equations (``x_{p,1}`
 
 Modules: :mod:`.style` (palette and figure construction), :mod:`.results` (one or several
 results), :mod:`.design` (the design experiments), :mod:`.paper` (the paper's figures, drawn
-by ``mmac reproduce``).
+by ``mmac reproduce``), :mod:`.sweeps` (distributions of sweep metrics).
 """
 
 from .design import plot_algebraic_estimation, plot_fixed_adaptive_hybrid, plot_number_and_placement
@@ -27,6 +27,7 @@ from .style import (
     SECOND_LEVEL_COLOR,
     method_color,
 )
+from .sweeps import plot_sweeps
 
 __all__ = [
     "BANK_COLORS",
@@ -37,6 +38,7 @@ __all__ = [
     "compare_results",
     "method_color",
     "plot_result",
+    "plot_sweeps",
     "plot_algebraic_estimation",
     "plot_number_and_placement",
     "plot_fixed_adaptive_hybrid",

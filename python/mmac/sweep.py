@@ -1,0 +1,449 @@
+"""Many runs at once: :func:`sweep` (one scenario, varied fields), :func:`compare` (several
+controllers over the same variations) and :func:`simulate_many` (any list of scenarios).
+
+A sweep sends the base scenario once and the varied fields as arrays to the Rust batch engine
+(:func:`mmac._core.simulate_batch`), which runs them on all cores with the interpreter lock
+released, keeps the metrics of every run online and records no trajectories (except for the
+first ``traces`` runs). Runs are independent, so the results are identical whatever the
+thread count, the chunk size or the executor.
+
+>>> import mmac
+>>> from mmac import sampling
+>>> from mmac.experiments import example1, example1_controllers
+>>> base = example1(example1_controllers()["second level, adaptive models"], t_final=5.0)
+>>> plants = sampling.uniform_box([0.0, 0.0], [10.0, 6.0], runs=8, seed=0)
+>>> result = mmac.sweep(base, theta_p=plants, progress=False)
+>>> len(result), bool(result.success.all())
+(8, True)
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import math
+import os
+import time
+import warnings
+from dataclasses import replace
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from ._validate import fail, integer
+from .controllers import DirectMRAC, IndirectMRAC, SecondLevel
+from .errors import HullWarning
+from .result import Result
+from .scenario import Plant, Scenario
+from .simulation import simulate
+from .sweep_result import METRIC_NAMES, Comparison, SweepResult
+
+__all__ = ["SWEEP_FIELDS", "compare", "scenario_for_run", "simulate_many", "sweep"]
+
+#: The fields a sweep can vary, with the shape of one run's value (n: plant order, N: models).
+SWEEP_FIELDS: Dict[str, str] = {
+    "plant.theta": "(n,)",
+    "plant.x0": "(n,)",
+    "reference.theta": "(n,)",
+    "reference.x0": "(n,)",
+    "controller.gamma": "()",
+    "controller.alpha_gain": "()",
+    "controller.theta0": "(n,)",
+    "controller.k0": "(n,)",
+    "controller.alpha0": "(N,)",
+    "controller.models": "(N, n)",
+    "t_final": "()",
+    "parameter_tolerance": "()",
+    "tracking_tolerance": "()",
+}
+
+#: A sweep shows a progress bar only once it has run this long (s).
+PROGRESS_DELAY = 1.0
+
+
+def _field_name(name: str) -> str:
+    return f'overrides["{name}"]'
+
+
+def _expected_shape(scenario: Scenario, name: str) -> Tuple[int, ...]:
+    n = scenario.plant.n
+    n_models = scenario.controller.n_models
+    shapes = {"()": (), "(n,)": (n,), "(N,)": (n_models,), "(N, n)": (n_models, n)}
+    return shapes[SWEEP_FIELDS[name]]
+
+
+def _collect_overrides(
+    scenario: Scenario, theta_p: Any, overrides: Optional[Mapping[str, Any]]
+) -> Tuple[Dict[str, np.ndarray], int]:
+    """The varied fields as float arrays of shape (R, ...), checked against the scenario."""
+    if not hasattr(overrides or {}, "items"):
+        raise fail(
+            "overrides", f"expected a mapping of dotted field -> array, got {type(overrides).__name__}"
+        )
+    given: Dict[str, Any] = {}
+    if theta_p is not None:
+        if "plant.theta" in (overrides or {}):
+            raise fail("theta_p", 'given twice: as theta_p and as overrides["plant.theta"]')
+        given["plant.theta"] = theta_p
+    given.update(overrides or {})
+    if not given:
+        raise fail("theta_p", "nothing to sweep: give theta_p, overrides, or both")
+    arrays: Dict[str, np.ndarray] = {}
+    runs: Optional[int] = None
+    for name, values in given.items():
+        field = "theta_p" if name == "plant.theta" and theta_p is not None else _field_name(name)
+        if name not in SWEEP_FIELDS:
+            raise fail(
+                field, f"cannot vary {name!r}; the fields a sweep can vary are {', '.join(SWEEP_FIELDS)}"
+            )
+        try:
+            array = np.array(values, dtype=float)
+        except (TypeError, ValueError):
+            raise fail(field, f"expected an array of numbers, got {type(values).__name__}") from None
+        shape = _expected_shape(scenario, name)
+        if array.ndim != len(shape) + 1 or array.shape[1:] != shape:
+            raise fail(field, f"expected shape (runs, {', '.join(map(str, shape))}), got shape {array.shape}")
+        if not np.all(np.isfinite(array)):
+            bad = np.argwhere(~np.isfinite(array))[0]
+            raise fail(
+                f"{field}[{', '.join(map(str, bad))}]", f"expected a finite number, got {array[tuple(bad)]}"
+            )
+        if runs is None:
+            runs = array.shape[0]
+        elif array.shape[0] != runs:
+            raise fail(field, f"expected {runs} runs like the other varied fields, got {array.shape[0]}")
+        arrays[name] = np.ascontiguousarray(array)
+    assert runs is not None
+    if runs < 1:
+        raise fail(next(iter(given)), "expected at least one run, got 0")
+    return arrays, runs
+
+
+def scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run: int) -> Scenario:
+    """The scenario of run ``run`` of a sweep: ``scenario`` with row ``run`` of every varied
+    field written in (what the Rust batch engine runs, as a Python :class:`Scenario`). A sweep
+    does not warn about plants outside the models' hull, and neither does this."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HullWarning)
+        return _scenario_for_run(scenario, inputs, run)
+
+
+def _scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run: int) -> Scenario:
+    plant, reference, controller = scenario.plant, scenario.reference, scenario.controller
+    top: Dict[str, Any] = {}
+    for name, values in inputs.items():
+        row = np.asarray(values[run], dtype=float)
+        if name == "plant.theta":
+            plant = Plant(theta=[float(v) for v in row], x0=plant.x0)
+        elif name == "plant.x0":
+            plant = Plant(theta=list(plant.signals), x0=row)
+        elif name == "reference.theta":
+            reference = replace(reference, theta=row)
+        elif name == "reference.x0":
+            reference = replace(reference, x0=row)
+        elif name.startswith("controller."):
+            attribute = name.split(".", 1)[1]
+            value: Any = float(row) if row.ndim == 0 else row
+            controller = replace(controller, **{attribute: value})
+        else:
+            top[name] = float(row)
+    return scenario.replace(plant=plant, reference=reference, controller=controller, **top)
+
+
+def _check_seeds(scenario: Scenario, seeds: Any) -> None:
+    if seeds is not None:
+        raise fail(
+            "seeds",
+            "this scenario has no random element (no measurement noise), so there is nothing to seed",
+        )
+
+
+def _threads(threads: Optional[int]) -> int:
+    if threads is None:
+        return 0
+    return integer(threads, "threads", 1)
+
+
+def _run_chunk(
+    spec: Dict[str, Any],
+    overrides: Dict[str, np.ndarray],
+    runs: int,
+    first_run: int,
+    traced_runs: int,
+    threads: int,
+) -> Dict[str, Any]:
+    """One chunk of a sweep in this process: what an executor's worker runs (picklable)."""
+    from . import _core
+
+    return _core.simulate_batch(spec, overrides, runs, first_run, threads, traced_runs)
+
+
+class _Progress:
+    """A tqdm bar that appears only for sweeps longer than :data:`PROGRESS_DELAY`."""
+
+    def __init__(self, total: int, enabled: bool, label: str) -> None:
+        self.bar: Any = None
+        if enabled:
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=total, delay=PROGRESS_DELAY, unit="run", desc=label, leave=False)
+
+    def update_to(self, done: int) -> None:
+        if self.bar is not None:
+            self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def sweep(
+    scenario: Scenario,
+    *,
+    theta_p: Any = None,
+    seeds: Any = None,
+    overrides: Optional[Mapping[str, Any]] = None,
+    executor: Optional[concurrent.futures.Executor] = None,
+    progress: bool = True,
+    threads: Optional[int] = None,
+    chunk_size: Optional[int] = None,
+    traces: int = 0,
+    label: Optional[str] = None,
+) -> SweepResult:
+    """Runs ``scenario`` once per row of the varied fields.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The base scenario; every run is this scenario with its row of the varied fields.
+    theta_p : array_like, shape (R, n), optional
+        Constant plant parameters per run (replacing the plant's theta, signals included),
+        e.g. from :func:`mmac.sampling.uniform_box`. The same as ``overrides["plant.theta"]``.
+    seeds : optional
+        Per-run noise seeds; refused while the scenario has no random element.
+    overrides : mapping of str to array_like, optional
+        Dotted field (a key of :data:`SWEEP_FIELDS`) -> values, shape (R, ...) with the field's
+        shape per run (``controller.models``: (R, N, n)).
+    executor : concurrent.futures.Executor, optional
+        Where to run the chunks (e.g. a Dask client's ``get_executor()``); the chunks carry
+        the scenario as plain data. Locally (default) one call runs on all cores.
+    progress : bool
+        Show a tqdm progress bar for sweeps that take longer than a second.
+    threads : int, optional
+        Threads of each chunk's Rust call (default: all cores locally, 1 under an executor).
+    chunk_size : int, optional
+        Runs per chunk (default: all runs locally; about 4 chunks per executor worker).
+    traces : int
+        The first ``traces`` runs keep their recorded trajectories (``result.traces``).
+    label : str, optional
+        A name for plots and tables (default: the controller's kind).
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    ConfigurationError
+        For a bad scenario, field, shape or value, naming it (``overrides["controller.gamma"]``,
+        or ``runs[17].controller.gamma`` when the Rust validation of run 17 refuses it).
+    KeyboardInterrupt
+        On Ctrl-C, within about a second; no thread is left running.
+    """
+    if not isinstance(scenario, Scenario):
+        raise fail("scenario", f"expected mmac.Scenario, got {type(scenario).__name__}")
+    _check_seeds(scenario, seeds)
+    arrays, runs = _collect_overrides(scenario, theta_p, overrides)
+    traced = integer(traces, "traces", 0)
+    thread_count = _threads(threads)
+    size = runs if chunk_size is None and executor is None else None
+    if chunk_size is not None:
+        size = integer(chunk_size, "chunk_size", 1)
+    spec = scenario._to_core()
+    bar = _Progress(runs, progress, label or _default_label(scenario))
+    started = time.perf_counter()
+    try:
+        if executor is None:
+            parts = _run_local(spec, arrays, runs, traced, thread_count, size or runs, bar)
+        else:
+            parts = _run_on(executor, spec, arrays, runs, traced, thread_count or 1, size, bar)
+    finally:
+        bar.close()
+    wall_time = time.perf_counter() - started
+    merged = _merge(parts)
+    trace_results = [
+        Result(scenario_for_run(scenario, arrays, i), data, "rust")
+        for i, data in enumerate(merged.pop("traces"))
+    ]
+    return SweepResult(
+        scenario=scenario,
+        inputs=arrays,
+        data=merged,
+        traces=trace_results,
+        wall_time=wall_time,
+        label=label or _default_label(scenario),
+    )
+
+
+def _default_label(scenario: Scenario) -> str:
+    controller = scenario.controller
+    if isinstance(controller, SecondLevel):
+        kind = (
+            "adaptive"
+            if all(controller.adaptive_mask)
+            else "fixed"
+            if not any(controller.adaptive_mask)
+            else "hybrid"
+        )
+        return f"second level ({kind} models)"
+    if isinstance(controller, IndirectMRAC):
+        return "first level (indirect)"
+    if isinstance(controller, DirectMRAC):
+        return "first level (direct)"
+    return type(controller).__name__
+
+
+def _slice(arrays: Dict[str, np.ndarray], start: int, stop: int) -> Dict[str, np.ndarray]:
+    return {name: values[start:stop] for name, values in arrays.items()}
+
+
+def _run_local(
+    spec: Dict[str, Any],
+    arrays: Dict[str, np.ndarray],
+    runs: int,
+    traced: int,
+    threads: int,
+    size: int,
+    bar: _Progress,
+) -> List[Dict[str, Any]]:
+    from . import _core
+
+    parts = []
+    for start in range(0, runs, size):
+        stop = min(start + size, runs)
+
+        def report(done: int, start: int = start) -> None:
+            bar.update_to(start + done)
+
+        parts.append(
+            _core.simulate_batch(
+                spec, _slice(arrays, start, stop), stop - start, start, threads, traced, report
+            )
+        )
+    return parts
+
+
+def _run_on(
+    executor: concurrent.futures.Executor,
+    spec: Dict[str, Any],
+    arrays: Dict[str, np.ndarray],
+    runs: int,
+    traced: int,
+    threads: int,
+    size: Optional[int],
+    bar: _Progress,
+) -> List[Dict[str, Any]]:
+    if size is None:
+        workers = getattr(executor, "_max_workers", None) or os.cpu_count() or 2
+        size = max(1, math.ceil(runs / (4 * workers)))
+    bounds = [(start, min(start + size, runs)) for start in range(0, runs, size)]
+    futures = [
+        executor.submit(_run_chunk, spec, _slice(arrays, a, b), b - a, a, traced, threads) for a, b in bounds
+    ]
+    done = 0
+    try:
+        for future in concurrent.futures.as_completed(futures):
+            part = future.result()
+            done += len(part["success"])
+            bar.update_to(done)
+    except BaseException:
+        for future in futures:
+            future.cancel()
+        raise
+    return [future.result() for future in futures]
+
+
+def _merge(parts: Sequence[Dict[str, Any]]) -> Dict[str, Any]:
+    merged: Dict[str, Any] = {}
+    for key in (*METRIC_NAMES, "failure_time", "wall_time", "steps", "success"):
+        merged[key] = np.concatenate([np.asarray(part[key]) for part in parts])
+    merged["message"] = [m for part in parts for m in part["message"]]
+    merged["traces"] = [t for part in parts for t in part["traces"]]
+    return merged
+
+
+def compare(
+    scenarios: Mapping[str, Scenario],
+    *,
+    theta_p: Any = None,
+    overrides: Optional[Mapping[str, Any]] = None,
+    **options: Any,
+) -> Comparison:
+    """Runs each named scenario (typically the same plant with different controllers) over the
+    same variations, with the same :func:`sweep` options.
+
+    >>> import mmac
+    >>> from mmac.experiments import example1, example1_controllers
+    >>> methods = {name: example1(c, t_final=2.0) for name, c in example1_controllers().items()}
+    >>> table = mmac.compare(methods, theta_p=[[5.0, 3.0], [4.0, 2.0]], progress=False)
+    >>> sorted(table.results)
+    ['first level (indirect)', 'second level, adaptive models', 'second level, fixed models']
+
+    Returns
+    -------
+    Comparison
+        ``results`` (name -> SweepResult), ``to_pandas()`` (one table, a ``method`` column),
+        ``summary()``, ``plot()``.
+    """
+    if not hasattr(scenarios, "items") or not scenarios:
+        raise fail("scenarios", "expected a non-empty mapping of name -> mmac.Scenario")
+    results = {
+        str(name): sweep(scenario, theta_p=theta_p, overrides=overrides, label=str(name), **options)
+        for name, scenario in scenarios.items()
+    }
+    return Comparison(results)
+
+
+def simulate_many(
+    scenarios: Sequence[Scenario],
+    *,
+    threads: Optional[int] = None,
+    raise_on_failure: bool = False,
+    progress: bool = False,
+) -> List[Result]:
+    """Runs arbitrary scenarios (any sizes, any controllers) on a thread pool, each with its
+    whole record; returns the results in the order given. The Rust core releases the
+    interpreter lock, so the threads run in parallel.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+    threads : int, optional
+        Worker threads (default: one per core).
+    raise_on_failure : bool
+        As in :func:`mmac.simulate`; by default a diverged run is returned with
+        ``success=False``.
+    progress : bool
+        A tqdm bar (after a second).
+    """
+    items = list(scenarios)
+    for i, scenario in enumerate(items):
+        if not isinstance(scenario, Scenario):
+            raise fail(f"scenarios[{i}]", f"expected mmac.Scenario, got {type(scenario).__name__}")
+    workers = integer(threads, "threads", 1) if threads is not None else (os.cpu_count() or 1)
+    bar = _Progress(len(items), progress, "simulate_many")
+    run: Callable[[Scenario], Result] = lambda s: simulate(s, raise_on_failure=raise_on_failure)  # noqa: E731
+    results: List[Optional[Result]] = [None] * len(items)
+    try:
+        with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
+            futures = {pool.submit(run, s): i for i, s in enumerate(items)}
+            try:
+                for count, future in enumerate(concurrent.futures.as_completed(futures), start=1):
+                    results[futures[future]] = future.result()
+                    bar.update_to(count)
+            except BaseException:
+                for future in futures:
+                    future.cancel()
+                raise
+    finally:
+        bar.close()
+    return [r for r in results if r is not None]

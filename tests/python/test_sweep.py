@@ -1,0 +1,270 @@
+"""Sweeps: the batch engine agrees with single runs, does not depend on how it is run, keeps
+faults local, stops on Ctrl-C, and refuses bad input naming the field."""
+
+from __future__ import annotations
+
+import concurrent.futures
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from typing import Any, Dict
+
+import numpy as np
+import pytest
+
+import mmac
+from mmac import sampling
+from mmac.experiments import EXAMPLE1_MODELS, example1, example1_controllers
+from mmac.sweep_result import METRIC_NAMES
+
+
+def same(a: float, b: float) -> bool:
+    """Bit-for-bit equality with NaN equal to NaN ("not reached")."""
+    return (np.isnan(a) and np.isnan(b)) or a == b
+
+
+def assert_metrics_equal(result: mmac.SweepResult, run: int, metrics: mmac.Metrics) -> None:
+    for name in METRIC_NAMES:
+        assert same(result.metrics[name][run], getattr(metrics, name)), (run, name)
+
+
+CONTROLLERS: Dict[str, Any] = {
+    "direct": mmac.DirectMRAC(gamma=2.0),
+    "indirect": mmac.IndirectMRAC(theta0=[3.0, -1.0], gamma=1.5),
+    "fixed": mmac.SecondLevel(models=EXAMPLE1_MODELS, alpha_gain=3.0),
+    "adaptive": mmac.SecondLevel(models=EXAMPLE1_MODELS, adaptive=True, gamma=1.0, alpha_gain=2.0),
+}
+
+
+@pytest.mark.parametrize("kind", list(CONTROLLERS))
+def test_every_run_of_a_sweep_has_the_metrics_of_simulate(kind: str) -> None:
+    base = example1(CONTROLLERS[kind], t_final=3.0)
+    rng = np.random.default_rng(7)
+    runs = 5
+    overrides: Dict[str, Any] = {
+        "plant.x0": rng.uniform(-1, 1, (runs, 2)),
+        "controller.gamma": rng.uniform(0.5, 3.0, runs),
+        "t_final": [1.0, 2.0, 3.0, 2.5, 0.5],
+    }
+    if kind in ("fixed", "adaptive"):
+        overrides["controller.alpha_gain"] = rng.uniform(0.5, 5.0, runs)
+        overrides["controller.models"] = np.array(EXAMPLE1_MODELS) + rng.uniform(-1, 1, (runs, 3, 2))
+    theta_p = sampling.latin_hypercube([0.0, 0.0], [10.0, 6.0], runs, seed=3)
+    result = mmac.sweep(base, theta_p=theta_p, overrides=overrides, progress=False)
+    assert result.success.all()
+    for run in range(runs):
+        alone = mmac.simulate(result.scenario_of(run))
+        assert_metrics_equal(result, run, alone.metrics)
+        assert result.steps[run] == alone.stats.steps
+
+
+@pytest.fixture(scope="module")
+def plants() -> np.ndarray:
+    return sampling.uniform_box([0.0, 0.0], [10.0, 6.0], runs=24, seed=11)
+
+
+@pytest.fixture(scope="module")
+def base() -> mmac.Scenario:
+    return example1(example1_controllers()["second level, adaptive models"], t_final=4.0)
+
+
+@pytest.fixture(scope="module")
+def reference(base: mmac.Scenario, plants: np.ndarray) -> mmac.SweepResult:
+    return mmac.sweep(base, theta_p=plants, progress=False, threads=1)
+
+
+def assert_same_sweep(a: mmac.SweepResult, b: mmac.SweepResult) -> None:
+    assert len(a) == len(b)
+    for name in METRIC_NAMES:
+        np.testing.assert_array_equal(a.metrics[name], b.metrics[name], err_msg=name)
+    np.testing.assert_array_equal(a.success, b.success)
+    assert a.message == b.message
+
+
+@pytest.mark.parametrize(
+    "options",
+    [{"threads": 2}, {"chunk_size": 1}, {"chunk_size": 5, "threads": 2}, {"chunk_size": 24}],
+    ids=["2 threads", "chunks of 1", "chunks of 5", "one chunk"],
+)
+def test_results_do_not_depend_on_threads_or_chunks(
+    base: mmac.Scenario, plants: np.ndarray, reference: mmac.SweepResult, options: Dict[str, Any]
+) -> None:
+    assert_same_sweep(reference, mmac.sweep(base, theta_p=plants, progress=False, **options))
+
+
+@pytest.mark.parametrize(
+    "pool", [concurrent.futures.ThreadPoolExecutor, concurrent.futures.ProcessPoolExecutor]
+)
+def test_results_through_an_executor_equal_the_local_run(
+    base: mmac.Scenario, plants: np.ndarray, reference: mmac.SweepResult, pool: Any
+) -> None:
+    with pool(max_workers=2) as executor:
+        assert_same_sweep(reference, mmac.sweep(base, theta_p=plants, executor=executor, progress=False))
+
+
+def test_results_through_a_dask_cluster_equal_the_local_run(
+    base: mmac.Scenario, plants: np.ndarray, reference: mmac.SweepResult
+) -> None:
+    distributed = pytest.importorskip("distributed")
+    with (
+        distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=40,
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        result = mmac.sweep(
+            base, theta_p=plants, executor=client.get_executor(), chunk_size=5, progress=False
+        )
+    assert_same_sweep(reference, result)
+
+
+def test_a_diverging_run_fails_alone(base: mmac.Scenario) -> None:
+    # alpha_gain = 1e6 is far outside RK4's stability region at dt = 1e-3.
+    result = mmac.sweep(base, overrides={"controller.alpha_gain": [1.0, 1e6, 1.0, 2.0]}, progress=False)
+    assert result.success.tolist() == [True, False, True, True]
+    assert "diverged" in result.message[1] and result.message[0] == "completed"
+    assert 0.0 < result.failure_time[1] < 4.0 and np.isnan(result.failure_time[0])
+    assert np.isnan(result.parameter_convergence_time[1])
+    for run in (0, 2, 3):
+        assert_metrics_equal(result, run, mmac.simulate(result.scenario_of(run)).metrics)
+
+
+def test_traced_runs_carry_their_trajectories(base: mmac.Scenario, plants: np.ndarray) -> None:
+    result = mmac.sweep(base, theta_p=plants[:4], traces=2, progress=False)
+    assert len(result.traces) == 2
+    for run, trace in enumerate(result.traces):
+        alone = mmac.simulate(result.scenario_of(run))
+        np.testing.assert_array_equal(trace.theta_hat, alone.theta_hat)
+        np.testing.assert_array_equal(trace.time, alone.time)
+
+
+def test_the_samplers_cover_the_box() -> None:
+    lower, upper = np.array([0.0, -2.0, 5.0]), np.array([10.0, 2.0, 5.0])
+    uniform = sampling.uniform_box(lower, upper, 4000, seed=0)
+    assert uniform.shape == (4000, 3)
+    assert np.all(uniform >= lower) and np.all(uniform <= upper)
+    # Every tenth of each free axis gets about a tenth of the points.
+    for j in (0, 1):
+        counts = np.histogram(uniform[:, j], bins=10, range=(lower[j], upper[j]))[0]
+        assert counts.min() > 300 and counts.max() < 500
+    np.testing.assert_array_equal(uniform[:, 2], 5.0)
+    lhs = sampling.latin_hypercube(lower[:2], upper[:2], 50, seed=1)
+    for j in (0, 1):
+        strata = np.floor((lhs[:, j] - lower[j]) / (upper[j] - lower[j]) * 50).astype(int)
+        assert sorted(strata.tolist()) == list(range(50))
+    np.testing.assert_array_equal(
+        sampling.uniform_box([0, 0], [1, 1], 5, seed=3), sampling.uniform_box([0, 0], [1, 1], 5, seed=3)
+    )
+
+
+def test_samplers_refuse_bad_boxes() -> None:
+    with pytest.raises(mmac.ConfigurationError) as info:
+        sampling.uniform_box([0.0, 1.0], [1.0, 0.0], 3)
+    assert info.value.field == "upper[1]"
+    with pytest.raises(mmac.ConfigurationError) as info:
+        sampling.latin_hypercube([0.0], [1.0], 0)
+    assert info.value.field == "runs"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field", "text"),
+    [
+        ({}, "theta_p", "nothing to sweep"),
+        ({"overrides": {"plant.mass": [1.0]}}, 'overrides["plant.mass"]', "cannot vary"),
+        ({"theta_p": np.zeros((3, 3))}, "theta_p", "expected shape (runs, 2)"),
+        (
+            {"theta_p": np.zeros((3, 2)), "overrides": {"controller.gamma": [1.0, 2.0]}},
+            'overrides["controller.gamma"]',
+            "expected 3 runs",
+        ),
+        ({"overrides": {"plant.x0": [[1.0, np.nan]]}}, 'overrides["plant.x0"][0, 1]', "finite"),
+        (
+            {"overrides": {"controller.theta0": [[1.0, 1.0]]}},
+            'overrides["controller.theta0"]',
+            "controller (second level) has no such field",
+        ),
+        ({"overrides": {"controller.gamma": [1.0, -1.0]}}, "runs[1].controller.gamma", "non-negative"),
+        ({"theta_p": np.zeros((2, 2)), "seeds": [1, 2]}, "seeds", "nothing to seed"),
+    ],
+)
+def test_bad_sweeps_name_the_field(
+    base: mmac.Scenario, kwargs: Dict[str, Any], field: str, text: str
+) -> None:
+    with pytest.raises(mmac.ConfigurationError) as info:
+        mmac.sweep(base, progress=False, **kwargs)
+    assert info.value.field is not None and info.value.field.endswith(field), info.value.field
+    assert text in str(info.value)
+
+
+def test_compare_runs_every_method_over_the_same_plants(plants: np.ndarray) -> None:
+    methods = {name: example1(c, t_final=4.0) for name, c in example1_controllers().items()}
+    comparison = mmac.compare(methods, theta_p=plants[:6], progress=False)
+    table = comparison.to_pandas()
+    assert sorted(table.index.get_level_values("method").unique()) == sorted(methods)
+    assert len(table) == 18
+    np.testing.assert_array_equal(table.loc["first level (indirect)"]["plant.theta[0]"], plants[:6, 0])
+    summary = comparison.summary()
+    assert set(summary) == set(methods)
+    assert 0.0 <= summary["second level, fixed models"]["parameter_convergence_time"]["reached"] <= 1.0
+    figure = comparison.plot()
+    assert len([ax for ax in figure.axes if ax.get_visible()]) == 4
+
+
+def test_simulate_many_returns_results_in_order() -> None:
+    scenarios = [example1(c, t_final=t) for c, t in zip(example1_controllers().values(), (1.0, 2.0, 0.5))] + [
+        example1(mmac.SecondLevel(models=EXAMPLE1_MODELS, alpha_gain=1e6), t_final=1.0)
+    ]
+    results = mmac.simulate_many(scenarios, threads=2)
+    for scenario, result in zip(scenarios, results):
+        alone = mmac.simulate(scenario, raise_on_failure=False)
+        assert result.scenario is scenario
+        np.testing.assert_array_equal(result.x_p, alone.x_p)
+    assert [r.success for r in results] == [True, True, True, False]
+    with pytest.raises(mmac.IntegrationError):
+        mmac.simulate_many(scenarios, raise_on_failure=True)
+
+
+def test_a_sweep_shows_progress_and_a_summary(base: mmac.Scenario, plants: np.ndarray) -> None:
+    result = mmac.sweep(base, theta_p=plants[:3], progress=True, label="mine")
+    assert result.label == "mine" and "runs=3" in repr(result)
+    assert set(result.summary()) == {*METRIC_NAMES, "success"}
+
+
+LONG_SWEEP = textwrap.dedent(
+    """
+    import sys, mmac, numpy as np
+    from mmac.experiments import example1, example1_controllers
+    base = example1(example1_controllers()["second level, adaptive models"], t_final=30.0)
+    print("started", flush=True)
+    mmac.sweep(base, theta_p=np.tile([5.0, 3.0], (100000, 1)), progress=False)
+    print("finished", flush=True)
+    """
+)
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process is POSIX")
+def test_ctrl_c_stops_a_long_sweep_within_two_seconds() -> None:
+    child = subprocess.Popen(
+        [sys.executable, "-c", LONG_SWEEP],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    assert child.stdout is not None and child.stdout.readline().strip() == "started"
+    time.sleep(1.0)  # well inside the sweep (100000 runs of 30 s take minutes)
+    child.send_signal(signal.SIGINT)
+    sent = time.perf_counter()
+    _, stderr = child.communicate(timeout=30)
+    elapsed = time.perf_counter() - sent
+    assert elapsed < 2.0, elapsed
+    assert child.returncode != 0
+    assert "KeyboardInterrupt" in stderr
