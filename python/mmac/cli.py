@@ -8,6 +8,8 @@ import math
 import sys
 from typing import Any, Dict, Optional, Sequence
 
+import numpy as np
+
 from . import __version__
 from .errors import MmacError
 from .experiments import example1, example1_controllers
@@ -133,11 +135,67 @@ def _add_reproduce(commands: Any) -> None:
     parser.set_defaults(handler=reproduce)
 
 
+def sweep(args: argparse.Namespace) -> int:
+    """A TOML sweep configuration: per-run table, summary and distribution plot in ``args.out``."""
+    from .sweep_config import load
+    from .sweep_job import run_config
+
+    config = load(args.config)
+    done = run_config(
+        config,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        table_format=args.format,
+        progress=not args.quiet,
+    )
+    comparison = done["comparison"]
+    print(
+        f"mmac sweep: {config.runs} runs x {len(comparison.results)} methods; "
+        f"wrote {len(done['files'])} files to {args.out}"
+    )
+    for name, result in comparison.results.items():
+        times = result.parameter_convergence_time
+        reached = times[np.isfinite(times)]
+        median = f"{float(np.median(reached)):.3g} s" if reached.size else "never"
+        print(
+            f"  {name}: {result.wall_time:.2f} s, {100 * reached.size / len(result):.1f} % converged, "
+            f"median parameter convergence time {median}, {int((~result.success).sum())} failed"
+        )
+    return 0
+
+
+def _add_sweep(commands: Any) -> None:
+    from .sweep_job import TABLE_FORMATS
+
+    parser = commands.add_parser(
+        "sweep",
+        help="run a Monte-Carlo sweep described in a TOML file",
+        description="Runs every method of a TOML sweep configuration over the same sampled variations "
+        "and writes runs.csv (or .parquet), summary.md, summary.json and distributions.png. Example "
+        "configurations: examples/sweeps/*.toml.",
+    )
+    parser.add_argument("config", help="the TOML configuration")
+    parser.add_argument("--out", default="mmac-sweep", help="output folder (default mmac-sweep/)")
+    parser.add_argument(
+        "--workers", type=int, default=None, help="threads of the local run (default: all cores)"
+    )
+    parser.add_argument(
+        "--scheduler", default=None, help="address of a Dask scheduler (e.g. tcp://10.0.0.1:8786) to run on"
+    )
+    parser.add_argument(
+        "--format", choices=list(TABLE_FORMATS), default="csv", help="table format (default csv)"
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(handler=sweep)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mmac", description=__doc__)
     parser.add_argument("--version", action="version", version=f"mmac {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
     _add_reproduce(commands)
+    _add_sweep(commands)
     demo_parser = commands.add_parser("demo", help="run the paper's Example 1 and print the metrics")
     demo_parser.add_argument("--t-final", type=float, default=30.0, help="duration in s (default 30)")
     demo_parser.add_argument("--gamma", type=float, default=1.0, help="first level gain (default 1)")

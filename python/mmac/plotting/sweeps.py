@@ -98,7 +98,7 @@ def plot_sweeps(
         ax.set_ylabel("fraction of runs")
         ax.set_ylim(0.0, 1.02)
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="lower right", fontsize=8)
+        ax.legend(loc="best", fontsize=8)
     for ax in axes[len(chosen) :]:
         ax.set_visible(False)
     runs = sorted({len(r) for r in results.values()})
