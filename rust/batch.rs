@@ -13,9 +13,10 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
+use crate::ensemble::{self, LANES};
 use crate::error::{require_finite, Error, Result};
 use crate::metrics::Metrics;
-use crate::scenario::{Controller, Scenario};
+use crate::scenario::{Controller, Prepared, Scenario};
 use crate::signal::Signal;
 use crate::simulate::{run_prepared_cancellable, Simulation};
 
@@ -299,13 +300,27 @@ fn with_run(error: Error, run: usize) -> Error {
     }
 }
 
+/// How the runs of a batch are integrated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Engine {
+    /// The ensemble kernel for groups of runs it supports, the scalar loop for the others.
+    Auto,
+    /// The scalar loop for every run (the reference the ensemble kernel is tested against).
+    Scalar,
+}
+
 /// Runs `range` of the batch on `threads` threads (0: as many as cores), in order. `done`
 /// counts finished runs (for a progress display); setting `cancel` stops the sweep within
 /// a few ms and returns `Err(Error::Cancelled)`.
+///
+/// Traced runs take the scalar loop; the others go in groups of [`LANES`] consecutive runs,
+/// each group into the ensemble kernel when every run of it fits (see
+/// [`crate::ensemble::supports`]) and `engine` allows, else run by run.
 pub fn run_batch(
     batch: &Batch,
     range: Range<usize>,
     threads: usize,
+    engine: Engine,
     cancel: &AtomicBool,
     done: &AtomicUsize,
 ) -> Result<Vec<RunSummary>> {
@@ -323,44 +338,123 @@ pub fn run_batch(
         .num_threads(threads)
         .build()
         .map_err(|e| Error::config("threads", e.to_string()))?;
-    let outcomes: Vec<Option<RunSummary>> = pool.install(|| {
-        range
+    let groups = work_groups(batch, range, engine);
+    let outcomes: Vec<Option<Vec<RunSummary>>> = pool.install(|| {
+        groups
             .into_par_iter()
-            .map(|run| {
+            .map(|group| {
                 if cancel.load(Ordering::Relaxed) {
                     return None;
                 }
-                let summary = run_one(batch, run, cancel);
-                done.fetch_add(1, Ordering::Relaxed);
-                summary
+                let summaries = run_group(batch, group.clone(), engine, cancel);
+                done.fetch_add(group.len(), Ordering::Relaxed);
+                summaries
             })
             .collect()
     });
     if cancel.load(Ordering::Relaxed) {
         return Err(Error::Cancelled { time: f64::NAN });
     }
-    Ok(outcomes.into_iter().flatten().collect())
+    Ok(outcomes.into_iter().flatten().flatten().collect())
 }
 
-/// One run; `None` if it was cancelled.
+/// Consecutive runs that are integrated together: a traced run alone, the others by
+/// [`LANES`] (by one with the scalar engine).
+fn work_groups(batch: &Batch, range: Range<usize>, engine: Engine) -> Vec<Range<usize>> {
+    let width = match engine {
+        Engine::Auto => LANES,
+        Engine::Scalar => 1,
+    };
+    let mut groups = Vec::new();
+    let mut start = range.start;
+    while start < range.end {
+        let stop = if batch.is_traced(start) {
+            start + 1
+        } else {
+            (start + width).min(range.end)
+        };
+        groups.push(start..stop);
+        start = stop;
+    }
+    groups
+}
+
+/// One group of runs, in the ensemble kernel if they all fit it, else one by one; `None` if
+/// cancelled.
+fn run_group(
+    batch: &Batch,
+    group: Range<usize>,
+    engine: Engine,
+    cancel: &AtomicBool,
+) -> Option<Vec<RunSummary>> {
+    if engine == Engine::Auto && group.len() > 1 {
+        // `validate` has prepared these scenarios once already, so this cannot fail.
+        let prepared: Vec<Prepared> = group
+            .clone()
+            .map(|run| batch.scenario(run).prepare().ok())
+            .collect::<Option<_>>()?;
+        let fits = prepared
+            .iter()
+            .all(|p| ensemble::supports(p) && ensemble::compatible(&prepared[0], p));
+        if fits {
+            let lanes: Vec<&Prepared> = prepared.iter().collect();
+            let (outcomes, wall_time) = ensemble::run_ensemble(&lanes, cancel)?;
+            return Some(
+                outcomes
+                    .into_iter()
+                    .map(|outcome| {
+                        summary(
+                            outcome.metrics,
+                            outcome.failure,
+                            outcome.steps,
+                            wall_time,
+                            None,
+                        )
+                    })
+                    .collect(),
+            );
+        }
+    }
+    group.map(|run| run_one(batch, run, cancel)).collect()
+}
+
+/// A run's summary from its metrics and failure (`wall_time`: of its loop, or of its group's).
+fn summary(
+    metrics: Metrics,
+    failure: Option<Error>,
+    steps: usize,
+    wall_time: f64,
+    simulation: Option<Simulation>,
+) -> RunSummary {
+    let failure_time = match &failure {
+        Some(Error::Integration { time, .. }) => *time,
+        _ => f64::NAN,
+    };
+    RunSummary {
+        metrics,
+        failure: failure.as_ref().map(Error::to_string),
+        failure_time,
+        steps,
+        wall_time,
+        simulation,
+    }
+}
+
+/// One run on the scalar loop; `None` if it was cancelled.
 fn run_one(batch: &Batch, run: usize, cancel: &AtomicBool) -> Option<RunSummary> {
     // `validate` has prepared this scenario once already, so this cannot fail.
     let prepared = batch.scenario(run).prepare().ok()?;
     let simulation = run_prepared_cancellable(&prepared, Some(cancel));
-    let failure_time = match &simulation.failure {
-        None => f64::NAN,
-        Some(Error::Cancelled { .. }) => return None,
-        Some(Error::Integration { time, .. }) => *time,
-        Some(Error::Configuration { .. }) => f64::NAN,
-    };
-    Some(RunSummary {
-        metrics: simulation.metrics,
-        failure: simulation.failure.as_ref().map(Error::to_string),
-        failure_time,
-        steps: simulation.stats.steps,
-        wall_time: simulation.stats.wall_time,
-        simulation: batch.is_traced(run).then_some(simulation),
-    })
+    if matches!(simulation.failure, Some(Error::Cancelled { .. })) {
+        return None;
+    }
+    Some(summary(
+        simulation.metrics,
+        simulation.failure.clone(),
+        simulation.stats.steps,
+        simulation.stats.wall_time,
+        batch.is_traced(run).then_some(simulation),
+    ))
 }
 
 #[cfg(test)]
@@ -391,8 +485,15 @@ mod tests {
     fn a_batch_run_has_the_metrics_of_the_same_scenario_simulated_alone() {
         let theta = vec![5.0, 3.0, 2.0, 1.0, 7.0, 4.0];
         let b = batch(3, theta.clone());
-        let results =
-            run_batch(&b, 0..3, 2, &AtomicBool::new(false), &AtomicUsize::new(0)).unwrap();
+        let results = run_batch(
+            &b,
+            0..3,
+            2,
+            Engine::Auto,
+            &AtomicBool::new(false),
+            &AtomicUsize::new(0),
+        )
+        .unwrap();
         for (run, summary) in results.iter().enumerate() {
             let mut alone = example1(example1_second_level(true), 2.0, 10);
             alone.plant.theta = theta[2 * run..2 * run + 2]
@@ -410,10 +511,10 @@ mod tests {
         let b = batch(8, theta);
         let none = AtomicBool::new(false);
         let count = AtomicUsize::new(0);
-        let one = run_batch(&b, 0..8, 1, &none, &count).unwrap();
-        let two = run_batch(&b, 0..8, 2, &none, &count).unwrap();
-        let mut chunks = run_batch(&b, 0..3, 2, &none, &count).unwrap();
-        chunks.extend(run_batch(&b, 3..8, 1, &none, &count).unwrap());
+        let one = run_batch(&b, 0..8, 1, Engine::Scalar, &none, &count).unwrap();
+        let two = run_batch(&b, 0..8, 2, Engine::Auto, &none, &count).unwrap();
+        let mut chunks = run_batch(&b, 0..3, 2, Engine::Auto, &none, &count).unwrap();
+        chunks.extend(run_batch(&b, 3..8, 1, Engine::Auto, &none, &count).unwrap());
         for ((a, b), c) in one.iter().zip(&two).zip(&chunks) {
             assert_eq!(bits(&a.metrics), bits(&b.metrics));
             assert_eq!(bits(&a.metrics), bits(&c.metrics));
@@ -478,8 +579,15 @@ mod tests {
             0,
         )
         .unwrap();
-        let results =
-            run_batch(&b, 0..3, 2, &AtomicBool::new(false), &AtomicUsize::new(0)).unwrap();
+        let results = run_batch(
+            &b,
+            0..3,
+            2,
+            Engine::Auto,
+            &AtomicBool::new(false),
+            &AtomicUsize::new(0),
+        )
+        .unwrap();
         assert!(results[0].failure.is_none() && results[2].failure.is_none());
         assert!(results[1].failure.as_deref().unwrap().contains("diverged"));
         assert!(results[1].failure_time > 0.0 && results[1].failure_time < 2.0);
@@ -490,7 +598,7 @@ mod tests {
     fn a_cancelled_batch_stops_and_says_so() {
         let b = batch(4, [5.0, 3.0].repeat(4));
         let cancel = AtomicBool::new(true);
-        let outcome = run_batch(&b, 0..4, 1, &cancel, &AtomicUsize::new(0));
+        let outcome = run_batch(&b, 0..4, 1, Engine::Auto, &cancel, &AtomicUsize::new(0));
         assert!(matches!(outcome, Err(Error::Cancelled { .. })));
     }
 
@@ -498,11 +606,114 @@ mod tests {
     fn traced_runs_keep_their_record_and_the_others_only_the_ends() {
         let base = example1(example1_second_level(true), 1.0, 10);
         let b = Batch::new(base, vec![], 3, 0, 1).unwrap();
-        let results =
-            run_batch(&b, 0..3, 1, &AtomicBool::new(false), &AtomicUsize::new(0)).unwrap();
+        let results = run_batch(
+            &b,
+            0..3,
+            1,
+            Engine::Auto,
+            &AtomicBool::new(false),
+            &AtomicUsize::new(0),
+        )
+        .unwrap();
         assert_eq!(results[0].simulation.as_ref().unwrap().trace.len(), 101);
         assert!(results[1].simulation.is_none());
         assert_eq!(b.scenario(1).prepare().unwrap().scenario.max_records(), 2);
         assert_eq!(bits(&results[0].metrics), bits(&results[1].metrics));
+    }
+
+    fn scalar_and_ensemble(b: &Batch) -> (Vec<RunSummary>, Vec<RunSummary>) {
+        let none = AtomicBool::new(false);
+        let count = AtomicUsize::new(0);
+        let runs = b.runs();
+        (
+            run_batch(b, 0..runs, 1, Engine::Scalar, &none, &count).unwrap(),
+            run_batch(b, 0..runs, 2, Engine::Auto, &none, &count).unwrap(),
+        )
+    }
+
+    #[test]
+    fn the_ensemble_kernel_equals_the_scalar_loop_bit_for_bit() {
+        use crate::signal::Primitive;
+        let models = vec![vec![-10.0, -10.0], vec![15.0, -10.0], vec![5.0, 15.0]];
+        let second_level = |adaptive: Vec<bool>| Controller::SecondLevel {
+            models: models.clone(),
+            adaptive,
+            gamma: 1.5,
+            alpha_gain: 3.0,
+            alpha0: None,
+            estimator: crate::scenario::Estimator::Differential,
+            simplex_constraint: false,
+        };
+        let controllers = [
+            Controller::Indirect {
+                theta0: vec![1.0, -2.0],
+                gamma: 2.0,
+            },
+            second_level(vec![false; 3]),
+            second_level(vec![true; 3]),
+            second_level(vec![true, false, true]),
+        ];
+        // 11 runs: one full group of 8 and a partial group of 3.
+        let theta: Vec<f64> = (0..22).map(|i| ((i * 7) % 11) as f64 - 2.0).collect();
+        let x0: Vec<f64> = (0..22).map(|i| 0.1 * (i % 5) as f64).collect();
+        for controller in controllers {
+            let mut base = example1(example1_second_level(true), 3.0, 10);
+            base.controller = controller;
+            let b = Batch::new(
+                base.clone(),
+                vec![
+                    ("plant.theta".into(), theta.clone()),
+                    ("plant.x0".into(), x0.clone()),
+                ],
+                11,
+                0,
+                0,
+            )
+            .unwrap();
+            let (scalar, ensemble) = scalar_and_ensemble(&b);
+            for (run, (a, e)) in scalar.iter().zip(&ensemble).enumerate() {
+                assert_eq!(bits(&a.metrics), bits(&e.metrics), "run {run}");
+                assert_eq!(a.steps, e.steps);
+                assert_eq!(a.failure, e.failure);
+            }
+            // A time-varying plant shared by all lanes, gains varying per lane.
+            let mut varying = base.clone();
+            varying.plant.theta[0] = Signal::constant(5.0).plus(Signal::term(
+                1.0,
+                Primitive::Sine {
+                    omega: 0.5,
+                    phase: 0.0,
+                },
+            ));
+            let b = Batch::new(
+                varying,
+                vec![(
+                    "controller.gamma".into(),
+                    (0..9).map(|i| 0.5 * i as f64).collect(),
+                )],
+                9,
+                0,
+                0,
+            )
+            .unwrap();
+            let (scalar, ensemble) = scalar_and_ensemble(&b);
+            for (a, e) in scalar.iter().zip(&ensemble) {
+                assert_eq!(bits(&a.metrics), bits(&e.metrics));
+            }
+        }
+    }
+
+    #[test]
+    fn a_diverging_lane_fails_alone_with_the_scalar_message() {
+        let base = example1(example1_second_level(true), 2.0, 10);
+        let gains = vec![1.0, 2.0, 1e6, 1.0, 3.0, 1.0, 1.0, 1.0, 1e7];
+        let b = Batch::new(base, vec![("controller.alpha_gain".into(), gains)], 9, 0, 0).unwrap();
+        let (scalar, ensemble) = scalar_and_ensemble(&b);
+        for (a, e) in scalar.iter().zip(&ensemble) {
+            assert_eq!(a.failure, e.failure);
+            assert_eq!(a.steps, e.steps);
+            assert_eq!(bits(&a.metrics), bits(&e.metrics));
+        }
+        assert!(ensemble[2].failure.is_some() && ensemble[1].failure.is_none());
     }
 }

@@ -26,6 +26,7 @@ pub mod companion;
 pub mod constraint;
 pub mod dims;
 pub mod dynamics;
+pub mod ensemble;
 pub mod error;
 pub mod excitation;
 pub mod integrate;

@@ -201,7 +201,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
         );
         let dim = system.dim();
         if any_outside(&x_next[..dim], scenario.divergence_bound) {
-            failure = Some(divergence(
+            failure = Some(divergence_error(
                 &x_next[..dim],
                 &layout,
                 scenario.divergence_bound,
@@ -474,7 +474,7 @@ fn any_outside(x: &[f64], bound: f64) -> bool {
 /// The integration error for the first component of `x` that is NaN or beyond ±`bound`
 /// (only called once [`any_outside`] said there is one).
 #[cold]
-fn divergence(x: &[f64], layout: &Layout, bound: f64, t: f64) -> Error {
+pub(crate) fn divergence_error(x: &[f64], layout: &Layout, bound: f64, t: f64) -> Error {
     let index = x
         .iter()
         .position(|v| v.is_nan() || v.abs() > bound)

@@ -1,82 +1,143 @@
-"""Side-by-side speed of the Rust engine and the NumPy reference, measured in one run.
+"""Side-by-side speed of the Rust engine (single runs and sweeps), the NumPy reference and
+scipy's ``solve_ivp``, measured in one run, as ns per run-step.
 
-Prints ns per RK4 step of a single Rust run at (n, N) = (2, 3) and (4, 5) with adaptive models
-(the engine's own loop time and the end-to-end time of ``mmac.simulate`` including the
-conversion of arguments and results), and the speed ratio of ``backend="rust"`` over
-``backend="numpy"`` on the same scenario.
+For (n, N) in {(2, 3), (3, 4), (4, 5), (6, 10)} (RK4, dt = 1e-3, adaptive models), it prints:
 
-Usage: ``python benches/python/compare.py [--numpy-steps 2000] [--repeats 7]``. The machine is
-shared and noisy: each number is the minimum over the repeats, and the ratio is taken between
-numbers measured in this same run.
+* Rust single run: the engine's own loop time of one ``mmac.simulate`` (recording every 100th
+  step), per step;
+* Rust sweep, 1 and 2 threads: wall time of ``mmac.sweep`` over R plants, per run-step, and the
+  scaling from 1 to 2 threads;
+* NumPy: the reference backend (``backend="numpy"``), per step;
+* scipy: ``solve_ivp`` (RK45, rtol 1e-6, atol 1e-9) on the same right-hand side in NumPy, per
+  1e-3 s of simulated time (the same unit of work as an RK4 step);
+
+with the ratios of NumPy and scipy over the Rust single run and the 2-thread sweep. The
+machine is shared and noisy: every number is the minimum over the repeats, and ratios are taken
+between numbers of this same run. ``--json FILE`` writes the table as JSON.
+
+Usage: ``python benches/python/compare.py [--runs 200] [--repeats 5] [--json out.json]``
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
-from typing import Callable, List, Tuple
+from typing import Any, Callable, Dict, List
 
 import numpy as np
 
 import mmac
-from mmac import experiments
+from mmac import sampling
+
+SIZES = ((2, 3), (3, 4), (4, 5), (6, 10))
 
 
-def scenario(n: int, t_final: float) -> mmac.Scenario:
-    """Example 1 for n = 2; a fourth-order analogue with five adaptive models for n = 4."""
-    if n == 2:
-        controller = mmac.SecondLevel(models=experiments.EXAMPLE1_MODELS, adaptive=True)
-        return experiments.example1(controller, t_final=t_final, record_every=10)
-    models = np.full((5, 4), -2.0) + 10.0 * np.eye(5, 4)
+def scenario(n: int, n_models: int, t_final: float, record_every: int = 100) -> mmac.Scenario:
+    """A plant of order n with reference poles at -1, -2, ..., -n and N adaptive models around
+    theta_p = [1, ..., 1] (a simplex scaled by 5 plus further random models)."""
+    poles = -np.arange(1.0, n + 1.0)
+    theta_m = -np.real(np.poly(poles))[::-1][:-1]
+    theta_p = np.ones(n)
+    rng = np.random.default_rng(n * 100 + n_models)
+    models = mmac.placement.random_hull(theta_p, n_models, rng, spread=5.0)
     return mmac.Scenario(
-        plant=mmac.Plant(theta=[1.0, 2.0, 3.0, 4.0], x0=[1.0, 0.0, 0.0, 0.0]),
-        reference=mmac.ReferenceModel(theta=[-1.0, -4.0, -6.0, -4.0]),
-        controller=mmac.SecondLevel(models=models, adaptive=True),
-        reference_input=experiments.example1_reference_input(),
+        plant=mmac.Plant(theta=list(theta_p), x0=[1.0] + [0.0] * (n - 1)),
+        reference=mmac.ReferenceModel(theta=theta_m),
+        controller=mmac.SecondLevel(models=models, adaptive=True, gamma=1.0, alpha_gain=1.0),
+        reference_input=mmac.signals.sine(10.0, 1.0)
+        + mmac.signals.sine(5.0, 3.0)
+        + mmac.signals.sine(2.0, 0.5),
         t_final=t_final,
         dt=1e-3,
-        record_every=10,
+        record_every=record_every,
+        record_excitation=False,
     )
 
 
-def best_of(repeats: int, run: Callable[[], mmac.Result]) -> Tuple[float, float]:
-    """Minimum end-to-end wall time and minimum engine-reported wall time (s)."""
-    wall: List[float] = []
-    engine: List[float] = []
+def best(repeats: int, run: Callable[[], Any]) -> float:
+    times: List[float] = []
     for _ in range(repeats):
         started = time.perf_counter()
-        result = run()
-        wall.append(time.perf_counter() - started)
-        engine.append(result.stats.wall_time)
-    return min(wall), min(engine)
+        run()
+        times.append(time.perf_counter() - started)
+    return min(times)
+
+
+def rust_single(s: mmac.Scenario, repeats: int) -> float:
+    steps = round(s.t_final / s.dt)
+    return min(mmac.simulate(s).stats.wall_time for _ in range(repeats)) / steps * 1e9
+
+
+def rust_sweep(s: mmac.Scenario, runs: int, threads: int, repeats: int) -> float:
+    steps = round(s.t_final / s.dt)
+    plants = sampling.uniform_box(np.full(s.plant.n, 0.5), np.full(s.plant.n, 1.5), runs, seed=0)
+    wall = best(repeats, lambda: mmac.sweep(s, theta_p=plants, threads=threads, progress=False))
+    return wall / (runs * steps) * 1e9
+
+
+def numpy_reference(s: mmac.Scenario, repeats: int) -> float:
+    steps = round(s.t_final / s.dt)
+    return best(repeats, lambda: mmac.simulate(s, backend="numpy")) / steps * 1e9
+
+
+def scipy_rk45(s: mmac.Scenario, repeats: int) -> float:
+    from scipy.integrate import solve_ivp
+
+    from mmac.reference import _ClosedLoop  # the reference's right-hand side
+
+    system = _ClosedLoop(s)
+    x0 = system.initial_state()
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        return system.derivative(system.inputs(t), x)
+
+    wall = best(repeats, lambda: solve_ivp(rhs, (0.0, s.t_final), x0, method="RK45", rtol=1e-6, atol=1e-9))
+    return wall / (s.t_final / s.dt) * 1e9
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--numpy-steps", type=int, default=2000)
-    parser.add_argument("--rust-steps", type=int, default=30000)
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--runs", type=int, default=200, help="runs per sweep")
+    parser.add_argument("--sweep-seconds", type=float, default=10.0, help="simulated time per sweep run")
+    parser.add_argument("--single-seconds", type=float, default=30.0, help="simulated time of a single run")
+    parser.add_argument("--numpy-seconds", type=float, default=1.0, help="simulated time of the NumPy run")
+    parser.add_argument("--scipy-seconds", type=float, default=2.0, help="simulated time of the scipy run")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--json", default=None, help="also write the table to this file")
     args = parser.parse_args()
-    print(f"RK4, dt = 1e-3, adaptive models, minimum of {args.repeats} repeats")
-    print(
-        f"{'':<16} {'rust engine ns/step':>20} {'rust simulate() ns/step':>24} "
-        f"{'numpy ns/step':>14} {'rust/numpy speed-up':>20}"
+    rows: List[Dict[str, Any]] = []
+    header = (
+        f"{'(n, N)':<9}{'single':>9}{'sweep 1t':>10}{'sweep 2t':>10}{'scaling':>9}{'numpy':>11}{'scipy':>11}"
+        f"{'numpy/single':>14}{'scipy/single':>14}{'numpy/sweep2t':>15}"
     )
-    for n in (2, 4):
-        long_run = scenario(n, args.rust_steps * 1e-3)
-        short_run = scenario(n, args.numpy_steps * 1e-3)
-        rust_wall, rust_engine = best_of(args.repeats, lambda s=long_run: mmac.simulate(s))
-        rust_short_wall, _ = best_of(args.repeats, lambda s=short_run: mmac.simulate(s))
-        numpy_wall, _ = best_of(
-            max(1, args.repeats // 3), lambda s=short_run: mmac.simulate(s, backend="numpy")
-        )
-        label = f"(n, N) = ({n}, {long_run.controller.n_models})"
+    print(f"ns per run-step; RK4, dt = 1e-3, adaptive models; minimum of {args.repeats} repeats")
+    print(header)
+    for n, n_models in SIZES:
+        row: Dict[str, Any] = {"n": n, "N": n_models}
+        row["rust_single"] = rust_single(scenario(n, n_models, args.single_seconds), args.repeats)
+        sweep_scenario = scenario(n, n_models, args.sweep_seconds)
+        row["rust_sweep_1_thread"] = rust_sweep(sweep_scenario, args.runs, 1, args.repeats)
+        row["rust_sweep_2_threads"] = rust_sweep(sweep_scenario, args.runs, 2, args.repeats)
+        row["scaling_1_to_2_threads"] = row["rust_sweep_1_thread"] / row["rust_sweep_2_threads"]
+        row["numpy"] = numpy_reference(scenario(n, n_models, args.numpy_seconds), max(1, args.repeats // 2))
+        try:
+            row["scipy_rk45"] = scipy_rk45(
+                scenario(n, n_models, args.scipy_seconds), max(1, args.repeats // 2)
+            )
+        except ImportError:
+            row["scipy_rk45"] = float("nan")
+        rows.append(row)
         print(
-            f"{label:<16} {rust_engine / args.rust_steps * 1e9:>20.1f} "
-            f"{rust_wall / args.rust_steps * 1e9:>24.1f} {numpy_wall / args.numpy_steps * 1e9:>14.0f} "
-            f"{numpy_wall / rust_short_wall:>19.0f}x"
+            f"({n}, {n_models}){'':<3}{row['rust_single']:>9.1f}{row['rust_sweep_1_thread']:>10.1f}"
+            f"{row['rust_sweep_2_threads']:>10.1f}{row['scaling_1_to_2_threads']:>8.2f}x{row['numpy']:>11.0f}"
+            f"{row['scipy_rk45']:>11.0f}{row['numpy'] / row['rust_single']:>13.0f}x"
+            f"{row['scipy_rk45'] / row['rust_single']:>13.0f}x{row['numpy'] / row['rust_sweep_2_threads']:>14.0f}x"
         )
-    print(f"(speed-up: end-to-end mmac.simulate over the same {args.numpy_steps}-step scenario)")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as out:
+            json.dump({"unit": "ns per run-step", "repeats": args.repeats, "rows": rows}, out, indent=2)
+        print(f"wrote {args.json}")
 
 
 if __name__ == "__main__":

@@ -56,6 +56,9 @@ SWEEP_FIELDS: Dict[str, str] = {
     "tracking_tolerance": "()",
 }
 
+#: How a sweep integrates its runs (see :func:`sweep`).
+ENGINES = ("auto", "scalar")
+
 #: A sweep shows a progress bar only once it has run this long (s).
 PROGRESS_DELAY = 1.0
 
@@ -170,11 +173,12 @@ def _run_chunk(
     first_run: int,
     traced_runs: int,
     threads: int,
+    engine: str = "auto",
 ) -> Dict[str, Any]:
     """One chunk of a sweep in this process: what an executor's worker runs (picklable)."""
     from . import _core
 
-    return _core.simulate_batch(spec, overrides, runs, first_run, threads, traced_runs)
+    return _core.simulate_batch(spec, overrides, runs, first_run, threads, traced_runs, None, engine)
 
 
 class _Progress:
@@ -208,6 +212,7 @@ def sweep(
     chunk_size: Optional[int] = None,
     traces: int = 0,
     label: Optional[str] = None,
+    engine: str = "auto",
 ) -> SweepResult:
     """Runs ``scenario`` once per row of the varied fields.
 
@@ -236,10 +241,12 @@ def sweep(
         The first ``traces`` runs keep their recorded trajectories (``result.traces``).
     label : str, optional
         A name for plots and tables (default: the controller's kind).
-
-    Returns
-    -------
-    SweepResult
+    engine : {"auto", "scalar"}
+        ``"auto"`` advances groups of 8 runs in lockstep in SIMD lanes where the runs allow it
+        (bank controllers with the differential alpha law, RK4, one step count, untraced; the
+        best of AVX-512, AVX2 and baseline x86-64 for this CPU, chosen at run time) and the
+        others one by one; ``"scalar"`` runs every run on its own. Both give the same numbers
+        bit for bit.
 
     Raises
     ------
@@ -251,6 +258,8 @@ def sweep(
     """
     if not isinstance(scenario, Scenario):
         raise fail("scenario", f"expected mmac.Scenario, got {type(scenario).__name__}")
+    if engine not in ENGINES:
+        raise fail("engine", f"expected one of {', '.join(ENGINES)}, got {engine!r}")
     _check_seeds(scenario, seeds)
     arrays, runs = _collect_overrides(scenario, theta_p, overrides)
     traced = integer(traces, "traces", 0)
@@ -263,9 +272,9 @@ def sweep(
     started = time.perf_counter()
     try:
         if executor is None:
-            parts = _run_local(spec, arrays, runs, traced, thread_count, size or runs, bar)
+            parts = _run_local(spec, arrays, runs, traced, thread_count, size or runs, bar, engine)
         else:
-            parts = _run_on(executor, spec, arrays, runs, traced, thread_count or 1, size, bar)
+            parts = _run_on(executor, spec, arrays, runs, traced, thread_count or 1, size, bar, engine)
     finally:
         bar.close()
     wall_time = time.perf_counter() - started
@@ -314,6 +323,7 @@ def _run_local(
     threads: int,
     size: int,
     bar: _Progress,
+    engine: str,
 ) -> List[Dict[str, Any]]:
     from . import _core
 
@@ -341,13 +351,15 @@ def _run_on(
     threads: int,
     size: Optional[int],
     bar: _Progress,
+    engine: str,
 ) -> List[Dict[str, Any]]:
     if size is None:
         workers = getattr(executor, "_max_workers", None) or os.cpu_count() or 2
         size = max(1, math.ceil(runs / (4 * workers)))
     bounds = [(start, min(start + size, runs)) for start in range(0, runs, size)]
     futures = [
-        executor.submit(_run_chunk, spec, _slice(arrays, a, b), b - a, a, traced, threads) for a, b in bounds
+        executor.submit(_run_chunk, spec, _slice(arrays, a, b), b - a, a, traced, threads, engine)
+        for a, b in bounds
     ]
     done = 0
     try:

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use super::{convert, errors};
-use crate::batch::{run_batch, Batch, RunSummary};
+use crate::batch::{run_batch, Batch, Engine, RunSummary};
 
 /// How often the calling thread looks for Ctrl-C and updates the progress callback.
 const POLL_INTERVAL: Duration = Duration::from_millis(100);
@@ -24,7 +24,7 @@ const POLL_INTERVAL: Duration = Duration::from_millis(100);
 /// `failure_time`, `steps`, `wall_time`, and `traces` (list of result dicts of traced runs).
 /// Ctrl-C stops every thread within a few ms and raises KeyboardInterrupt.
 #[pyfunction]
-#[pyo3(signature = (spec, overrides, runs, first_run=0, threads=0, traced_runs=0, progress=None))]
+#[pyo3(signature = (spec, overrides, runs, first_run=0, threads=0, traced_runs=0, progress=None, engine="auto"))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_batch<'py>(
     py: Python<'py>,
@@ -35,8 +35,22 @@ pub fn simulate_batch<'py>(
     threads: usize,
     traced_runs: usize,
     progress: Option<Bound<'py, PyAny>>,
+    engine: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     errors::guard(py, || {
+        let engine = match engine {
+            "auto" => Engine::Auto,
+            "scalar" => Engine::Scalar,
+            other => {
+                return Err(errors::to_py_err(
+                    py,
+                    crate::Error::config(
+                        "engine",
+                        format!("expected \"auto\" or \"scalar\", got {other:?}"),
+                    ),
+                ))
+            }
+        };
         let base = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
         let mut fields = Vec::with_capacity(overrides.len());
         for (key, value) in overrides.iter() {
@@ -46,7 +60,7 @@ pub fn simulate_batch<'py>(
         }
         let batch = Batch::new(base, fields, runs, first_run, traced_runs)
             .map_err(|e| errors::to_py_err(py, e))?;
-        let summaries = run_watched(py, &batch, threads, progress.as_ref())?;
+        let summaries = run_watched(py, &batch, threads, engine, progress.as_ref())?;
         summaries_to_dict(py, summaries)
     })
 }
@@ -58,6 +72,7 @@ fn run_watched(
     py: Python<'_>,
     batch: &Batch,
     threads: usize,
+    engine: Engine,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Vec<RunSummary>> {
     let cancel = AtomicBool::new(false);
@@ -65,8 +80,9 @@ fn run_watched(
     let finished = AtomicBool::new(false);
     std::thread::scope(|scope| {
         let worker = scope.spawn(|| {
-            let outcome =
-                errors::catch_panic(|| run_batch(batch, 0..batch.runs(), threads, &cancel, &done));
+            let outcome = errors::catch_panic(|| {
+                run_batch(batch, 0..batch.runs(), threads, engine, &cancel, &done)
+            });
             finished.store(true, Ordering::Release);
             outcome
         });

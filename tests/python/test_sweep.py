@@ -268,3 +268,60 @@ def test_ctrl_c_stops_a_long_sweep_within_two_seconds() -> None:
     assert elapsed < 2.0, elapsed
     assert child.returncode != 0
     assert "KeyboardInterrupt" in stderr
+
+
+SIMD_CASES: Dict[str, Any] = {
+    "indirect": mmac.IndirectMRAC(theta0=[3.0, -1.0], gamma=1.5),
+    "fixed": mmac.SecondLevel(models=EXAMPLE1_MODELS, alpha_gain=3.0),
+    "adaptive": mmac.SecondLevel(models=EXAMPLE1_MODELS, adaptive=True, gamma=1.0, alpha_gain=2.0),
+    "hybrid": mmac.SecondLevel(models=EXAMPLE1_MODELS, adaptive=[True, False, True], alpha_gain=2.0),
+}
+
+
+@pytest.mark.parametrize("isa", ["best", "avx2", "baseline"])
+@pytest.mark.parametrize("kind", list(SIMD_CASES))
+def test_the_simd_ensemble_equals_the_scalar_path(
+    kind: str, isa: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # 19 runs: two full groups of 8 lanes and a partial one, several fields per lane, and one
+    # lane that diverges (alpha_gain 1e6) in the middle of a group.
+    if isa != "best":
+        monkeypatch.setenv("MMAC_SIMD", isa)
+    base = example1(SIMD_CASES[kind], t_final=3.0)
+    rng = np.random.default_rng(5)
+    overrides: Dict[str, Any] = {
+        "plant.x0": rng.uniform(-1, 1, (19, 2)),
+        "controller.gamma": rng.uniform(0.5, 3.0, 19),
+    }
+    if kind != "indirect":
+        gains = rng.uniform(0.5, 5.0, 19)
+        gains[10] = 1e6
+        overrides["controller.alpha_gain"] = gains
+    plants = sampling.uniform_box([0.0, 0.0], [10.0, 6.0], 19, seed=2)
+    fast = mmac.sweep(base, theta_p=plants, overrides=overrides, progress=False)
+    slow = mmac.sweep(base, theta_p=plants, overrides=overrides, progress=False, engine="scalar")
+    for name in METRIC_NAMES:
+        # The kernel repeats the scalar arithmetic operation for operation (no FMA): equal
+        # bit for bit, which is stricter than the 1e-12 relative the design asks for.
+        np.testing.assert_array_equal(fast.metrics[name], slow.metrics[name], err_msg=name)
+    assert fast.message == slow.message
+    np.testing.assert_array_equal(fast.steps, slow.steps)
+    if kind != "indirect":
+        assert not fast.success[10] and fast.success[9] and fast.success[11]
+
+
+def test_the_simd_ensemble_runs_time_varying_plants_too() -> None:
+    theta = [3.0 + mmac.signals.sine(1.0, 0.5), 4.0 + mmac.signals.cosine(1.0, 0.5), 3.0]
+    models = mmac.placement.simplex_around_box([2.0, 3.0, 3.0], [4.0, 5.0, 3.0], margin=0.5)
+    base = mmac.Scenario(
+        plant=mmac.Plant(theta=theta, x0=[1.0, 0.0, 0.0]),
+        reference=mmac.ReferenceModel(theta=[-15.0, -23.0, -9.0]),
+        controller=mmac.SecondLevel(models=models, alpha_gain=50.0),
+        reference_input=mmac.signals.sine(10.0, 1.0) + mmac.signals.sine(5.0, 3.0),
+        t_final=4.0,
+    )
+    gains = {"controller.alpha_gain": np.linspace(10.0, 300.0, 12)}
+    fast = mmac.sweep(base, overrides=gains, progress=False)
+    slow = mmac.sweep(base, overrides=gains, progress=False, engine="scalar")
+    for name in METRIC_NAMES:
+        np.testing.assert_array_equal(fast.metrics[name], slow.metrics[name], err_msg=name)
