@@ -48,6 +48,9 @@ macro_rules! lanes {
 /// The largest plant order the kernel takes (its Σ α_i e_i lives on the stack).
 pub const MAX_ORDER: usize = 16;
 
+/// The most models the kernel takes (their θ_iᵀx_p live on the stack).
+pub const MAX_MODELS: usize = 16;
+
 /// Steps between two looks at the cancellation flag.
 const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
 
@@ -73,6 +76,7 @@ pub fn supports(prepared: &Prepared) -> bool {
     };
     controller_ok
         && prepared.n <= MAX_ORDER
+        && prepared.layout.n_models() <= MAX_MODELS
         && scenario.method == Method::Rk4
         && !scenario.accumulate_excitation
         && scenario.record_every >= prepared.n_steps.max(1)
@@ -342,9 +346,13 @@ impl<D: Dims> Ensemble<D> {
         for l in 0..LANES {
             u[l] += theta_m_x_p[l];
         }
+        // θ_iᵀx_p enters u and the model's own derivative: computed once (the same value, so
+        // the same result as the scalar path, which computes it twice).
+        let mut theta_i_x_p = [[0.0; LANES]; MAX_MODELS];
         for i in 0..n_models {
             let a = alpha(i);
             let d = dot(&thetas[i * n..(i + 1) * n], x_p);
+            theta_i_x_p[i] = d;
             for l in 0..LANES {
                 u[l] -= a[l] * d[l];
             }
@@ -362,11 +370,10 @@ impl<D: Dims> Ensemble<D> {
         let mut weighted_error = [[0.0; LANES]; MAX_ORDER];
         for i in 0..n_models {
             let x_i = &x_models[i * n..(i + 1) * n];
-            let theta_i = &thetas[i * n..(i + 1) * n];
             let dx_i = &mut dx_models[i * n..(i + 1) * n];
             dx_i[..n - 1].copy_from_slice(&x_i[1..n]);
             let a_part = dot(theta_m, x_i);
-            let b_part = dot(theta_i, x_p);
+            let b_part = theta_i_x_p[i];
             dx_i[n - 1] = lanes!(l => a_part[l] + b_part[l] - theta_m_x_p[l] + u[l]);
             let alpha_i = alpha(i);
             let mut error_pb = splat(0.0);
@@ -411,29 +418,23 @@ impl<D: Dims> Ensemble<D> {
                 alpha_sum[l] += a[l];
             }
         }
+        let mut alpha = [[0.0; LANES]; MAX_MODELS];
+        alpha[..n_models - 1].copy_from_slice(alpha_bar);
+        alpha[n_models - 1] = lanes!(l => 1.0 - alpha_sum[l]);
+        let thetas = &x[thetas_start..thetas_start + n_models * n];
         let (mut tracking, mut parameter, mut theta_p_squared) =
             (splat(0.0), splat(0.0), splat(0.0));
         for j in 0..n {
             // θ̂_j = Σ_i α_i θ_ij, accumulated from 0 in model order as `observe` does.
             let mut theta_hat = splat(0.0);
-            for i in 0..n_models {
-                let theta_ij = x[thetas_start + i * n + j];
-                for l in 0..LANES {
-                    let alpha_i = if i + 1 < n_models {
-                        alpha_bar[i][l]
-                    } else {
-                        1.0 - alpha_sum[l]
-                    };
-                    theta_hat[l] += alpha_i * theta_ij[l];
-                }
+            for (i, alpha_i) in alpha[..n_models].iter().enumerate() {
+                let theta_ij = &thetas[i * n + j];
+                theta_hat = lanes!(l => theta_hat[l] + alpha_i[l] * theta_ij[l]);
             }
-            for l in 0..LANES {
-                let e = x[j][l] - x[n + j][l];
-                tracking[l] += e * e;
-                let p = theta_hat[l] - inputs.theta_p[j][l];
-                parameter[l] += p * p;
-                theta_p_squared[l] += inputs.theta_p[j][l] * inputs.theta_p[j][l];
-            }
+            let (x_pj, x_mj, theta_pj) = (&x[j], &x[n + j], &inputs.theta_p[j]);
+            tracking = lanes!(l => tracking[l] + (x_pj[l] - x_mj[l]) * (x_pj[l] - x_mj[l]));
+            parameter = lanes!(l => parameter[l] + (theta_hat[l] - theta_pj[l]) * (theta_hat[l] - theta_pj[l]));
+            theta_p_squared = lanes!(l => theta_p_squared[l] + theta_pj[l] * theta_pj[l]);
         }
         (tracking, parameter, theta_p_squared)
     }
@@ -493,15 +494,16 @@ fn run_kernel<D: Dims>(
         axpy(&mut stage, &x, h, &k3);
         system.derivative(&inputs_next, &stage, &mut k4);
         let sixth = h / 6.0;
-        // Per lane, the largest |component| (max ignores NaN) and a NaN detector (v·0 is NaN
-        // for NaN and ±inf):
+        // Per lane, the largest |component| (NaN never wins the comparison) and a NaN detector
+        // (v·0 is NaN for NaN and ±inf):
         // three vector operations per component instead of per-lane boolean logic.
         let (mut largest, mut not_finite) = (splat(0.0), splat(0.0));
         // Slices of the known length, so the loop carries no bounds checks.
         let (xs, k1s, k2s, k3s, k4s) = (&x[..dim], &k1[..dim], &k2[..dim], &k3[..dim], &k4[..dim]);
         for (c, next) in x_next[..dim].iter_mut().enumerate() {
             let v: V = lanes!(l => xs[c][l] + sixth * (k1s[c][l] + 2.0 * k2s[c][l] + 2.0 * k3s[c][l] + k4s[c][l]));
-            largest = lanes!(l => largest[l].max(v[l].abs()));
+            // A compare-and-select, not f64::max, whose NaN rules cost extra instructions.
+            largest = lanes!(l => if v[l].abs() > largest[l] { v[l].abs() } else { largest[l] });
             not_finite = lanes!(l => not_finite[l] + v[l] * 0.0);
             *next = v;
         }
@@ -605,14 +607,25 @@ impl LaneMetrics {
             self.ise[l] = pick(live & accumulate, ise, self.ise[l]);
             self.previous_tracking_squared[l] =
                 pick(live, tracking[l], self.previous_tracking_squared[l]);
-            let max = self.max_tracking_squared[l].max(tracking[l]);
+            // Compare-and-select rather than f64::max: the same value for the finite squares of a
+            // live lane, fewer instructions.
+            let max = if tracking[l] > self.max_tracking_squared[l] {
+                tracking[l]
+            } else {
+                self.max_tracking_squared[l]
+            };
             self.max_tracking_squared[l] = pick(live, max, self.max_tracking_squared[l]);
             self.final_tracking_squared[l] =
                 pick(live, tracking[l], self.final_tracking_squared[l]);
             self.final_parameter_squared[l] =
                 pick(live, parameter[l], self.final_parameter_squared[l]);
+            let theta_p_floor = if theta_p_squared[l] > 1.0 {
+                theta_p_squared[l]
+            } else {
+                1.0
+            };
             let parameter_inside =
-                parameter[l] <= self.parameter_tolerance_squared[l] * theta_p_squared[l].max(1.0);
+                parameter[l] <= self.parameter_tolerance_squared[l] * theta_p_floor;
             let tracking_inside = tracking[l] <= self.tracking_tolerance_squared[l];
             self.parameter_inside[l] =
                 (live & parameter_inside) | (!live & self.parameter_inside[l]);
