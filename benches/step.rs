@@ -1,14 +1,18 @@
 //! ns per RK4 step of one run of the core, at (n, N) = (2, 3) and (4, 5) with adaptive models,
 //! fixed models and first level control. Criterion reports the time of one 10 000-step run;
-//! divide by 10 000 for ns per step (the throughput line shows steps per second).
+//! divide by 10 000 for ns per step (the throughput line shows steps per second). The
+//! `ensemble` group times 8 runs of 10 000 steps on one thread through the batch engine, with
+//! the SIMD ensemble kernel and with the scalar loop (throughput: run-steps per second).
 //!
 //! Run with `cargo bench --bench step`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use mmac::batch::{run_batch, Batch, Engine};
 use mmac::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
 use mmac::scenario::{Controller, Estimator, Scenario};
 use mmac::signal::Signal;
 use mmac::simulate::{run_prepared, run_prepared_dynamic};
+use std::sync::atomic::{AtomicBool, AtomicUsize};
 
 const STEPS: usize = 10_000;
 
@@ -74,5 +78,31 @@ fn single_run(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, single_run);
+fn ensemble(c: &mut Criterion) {
+    let mut group = c.benchmark_group("batch_8_runs_10k_steps_1_thread");
+    group.throughput(Throughput::Elements(8 * STEPS as u64));
+    for n in [2, 4] {
+        let base = scenario(n, "adaptive");
+        let theta: Vec<f64> = (0..8 * n).map(|i| 1.0 + 0.25 * (i % 7) as f64).collect();
+        let batch = Batch::new(base, vec![("plant.theta".into(), theta)], 8, 0, 0).expect("valid");
+        for (name, engine) in [("ensemble", Engine::Auto), ("scalar", Engine::Scalar)] {
+            let id = format!("n{n}_adaptive_{name}");
+            group.bench_function(BenchmarkId::new("run_batch", &id), |b| {
+                b.iter(|| {
+                    run_batch(
+                        &batch,
+                        0..8,
+                        1,
+                        engine,
+                        &AtomicBool::new(false),
+                        &AtomicUsize::new(0),
+                    )
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, single_run, ensemble);
 criterion_main!(benches);
