@@ -132,7 +132,8 @@ def main() -> None:
             f"({n}, {n_models}){'':<3}{row['rust_single']:>9.1f}{row['rust_sweep_1_thread']:>10.1f}"
             f"{row['rust_sweep_2_threads']:>10.1f}{row['scaling_1_to_2_threads']:>8.2f}x{row['numpy']:>11.0f}"
             f"{row['scipy_rk45']:>11.0f}{row['numpy'] / row['rust_single']:>13.0f}x"
-            f"{row['scipy_rk45'] / row['rust_single']:>13.0f}x{row['numpy'] / row['rust_sweep_2_threads']:>14.0f}x"
+            f"{row['scipy_rk45'] / row['rust_single']:>13.0f}x"
+            f"{row['numpy'] / row['rust_sweep_2_threads']:>14.0f}x"
         )
     if args.json:
         with open(args.json, "w", encoding="utf-8") as out:
