@@ -186,6 +186,8 @@ pub struct Batch {
     /// Runs whose sweep-wide index is below this keep the base's recording; the others record
     /// only their first and last state (the metrics are kept at every step either way).
     traced_runs: usize,
+    /// The measurement noise seed of each run, if the sweep sets them.
+    seeds: Option<Vec<u64>>,
 }
 
 /// What a sweep keeps of one run.
@@ -202,6 +204,8 @@ pub struct RunSummary {
     pub wall_time: f64,
     /// The whole simulation, for the first `traced_runs` runs only.
     pub simulation: Option<Simulation>,
+    /// Whether the run went through the SIMD ensemble kernel (else the scalar loop).
+    pub ensemble: bool,
 }
 
 impl Batch {
@@ -249,7 +253,31 @@ impl Batch {
             runs,
             first_run,
             traced_runs,
+            seeds: None,
         })
+    }
+
+    /// Gives run `i` the measurement noise seed `seeds[i]` (one per run; the base scenario must
+    /// have measurement noise).
+    pub fn with_seeds(mut self, seeds: Vec<u64>) -> Result<Batch> {
+        if self.base.measurement_noise.is_none() {
+            return Err(Error::config(
+                "seeds",
+                "the scenario has no measurement noise, so there is nothing to seed",
+            ));
+        }
+        if seeds.len() != self.runs {
+            return Err(Error::config(
+                "seeds",
+                format!(
+                    "expected {} seeds (one per run), got {}",
+                    self.runs,
+                    seeds.len()
+                ),
+            ));
+        }
+        self.seeds = Some(seeds);
+        Ok(self)
     }
 
     /// Number of runs.
@@ -269,6 +297,9 @@ impl Batch {
         for o in &self.overrides {
             o.field
                 .apply(&mut scenario, &o.values[run * o.width..(run + 1) * o.width]);
+        }
+        if let (Some(seeds), Some(noise)) = (&self.seeds, &mut scenario.measurement_noise) {
+            noise.seed = seeds[run];
         }
         if !self.is_traced(run) {
             scenario.record_every = usize::MAX;
@@ -402,8 +433,9 @@ fn run_group(
             return Some(
                 outcomes
                     .into_iter()
-                    .map(|outcome| {
-                        summary(
+                    .map(|outcome| RunSummary {
+                        ensemble: true,
+                        ..summary(
                             outcome.metrics,
                             outcome.failure,
                             outcome.steps,
@@ -437,6 +469,7 @@ fn summary(
         steps,
         wall_time,
         simulation,
+        ensemble: false,
     }
 }
 

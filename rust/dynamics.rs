@@ -84,6 +84,25 @@ pub struct ClosedLoop<D: Dims> {
     varying_theta_p: Vec<(usize, GridSignal)>,
     reference_input: GridSignal,
     law: Law,
+    /// ν of the current step, shape (n,) (zeros and unused without measurement noise).
+    noise: Vec<f64>,
+    /// Whether the scenario has measurement noise (x_p + ν is then what the controller sees).
+    noisy: bool,
+    /// Room for x_p + ν, shape (n,), allocated once.
+    measured_scratch: Vec<f64>,
+}
+
+/// The plant state as the controller and the identifiers measure it: `x_p + ν` with noise
+/// (written into `scratch`, of length n), `x_p` itself without.
+#[inline(always)]
+fn measured<'a>(x_p: &'a [f64], noise: &[f64], noisy: bool, scratch: &'a mut [f64]) -> &'a [f64] {
+    if !noisy {
+        return x_p;
+    }
+    for ((out, x), nu) in scratch.iter_mut().zip(x_p).zip(noise) {
+        *out = x + nu;
+    }
+    &scratch[..x_p.len()]
 }
 
 impl<D: Dims> ClosedLoop<D> {
@@ -137,7 +156,15 @@ impl<D: Dims> ClosedLoop<D> {
                 .collect(),
             reference_input: GridSignal::new(&scenario.reference_input, scenario.dt),
             law,
+            noise: vec![0.0; prepared.n],
+            noisy: scenario.measurement_noise.is_some(),
+            measured_scratch: vec![0.0; prepared.n],
         }
+    }
+
+    /// Sets ν for the coming step (measurement noise; see `noise.rs`).
+    pub fn set_noise(&mut self, noise: &[f64]) {
+        self.noise.copy_from_slice(noise);
     }
 
     /// A fresh input buffer of the right size (θ_p(0) in it, so constant components are set).
@@ -167,10 +194,15 @@ impl<D: Dims> ClosedLoop<D> {
 
     /// θ̂, α and u at state `x` under `inputs`.
     #[inline]
-    pub fn observe(&self, inputs: &Inputs, x: &[f64], out: &mut Observation) {
+    pub fn observe(&mut self, inputs: &Inputs, x: &[f64], out: &mut Observation) {
         let n = self.dims.n();
         let n_models = self.dims.n_models();
-        let x_p = &x[..n];
+        let x_p = measured(
+            &x[..n],
+            &self.noise[..n],
+            self.noisy,
+            &mut self.measured_scratch[..n],
+        );
         let theta_m = &self.reference.theta_m[..n];
         let theta_hat = &mut out.theta_hat[..n];
         match self.law {
@@ -215,7 +247,7 @@ fn direct_derivative<D: Dims>(
     reference: &Reference,
     gamma: f64,
     inputs: &Inputs,
-    x: &[f64],
+    (x, measured): (&[f64], &[f64]),
     dx: &mut [f64],
 ) {
     let n = dims.n();
@@ -226,7 +258,8 @@ fn direct_derivative<D: Dims>(
     let (dx_m, dk) = rest.split_at_mut(n);
     let dk = &mut dk[..n];
     let p_b = &reference.p_b[..n];
-    let u = dot(k, x_p) + inputs.r;
+    // The controller sees the measured state `measured` (x_p + ν); the plant moves on x_p.
+    let u = dot(k, measured) + inputs.r;
     plant_and_reference(
         &inputs.theta_p[..n],
         &reference.theta_m[..n],
@@ -236,10 +269,10 @@ fn direct_derivative<D: Dims>(
     );
     let mut error_pb = 0.0;
     for j in 0..n {
-        error_pb += (x_p[j] - x_m[j]) * p_b[j];
+        error_pb += (measured[j] - x_m[j]) * p_b[j];
     }
     for j in 0..n {
-        dk[j] = -gamma * error_pb * x_p[j];
+        dk[j] = -gamma * error_pb * measured[j];
     }
 }
 
@@ -251,11 +284,14 @@ impl Bank {
         dims: D,
         reference: &Reference,
         inputs: &Inputs,
-        x: &[f64],
+        (x, measured): (&[f64], &[f64]),
         dx: &mut [f64],
     ) {
         let n = dims.n();
         let n_models = dims.n_models();
+        // Everything the controller and the identifiers compute uses the measured state
+        // (x_p + ν); only the plant's own motion uses x_p.
+        let measured = &measured[..n];
         let (x_p, rest) = x.split_at(n);
         let (x_m, rest) = rest.split_at(n);
         let (x_models, rest) = rest.split_at(n_models * n);
@@ -288,12 +324,12 @@ impl Bank {
         };
 
         // u = (θ_m − Σα_iθ_i)ᵀ x_p + r, or u = r before the first algebraic estimate.
-        let theta_m_x_p = dot(theta_m, x_p);
+        let theta_m_x_p = dot(theta_m, measured);
         let mut u = inputs.r;
         if self.feedback {
             u += theta_m_x_p;
             for i in 0..n_models {
-                u -= alpha(i) * dot(&thetas[i * n..(i + 1) * n], x_p);
+                u -= alpha(i) * dot(&thetas[i * n..(i + 1) * n], measured);
             }
         }
         plant_and_reference(
@@ -309,18 +345,18 @@ impl Bank {
             let theta_i = &thetas[i * n..(i + 1) * n];
             let dx_i = &mut dx_models[i * n..(i + 1) * n];
             dx_i[..n - 1].copy_from_slice(&x_i[1..n]);
-            dx_i[n - 1] = dot(theta_m, x_i) + dot(theta_i, x_p) - theta_m_x_p + u;
+            dx_i[n - 1] = dot(theta_m, x_i) + dot(theta_i, measured) - theta_m_x_p + u;
             let alpha_i = alpha(i);
             let mut error_pb = 0.0;
             for j in 0..n {
-                let e_ij = x_i[j] - x_p[j];
+                let e_ij = x_i[j] - measured[j];
                 error_pb += e_ij * p_b[j];
                 weighted_error[j] += alpha_i * e_ij;
             }
             let dtheta_i = &mut dthetas[i * n..(i + 1) * n];
             let rate = -model_gains[i] * error_pb;
             for j in 0..n {
-                dtheta_i[j] = rate * x_p[j];
+                dtheta_i[j] = rate * measured[j];
             }
         }
 
@@ -371,11 +407,25 @@ impl<D: Dims> System for ClosedLoop<D> {
 
     #[inline(always)]
     fn derivative(&mut self, inputs: &Inputs, x: &[f64], dx: &mut [f64]) {
+        let n = self.dims.n();
+        let measured = measured(
+            &x[..n],
+            &self.noise[..n],
+            self.noisy,
+            &mut self.measured_scratch[..n],
+        );
         match &mut self.law {
-            Law::Direct { gamma } => {
-                direct_derivative(self.dims, &self.reference, *gamma, inputs, x, dx)
+            Law::Direct { gamma } => direct_derivative(
+                self.dims,
+                &self.reference,
+                *gamma,
+                inputs,
+                (x, measured),
+                dx,
+            ),
+            Law::Bank(bank) => {
+                bank.derivative(self.dims, &self.reference, inputs, (x, measured), dx)
             }
-            Law::Bank(bank) => bank.derivative(self.dims, &self.reference, inputs, x, dx),
         }
     }
 }

@@ -13,7 +13,8 @@
 //! every CPU (tested), so the choice of kernel never changes a number.
 //!
 //! Scope: bank controllers (indirect MRAC, second level with the differential α law, no
-//! simplex projection), RK4, runs with the same step count and no recorded trajectory; the
+//! simplex projection), RK4, no measurement noise, runs with the same step count and no
+//! recorded trajectory; the
 //! batch engine runs everything else on the scalar path.
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -79,6 +80,7 @@ pub fn supports(prepared: &Prepared) -> bool {
         && prepared.layout.n_models() <= MAX_MODELS
         && scenario.method == Method::Rk4
         && !scenario.accumulate_excitation
+        && scenario.measurement_noise.is_none()
         && scenario.record_every >= prepared.n_steps.max(1)
 }
 

@@ -32,6 +32,7 @@ pub mod excitation;
 pub mod integrate;
 pub mod layout;
 pub mod metrics;
+pub mod noise;
 pub mod paper;
 pub mod scenario;
 pub mod signal;

@@ -56,5 +56,6 @@ pub fn example1(controller: Controller, t_final: f64, record_every: usize) -> Sc
         divergence_bound: 1e8,
         accumulate_excitation: false,
         record_excitation: true,
+        measurement_noise: None,
     }
 }

@@ -83,6 +83,16 @@ pub enum Estimator {
     },
 }
 
+/// Gaussian measurement noise: the controller and the identifiers see x_p + ν, ν drawn once
+/// per step (see `noise.rs`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasurementNoise {
+    /// Standard deviation per state component, shape (n,), each >= 0.
+    pub std: Vec<f64>,
+    /// Seed of the generator.
+    pub seed: u64,
+}
+
 /// One simulation, as given.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
@@ -108,6 +118,8 @@ pub struct Scenario {
     pub accumulate_excitation: bool,
     /// Record E's smallest singular value at every recorded time (banks of N ≥ 2 models).
     pub record_excitation: bool,
+    /// Noise on the measured plant state, or `None`.
+    pub measurement_noise: Option<MeasurementNoise>,
 }
 
 /// A validated scenario with everything the step loop needs precomputed.
@@ -156,6 +168,29 @@ impl Scenario {
         require_positive_finite("parameter_tolerance", self.parameter_tolerance)?;
         require_positive_finite("tracking_tolerance", self.tracking_tolerance)?;
         require_positive_finite("divergence_bound", self.divergence_bound)?;
+        if let (
+            Some(_),
+            Controller::SecondLevel {
+                estimator: Estimator::Algebraic { .. },
+                ..
+            },
+        ) = (&self.measurement_noise, &self.controller)
+        {
+            return Err(Error::config(
+                "measurement_noise",
+                "not supported with the algebraic estimator (it reads the noise-free state)",
+            ));
+        }
+        if let Some(noise) = &self.measurement_noise {
+            require_len("measurement_noise.std", &noise.std, n)?;
+            require_finite("measurement_noise.std", &noise.std)?;
+            if let Some(j) = noise.std.iter().position(|&s| s < 0.0) {
+                return Err(Error::config(
+                    format!("measurement_noise.std[{j}]"),
+                    format!("expected a standard deviation >= 0, got {}", noise.std[j]),
+                ));
+            }
+        }
         let kind = self.controller.validate(n, self.t_final)?;
         let layout = Layout::new(n, kind);
         self.validate_record_size(&layout)?;

@@ -13,6 +13,7 @@ use crate::excitation::{ExcitationGram, ExcitationMeter};
 use crate::integrate::{step, GridTime, System, Workspace};
 use crate::layout::{ControllerKind, Layout};
 use crate::metrics::{Metrics, MetricsAccumulator};
+use crate::noise::NoiseSource;
 use crate::scenario::{Controller, Estimator, Prepared, Scenario};
 
 /// The recorded trajectory, time-first and flattened row-major.
@@ -164,7 +165,21 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
     let mut trace = Trace::with_capacity(&layout, scenario.max_records());
     let mut meter = scenario.record_excitation.then(ExcitationMeter::default);
 
+    // ν_k is drawn at the start of step k and held over its stages; the initial observation
+    // and the record after step k use the sample held then.
+    let mut noise = scenario
+        .measurement_noise
+        .as_ref()
+        .map(|m| (NoiseSource::new(&m.std, m.seed), vec![0.0; dims.n()]));
+    let mut draw_noise = |system: &mut ClosedLoop<D>| {
+        if let Some((source, sample)) = &mut noise {
+            source.sample(sample);
+            system.set_noise(sample);
+        }
+    };
+
     let started = Instant::now();
+    draw_noise(&mut system);
     system.inputs(GridTime::step_start(0, h), &mut inputs_now);
     if let Some(schedule) = &mut schedule {
         run_algebraic(schedule, &mut system, &layout, 0.0, h, &mut x, &mut log);
@@ -188,6 +203,9 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
             break;
         }
         let t_next = (k + 1) as f64 * h;
+        if k > 0 {
+            draw_noise(&mut system);
+        }
         step(
             scenario.method,
             &mut system,

@@ -22,6 +22,7 @@ from . import placement, sampling, signals
 from ._core import __version__
 from .controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel
 from .errors import ConfigurationError, HullWarning, IntegrationError, MmacError
+from .noise import GaussianNoise
 from .result import Metrics, Result, Stats
 from .scenario import Plant, ReferenceModel, Scenario
 from .simulation import simulate
@@ -40,6 +41,7 @@ __all__ = [
     "IndirectMRAC",
     "SecondLevel",
     "Algebraic",
+    "GaussianNoise",
     "simulate",
     "simulate_many",
     "sweep",

@@ -24,12 +24,14 @@ def simulate_batch(
     traced_runs: int = 0,
     progress: Optional[Callable[[int], Any]] = None,
     engine: str = "auto",
+    seeds: Optional[npt.NDArray[np.uint64]] = None,
 ) -> Dict[str, Any]:
     """Runs ``runs`` runs of ``spec``, run i with row i of every override (dotted field ->
     array (runs, ...)), on ``threads`` threads (0: all cores); ``first_run`` is the sweep-wide
     index of run 0. Returns per-run metric arrays, success, message, failure_time, steps,
     wall_time and the result dicts of runs with a sweep-wide index below ``traced_runs``.
-    ``engine``: "auto" (SIMD ensembles where possible) or "scalar"."""
+    ``engine``: "auto" (SIMD ensembles where possible) or "scalar"; ``seeds``: each run's
+    measurement noise seed."""
 
 def evaluate_signal(spec: Dict[str, Any], t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Evaluates a signal specification at the times ``t`` (s), shape (K,)."""

@@ -30,6 +30,7 @@ import numpy as np
 
 from .controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel
 from .linalg import companion
+from .noise import NoiseStream
 from .signals import Cosine, Piecewise, Primitive, Signal, Sine, Square, Step, Table
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -132,6 +133,13 @@ class _ClosedLoop:
             self.alpha_gain = 0.0
         self.n_models = 0 if self.direct else self.adaptive.size
         self.layout = _Layout(n, self.n_models)
+        # nu of the current step (measurement noise); the controller and the identifiers see
+        # x_p + nu, the plant moves on x_p.
+        self.noise = np.zeros(n)
+
+    def measured(self, x: np.ndarray) -> np.ndarray:
+        """The plant state as the controller measures it, x_p + nu, shape (n,)."""
+        return x[self.layout.x_p] + self.noise
 
     def initial_state(self) -> np.ndarray:
         s, L = self.scenario, self.layout
@@ -170,7 +178,7 @@ class _ClosedLoop:
         """theta_hat (n,), alpha (N,) and u at state x."""
         _, r = inputs
         L = self.layout
-        x_p = x[L.x_p]
+        x_p = self.measured(x)
         if self.direct:
             k = x[L.gains]
             return self.theta_m - k, np.zeros(0), float(k @ x_p + r)
@@ -188,22 +196,23 @@ class _ClosedLoop:
         theta_p, r = inputs
         L, b = self.layout, self.b
         x_p, x_m = x[L.x_p], x[L.x_m]
+        measured = self.measured(x)
         _, _, u = self.observe(inputs, x)
         dx = np.zeros_like(x)
         dx[L.x_p] = companion(theta_p) @ x_p + b * u
         dx[L.x_m] = self.a_m @ x_m + b * r
         if self.direct:
-            e_c = x_p - x_m
-            dx[L.gains] = -self.gamma * (e_c @ self.p_b) * x_p
+            e_c = measured - x_m
+            dx[L.gains] = -self.gamma * (e_c @ self.p_b) * measured
             return dx
         N, n = self.n_models, self.n
         x_models = x[L.x_models].reshape(N, n)
         thetas = x[L.theta_models].reshape(N, n)
-        errors = x_models - x_p  # e_i = x_i - x_p, shape (N, n)
+        errors = x_models - measured  # e_i = x_i - (x_p + nu), shape (N, n)
         dx_models = np.array(
-            [self.a_m @ x_models[i] + (companion(thetas[i]) - self.a_m) @ x_p + b * u for i in range(N)]
+            [self.a_m @ x_models[i] + (companion(thetas[i]) - self.a_m) @ measured + b * u for i in range(N)]
         )
-        dthetas = -self.gamma * self.adaptive[:, None] * (errors @ self.p_b)[:, None] * x_p[None, :]
+        dthetas = -self.gamma * self.adaptive[:, None] * (errors @ self.p_b)[:, None] * measured[None, :]
         dx[L.x_models] = dx_models.ravel()
         dx[L.theta_models] = dthetas.ravel()
         if N > 1:
@@ -436,6 +445,11 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
 
     metrics = _Metrics(scenario.parameter_tolerance, scenario.tracking_tolerance)
     started = _time.perf_counter()
+    # nu_k is drawn at the start of step k and held over its stages (as in rust/simulate.rs).
+    noise = scenario.measurement_noise
+    stream = None if noise is None else NoiseStream(noise.std_for(scenario.n), noise.seed)
+    if stream is not None:
+        system.noise = stream.sample()
     x = system.initial_state()
     inputs = system.inputs(0.0)
     log: List[str] = []
@@ -456,6 +470,8 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
     for k in range(n_steps):
         t, t_next = k * h_nominal, (k + 1) * h_nominal
         h = t_next - t
+        if stream is not None and k > 0:
+            system.noise = stream.sample()
         inputs_next = system.inputs(t_next)
         if rk4:
             inputs_mid = system.inputs(t + 0.5 * h)

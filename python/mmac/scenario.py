@@ -17,6 +17,7 @@ from ._validate import fail, floats, integer, matrix, positive, vector
 from .controllers import Algebraic, Controller, DirectMRAC, IndirectMRAC, SecondLevel
 from .errors import HullWarning
 from .linalg import companion, is_hurwitz, solve_lyapunov
+from .noise import GaussianNoise
 from .signals import Signal, as_signal
 
 __all__ = ["Plant", "ReferenceModel", "Scenario"]
@@ -162,6 +163,10 @@ class Scenario:
         Record ``result.e_matrix_min_singular`` (banks of N >= 2 models). It costs about 0.1 us
         per record at (n, N) = (2, 3) and 0.65 us at (4, 5); turn it off for long runs that
         record often.
+    measurement_noise : GaussianNoise, optional
+        Noise on the measured plant state: the controller and the identifiers see x_p + nu,
+        nu drawn once per step (see :mod:`mmac.noise`); the plant moves on its true state and
+        the metrics measure the true errors.
     """
 
     plant: Plant
@@ -177,6 +182,7 @@ class Scenario:
     divergence_bound: float = 1e8
     accumulate_excitation: bool = False
     record_excitation: bool = True
+    measurement_noise: Optional[GaussianNoise] = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.plant, Plant):
@@ -224,6 +230,18 @@ class Scenario:
             if not isinstance(flag, (bool, np.bool_)):
                 raise fail(name, f"expected a bool, got {flag!r}")
             object.__setattr__(self, name, bool(flag))
+        if self.measurement_noise is not None:
+            if not isinstance(self.measurement_noise, GaussianNoise):
+                raise fail(
+                    "measurement_noise",
+                    f"expected None or mmac.GaussianNoise, got {type(self.measurement_noise).__name__}",
+                )
+            self.measurement_noise.std_for(n)
+            if isinstance(getattr(self.controller, "estimator", None), Algebraic):
+                raise fail(
+                    "measurement_noise",
+                    "not supported with the algebraic estimator (it reads the noise-free state)",
+                )
 
     @property
     def n(self) -> int:
@@ -325,4 +343,7 @@ class Scenario:
             "divergence_bound": self.divergence_bound,
             "accumulate_excitation": self.accumulate_excitation,
             "record_excitation": self.record_excitation,
+            "measurement_noise": None
+            if self.measurement_noise is None
+            else self.measurement_noise._to_core(self.n),
         }

@@ -32,6 +32,7 @@ import numpy as np
 from ._validate import fail, integer
 from .controllers import DirectMRAC, IndirectMRAC, SecondLevel
 from .errors import HullWarning
+from .noise import derive_seed
 from .result import Result
 from .scenario import Plant, Scenario
 from .simulation import simulate
@@ -89,7 +90,7 @@ def _collect_overrides(
         given["plant.theta"] = theta_p
     given.update(overrides or {})
     if not given:
-        raise fail("theta_p", "nothing to sweep: give theta_p, overrides, or both")
+        raise fail("theta_p", "nothing to sweep: give theta_p, overrides, seeds, or several")
     arrays: Dict[str, np.ndarray] = {}
     runs: Optional[int] = None
     for name, values in given.items():
@@ -134,7 +135,7 @@ def _scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run:
     plant, reference, controller = scenario.plant, scenario.reference, scenario.controller
     top: Dict[str, Any] = {}
     for name, values in inputs.items():
-        row = np.asarray(values[run], dtype=float)
+        row = np.asarray(values[run], dtype=float) if name != SEED_FIELD else np.zeros(0)
         if name == "plant.theta":
             plant = Plant(theta=[float(v) for v in row], x0=plant.x0)
         elif name == "plant.x0":
@@ -143,6 +144,10 @@ def _scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run:
             reference = replace(reference, theta=row)
         elif name == "reference.x0":
             reference = replace(reference, x0=row)
+        elif name == SEED_FIELD:
+            assert scenario.measurement_noise is not None
+            top["measurement_noise"] = replace(scenario.measurement_noise, seed=int(values[run]))
+            continue
         elif name.startswith("controller."):
             attribute = name.split(".", 1)[1]
             value: Any = float(row) if row.ndim == 0 else row
@@ -152,12 +157,28 @@ def _scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run:
     return scenario.replace(plant=plant, reference=reference, controller=controller, **top)
 
 
-def _check_seeds(scenario: Scenario, seeds: Any) -> None:
-    if seeds is not None:
-        raise fail(
-            "seeds",
-            "this scenario has no random element (no measurement noise), so there is nothing to seed",
-        )
+#: The input name of the per-run noise seeds in ``SweepResult.inputs``.
+SEED_FIELD = "measurement_noise.seed"
+
+
+def _run_seeds(scenario: Scenario, seeds: Any, runs: int) -> Optional[np.ndarray]:
+    """The measurement noise seed of every run, shape (R,) uint64: ``seeds`` itself (one per
+    run) or, for one integer, :func:`mmac.noise.derive_seed` of it and the run index."""
+    if seeds is None:
+        return None
+    if scenario.measurement_noise is None:
+        raise fail("seeds", "the scenario has no measurement noise, so there is nothing to seed")
+    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, (bool, np.bool_)):
+        from .noise import _seed
+
+        base = _seed(seeds, "seeds")
+        return np.array([derive_seed(base, i) for i in range(runs)], dtype=np.uint64)
+    values = list(seeds) if hasattr(seeds, "__iter__") else None
+    if values is None or len(values) != runs:
+        raise fail("seeds", f"expected one integer or {runs} integers (one per run), got {seeds!r}")
+    from .noise import _seed
+
+    return np.array([_seed(v, f"seeds[{i}]") for i, v in enumerate(values)], dtype=np.uint64)
 
 
 def _threads(threads: Optional[int]) -> int:
@@ -174,11 +195,12 @@ def _run_chunk(
     traced_runs: int,
     threads: int,
     engine: str = "auto",
+    seeds: Optional[np.ndarray] = None,
 ) -> Dict[str, Any]:
     """One chunk of a sweep in this process: what an executor's worker runs (picklable)."""
     from . import _core
 
-    return _core.simulate_batch(spec, overrides, runs, first_run, threads, traced_runs, None, engine)
+    return _core.simulate_batch(spec, overrides, runs, first_run, threads, traced_runs, None, engine, seeds)
 
 
 class _Progress:
@@ -223,8 +245,11 @@ def sweep(
     theta_p : array_like, shape (R, n), optional
         Constant plant parameters per run (replacing the plant's theta, signals included),
         e.g. from :func:`mmac.sampling.uniform_box`. The same as ``overrides["plant.theta"]``.
-    seeds : optional
-        Per-run noise seeds; refused while the scenario has no random element.
+    seeds : int or sequence of int, optional
+        Measurement noise seeds (the scenario must have ``measurement_noise``): one per run, or
+        one base seed from which run i's seed is :func:`mmac.noise.derive_seed` (base, i), the
+        same whatever the chunking or executor. ``result.inputs["measurement_noise.seed"]``
+        holds them.
     overrides : mapping of str to array_like, optional
         Dotted field (a key of :data:`SWEEP_FIELDS`) -> values, shape (R, ...) with the field's
         shape per run (``controller.models``: (R, N, n)).
@@ -260,8 +285,15 @@ def sweep(
         raise fail("scenario", f"expected mmac.Scenario, got {type(scenario).__name__}")
     if engine not in ENGINES:
         raise fail("engine", f"expected one of {', '.join(ENGINES)}, got {engine!r}")
-    _check_seeds(scenario, seeds)
-    arrays, runs = _collect_overrides(scenario, theta_p, overrides)
+    if seeds is not None and scenario.measurement_noise is None:
+        raise fail("seeds", "the scenario has no measurement noise, so there is nothing to seed")
+    seed_list = seeds is not None and not isinstance(seeds, (int, np.integer))
+    arrays: Dict[str, np.ndarray]
+    if theta_p is None and not overrides and seed_list:
+        arrays, runs = {}, len(list(seeds))  # only the noise varies
+    else:
+        arrays, runs = _collect_overrides(scenario, theta_p, overrides)
+    run_seeds = _run_seeds(scenario, seeds, runs)
     traced = integer(traces, "traces", 0)
     thread_count = _threads(threads)
     size = runs if chunk_size is None and executor is None else None
@@ -272,20 +304,25 @@ def sweep(
     started = time.perf_counter()
     try:
         if executor is None:
-            parts = _run_local(spec, arrays, runs, traced, thread_count, size or runs, bar, engine)
+            parts = _run_local(spec, arrays, run_seeds, runs, traced, thread_count, size or runs, bar, engine)
         else:
-            parts = _run_on(executor, spec, arrays, runs, traced, thread_count or 1, size, bar, engine)
+            parts = _run_on(
+                executor, spec, arrays, run_seeds, runs, traced, thread_count or 1, size, bar, engine
+            )
     finally:
         bar.close()
     wall_time = time.perf_counter() - started
     merged = _merge(parts)
+    inputs: Dict[str, np.ndarray] = dict(arrays)
+    if run_seeds is not None:
+        inputs[SEED_FIELD] = run_seeds
     trace_results = [
-        Result(scenario_for_run(scenario, arrays, i), data, "rust")
+        Result(scenario_for_run(scenario, inputs, i), data, "rust")
         for i, data in enumerate(merged.pop("traces"))
     ]
     return SweepResult(
         scenario=scenario,
-        inputs=arrays,
+        inputs=inputs,
         data=merged,
         traces=trace_results,
         wall_time=wall_time,
@@ -318,6 +355,7 @@ def _slice(arrays: Dict[str, np.ndarray], start: int, stop: int) -> Dict[str, np
 def _run_local(
     spec: Dict[str, Any],
     arrays: Dict[str, np.ndarray],
+    seeds: Optional[np.ndarray],
     runs: int,
     traced: int,
     threads: int,
@@ -336,7 +374,15 @@ def _run_local(
 
         parts.append(
             _core.simulate_batch(
-                spec, _slice(arrays, start, stop), stop - start, start, threads, traced, report
+                spec,
+                _slice(arrays, start, stop),
+                stop - start,
+                start,
+                threads,
+                traced,
+                report,
+                engine,
+                None if seeds is None else seeds[start:stop],
             )
         )
     return parts
@@ -346,6 +392,7 @@ def _run_on(
     executor: concurrent.futures.Executor,
     spec: Dict[str, Any],
     arrays: Dict[str, np.ndarray],
+    seeds: Optional[np.ndarray],
     runs: int,
     traced: int,
     threads: int,
@@ -358,7 +405,17 @@ def _run_on(
         size = max(1, math.ceil(runs / (4 * workers)))
     bounds = [(start, min(start + size, runs)) for start in range(0, runs, size)]
     futures = [
-        executor.submit(_run_chunk, spec, _slice(arrays, a, b), b - a, a, traced, threads, engine)
+        executor.submit(
+            _run_chunk,
+            spec,
+            _slice(arrays, a, b),
+            b - a,
+            a,
+            traced,
+            threads,
+            engine,
+            None if seeds is None else seeds[a:b],
+        )
         for a, b in bounds
     ]
     done = 0
@@ -376,7 +433,7 @@ def _run_on(
 
 def _merge(parts: Sequence[Dict[str, Any]]) -> Dict[str, Any]:
     merged: Dict[str, Any] = {}
-    for key in (*METRIC_NAMES, "failure_time", "wall_time", "steps", "success"):
+    for key in (*METRIC_NAMES, "failure_time", "wall_time", "steps", "success", "ensemble"):
         merged[key] = np.concatenate([np.asarray(part[key]) for part in parts])
     merged["message"] = [m for part in parts for m in part["message"]]
     merged["traces"] = [t for part in parts for t in part["traces"]]

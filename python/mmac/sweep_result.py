@@ -47,7 +47,9 @@ class SweepResult:
         When a failed run diverged (s); NaN for runs that completed.
     steps : ndarray of int, shape (R,)
     run_wall_time : ndarray, shape (R,)
-        Seconds each run's loop took.
+        Seconds each run's loop took (for runs of the ensemble kernel: their group's loop).
+    ensemble : ndarray of bool, shape (R,)
+        Whether the run went through the SIMD ensemble kernel (the numbers are the same).
     inputs : dict of str to ndarray
         The varied fields, shape (R, ...) each.
     traces : list of Result
@@ -84,6 +86,7 @@ class SweepResult:
         self.failure_time = np.asarray(data["failure_time"], dtype=float)
         self.steps = np.asarray(data["steps"], dtype=np.int64)
         self.run_wall_time = np.asarray(data["wall_time"], dtype=float)
+        self.ensemble = np.asarray(data.get("ensemble", np.zeros(self.success.size)), dtype=bool)
         self.traces = traces
         self.wall_time = float(wall_time)
         self.label = label

@@ -4,7 +4,7 @@
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use numpy::{PyArray1, PyReadonlyArrayDyn};
+use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -22,9 +22,10 @@ const POLL_INTERVAL: Duration = Duration::from_millis(100);
 ///
 /// Returns a dict: one float array (runs,) per metric, `success` (bool), `message` (str list),
 /// `failure_time`, `steps`, `wall_time`, and `traces` (list of result dicts of traced runs).
+/// `seeds` (uint64, one per run) set each run's measurement noise seed.
 /// Ctrl-C stops every thread within a few ms and raises KeyboardInterrupt.
 #[pyfunction]
-#[pyo3(signature = (spec, overrides, runs, first_run=0, threads=0, traced_runs=0, progress=None, engine="auto"))]
+#[pyo3(signature = (spec, overrides, runs, first_run=0, threads=0, traced_runs=0, progress=None, engine="auto", seeds=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_batch<'py>(
     py: Python<'py>,
@@ -36,6 +37,7 @@ pub fn simulate_batch<'py>(
     traced_runs: usize,
     progress: Option<Bound<'py, PyAny>>,
     engine: &str,
+    seeds: Option<PyReadonlyArray1<'py, u64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     errors::guard(py, || {
         let engine = match engine {
@@ -58,8 +60,13 @@ pub fn simulate_batch<'py>(
             let array: PyReadonlyArrayDyn<'py, f64> = value.extract()?;
             fields.push((name, array.as_array().iter().copied().collect::<Vec<f64>>()));
         }
-        let batch = Batch::new(base, fields, runs, first_run, traced_runs)
+        let mut batch = Batch::new(base, fields, runs, first_run, traced_runs)
             .map_err(|e| errors::to_py_err(py, e))?;
+        if let Some(seeds) = seeds {
+            batch = batch
+                .with_seeds(seeds.as_slice()?.to_vec())
+                .map_err(|e| errors::to_py_err(py, e))?;
+        }
         let summaries = run_watched(py, &batch, threads, engine, progress.as_ref())?;
         summaries_to_dict(py, summaries)
     })
@@ -156,6 +163,10 @@ fn summaries_to_dict(py: Python<'_>, summaries: Vec<RunSummary>) -> PyResult<Bou
     out.set_item(
         "success",
         PyArray1::from_vec(py, summaries.iter().map(|s| s.failure.is_none()).collect()),
+    )?;
+    out.set_item(
+        "ensemble",
+        PyArray1::from_vec(py, summaries.iter().map(|s| s.ensemble).collect()),
     )?;
     let messages: Vec<String> = summaries
         .iter()

@@ -9,7 +9,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::error::{Error, Result};
-use crate::scenario::{Controller, Estimator, Method, Plant, ReferenceModel, Scenario};
+use crate::scenario::{
+    Controller, Estimator, MeasurementNoise, Method, Plant, ReferenceModel, Scenario,
+};
 use crate::signal::{Primitive, Signal};
 use crate::simulate::Simulation;
 
@@ -213,6 +215,15 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
         divergence_bound: root.get("divergence_bound")?.f64()?,
         accumulate_excitation: root.get("accumulate_excitation")?.bool()?,
         record_excitation: root.get("record_excitation")?.bool()?,
+        measurement_noise: root
+            .optional("measurement_noise")?
+            .map(|noise| -> Result<MeasurementNoise> {
+                Ok(MeasurementNoise {
+                    std: noise.get("std")?.vec_f64()?,
+                    seed: noise.get("seed")?.extract("an integer seed in [0, 2^64)")?,
+                })
+            })
+            .transpose()?,
     })
 }
 

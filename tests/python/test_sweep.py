@@ -300,6 +300,7 @@ def test_the_simd_ensemble_equals_the_scalar_path(
     plants = sampling.uniform_box([0.0, 0.0], [10.0, 6.0], 19, seed=2)
     fast = mmac.sweep(base, theta_p=plants, overrides=overrides, progress=False)
     slow = mmac.sweep(base, theta_p=plants, overrides=overrides, progress=False, engine="scalar")
+    assert fast.ensemble.all() and not slow.ensemble.any()
     for name in METRIC_NAMES:
         # The kernel repeats the scalar arithmetic operation for operation (no FMA): equal
         # bit for bit, which is stricter than the 1e-12 relative the design asks for.
@@ -323,5 +324,6 @@ def test_the_simd_ensemble_runs_time_varying_plants_too() -> None:
     gains = {"controller.alpha_gain": np.linspace(10.0, 300.0, 12)}
     fast = mmac.sweep(base, overrides=gains, progress=False)
     slow = mmac.sweep(base, overrides=gains, progress=False, engine="scalar")
+    assert fast.ensemble.all() and not slow.ensemble.any()
     for name in METRIC_NAMES:
         np.testing.assert_array_equal(fast.metrics[name], slow.metrics[name], err_msg=name)

@@ -45,6 +45,7 @@ fn scenario(dt: f64, method: Method) -> Scenario {
         divergence_bound: 1e8,
         accumulate_excitation: false,
         record_excitation: true,
+        measurement_noise: None,
     }
 }
 
