@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
-use crate::ensemble::{self, LANES};
+use crate::ensemble::{self, Isa, LANES};
 use crate::error::{require_finite, Error, Result};
 use crate::metrics::Metrics;
 use crate::scenario::{Controller, Prepared, Scenario};
@@ -188,6 +188,9 @@ pub struct Batch {
     traced_runs: usize,
     /// The measurement noise seed of each run, if the sweep sets them.
     seeds: Option<Vec<u64>>,
+    /// The ensemble kernel's instruction set, fixed when the batch is made (reading the
+    /// environment then, not from the worker threads).
+    isa: Isa,
 }
 
 /// What a sweep keeps of one run.
@@ -254,6 +257,7 @@ impl Batch {
             first_run,
             traced_runs,
             seeds: None,
+            isa: ensemble::isa(),
         })
     }
 
@@ -312,7 +316,15 @@ impl Batch {
     /// Validates every run's scenario before any runs (so a bad row fails the sweep at once
     /// with the run it is in, not after hours): `runs[17].controller.gamma: ...`.
     pub fn validate(&self, range: Range<usize>) -> Result<()> {
+        self.validate_cancellable(range, &AtomicBool::new(false))
+    }
+
+    /// [`Batch::validate`] that stops with `Error::Cancelled` soon after `cancel` is set.
+    fn validate_cancellable(&self, range: Range<usize>, cancel: &AtomicBool) -> Result<()> {
         for run in range {
+            if run % 1024 == 0 && cancel.load(Ordering::Relaxed) {
+                return Err(Error::Cancelled { time: f64::NAN });
+            }
             self.scenario(run)
                 .prepare()
                 .map_err(|error| with_run(error, self.first_run + run))?;
@@ -364,12 +376,19 @@ pub fn run_batch(
             ),
         ));
     }
-    batch.validate(range.clone())?;
+    batch.validate_cancellable(range.clone(), cancel)?;
+    let groups = work_groups(batch, range, engine);
+    // More threads than groups, or than a few per core, only cost memory and switching.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = if threads == 0 {
+        0
+    } else {
+        threads.min(groups.len().max(1)).min(4 * cores)
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| Error::config("threads", e.to_string()))?;
-    let groups = work_groups(batch, range, engine);
     let outcomes: Vec<Option<Vec<RunSummary>>> = pool.install(|| {
         groups
             .into_par_iter()
@@ -429,7 +448,7 @@ fn run_group(
             .all(|p| ensemble::supports(p) && ensemble::compatible(&prepared[0], p));
         if fits {
             let lanes: Vec<&Prepared> = prepared.iter().collect();
-            let (outcomes, wall_time) = ensemble::run_ensemble(&lanes, cancel)?;
+            let (outcomes, wall_time) = ensemble::run_ensemble(&lanes, cancel, batch.isa)?;
             return Some(
                 outcomes
                     .into_iter()
@@ -704,6 +723,7 @@ mod tests {
             )
             .unwrap();
             let (scalar, ensemble) = scalar_and_ensemble(&b);
+            assert!(ensemble.iter().all(|e| e.ensemble) && scalar.iter().all(|a| !a.ensemble));
             for (run, (a, e)) in scalar.iter().zip(&ensemble).enumerate() {
                 assert_eq!(bits(&a.metrics), bits(&e.metrics), "run {run}");
                 assert_eq!(a.steps, e.steps);

@@ -112,15 +112,19 @@ pub fn compatible(a: &Prepared, b: &Prepared) -> bool {
 
 /// Runs up to [`LANES`] compatible prepared runs together (fewer are padded with copies of
 /// the last). Returns one outcome per given run, or `None` if `cancel` was set.
-pub fn run_ensemble(lanes: &[&Prepared], cancel: &AtomicBool) -> Option<(Vec<LaneOutcome>, f64)> {
+pub fn run_ensemble(
+    lanes: &[&Prepared],
+    cancel: &AtomicBool,
+    isa: Isa,
+) -> Option<(Vec<LaneOutcome>, f64)> {
     assert!(!lanes.is_empty() && lanes.len() <= LANES);
     let n = lanes[0].n;
     let n_models = lanes[0].layout.n_models();
     macro_rules! dispatch {
         ($(($n:literal, $m:literal)),*) => {
             match (n, n_models) {
-                $(($n, $m) => run_dispatched(Fixed::<$n, $m>, lanes, cancel),)*
-                _ => run_dispatched(Dynamic { n, n_models }, lanes, cancel),
+                $(($n, $m) => run_dispatched(Fixed::<$n, $m>, lanes, cancel, isa),)*
+                _ => run_dispatched(Dynamic { n, n_models }, lanes, cancel, isa),
             }
         };
     }
@@ -174,14 +178,21 @@ fn run_dispatched<D: Dims>(
     dims: D,
     lanes: &[&Prepared],
     cancel: &AtomicBool,
+    isa: Isa,
 ) -> Option<(Vec<LaneOutcome>, f64)> {
-    match isa() {
+    // The features are checked again here (a cached lookup), so a caller's `Isa` can never
+    // run instructions the CPU lacks.
+    match isa {
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `isa` returns Avx512 only when the CPU supports AVX-512F.
-        Isa::Avx512 => unsafe { run_avx512(dims, lanes, cancel) },
+        Isa::Avx512 if std::arch::is_x86_feature_detected!("avx512f") => {
+            // SAFETY: the CPU supports AVX-512F (checked in the guard).
+            unsafe { run_avx512(dims, lanes, cancel) }
+        }
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `isa` returns Avx2 only when the CPU supports AVX2.
-        Isa::Avx2 => unsafe { run_avx2(dims, lanes, cancel) },
+        Isa::Avx512 | Isa::Avx2 if std::arch::is_x86_feature_detected!("avx2") => {
+            // SAFETY: the CPU supports AVX2 (checked in the guard).
+            unsafe { run_avx2(dims, lanes, cancel) }
+        }
         _ => run_kernel(dims, lanes, cancel),
     }
 }

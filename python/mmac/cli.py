@@ -215,8 +215,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return int(args.handler(args))
     except KeyboardInterrupt:
         return 130
-    except (MmacError, ImportError, OSError) as exc:
-        # Bad input, a failed run, a missing optional dependency or a full disk: a message, not
-        # a traceback.
+    except (MmacError, ImportError, OSError, ValueError, MemoryError) as exc:
+        # Bad input, a failed run, a missing optional dependency, a full disk or too large a
+        # request: a message, not a traceback.
         print(f"mmac {args.command}: error: {exc}", file=sys.stderr)
         return 1

@@ -335,8 +335,9 @@ class Scenario:
             "t_final": self.t_final,
             "dt": self.dt,
             # Recording less often than once per run is recording the ends only; capping keeps
-            # the count within the core's integer range.
-            "record_every": min(self.record_every, self.n_steps),
+            # the count within the core's integer range (not at this run's step count: a sweep
+            # may lengthen runs, which must still record as their own scenario would).
+            "record_every": min(self.record_every, 2**62),
             "method": self.method,
             "parameter_tolerance": self.parameter_tolerance,
             "tracking_tolerance": self.tracking_tolerance,

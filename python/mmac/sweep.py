@@ -103,6 +103,11 @@ def _collect_overrides(
             array = np.array(values, dtype=float)
         except (TypeError, ValueError):
             raise fail(field, f"expected an array of numbers, got {type(values).__name__}") from None
+        if name.startswith("controller.") and not hasattr(scenario.controller, name.split(".", 1)[1]):
+            raise fail(
+                field,
+                f"the scenario's controller ({type(scenario.controller).__name__}) has no such field",
+            )
         shape = _expected_shape(scenario, name)
         if array.ndim != len(shape) + 1 or array.shape[1:] != shape:
             raise fail(field, f"expected shape (runs, {', '.join(map(str, shape))}), got shape {array.shape}")
@@ -401,8 +406,7 @@ def _run_on(
     engine: str,
 ) -> List[Dict[str, Any]]:
     if size is None:
-        workers = getattr(executor, "_max_workers", None) or os.cpu_count() or 2
-        size = max(1, math.ceil(runs / (4 * workers)))
+        size = max(1, math.ceil(runs / (4 * _workers_of(executor))))
     bounds = [(start, min(start + size, runs)) for start in range(0, runs, size)]
     futures = [
         executor.submit(
@@ -429,6 +433,18 @@ def _run_on(
             future.cancel()
         raise
     return [future.result() for future in futures]
+
+
+def _workers_of(executor: concurrent.futures.Executor) -> int:
+    """How many chunks an executor runs at once: a Dask client's threads over all its
+    workers, a pool's workers, or this machine's cores."""
+    client = getattr(executor, "_client", None)
+    if client is not None and hasattr(client, "nthreads"):
+        try:
+            return max(1, sum(client.nthreads().values()))
+        except Exception:  # a client that cannot answer: fall back below
+            pass
+    return getattr(executor, "_max_workers", None) or os.cpu_count() or 2
 
 
 def _merge(parts: Sequence[Dict[str, Any]]) -> Dict[str, Any]:
@@ -465,6 +481,13 @@ def compare(
     """
     if not hasattr(scenarios, "items") or not scenarios:
         raise fail("scenarios", "expected a non-empty mapping of name -> mmac.Scenario")
+    # Every method's inputs are checked before any runs, so a method that cannot take a
+    # varied field fails at once, not after the others have run.
+    for name, scenario in scenarios.items():
+        if not isinstance(scenario, Scenario):
+            raise fail(f"scenarios[{name!r}]", f"expected mmac.Scenario, got {type(scenario).__name__}")
+        if theta_p is not None or overrides:
+            _collect_overrides(scenario, theta_p, overrides)
     results = {
         str(name): sweep(scenario, theta_p=theta_p, overrides=overrides, label=str(name), **options)
         for name, scenario in scenarios.items()

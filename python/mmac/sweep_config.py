@@ -40,8 +40,10 @@ same runs everywhere. Every key is checked: an unknown key, a wrong type or a wr
 
 from __future__ import annotations
 
+import json
 import math
 import pathlib
+import re
 import sys
 import warnings
 from dataclasses import dataclass
@@ -58,6 +60,8 @@ from .sweep import SWEEP_FIELDS
 __all__ = ["SweepConfig", "load", "loads"]
 
 _TOP = {"sweep", "scenario", "methods", "vary"}
+#: Most runs one configuration may ask for (the sampled inputs are held in memory).
+MAX_RUNS = 10_000_000
 _SWEEP_KEYS = {"runs", "seed", "traces"}
 _SCENARIO_KEYS = {
     "plant",
@@ -175,7 +179,13 @@ class SweepConfig:
 
     @property
     def runs(self) -> int:
-        return _integer(_require(self._sweep, "runs", "sweep"), "sweep.runs", 1)
+        runs = _integer(_require(self._sweep, "runs", "sweep"), "sweep.runs", 1)
+        if runs > MAX_RUNS:
+            raise ConfigurationError(
+                f"sweep.runs: expected at most {MAX_RUNS:.0e} runs in one configuration, got {runs}",
+                field="sweep.runs",
+            )
+        return runs
 
     @property
     def seed(self) -> int:
@@ -287,7 +297,13 @@ class SweepConfig:
                 scalar = not isinstance(spec["lower"], list)
                 out[name] = values[:, 0] if scalar else values
             elif kind == "values":
-                values = np.array(_require(spec, "values", path), dtype=float)
+                try:
+                    values = np.array(_require(spec, "values", path), dtype=float)
+                except (TypeError, ValueError):
+                    raise ConfigurationError(
+                        f"{path}.values: expected numbers, one entry of the same shape per run",
+                        field=f"{path}.values",
+                    ) from None
                 if values.shape[:1] != (runs,):
                     raise ConfigurationError(
                         f"{path}.values: expected {runs} entries (one per run), got shape {values.shape}",
@@ -301,6 +317,10 @@ class SweepConfig:
                     )
                 n_models = _integer(_require(spec, "n_models", path), f"{path}.n_models", 2)
                 spread = _number(spec.get("spread", 1.0), f"{path}.spread")
+                if not spread >= 0.0:
+                    raise ConfigurationError(
+                        f"{path}.spread: expected a number >= 0, got {spread}", field=f"{path}.spread"
+                    )
                 centres = out.get("plant.theta")
                 if centres is None:
                     centres = np.tile(np.array(plant.get("theta", []), dtype=float), (runs, 1))
@@ -418,7 +438,13 @@ def load(path: Any) -> SweepConfig:
 
 
 def _toml_key(key: str) -> str:
-    return key if key.replace("_", "").replace("-", "").isalnum() else '"' + key.replace('"', '\\"') + '"'
+    # Bare keys are ASCII letters, digits, "_" and "-"; anything else is a quoted key.
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _toml_string(key)
+
+
+def _toml_string(text: str) -> str:
+    # A JSON string (ASCII, with \uXXXX escapes) is a valid TOML basic string.
+    return json.dumps(text)
 
 
 def _toml_value(value: Any) -> str:
@@ -431,7 +457,7 @@ def _toml_value(value: Any) -> str:
             raise ValueError("TOML has no place for NaN or infinities in a config")
         return repr(value)
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return _toml_string(value)
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     if isinstance(value, Mapping):

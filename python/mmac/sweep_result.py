@@ -132,13 +132,19 @@ class SweepResult:
         )
         return pd.DataFrame(columns, index=pd.RangeIndex(len(self), name="run"))
 
+    def completed_metrics(self) -> Dict[str, np.ndarray]:
+        """The metrics with NaN for every run that failed (a diverged run keeps the finite
+        values it had when it stopped, which are not comparable with completed runs')."""
+        return {name: np.where(self.success, values, np.nan) for name, values in self.metrics.items()}
+
     def summary(self, quantiles: Sequence[float] = QUANTILES) -> Dict[str, Dict[str, float]]:
-        """Per metric: ``reached`` (the fraction of runs with a finite value: converged, for
-        the convergence times), ``mean`` and the ``quantiles`` of the finite values (keys
+        """Per metric, over the runs that completed (failed runs count as not reached):
+        ``reached`` (the fraction of all runs with a finite value: converged, for the
+        convergence times), ``mean`` and the ``quantiles`` of the finite values (keys
         ``q5``, ``q25``, ``q50``, ...; NaN if no run has a finite value); plus ``success``:
         ``{"fraction": ...}`` of runs that completed."""
         out: Dict[str, Dict[str, float]] = {}
-        for name, values in self.metrics.items():
+        for name, values in self.completed_metrics().items():
             finite = values[np.isfinite(values)]
             row = {"reached": finite.size / max(len(self), 1)}
             row["mean"] = float(finite.mean()) if finite.size else float("nan")

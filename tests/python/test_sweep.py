@@ -189,7 +189,7 @@ def test_samplers_refuse_bad_boxes() -> None:
         (
             {"overrides": {"controller.theta0": [[1.0, 1.0]]}},
             'overrides["controller.theta0"]',
-            "controller (second level) has no such field",
+            "controller (SecondLevel) has no such field",
         ),
         ({"overrides": {"controller.gamma": [1.0, -1.0]}}, "runs[1].controller.gamma", "non-negative"),
         ({"theta_p": np.zeros((2, 2)), "seeds": [1, 2]}, "seeds", "nothing to seed"),
@@ -327,3 +327,41 @@ def test_the_simd_ensemble_runs_time_varying_plants_too() -> None:
     assert fast.ensemble.all() and not slow.ensemble.any()
     for name in METRIC_NAMES:
         np.testing.assert_array_equal(fast.metrics[name], slow.metrics[name], err_msg=name)
+
+
+def test_summaries_and_plots_count_failed_runs_as_not_reached(base: mmac.Scenario) -> None:
+    result = mmac.sweep(base, overrides={"controller.alpha_gain": [1.0, 1e6, 1.0, 2.0]}, progress=False)
+    assert not result.success[1] and np.isfinite(result.final_parameter_error[1])  # partial value
+    summary = result.summary()
+    assert summary["final_parameter_error"]["reached"] == 0.75
+    assert summary["final_parameter_error"]["q95"] < 10.0
+    assert summary["success"]["fraction"] == 0.75
+    assert np.isnan(result.completed_metrics()["ise"][1])
+
+
+def test_traced_runs_record_like_their_own_scenario_when_t_final_varies(base: mmac.Scenario) -> None:
+    short = base.replace(t_final=1.0, record_every=10**6)
+    result = mmac.sweep(short, overrides={"t_final": [3.0, 1.0]}, traces=2, progress=False)
+    for run, trace in enumerate(result.traces):
+        np.testing.assert_array_equal(trace.time, mmac.simulate(result.scenario_of(run)).time)
+
+
+def test_compare_checks_every_method_before_running_any(plants: np.ndarray) -> None:
+    methods = {
+        "second": example1(mmac.SecondLevel(models=EXAMPLE1_MODELS), t_final=1.0),
+        "first": example1(mmac.IndirectMRAC(theta0=[0.0, 0.0]), t_final=1.0),
+    }
+    started = time.perf_counter()
+    with pytest.raises(mmac.ConfigurationError) as info:
+        mmac.compare(
+            methods, theta_p=plants, overrides={"controller.alpha_gain": np.ones(24)}, progress=False
+        )
+    assert info.value.field == 'overrides["controller.alpha_gain"]'
+    assert "IndirectMRAC" in str(info.value)
+    assert time.perf_counter() - started < 1.0  # refused up front, not after the second level runs
+
+
+def test_a_huge_thread_count_is_capped(
+    base: mmac.Scenario, plants: np.ndarray, reference: mmac.SweepResult
+) -> None:
+    assert_same_sweep(reference, mmac.sweep(base, theta_p=plants, threads=100_000, progress=False))

@@ -156,3 +156,22 @@ def test_mmac_sweep_errors_are_one_line_without_a_traceback(tmp_path: pathlib.Pa
             check=False,
         )
         assert done.returncode == 1 and text in done.stderr and "Traceback" not in done.stderr
+
+
+def test_bad_samples_are_configuration_errors_naming_the_key() -> None:
+    values = SMALL.replace(
+        '[vary."controller.gamma"]\nsampler = "uniform_box"\nlower = 0.5\nupper = 2.0',
+        '[vary."controller.gamma"]\nsampler = "values"\nvalues = ["a", "b", "c", "d", "e", "f"]',
+    )
+    with pytest.raises(mmac.ConfigurationError) as info:
+        sweep_config.loads(values)
+    assert info.value.field == 'vary."controller.gamma".values'
+    with pytest.raises(mmac.ConfigurationError) as info:
+        sweep_config.loads(SMALL.replace("runs = 6", "runs = 100000000000"))
+    assert info.value.field == "sweep.runs"
+
+
+def test_method_names_of_any_characters_round_trip() -> None:
+    text = SMALL.replace("[methods.second]", '[methods."zwéite \\"Stufe\\"\\n"]')
+    config = sweep_config.loads(text)
+    assert sweep_config.loads(config.to_toml()).data == config.data

@@ -81,7 +81,7 @@ def plot_sweeps(
     for ax, name in zip(axes, chosen):
         label, scale = _METRICS[name]
         for (key, result), colour in zip(results.items(), colours):
-            values = result.metrics[name]
+            values = result.completed_metrics()[name]  # failed runs: not reached
             total = max(values.size, 1)
             finite = np.sort(values[np.isfinite(values)])
             if scale == "log":
