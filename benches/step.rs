@@ -2,12 +2,16 @@
 //! fixed models and first level control. Criterion reports the time of one 10 000-step run;
 //! divide by 10 000 for ns per step (the throughput line shows steps per second). The
 //! `ensemble` group times 8 runs of 10 000 steps on one thread through the batch engine, with
-//! the SIMD ensemble kernel and with the scalar loop (throughput: run-steps per second).
+//! the SIMD ensemble kernel and with the scalar loop (throughput: run-steps per second); the
+//! `example1_adaptive_2_3` group times the vector field and one RK4 step alone.
 //!
 //! Run with `cargo bench --bench step`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use mmac::batch::{run_batch, Batch, Engine};
+use mmac::dims::Fixed;
+use mmac::dynamics::ClosedLoop;
+use mmac::integrate::{step, GridTime, Method, System, Workspace};
 use mmac::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
 use mmac::scenario::{Controller, Estimator, Scenario};
 use mmac::signal::Signal;
@@ -104,5 +108,46 @@ fn ensemble(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, single_run, ensemble);
+/// The vector field alone and one RK4 step alone, Example 1 with adaptive models (2, 3).
+fn right_hand_side_and_step(c: &mut Criterion) {
+    let prepared = scenario(2, "adaptive").prepare().expect("valid scenario");
+    let mut system = ClosedLoop::new(&prepared, Fixed::<2, 3>);
+    let mut inputs = system.new_inputs();
+    system.inputs(GridTime::step_start(0, 1e-3), &mut inputs);
+    let x = prepared.x0.clone();
+    let mut dx = vec![0.0; x.len()];
+    let mut group = c.benchmark_group("example1_adaptive_2_3");
+    group.bench_function("right_hand_side", |b| {
+        b.iter(|| {
+            system.derivative(
+                std::hint::black_box(&inputs),
+                std::hint::black_box(&x),
+                &mut dx,
+            )
+        })
+    });
+    let mut work = Workspace::new(x.len(), &inputs);
+    let mut inputs_next = inputs.clone();
+    let mut x_next = x.clone();
+    let mut k = 0u64;
+    group.bench_function("rk4_step", |b| {
+        b.iter(|| {
+            step(
+                Method::Rk4,
+                &mut system,
+                &mut work,
+                k,
+                1e-3,
+                &inputs,
+                &mut inputs_next,
+                std::hint::black_box(&x),
+                &mut x_next,
+            );
+            k += 1;
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, single_run, ensemble, right_hand_side_and_step);
 criterion_main!(benches);
