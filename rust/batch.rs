@@ -528,6 +528,12 @@ mod tests {
         .map(f64::to_bits)
     }
 
+    /// Every run of `b` on `threads` threads, not cancelled.
+    fn run_all(b: &Batch, threads: usize, engine: Engine) -> Vec<RunSummary> {
+        let (none, count) = (AtomicBool::new(false), AtomicUsize::new(0));
+        run_batch(b, 0..b.runs(), threads, engine, &none, &count).unwrap()
+    }
+
     fn batch(runs: usize, theta: Vec<f64>) -> Batch {
         let base = example1(example1_second_level(true), 2.0, 10);
         Batch::new(base, vec![("plant.theta".into(), theta)], runs, 0, 0).unwrap()
@@ -537,15 +543,7 @@ mod tests {
     fn a_batch_run_has_the_metrics_of_the_same_scenario_simulated_alone() {
         let theta = vec![5.0, 3.0, 2.0, 1.0, 7.0, 4.0];
         let b = batch(3, theta.clone());
-        let results = run_batch(
-            &b,
-            0..3,
-            2,
-            Engine::Auto,
-            &AtomicBool::new(false),
-            &AtomicUsize::new(0),
-        )
-        .unwrap();
+        let results = run_all(&b, 2, Engine::Auto);
         for (run, summary) in results.iter().enumerate() {
             let mut alone = example1(example1_second_level(true), 2.0, 10);
             alone.plant.theta = theta[2 * run..2 * run + 2]
@@ -631,15 +629,7 @@ mod tests {
             0,
         )
         .unwrap();
-        let results = run_batch(
-            &b,
-            0..3,
-            2,
-            Engine::Auto,
-            &AtomicBool::new(false),
-            &AtomicUsize::new(0),
-        )
-        .unwrap();
+        let results = run_all(&b, 2, Engine::Auto);
         assert!(results[0].failure.is_none() && results[2].failure.is_none());
         assert!(results[1].failure.as_deref().unwrap().contains("diverged"));
         assert!(results[1].failure_time > 0.0 && results[1].failure_time < 2.0);
@@ -658,15 +648,7 @@ mod tests {
     fn traced_runs_keep_their_record_and_the_others_only_the_ends() {
         let base = example1(example1_second_level(true), 1.0, 10);
         let b = Batch::new(base, vec![], 3, 0, 1).unwrap();
-        let results = run_batch(
-            &b,
-            0..3,
-            1,
-            Engine::Auto,
-            &AtomicBool::new(false),
-            &AtomicUsize::new(0),
-        )
-        .unwrap();
+        let results = run_all(&b, 1, Engine::Auto);
         assert_eq!(results[0].simulation.as_ref().unwrap().trace.len(), 101);
         assert!(results[1].simulation.is_none());
         assert_eq!(b.scenario(1).prepare().unwrap().scenario.max_records(), 2);
@@ -674,13 +656,7 @@ mod tests {
     }
 
     fn scalar_and_ensemble(b: &Batch) -> (Vec<RunSummary>, Vec<RunSummary>) {
-        let none = AtomicBool::new(false);
-        let count = AtomicUsize::new(0);
-        let runs = b.runs();
-        (
-            run_batch(b, 0..runs, 1, Engine::Scalar, &none, &count).unwrap(),
-            run_batch(b, 0..runs, 2, Engine::Auto, &none, &count).unwrap(),
-        )
+        (run_all(b, 1, Engine::Scalar), run_all(b, 2, Engine::Auto))
     }
 
     #[test]

@@ -55,3 +55,26 @@ impl<const N: usize, const M: usize> Dims for Fixed<N, M> {
         M
     }
 }
+
+/// Calls `$callback!` with the (n, N) sizes whose loops are compiled for fixed sizes — first
+/// any `$extra` sizes, then the model banks common in the paper — so that the single-run loop
+/// (`simulate.rs`, which adds direct MRAC's N = 0) and the ensemble kernel (`ensemble.rs`)
+/// specialise the same list.
+macro_rules! with_fixed_bank_sizes {
+    ($callback:ident $(, $extra:tt)*) => {
+        $callback!(
+            $($extra,)*
+            (1, 1),
+            (2, 1),
+            (3, 1),
+            (4, 1),
+            (1, 2),
+            (2, 3),
+            (2, 4),
+            (3, 4),
+            (3, 5),
+            (4, 5)
+        )
+    };
+}
+pub(crate) use with_fixed_bank_sizes;

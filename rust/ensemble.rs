@@ -20,7 +20,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use crate::dims::{Dims, Dynamic, Fixed};
+use crate::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed};
 use crate::error::Error;
 use crate::integrate::{GridTime, Method};
 use crate::metrics::Metrics;
@@ -128,18 +128,7 @@ pub fn run_ensemble(
             }
         };
     }
-    dispatch!(
-        (1, 1),
-        (2, 1),
-        (3, 1),
-        (4, 1),
-        (1, 2),
-        (2, 3),
-        (2, 4),
-        (3, 4),
-        (3, 5),
-        (4, 5)
-    )
+    with_fixed_bank_sizes!(dispatch)
 }
 
 /// An instruction set the kernel is built for.

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use crate::algebraic::{self, Due, Estimate, Schedule};
 use crate::constraint::project_onto_simplex;
-use crate::dims::{Dims, Dynamic, Fixed};
+use crate::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed};
 use crate::dynamics::{ClosedLoop, Inputs, Observation};
 use crate::error::{Error, Result};
 use crate::excitation::{ExcitationGram, ExcitationMeter};
@@ -111,22 +111,7 @@ pub fn run_prepared_cancellable(prepared: &Prepared, cancel: Option<&AtomicBool>
             }
         };
     }
-    dispatch!(
-        (1, 0),
-        (2, 0),
-        (3, 0),
-        (4, 0),
-        (1, 1),
-        (2, 1),
-        (3, 1),
-        (4, 1),
-        (1, 2),
-        (2, 3),
-        (2, 4),
-        (3, 4),
-        (3, 5),
-        (4, 5)
-    )
+    with_fixed_bank_sizes!(dispatch, (1, 0), (2, 0), (3, 0), (4, 0))
 }
 
 /// Runs with the generic sizes [`Dynamic`] only (for tests that compare both paths).

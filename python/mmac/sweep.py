@@ -24,7 +24,7 @@ import math
 import os
 import time
 import warnings
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
@@ -192,20 +192,66 @@ def _threads(threads: Optional[int]) -> int:
     return integer(threads, "threads", 1)
 
 
-def _run_chunk(
+@dataclass(frozen=True)
+class _Chunk:
+    """One call of the Rust batch engine: runs ``first_run .. first_run + runs`` with their
+    slices of the varied fields and seeds. Plain data, so an executor can ship it; the one
+    place that builds the call, whether it runs here or on a worker."""
+
+    spec: Dict[str, Any]
+    overrides: Dict[str, np.ndarray]
+    seeds: Optional[np.ndarray]
+    runs: int
+    first_run: int
+    traced_runs: int
+    threads: int
+    engine: str
+
+    def run(self, progress: Optional[Callable[[int], None]] = None) -> Dict[str, Any]:
+        from . import _core
+
+        return _core.simulate_batch(
+            self.spec,
+            self.overrides,
+            self.runs,
+            self.first_run,
+            self.threads,
+            self.traced_runs,
+            progress,
+            self.engine,
+            self.seeds,
+        )
+
+
+def _chunks(
     spec: Dict[str, Any],
-    overrides: Dict[str, np.ndarray],
+    arrays: Dict[str, np.ndarray],
+    seeds: Optional[np.ndarray],
     runs: int,
-    first_run: int,
+    size: int,
     traced_runs: int,
     threads: int,
-    engine: str = "auto",
-    seeds: Optional[np.ndarray] = None,
-) -> Dict[str, Any]:
-    """One chunk of a sweep in this process: what an executor's worker runs (picklable)."""
-    from . import _core
+    engine: str,
+) -> List[_Chunk]:
+    """The sweep cut into chunks of ``size`` consecutive runs."""
+    return [
+        _Chunk(
+            spec=spec,
+            overrides={name: values[start : start + size] for name, values in arrays.items()},
+            seeds=None if seeds is None else seeds[start : start + size],
+            runs=min(start + size, runs) - start,
+            first_run=start,
+            traced_runs=traced_runs,
+            threads=threads,
+            engine=engine,
+        )
+        for start in range(0, runs, size)
+    ]
 
-    return _core.simulate_batch(spec, overrides, runs, first_run, threads, traced_runs, None, engine, seeds)
+
+def _run_chunk(chunk: _Chunk) -> Dict[str, Any]:
+    """What an executor's worker runs (a module-level function, so that it pickles)."""
+    return chunk.run()
 
 
 class _Progress:
@@ -309,11 +355,12 @@ def sweep(
     started = time.perf_counter()
     try:
         if executor is None:
-            parts = _run_local(spec, arrays, run_seeds, runs, traced, thread_count, size or runs, bar, engine)
+            chunks = _chunks(spec, arrays, run_seeds, runs, size or runs, traced, thread_count, engine)
+            parts = _run_local(chunks, bar)
         else:
-            parts = _run_on(
-                executor, spec, arrays, run_seeds, runs, traced, thread_count or 1, size, bar, engine
-            )
+            size = size or max(1, math.ceil(runs / (4 * _workers_of(executor))))
+            chunks = _chunks(spec, arrays, run_seeds, runs, size, traced, thread_count or 1, engine)
+            parts = _run_on(executor, chunks, bar)
     finally:
         bar.close()
     wall_time = time.perf_counter() - started
@@ -353,75 +400,23 @@ def _default_label(scenario: Scenario) -> str:
     return type(controller).__name__
 
 
-def _slice(arrays: Dict[str, np.ndarray], start: int, stop: int) -> Dict[str, np.ndarray]:
-    return {name: values[start:stop] for name, values in arrays.items()}
-
-
-def _run_local(
-    spec: Dict[str, Any],
-    arrays: Dict[str, np.ndarray],
-    seeds: Optional[np.ndarray],
-    runs: int,
-    traced: int,
-    threads: int,
-    size: int,
-    bar: _Progress,
-    engine: str,
-) -> List[Dict[str, Any]]:
-    from . import _core
-
+def _run_local(chunks: Sequence[_Chunk], bar: _Progress) -> List[Dict[str, Any]]:
+    """The chunks one after the other in this process, each on all its threads."""
     parts = []
-    for start in range(0, runs, size):
-        stop = min(start + size, runs)
+    for chunk in chunks:
 
-        def report(done: int, start: int = start) -> None:
+        def report(done: int, start: int = chunk.first_run) -> None:
             bar.update_to(start + done)
 
-        parts.append(
-            _core.simulate_batch(
-                spec,
-                _slice(arrays, start, stop),
-                stop - start,
-                start,
-                threads,
-                traced,
-                report,
-                engine,
-                None if seeds is None else seeds[start:stop],
-            )
-        )
+        parts.append(chunk.run(report))
     return parts
 
 
 def _run_on(
-    executor: concurrent.futures.Executor,
-    spec: Dict[str, Any],
-    arrays: Dict[str, np.ndarray],
-    seeds: Optional[np.ndarray],
-    runs: int,
-    traced: int,
-    threads: int,
-    size: Optional[int],
-    bar: _Progress,
-    engine: str,
+    executor: concurrent.futures.Executor, chunks: Sequence[_Chunk], bar: _Progress
 ) -> List[Dict[str, Any]]:
-    if size is None:
-        size = max(1, math.ceil(runs / (4 * _workers_of(executor))))
-    bounds = [(start, min(start + size, runs)) for start in range(0, runs, size)]
-    futures = [
-        executor.submit(
-            _run_chunk,
-            spec,
-            _slice(arrays, a, b),
-            b - a,
-            a,
-            traced,
-            threads,
-            engine,
-            None if seeds is None else seeds[a:b],
-        )
-        for a, b in bounds
-    ]
+    """The chunks on an executor's workers, in order; cancelled if anything goes wrong here."""
+    futures = [executor.submit(_run_chunk, chunk) for chunk in chunks]
     done = 0
     try:
         for future in concurrent.futures.as_completed(futures):

@@ -443,7 +443,7 @@ def _toml_key(key: str) -> str:
 
 
 def _toml_string(text: str) -> str:
-    # A JSON string (ASCII, with \uXXXX escapes) is a valid TOML basic string.
+    # A JSON string (pure ASCII, other characters as \u escapes) is a valid TOML basic string.
     return json.dumps(text)
 
 

@@ -3,9 +3,12 @@ sweeps over the same variations)."""
 
 from __future__ import annotations
 
+from dataclasses import fields
 from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
+
+from .result import Metrics
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -17,14 +20,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["METRIC_NAMES", "Comparison", "SweepResult"]
 
 #: The per-run metrics of a sweep: the fields of :class:`mmac.Metrics`, computed at every step.
-METRIC_NAMES = (
-    "ise",
-    "max_tracking_error",
-    "final_tracking_error",
-    "final_parameter_error",
-    "parameter_convergence_time",
-    "tracking_convergence_time",
-)
+METRIC_NAMES = tuple(field.name for field in fields(Metrics))
 
 #: Quantiles of :meth:`SweepResult.summary`.
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
