@@ -141,7 +141,8 @@ impl Field {
             (Field::TrackingTolerance, _) => scenario.tracking_tolerance = row[0],
             (Field::Gamma, Controller::Direct { gamma, .. })
             | (Field::Gamma, Controller::Indirect { gamma, .. })
-            | (Field::Gamma, Controller::SecondLevel { gamma, .. }) => *gamma = row[0],
+            | (Field::Gamma, Controller::SecondLevel { gamma, .. })
+            | (Field::Gamma, Controller::Switching { gamma, .. }) => *gamma = row[0],
             (Field::Theta0, Controller::Indirect { theta0, .. }) => *theta0 = row.to_vec(),
             (Field::K0, Controller::Direct { k0, .. }) => *k0 = row.to_vec(),
             (Field::AlphaGain, Controller::SecondLevel { alpha_gain, .. }) => *alpha_gain = row[0],
@@ -163,6 +164,7 @@ fn controller_kind(controller: &Controller) -> &'static str {
         Controller::Direct { .. } => "direct MRAC",
         Controller::Indirect { .. } => "indirect MRAC",
         Controller::SecondLevel { .. } => "second level",
+        Controller::Switching { .. } => "switching and tuning",
     }
 }
 

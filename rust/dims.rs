@@ -10,24 +10,35 @@ pub trait Dims: Copy + Send + Sync + 'static {
     fn n(&self) -> usize;
     fn n_models(&self) -> usize;
 
+    /// States after the closed loop's own part: actuator and performance indices
+    /// (`layout.rs`); always 0 for [`Fixed`].
+    #[inline(always)]
+    fn extra_states(&self) -> usize {
+        0
+    }
+
     /// Length of the state vector (see `layout.rs`): 3n for direct MRAC (N = 0), else
-    /// 2n + 2Nn + N − 1. A constant for [`Fixed`], so loops over the state unroll.
+    /// 2n + 2Nn + N − 1, plus the extra states. A constant for [`Fixed`], so loops over the
+    /// state unroll.
     #[inline(always)]
     fn state_dim(&self) -> usize {
         let (n, m) = (self.n(), self.n_models());
-        if m == 0 {
+        let base = if m == 0 {
             3 * n
         } else {
             2 * n + 2 * m * n + m - 1
-        }
+        };
+        base + self.extra_states()
     }
 }
 
-/// Sizes read at run time: any n, any N.
+/// Sizes read at run time: any n, any N, any extra states (the only path for scenarios with
+/// an actuator or switching).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Dynamic {
     pub n: usize,
     pub n_models: usize,
+    pub extra_states: usize,
 }
 
 impl Dims for Dynamic {
@@ -38,6 +49,10 @@ impl Dims for Dynamic {
     #[inline(always)]
     fn n_models(&self) -> usize {
         self.n_models
+    }
+    #[inline(always)]
+    fn extra_states(&self) -> usize {
+        self.extra_states
     }
 }
 

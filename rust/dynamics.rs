@@ -11,26 +11,40 @@
 //!   `α_N = 1 − Σᾱ`; note `Eᾱ + e_N = Σ_i α_i e_i`, which is how it is computed;
 //! * control from the estimate `u = (θ_m − θ̂)ᵀ x_p + r`, `θ̂ = Σ α_i θ_i`.
 //!
+//! Robustness extras (all off by default, and then off the hot path): the robust forms of the
+//! first level laws (`robust.rs`), an actuator between u and the plant (`actuator.rs`), input
+//! and state disturbances added at the plant, and the performance-index integrals of
+//! switching and tuning (`switching.rs`), `ż_i = −λ z_i + ‖e_i‖²`.
+//!
 //! Companion structure is used throughout: `A x` is a shift plus one dot product, so one
 //! evaluation costs O(nN) and never forms a matrix. State offsets follow `layout.rs` but are
 //! computed from [`Dims`] so that they are compile-time constants for fixed sizes.
 
+use std::ops::Range;
+
+use crate::actuator::Actuator;
 use crate::companion::{companion_apply, dot};
 use crate::dims::Dims;
 use crate::integrate::{GridTime, System};
+use crate::robust::{AdaptiveLaw, Modification};
 use crate::scenario::{Controller, Estimator, Prepared};
 use crate::signal::GridSignal;
 
 /// Orders up to this keep their scratch vector on the stack.
 const STACK_ORDER: usize = 16;
 
-/// The time-dependent inputs of the vector field at one instant: θ_p(t) and r(t).
+/// The time-dependent inputs of the vector field at one instant: θ_p(t), r(t) and the
+/// disturbances.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Inputs {
     /// θ_p(t), shape (n,).
     pub theta_p: Vec<f64>,
     /// r(t).
     pub r: f64,
+    /// d_u(t) (0 and unused without an input disturbance).
+    pub input_disturbance: f64,
+    /// d_x(t), shape (n,) (empty without a state disturbance).
+    pub state_disturbance: Vec<f64>,
 }
 
 /// What the controller does at one instant, derived from the state (not integrated).
@@ -64,6 +78,52 @@ struct Bank {
     feedback: bool,
     /// Σ α_i e_i for orders above [`STACK_ORDER`], allocated once so the loop never allocates.
     weighted_error: Vec<f64>,
+    /// γ of each adaptive model and 0 for fixed ones, shape (N,): what `model_gains` holds
+    /// when every model is tuned (switching with [`Tuning::Active`] zeroes all but one).
+    adaptive_gains: Vec<f64>,
+}
+
+/// The robust form of the first level law and the initial values its leakage pulls to.
+#[derive(Debug, Clone)]
+struct RobustLaw {
+    law: AdaptiveLaw,
+    /// The plain gradient law: the fast path, with the original arithmetic.
+    plain: bool,
+    /// Whether ‖e‖² is needed (the dead zone).
+    needs_error_norm: bool,
+    /// θ⁰: k(0) for direct MRAC (n), θ_1(0) … θ_N(0) for banks (N·n).
+    theta0: Vec<f64>,
+}
+
+/// What reaches the plant's input besides the commanded u.
+#[derive(Debug, Clone, Copy)]
+struct Drive {
+    /// u_a from the actuator states, which reaches the plant instead of u.
+    actuator_output: Option<f64>,
+    /// d_u(t).
+    input_disturbance: Option<f64>,
+}
+
+impl Drive {
+    /// The plant's input when the controller commands `u`.
+    #[inline(always)]
+    fn plant_input(self, u: f64) -> f64 {
+        let mut input = self.actuator_output.unwrap_or(u);
+        if let Some(disturbance) = self.input_disturbance {
+            input += disturbance;
+        }
+        input
+    }
+}
+
+/// The optional parts of the plant side and of switching, with their state ranges.
+#[derive(Debug, Clone)]
+struct Extras {
+    actuator: Option<(Actuator, Range<usize>)>,
+    input_disturbance: Option<GridSignal>,
+    state_disturbance: Vec<GridSignal>,
+    /// λ of the performance-index integrals and their state range (switching only).
+    performance_indices: Option<(f64, Range<usize>)>,
 }
 
 /// The adaptive law that closes the loop.
@@ -84,6 +144,8 @@ pub struct ClosedLoop<D: Dims> {
     varying_theta_p: Vec<(usize, GridSignal)>,
     reference_input: GridSignal,
     law: Law,
+    robust: RobustLaw,
+    extras: Extras,
     /// ν of the current step, shape (n,) (zeros and unused without measurement noise).
     noise: Vec<f64>,
     /// Whether the scenario has measurement noise (x_p + ν is then what the controller sees).
@@ -113,11 +175,18 @@ impl<D: Dims> ClosedLoop<D> {
         let scenario = &prepared.scenario;
         let bank = |model_gains: Vec<f64>, alpha_gain: f64, feedback: bool| {
             Law::Bank(Bank {
+                adaptive_gains: model_gains.clone(),
                 model_gains,
                 alpha_gain,
                 feedback,
                 weighted_error: vec![0.0; prepared.n],
             })
+        };
+        let adaptive_gains = |adaptive: &[bool], gamma: f64| -> Vec<f64> {
+            adaptive
+                .iter()
+                .map(|&a| if a { gamma } else { 0.0 })
+                .collect()
         };
         let law = match &scenario.controller {
             Controller::Direct { gamma, .. } => Law::Direct { gamma: *gamma },
@@ -131,14 +200,52 @@ impl<D: Dims> ClosedLoop<D> {
             } => {
                 let differential = matches!(estimator, Estimator::Differential);
                 bank(
-                    adaptive
-                        .iter()
-                        .map(|&a| if a { *gamma } else { 0.0 })
-                        .collect(),
+                    adaptive_gains(adaptive, *gamma),
                     if differential { *alpha_gain } else { 0.0 },
                     differential,
                 )
             }
+            // The weights are one-hot and held (written by the switcher), so no α law.
+            Controller::Switching {
+                adaptive, gamma, ..
+            } => bank(adaptive_gains(adaptive, *gamma), 0.0, true),
+        };
+        let theta0 = match &scenario.controller {
+            Controller::Direct { k0, .. } => k0.clone(),
+            controller => controller.bank().0.concat(),
+        };
+        let robust = RobustLaw {
+            plain: scenario.adaptive_law.is_plain(),
+            needs_error_norm: matches!(
+                scenario.adaptive_law.modification,
+                Modification::DeadZone { .. }
+            ),
+            law: scenario.adaptive_law.clone(),
+            theta0,
+        };
+        let layout = &prepared.layout;
+        let plant = &scenario.plant;
+        let extras = Extras {
+            actuator: plant
+                .actuator
+                .filter(|a| a.states() > 0)
+                .map(|a| (a, layout.actuator())),
+            input_disturbance: plant
+                .input_disturbance
+                .as_ref()
+                .map(|signal| GridSignal::new(signal, scenario.dt)),
+            state_disturbance: plant
+                .state_disturbance
+                .iter()
+                .flatten()
+                .map(|signal| GridSignal::new(signal, scenario.dt))
+                .collect(),
+            performance_indices: match &scenario.controller {
+                Controller::Switching { forgetting, .. } => {
+                    Some((*forgetting, layout.performance_indices()))
+                }
+                _ => None,
+            },
         };
         let theta = &scenario.plant.theta;
         ClosedLoop {
@@ -156,6 +263,8 @@ impl<D: Dims> ClosedLoop<D> {
                 .collect(),
             reference_input: GridSignal::new(&scenario.reference_input, scenario.dt),
             law,
+            robust,
+            extras,
             noise: vec![0.0; prepared.n],
             noisy: scenario.measurement_noise.is_some(),
             measured_scratch: vec![0.0; prepared.n],
@@ -167,11 +276,31 @@ impl<D: Dims> ClosedLoop<D> {
         self.noise.copy_from_slice(noise);
     }
 
+    /// ν of the current step, shape (n,) (zeros without measurement noise).
+    pub fn noise(&self) -> &[f64] {
+        &self.noise
+    }
+
+    /// With switching and `Tuning::Active`: only model `active` adapts from now on.
+    pub fn tune_only(&mut self, active: usize) {
+        if let Law::Bank(bank) = &mut self.law {
+            for (i, gain) in bank.model_gains.iter_mut().enumerate() {
+                *gain = if i == active {
+                    bank.adaptive_gains[i]
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+
     /// A fresh input buffer of the right size (θ_p(0) in it, so constant components are set).
     pub fn new_inputs(&self) -> Inputs {
         Inputs {
             theta_p: self.initial_theta_p.clone(),
             r: 0.0,
+            input_disturbance: 0.0,
+            state_disturbance: vec![0.0; self.extras.state_disturbance.len()],
         }
     }
 
@@ -240,16 +369,16 @@ impl<D: Dims> ClosedLoop<D> {
     }
 }
 
-/// Direct MRAC: `u = kᵀx_p + r`, `k̇ = −γ (e_cᵀPeₙ) x_p`.
+/// Direct MRAC: `u = kᵀx_p + r`, `k̇ = −γ (e_cᵀPeₙ) x_p` (or its robust form). Returns u.
 #[inline(always)]
 fn direct_derivative<D: Dims>(
     dims: D,
     reference: &Reference,
-    gamma: f64,
-    inputs: &Inputs,
+    (gamma, robust): (f64, &RobustLaw),
+    (inputs, drive): (&Inputs, Drive),
     (x, measured): (&[f64], &[f64]),
     dx: &mut [f64],
-) {
+) -> f64 {
     let n = dims.n();
     let (x_p, rest) = x.split_at(n);
     let (x_m, k) = rest.split_at(n);
@@ -264,29 +393,47 @@ fn direct_derivative<D: Dims>(
         &inputs.theta_p[..n],
         &reference.theta_m[..n],
         (x_p, x_m),
-        (u, inputs.r),
+        (drive.plant_input(u), inputs.r),
         (dx_p, dx_m),
     );
     let mut error_pb = 0.0;
     for j in 0..n {
         error_pb += (measured[j] - x_m[j]) * p_b[j];
     }
-    for j in 0..n {
-        dk[j] = -gamma * error_pb * measured[j];
+    if robust.plain {
+        for j in 0..n {
+            dk[j] = -gamma * error_pb * measured[j];
+        }
+    } else {
+        let error_squared = if robust.needs_error_norm {
+            (0..n).map(|j| (measured[j] - x_m[j]).powi(2)).sum()
+        } else {
+            0.0
+        };
+        robust.law.rate(
+            gamma,
+            error_pb,
+            error_squared,
+            measured,
+            k,
+            &robust.theta0[..n],
+            dk,
+        );
     }
+    u
 }
 
 impl Bank {
-    /// The models, their laws and the α law.
+    /// The models, their laws and the α law. Returns the commanded u.
     #[inline(always)]
     fn derivative<D: Dims>(
         &mut self,
         dims: D,
-        reference: &Reference,
-        inputs: &Inputs,
+        (reference, robust): (&Reference, &RobustLaw),
+        (inputs, drive): (&Inputs, Drive),
         (x, measured): (&[f64], &[f64]),
         dx: &mut [f64],
-    ) {
+    ) -> f64 {
         let n = dims.n();
         let n_models = dims.n_models();
         // Everything the controller and the identifiers compute uses the measured state
@@ -336,7 +483,7 @@ impl Bank {
             &inputs.theta_p[..n],
             theta_m,
             (x_p, x_m),
-            (u, inputs.r),
+            (drive.plant_input(u), inputs.r),
             (dx_p, dx_m),
         );
 
@@ -348,15 +495,31 @@ impl Bank {
             dx_i[n - 1] = dot(theta_m, x_i) + dot(theta_i, measured) - theta_m_x_p + u;
             let alpha_i = alpha(i);
             let mut error_pb = 0.0;
+            let mut error_squared = 0.0;
             for j in 0..n {
                 let e_ij = x_i[j] - measured[j];
                 error_pb += e_ij * p_b[j];
                 weighted_error[j] += alpha_i * e_ij;
+                if robust.needs_error_norm {
+                    error_squared += e_ij * e_ij;
+                }
             }
             let dtheta_i = &mut dthetas[i * n..(i + 1) * n];
-            let rate = -model_gains[i] * error_pb;
-            for j in 0..n {
-                dtheta_i[j] = rate * measured[j];
+            if robust.plain {
+                let rate = -model_gains[i] * error_pb;
+                for j in 0..n {
+                    dtheta_i[j] = rate * measured[j];
+                }
+            } else {
+                robust.law.rate(
+                    model_gains[i],
+                    error_pb,
+                    error_squared,
+                    measured,
+                    theta_i,
+                    &robust.theta0[i * n..(i + 1) * n],
+                    dtheta_i,
+                );
             }
         }
 
@@ -370,6 +533,7 @@ impl Bank {
             }
             *dalpha_i = -self.alpha_gain * projection;
         }
+        u
     }
 }
 
@@ -403,6 +567,16 @@ impl<D: Dims> System for ClosedLoop<D> {
             out.theta_p[*j] = signal.value(time.half_steps, time.t);
         }
         out.r = self.reference_input.value(time.half_steps, time.t);
+        if let Some(signal) = &mut self.extras.input_disturbance {
+            out.input_disturbance = signal.value(time.half_steps, time.t);
+        }
+        for (value, signal) in out
+            .state_disturbance
+            .iter_mut()
+            .zip(&mut self.extras.state_disturbance)
+        {
+            *value = signal.value(time.half_steps, time.t);
+        }
     }
 
     #[inline(always)]
@@ -414,17 +588,46 @@ impl<D: Dims> System for ClosedLoop<D> {
             self.noisy,
             &mut self.measured_scratch[..n],
         );
-        match &mut self.law {
+        let extras = &self.extras;
+        let drive = Drive {
+            actuator_output: extras
+                .actuator
+                .as_ref()
+                .map(|(actuator, range)| actuator.output(&x[range.clone()])),
+            input_disturbance: extras
+                .input_disturbance
+                .is_some()
+                .then_some(inputs.input_disturbance),
+        };
+        let u = match &mut self.law {
             Law::Direct { gamma } => direct_derivative(
                 self.dims,
                 &self.reference,
-                *gamma,
-                inputs,
+                (*gamma, &self.robust),
+                (inputs, drive),
                 (x, measured),
                 dx,
             ),
-            Law::Bank(bank) => {
-                bank.derivative(self.dims, &self.reference, inputs, (x, measured), dx)
+            Law::Bank(bank) => bank.derivative(
+                self.dims,
+                (&self.reference, &self.robust),
+                (inputs, drive),
+                (x, measured),
+                dx,
+            ),
+        };
+        if let Some((actuator, range)) = &extras.actuator {
+            actuator.derivative(u, &x[range.clone()], &mut dx[range.clone()]);
+        }
+        for (dx_p, disturbance) in dx[..n].iter_mut().zip(&inputs.state_disturbance) {
+            *dx_p += disturbance;
+        }
+        if let Some((forgetting, range)) = &extras.performance_indices {
+            // ż_i = −λ z_i + ‖e_i‖², e_i = x_i − (x_p + ν).
+            for (i, z) in range.clone().enumerate() {
+                let x_i = &x[(2 + i) * n..(3 + i) * n];
+                let squared: f64 = (0..n).map(|j| (x_i[j] - measured[j]).powi(2)).sum();
+                dx[z] = -forgetting * x[z] + squared;
             }
         }
     }

@@ -13,7 +13,7 @@
 //! every CPU (tested), so the choice of kernel never changes a number.
 //!
 //! Scope: bank controllers (indirect MRAC, second level with the differential α law, no
-//! simplex projection), RK4, no measurement noise, runs with the same step count and no
+//! simplex projection), RK4, no measurement noise, disturbances, actuator or robust law, runs with the same step count and no
 //! recorded trajectory; the
 //! batch engine runs everything else on the scalar path.
 
@@ -73,7 +73,7 @@ pub fn supports(prepared: &Prepared) -> bool {
             simplex_constraint,
             ..
         } => matches!(estimator, Estimator::Differential) && !simplex_constraint,
-        Controller::Direct { .. } => false,
+        Controller::Direct { .. } | Controller::Switching { .. } => false,
     };
     controller_ok
         && prepared.n <= MAX_ORDER
@@ -81,6 +81,7 @@ pub fn supports(prepared: &Prepared) -> bool {
         && scenario.method == Method::Rk4
         && !scenario.accumulate_excitation
         && scenario.measurement_noise.is_none()
+        && !scenario.uses_robustness_extras()
         && scenario.record_every >= prepared.n_steps.max(1)
 }
 
@@ -124,7 +125,16 @@ pub fn run_ensemble(
         ($(($n:literal, $m:literal)),*) => {
             match (n, n_models) {
                 $(($n, $m) => run_dispatched(Fixed::<$n, $m>, lanes, cancel, isa),)*
-                _ => run_dispatched(Dynamic { n, n_models }, lanes, cancel, isa),
+                _ => run_dispatched(
+                    Dynamic {
+                        n,
+                        n_models,
+                        extra_states: 0,
+                    },
+                    lanes,
+                    cancel,
+                    isa,
+                ),
             }
         };
     }
@@ -268,7 +278,7 @@ impl<D: Dims> Ensemble<D> {
                     0.0
                 }
             }
-            Controller::Direct { .. } => 0.0,
+            Controller::Direct { .. } | Controller::Switching { .. } => 0.0,
         };
         let alpha_gain = |p: &Prepared| match &p.scenario.controller {
             Controller::SecondLevel { alpha_gain, .. } => *alpha_gain,

@@ -7,6 +7,9 @@
 //! ```
 //!
 //! Indirect MRAC is a bank of one adaptive model (no ᾱ). α_N = 1 − Σᾱ is not a state.
+//!
+//! Optional parts follow, in this order: the actuator's states (`actuator.rs`, 0–2) and the
+//! performance-index integrals z_1 … z_N of switching and tuning (`switching.rs`).
 
 use std::ops::Range;
 
@@ -24,11 +27,55 @@ pub enum ControllerKind {
 pub struct Layout {
     pub n: usize,
     pub kind: ControllerKind,
+    /// States of the actuator between controller and plant (0 without one).
+    pub actuator_states: usize,
+    /// Performance-index integrals of switching and tuning (N, or 0).
+    pub index_states: usize,
 }
 
 impl Layout {
     pub fn new(n: usize, kind: ControllerKind) -> Self {
-        Layout { n, kind }
+        Layout {
+            n,
+            kind,
+            actuator_states: 0,
+            index_states: 0,
+        }
+    }
+
+    /// The same layout with `actuator` actuator states and `indices` performance-index states
+    /// appended.
+    pub fn with_extra_states(self, actuator: usize, indices: usize) -> Self {
+        Layout {
+            actuator_states: actuator,
+            index_states: indices,
+            ..self
+        }
+    }
+
+    /// Length of the closed loop's own part (everything before the optional states).
+    pub fn base_dim(&self) -> usize {
+        match self.kind {
+            ControllerKind::Direct => 3 * self.n,
+            ControllerKind::Bank { n_models } => 2 * self.n + 2 * n_models * self.n + n_models - 1,
+        }
+    }
+
+    /// States after the closed loop's own part (actuator and performance indices).
+    pub fn extra_states(&self) -> usize {
+        self.actuator_states + self.index_states
+    }
+
+    /// The actuator's states.
+    pub fn actuator(&self) -> Range<usize> {
+        let start = self.base_dim();
+        start..start + self.actuator_states
+    }
+
+    /// The integrals z_1 … z_N of the performance indices.
+    pub fn performance_indices(&self) -> Range<usize> {
+        let start = self.base_dim() + self.actuator_states;
+        start..start + self.index_states
     }
 
     /// Number of identification models (0 for direct MRAC).
@@ -41,10 +88,7 @@ impl Layout {
 
     /// Length of the state vector.
     pub fn dim(&self) -> usize {
-        match self.kind {
-            ControllerKind::Direct => 3 * self.n,
-            ControllerKind::Bank { n_models } => 2 * self.n + 2 * n_models * self.n + n_models - 1,
-        }
+        self.base_dim() + self.extra_states()
     }
 
     pub fn x_p(&self) -> Range<usize> {
@@ -112,7 +156,9 @@ impl Layout {
                 n_models + n_models * self.n + usize::from(n_models >= 2)
             }
         };
-        2 + 4 * self.n + controller_part
+        // The active model of switching and tuning.
+        let active = usize::from(self.index_states > 0);
+        2 + 4 * self.n + controller_part + active
     }
 
     /// The name of state component `index`, e.g. `x_models[1][0]`, for error messages.
@@ -124,6 +170,12 @@ impl Layout {
         }
         if self.x_m().contains(&index) {
             return format!("x_m[{}]", offset(self.x_m()));
+        }
+        if self.actuator().contains(&index) {
+            return format!("actuator[{}]", offset(self.actuator()));
+        }
+        if self.performance_indices().contains(&index) {
+            return format!("performance_index[{}]", offset(self.performance_indices()));
         }
         match self.kind {
             ControllerKind::Direct => format!("k[{}]", offset(self.gains())),
@@ -185,5 +237,19 @@ mod tests {
         assert_eq!(names[15], "theta_models[2][1]");
         assert_eq!(names[17], "alpha[1]");
         assert_eq!(Layout::new(1, ControllerKind::Direct).describe(2), "k[0]");
+    }
+
+    #[test]
+    fn extra_states_follow_the_loop() {
+        let layout = Layout::new(2, ControllerKind::Bank { n_models: 3 }).with_extra_states(2, 3);
+        assert_eq!(layout.base_dim(), 18);
+        assert_eq!(layout.actuator(), 18..20);
+        assert_eq!(layout.performance_indices(), 20..23);
+        assert_eq!(layout.dim(), 23);
+        assert_eq!(layout.describe(19), "actuator[1]");
+        assert_eq!(layout.describe(22), "performance_index[2]");
+        let direct = Layout::new(2, ControllerKind::Direct).with_extra_states(1, 0);
+        assert_eq!(direct.actuator(), 6..7);
+        assert_eq!(direct.describe(6), "actuator[0]");
     }
 }

@@ -20,6 +20,7 @@
 //! assert_eq!(run.trace.alpha.len(), 101 * 3);
 //! ```
 
+pub mod actuator;
 pub mod algebraic;
 pub mod batch;
 pub mod companion;
@@ -34,10 +35,12 @@ pub mod layout;
 pub mod metrics;
 pub mod noise;
 pub mod paper;
+pub mod robust;
 pub mod scenario;
 pub mod signal;
 pub mod simulate;
 pub mod svd;
+pub mod switching;
 
 #[cfg(feature = "python")]
 mod python;

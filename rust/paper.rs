@@ -1,7 +1,9 @@
 //! Scenarios of the paper, for Rust users, benches and tests (the Python package has the same
 //! in `mmac.experiments`).
 
-use crate::scenario::{Controller, Estimator, Method, Plant, ReferenceModel, Scenario};
+use crate::scenario::{
+    AdaptiveLaw, Controller, Estimator, Method, Plant, ReferenceModel, Scenario,
+};
 use crate::signal::Signal;
 
 /// Example 1: the unstable plant, last row of A_p.
@@ -33,13 +35,13 @@ pub fn example1_second_level(adaptive: bool) -> Controller {
 /// seconds, recording every `record_every` steps, default bands and divergence bound.
 pub fn example1(controller: Controller, t_final: f64, record_every: usize) -> Scenario {
     Scenario {
-        plant: Plant {
-            theta: EXAMPLE1_THETA_P
+        plant: Plant::new(
+            EXAMPLE1_THETA_P
                 .iter()
                 .map(|&c| Signal::constant(c))
                 .collect(),
-            x0: vec![1.0, 0.0],
-        },
+            vec![1.0, 0.0],
+        ),
         reference: ReferenceModel {
             theta: EXAMPLE1_THETA_M.to_vec(),
             q: None,
@@ -57,5 +59,6 @@ pub fn example1(controller: Controller, t_final: f64, record_every: usize) -> Sc
         accumulate_excitation: false,
         record_excitation: true,
         measurement_noise: None,
+        adaptive_law: AdaptiveLaw::default(),
     }
 }

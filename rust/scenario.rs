@@ -6,13 +6,16 @@
 
 use nalgebra::DMatrix;
 
+pub use crate::actuator::Actuator;
 use crate::companion::{
     companion_matrix, is_hurwitz, is_positive_definite, is_symmetric, solve_lyapunov,
 };
 use crate::error::{require_finite, require_len, Error, Result};
 pub use crate::integrate::Method;
 use crate::layout::{ControllerKind, Layout};
+pub use crate::robust::{AdaptiveLaw, Modification};
 use crate::signal::Signal;
+pub use crate::switching::Tuning;
 
 /// The plant ẋ_p = A_p(θ_p(t)) x_p + eₙ u in companion form.
 #[derive(Debug, Clone, PartialEq)]
@@ -21,6 +24,30 @@ pub struct Plant {
     pub theta: Vec<Signal>,
     /// x_p(0), shape (n,).
     pub x0: Vec<f64>,
+    /// d_u(t), added to the plant's input (after the actuator), or `None`.
+    pub input_disturbance: Option<Signal>,
+    /// d_x(t), shape (n,), added to ẋ_p, or `None`.
+    pub state_disturbance: Option<Vec<Signal>>,
+    /// Dynamics between the commanded input and the plant that the controller ignores.
+    pub actuator: Option<Actuator>,
+}
+
+impl Plant {
+    /// A plant with parameters `theta` from `x0`, undisturbed, with no actuator.
+    pub fn new(theta: Vec<Signal>, x0: Vec<f64>) -> Self {
+        Plant {
+            theta,
+            x0,
+            input_disturbance: None,
+            state_disturbance: None,
+            actuator: None,
+        }
+    }
+
+    /// The actuator's states (0 without one, or with a zero lag).
+    pub fn actuator_states(&self) -> usize {
+        self.actuator.as_ref().map_or(0, Actuator::states)
+    }
 }
 
 /// The reference model ẋ_m = A_m x_m + eₙ r with A_m Hurwitz.
@@ -58,6 +85,46 @@ pub enum Controller {
         /// Whether α is projected onto the probability simplex after every step.
         simplex_constraint: bool,
     },
+    /// Switching and tuning over N ≥ 2 models (`switching.rs`).
+    Switching {
+        /// θ_i(0), one row per model, shape (N, n).
+        models: Vec<Vec<f64>>,
+        /// Whether model i adapts by law (10b), shape (N,).
+        adaptive: Vec<bool>,
+        /// γ of the model law.
+        gamma: f64,
+        /// Weight of the instantaneous error in J_i.
+        c1: f64,
+        /// Weight of the error integral in J_i.
+        c2: f64,
+        /// λ (1/s) of the integral's exponential forgetting.
+        forgetting: f64,
+        /// Margin by which another model's J must be smaller to switch to it.
+        hysteresis: f64,
+        /// Least time (s) between two switches.
+        dwell_time: f64,
+        /// The model in use at t = 0.
+        initial_model: usize,
+        /// Which adaptive models adapt.
+        tuning: Tuning,
+    },
+}
+
+impl Controller {
+    /// The identification models' initial parameters and adaptive flags (empty for direct
+    /// MRAC).
+    pub fn bank(&self) -> (Vec<&[f64]>, Vec<bool>) {
+        match self {
+            Controller::Direct { .. } => (Vec::new(), Vec::new()),
+            Controller::Indirect { theta0, .. } => (vec![theta0.as_slice()], vec![true]),
+            Controller::SecondLevel {
+                models, adaptive, ..
+            }
+            | Controller::Switching {
+                models, adaptive, ..
+            } => (models.iter().map(Vec::as_slice).collect(), adaptive.clone()),
+        }
+    }
 }
 
 /// How the second level estimates the weights.
@@ -120,6 +187,9 @@ pub struct Scenario {
     pub record_excitation: bool,
     /// Noise on the measured plant state, or `None`.
     pub measurement_noise: Option<MeasurementNoise>,
+    /// The robust form of the first level law (k of direct MRAC, the adaptive models of a
+    /// bank); the plain gradient law by default.
+    pub adaptive_law: AdaptiveLaw,
 }
 
 /// A validated scenario with everything the step loop needs precomputed.
@@ -191,8 +261,15 @@ impl Scenario {
                 ));
             }
         }
+        self.validate_plant_extras(n)?;
         let kind = self.controller.validate(n, self.t_final)?;
-        let layout = Layout::new(n, kind);
+        self.validate_adaptive_law(n)?;
+        let index_states = match &self.controller {
+            Controller::Switching { models, .. } => models.len(),
+            _ => 0,
+        };
+        let layout =
+            Layout::new(n, kind).with_extra_states(self.plant.actuator_states(), index_states);
         self.validate_record_size(&layout)?;
         let x0 = self.initial_state(&layout);
         let p_b = (0..n).map(|i| p[(i, n - 1)]).collect();
@@ -210,6 +287,59 @@ impl Scenario {
     /// The number of steps, `round(t_final / dt)` (validated to be a whole number).
     pub fn step_count(&self) -> usize {
         (self.t_final / self.dt).round() as usize
+    }
+
+    fn validate_plant_extras(&self, n: usize) -> Result<()> {
+        if let Some(signal) = &self.plant.input_disturbance {
+            signal.validate("plant.input_disturbance")?;
+        }
+        if let Some(signals) = &self.plant.state_disturbance {
+            if signals.len() != n {
+                return Err(Error::config(
+                    "plant.state_disturbance",
+                    format!("expected shape ({n},), got shape ({},)", signals.len()),
+                ));
+            }
+            for (j, signal) in signals.iter().enumerate() {
+                signal.validate(&format!("plant.state_disturbance[{j}]"))?;
+            }
+        }
+        if let Some(actuator) = &self.plant.actuator {
+            actuator.validate(self.dt, self.method)?;
+        }
+        Ok(())
+    }
+
+    /// The robust law's numbers, and the initial values of every adapted vector inside the
+    /// projection's box.
+    fn validate_adaptive_law(&self, n: usize) -> Result<()> {
+        self.adaptive_law.validate(n)?;
+        match &self.controller {
+            Controller::Direct { k0, .. } => self.adaptive_law.require_inside("controller.k0", k0),
+            Controller::Indirect { theta0, .. } => self
+                .adaptive_law
+                .require_inside("controller.theta0", theta0),
+            controller => {
+                let (models, adaptive) = controller.bank();
+                for (i, theta) in models.iter().enumerate() {
+                    if adaptive[i] {
+                        self.adaptive_law
+                            .require_inside(&format!("controller.models[{i}]"), theta)?;
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Whether the scenario uses any robustness feature beyond measurement noise
+    /// (disturbances, an actuator, a robust law, switching): the ensemble kernel has none.
+    pub fn uses_robustness_extras(&self) -> bool {
+        self.plant.input_disturbance.is_some()
+            || self.plant.state_disturbance.is_some()
+            || self.plant.actuator_states() > 0
+            || !self.adaptive_law.is_plain()
+            || matches!(self.controller, Controller::Switching { .. })
     }
 
     fn validate_timing(&self) -> Result<()> {
@@ -292,7 +422,22 @@ impl Scenario {
                 let alpha = alpha0.as_deref().unwrap_or(&uniform);
                 x[layout.alpha_bar()].copy_from_slice(&alpha[..n_models - 1]);
             }
+            Controller::Switching {
+                models,
+                initial_model,
+                ..
+            } => {
+                for (i, theta) in models.iter().enumerate() {
+                    x[layout.x_model(i)].copy_from_slice(xp0);
+                    x[layout.theta_model(i)].copy_from_slice(theta);
+                }
+                // One-hot weights of the initial model (α_N = 1 − Σᾱ covers the last one).
+                for (i, alpha) in x[layout.alpha_bar()].iter_mut().enumerate() {
+                    *alpha = if i == *initial_model { 1.0 } else { 0.0 };
+                }
+            }
         }
+        // The actuator starts at rest and the index integrals at zero (already zeros).
         x
     }
 }
@@ -372,27 +517,7 @@ impl Controller {
                 estimator,
                 ..
             } => {
-                let n_models = models.len();
-                if n_models < 2 {
-                    return Err(Error::config(
-                        "controller.models",
-                        format!("expected shape (N, {n}) with N >= 2 models, got N = {n_models}"),
-                    ));
-                }
-                for (i, theta) in models.iter().enumerate() {
-                    let field = format!("controller.models[{i}]");
-                    require_len(&field, theta, n)?;
-                    require_finite(&field, theta)?;
-                }
-                if adaptive.len() != n_models {
-                    return Err(Error::config(
-                        "controller.adaptive",
-                        format!(
-                            "expected shape ({n_models},) to match models, got shape ({},)",
-                            adaptive.len()
-                        ),
-                    ));
-                }
+                let n_models = validate_models(models, adaptive, n)?;
                 require_nonnegative("controller.gamma", *gamma)?;
                 require_nonnegative("controller.alpha_gain", *alpha_gain)?;
                 if let Some(alpha) = alpha0 {
@@ -409,7 +534,81 @@ impl Controller {
                 estimator.validate(adaptive, t_final)?;
                 Ok(ControllerKind::Bank { n_models })
             }
+            Controller::Switching {
+                models,
+                adaptive,
+                gamma,
+                c1,
+                c2,
+                forgetting,
+                hysteresis,
+                dwell_time,
+                initial_model,
+                ..
+            } => {
+                let n_models = validate_models(models, adaptive, n)?;
+                require_nonnegative("controller.gamma", *gamma)?;
+                for (field, value) in [
+                    ("controller.c1", c1),
+                    ("controller.c2", c2),
+                    ("controller.forgetting", forgetting),
+                    ("controller.hysteresis", hysteresis),
+                    ("controller.dwell_time", dwell_time),
+                ] {
+                    require_nonnegative_number(field, *value)?;
+                }
+                if *c1 == 0.0 && *c2 == 0.0 {
+                    return Err(Error::config(
+                        "controller.c1",
+                        "expected c1 > 0 or c2 > 0 (the index would be zero for every model)",
+                    ));
+                }
+                if *initial_model >= n_models {
+                    return Err(Error::config(
+                        "controller.initial_model",
+                        format!("expected an index below N = {n_models}, got {initial_model}"),
+                    ));
+                }
+                Ok(ControllerKind::Bank { n_models })
+            }
         }
+    }
+}
+
+/// Checks a bank's model rows (N ≥ 2, shape (N, n), finite) and flags; returns N.
+fn validate_models(models: &[Vec<f64>], adaptive: &[bool], n: usize) -> Result<usize> {
+    let n_models = models.len();
+    if n_models < 2 {
+        return Err(Error::config(
+            "controller.models",
+            format!("expected shape (N, {n}) with N >= 2 models, got N = {n_models}"),
+        ));
+    }
+    for (i, theta) in models.iter().enumerate() {
+        let field = format!("controller.models[{i}]");
+        require_len(&field, theta, n)?;
+        require_finite(&field, theta)?;
+    }
+    if adaptive.len() != n_models {
+        return Err(Error::config(
+            "controller.adaptive",
+            format!(
+                "expected shape ({n_models},) to match models, got shape ({},)",
+                adaptive.len()
+            ),
+        ));
+    }
+    Ok(n_models)
+}
+
+fn require_nonnegative_number(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::config(
+            field,
+            format!("expected a finite number >= 0, got {value}"),
+        ))
     }
 }
 

@@ -14,7 +14,9 @@ use crate::integrate::{step, GridTime, System, Workspace};
 use crate::layout::{ControllerKind, Layout};
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::noise::NoiseSource;
-use crate::scenario::{Controller, Estimator, Prepared, Scenario};
+use crate::robust::ParameterBox;
+use crate::scenario::{Controller, Estimator, Prepared, Scenario, Tuning};
+use crate::switching::Switcher;
 
 /// The recorded trajectory, time-first and flattened row-major.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -39,6 +41,8 @@ pub struct Trace {
     pub k: Vec<f64>,
     /// The smallest singular value of E, shape (K,); empty unless N ≥ 2.
     pub e_matrix_min_singular: Vec<f64>,
+    /// The model in use, shape (K,); empty unless switching and tuning.
+    pub active_model: Vec<i64>,
 }
 
 /// Solver statistics.
@@ -103,11 +107,21 @@ const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
 pub fn run_prepared_cancellable(prepared: &Prepared, cancel: Option<&AtomicBool>) -> Simulation {
     let n = prepared.n;
     let n_models = prepared.layout.n_models();
+    let extra_states = prepared.layout.extra_states();
+    if extra_states > 0 {
+        // Actuator and switching states exist only on the generic path.
+        let dims = Dynamic {
+            n,
+            n_models,
+            extra_states,
+        };
+        return run_with(prepared, dims, cancel);
+    }
     macro_rules! dispatch {
         ($(($n:literal, $m:literal)),*) => {
             match (n, n_models) {
                 $(($n, $m) => run_with(prepared, Fixed::<$n, $m>, cancel),)*
-                _ => run_with(prepared, Dynamic { n, n_models }, cancel),
+                _ => run_with(prepared, Dynamic { n, n_models, extra_states }, cancel),
             }
         };
     }
@@ -119,6 +133,7 @@ pub fn run_prepared_dynamic(prepared: &Prepared) -> Simulation {
     let dims = Dynamic {
         n: prepared.n,
         n_models: prepared.layout.n_models(),
+        extra_states: prepared.layout.extra_states(),
     };
     run_with(prepared, dims, None)
 }
@@ -149,6 +164,12 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
     let mut log = Vec::new();
     let mut trace = Trace::with_capacity(&layout, scenario.max_records());
     let mut meter = scenario.record_excitation.then(ExcitationMeter::default);
+    let parameter_box =
+        ParameterBox::new(&scenario.adaptive_law, adapted_ranges(scenario, &layout));
+    let mut switching = switching_logic(scenario);
+    if let Some((switcher, Tuning::Active)) = &switching {
+        system.tune_only(switcher.active);
+    }
 
     // ν_k is drawn at the start of step k and held over its stages; the initial observation
     // and the record after step k use the sample held then.
@@ -177,7 +198,15 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
     }
     system.observe(&inputs_now, &x, &mut observation);
     update_metrics(&mut metrics, 0.0, dims.n(), &x, &inputs_now, &observation);
-    trace.push(&layout, 0.0, &x, &inputs_now, &observation, &mut meter);
+    let active = |switching: &Option<(Switcher, Tuning)>| switching.as_ref().map(|s| s.0.active);
+    trace.push(
+        &layout,
+        (0.0, &x),
+        &inputs_now,
+        &observation,
+        &mut meter,
+        active(&switching),
+    );
 
     let mut failure = None;
     let mut steps = 0;
@@ -215,6 +244,17 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
         std::mem::swap(&mut x, &mut x_next);
         std::mem::swap(&mut inputs_now, &mut inputs_next);
         steps = k + 1;
+        if let Some(parameter_box) = &parameter_box {
+            parameter_box.apply(&mut x);
+        }
+        if let Some((switcher, tuning)) = &mut switching {
+            if let Some(model) = switcher.update(t_next, &layout, &x, system.noise()) {
+                switcher.write_weights(&layout, &mut x);
+                if *tuning == Tuning::Active {
+                    system.tune_only(model);
+                }
+            }
+        }
         if let Some(schedule) = &mut schedule {
             run_algebraic(schedule, &mut system, &layout, t_next, h, &mut x, &mut log);
         }
@@ -234,20 +274,33 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
             &observation,
         );
         if steps % scenario.record_every == 0 || steps == n_steps {
-            trace.push(&layout, t_next, &x, &inputs_now, &observation, &mut meter);
+            trace.push(
+                &layout,
+                (t_next, &x),
+                &inputs_now,
+                &observation,
+                &mut meter,
+                active(&switching),
+            );
         }
     }
     log.extend(schedule.as_ref().and_then(Schedule::summary));
+    if let Some((switcher, _)) = &switching {
+        log.push(format!(
+            "switching: {} switches, model {} in use at the end",
+            switcher.switches, switcher.active
+        ));
+    }
     let last_time = steps as f64 * h;
     if failure.is_some() && trace.time.last() != Some(&last_time) {
         // The last finite state belongs to the partial result even off the record grid.
         trace.push(
             &layout,
-            last_time,
-            &x,
+            (last_time, &x),
             &inputs_now,
             &observation,
             &mut meter,
+            active(&switching),
         );
     }
     let wall_time = started.elapsed().as_secs_f64();
@@ -295,6 +348,48 @@ fn simplex_projection(scenario: &Scenario, layout: &Layout) -> Option<SimplexPro
             alpha: vec![0.0; layout.n_models()],
             sorted: vec![0.0; layout.n_models()],
         }),
+        _ => None,
+    }
+}
+
+/// The state ranges of the parameter vectors the first level law adapts: k of direct MRAC,
+/// the adaptive models of a bank.
+fn adapted_ranges(scenario: &Scenario, layout: &Layout) -> Vec<std::ops::Range<usize>> {
+    match &scenario.controller {
+        Controller::Direct { .. } => vec![layout.gains()],
+        controller => {
+            let (_, adaptive) = controller.bank();
+            (0..adaptive.len())
+                .filter(|&i| adaptive[i])
+                .map(|i| layout.theta_model(i))
+                .collect()
+        }
+    }
+}
+
+/// The switcher and its tuning policy, if the scenario switches.
+fn switching_logic(scenario: &Scenario) -> Option<(Switcher, Tuning)> {
+    match &scenario.controller {
+        Controller::Switching {
+            models,
+            c1,
+            c2,
+            hysteresis,
+            dwell_time,
+            initial_model,
+            tuning,
+            ..
+        } => Some((
+            Switcher::new(
+                *c1,
+                *c2,
+                *hysteresis,
+                *dwell_time,
+                *initial_model,
+                models.len(),
+            ),
+            *tuning,
+        )),
         _ => None,
     }
 }
@@ -384,6 +479,8 @@ impl Trace {
             0
         };
         let mut trace = Trace::default();
+        let switching = usize::from(layout.index_states > 0);
+        let _ = trace.active_model.try_reserve_exact(records * switching);
         let reservations: [(&mut Vec<f64>, usize); 10] = [
             (&mut trace.time, 1),
             (&mut trace.x_p, n),
@@ -415,13 +512,14 @@ impl Trace {
     fn push(
         &mut self,
         layout: &Layout,
-        t: f64,
-        x: &[f64],
+        (t, x): (f64, &[f64]),
         inputs: &Inputs,
         observation: &Observation,
         meter: &mut Option<ExcitationMeter>,
+        active_model: Option<usize>,
     ) {
         self.time.push(t);
+        self.active_model.extend(active_model.map(|i| i as i64));
         self.x_p.extend_from_slice(&x[layout.x_p()]);
         self.x_m.extend_from_slice(&x[layout.x_m()]);
         self.theta_hat.extend_from_slice(&observation.theta_hat);

@@ -10,7 +10,8 @@ use pyo3::types::{PyDict, PyList};
 
 use crate::error::{Error, Result};
 use crate::scenario::{
-    Controller, Estimator, MeasurementNoise, Method, Plant, ReferenceModel, Scenario,
+    Actuator, AdaptiveLaw, Controller, Estimator, MeasurementNoise, Method, Modification, Plant,
+    ReferenceModel, Scenario, Tuning,
 };
 use crate::signal::{Primitive, Signal};
 use crate::simulate::Simulation;
@@ -186,6 +187,20 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
                 .map(signal_from_node)
                 .collect::<Result<_>>()?,
             x0: plant.get("x0")?.vec_f64()?,
+            input_disturbance: plant
+                .optional("input_disturbance")?
+                .map(|d| signal_from_node(&d))
+                .transpose()?,
+            state_disturbance: plant
+                .optional("state_disturbance")?
+                .map(|d| -> Result<Vec<Signal>> {
+                    d.items()?.iter().map(signal_from_node).collect()
+                })
+                .transpose()?,
+            actuator: plant
+                .optional("actuator")?
+                .map(|a| actuator_from_node(&a))
+                .transpose()?,
         },
         reference: ReferenceModel {
             theta: reference.get("theta")?.vec_f64()?,
@@ -224,6 +239,62 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
                 })
             })
             .transpose()?,
+        adaptive_law: root
+            .optional("adaptive_law")?
+            .map(|law| adaptive_law_from_node(&law))
+            .transpose()?
+            .unwrap_or_default(),
+    })
+}
+
+fn actuator_from_node(node: &Node<'_>) -> Result<Actuator> {
+    let kind = node.get("kind")?;
+    match kind.string()?.as_str() {
+        "first_order" => Ok(Actuator::FirstOrder {
+            time_constant: node.get("time_constant")?.f64()?,
+        }),
+        "second_order" => Ok(Actuator::SecondOrder {
+            natural_frequency: node.get("natural_frequency")?.f64()?,
+            damping: node.get("damping")?.f64()?,
+        }),
+        other => Err(Error::config(
+            kind.path,
+            format!("expected \"first_order\" or \"second_order\", got {other:?}"),
+        )),
+    }
+}
+
+fn adaptive_law_from_node(node: &Node<'_>) -> Result<AdaptiveLaw> {
+    let modification = match node.optional("modification")? {
+        None => Modification::None,
+        Some(m) => {
+            let kind = m.get("kind")?;
+            match kind.string()?.as_str() {
+                "sigma" => Modification::Sigma {
+                    sigma: m.get("sigma")?.f64()?,
+                },
+                "e" => Modification::E {
+                    sigma: m.get("sigma")?.f64()?,
+                },
+                "projection" => Modification::Projection {
+                    lower: m.get("lower")?.vec_f64()?,
+                    upper: m.get("upper")?.vec_f64()?,
+                },
+                "dead_zone" => Modification::DeadZone {
+                    width: m.get("width")?.f64()?,
+                },
+                other => {
+                    return Err(Error::config(
+                        kind.path,
+                        format!("expected one of sigma, e, projection, dead_zone; got {other:?}"),
+                    ))
+                }
+            }
+        }
+    };
+    Ok(AdaptiveLaw {
+        modification,
+        normalized: node.get("normalized")?.bool()?,
     })
 }
 
@@ -279,9 +350,45 @@ fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
             estimator: estimator_from_node(&node.get("estimator")?)?,
             simplex_constraint: node.get("simplex_constraint")?.bool()?,
         }),
+        "switching" => Ok(Controller::Switching {
+            models: node
+                .get("models")?
+                .items()?
+                .iter()
+                .map(Node::vec_f64)
+                .collect::<Result<_>>()?,
+            adaptive: node
+                .get("adaptive")?
+                .items()?
+                .iter()
+                .map(Node::bool)
+                .collect::<Result<_>>()?,
+            gamma: node.get("gamma")?.f64()?,
+            c1: node.get("c1")?.f64()?,
+            c2: node.get("c2")?.f64()?,
+            forgetting: node.get("forgetting")?.f64()?,
+            hysteresis: node.get("hysteresis")?.f64()?,
+            dwell_time: node.get("dwell_time")?.f64()?,
+            initial_model: node.get("initial_model")?.usize()?,
+            tuning: {
+                let tuning = node.get("tuning")?;
+                match tuning.string()?.as_str() {
+                    "active" => Tuning::Active,
+                    "all" => Tuning::All,
+                    other => {
+                        return Err(Error::config(
+                            tuning.path,
+                            format!("expected \"active\" or \"all\", got {other:?}"),
+                        ))
+                    }
+                }
+            },
+        }),
         other => Err(Error::config(
             kind.path,
-            format!("expected \"direct\", \"indirect\" or \"second_level\", got {other:?}"),
+            format!(
+                "expected \"direct\", \"indirect\", \"second_level\" or \"switching\", got {other:?}"
+            ),
         )),
     }
 }
@@ -347,6 +454,11 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
             "e_matrix_min_singular",
             PyArray1::from_vec(py, trace.e_matrix_min_singular),
         )?;
+    }
+    if trace.active_model.is_empty() {
+        out.set_item("active_model", py.None())?;
+    } else {
+        out.set_item("active_model", PyArray1::from_vec(py, trace.active_model))?;
     }
     if trace.k.is_empty() {
         out.set_item("k", py.None())?;

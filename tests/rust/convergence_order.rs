@@ -4,7 +4,7 @@
 //! appending the oscillator (s, c)' = (c, −s) to the state.
 
 use mmac::companion::companion_matrix;
-use mmac::scenario::{Controller, Method, Plant, ReferenceModel, Scenario};
+use mmac::scenario::{AdaptiveLaw, Controller, Method, Plant, ReferenceModel, Scenario};
 use mmac::signal::{Primitive, Signal};
 use nalgebra::{DMatrix, DVector};
 
@@ -16,10 +16,10 @@ const X0: [f64; 3] = [1.0, -0.5, 0.25];
 
 fn scenario(dt: f64, method: Method) -> Scenario {
     Scenario {
-        plant: Plant {
-            theta: THETA_P.iter().map(|&c| Signal::constant(c)).collect(),
-            x0: X0.to_vec(),
-        },
+        plant: Plant::new(
+            THETA_P.iter().map(|&c| Signal::constant(c)).collect(),
+            X0.to_vec(),
+        ),
         reference: ReferenceModel {
             theta: THETA_M.to_vec(),
             q: None,
@@ -46,6 +46,7 @@ fn scenario(dt: f64, method: Method) -> Scenario {
         accumulate_excitation: false,
         record_excitation: true,
         measurement_noise: None,
+        adaptive_law: AdaptiveLaw::default(),
     }
 }
 

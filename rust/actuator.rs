@@ -1,0 +1,203 @@
+//! Unmodeled actuator dynamics: the plant receives the commanded input through a lag that the
+//! controller's design does not know about (the Rohrs-type robustness test).
+//!
+//! * first order, `τ u̇_a = u − u_a` (one state u_a);
+//! * second order, `ü_a = ω² (u − u_a) − 2ζω u̇_a` (states u_a and u̇_a).
+//!
+//! The actuator starts at rest (u_a(0) = 0, u̇_a(0) = 0). Its states follow the closed loop's
+//! in the state vector (`layout.rs`). A first-order lag with τ = 0 is no actuator at all: it
+//! adds no state, so the run equals the one without it bit for bit.
+
+use crate::error::{require_finite_scalar, Error, Result};
+use crate::integrate::Method;
+
+/// The actuator between the controller and the plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Actuator {
+    /// `τ u̇_a = u − u_a`; τ = 0 is no lag.
+    FirstOrder { time_constant: f64 },
+    /// `ü_a = ω² (u − u_a) − 2ζω u̇_a`.
+    SecondOrder {
+        natural_frequency: f64,
+        damping: f64,
+    },
+}
+
+/// The largest |λ|·dt we let RK4 (and Euler) take on the actuator's own modes: inside both
+/// stability regions with a margin (RK4's reaches 2.78 on the real axis and 2.83 on the
+/// imaginary one, Euler's 2 on the real axis).
+fn stable_step_limit(method: Method) -> f64 {
+    match method {
+        Method::Rk4 => 2.5,
+        Method::Euler => 1.8,
+    }
+}
+
+impl Actuator {
+    /// States the actuator adds (0 for a first-order lag of zero time constant).
+    pub fn states(&self) -> usize {
+        match self {
+            Actuator::FirstOrder { time_constant } if *time_constant == 0.0 => 0,
+            Actuator::FirstOrder { .. } => 1,
+            Actuator::SecondOrder { .. } => 2,
+        }
+    }
+
+    /// The magnitude of the actuator's fastest eigenvalue (1/s).
+    fn fastest_mode(&self) -> f64 {
+        match *self {
+            Actuator::FirstOrder { time_constant } => 1.0 / time_constant,
+            Actuator::SecondOrder {
+                natural_frequency: omega,
+                damping: zeta,
+            } => {
+                if zeta <= 1.0 {
+                    omega
+                } else {
+                    omega * (zeta + (zeta * zeta - 1.0).sqrt())
+                }
+            }
+        }
+    }
+
+    /// Checks the numbers, and that the fixed step resolves the actuator's own modes (a lag
+    /// faster than the step would make the integration, not the loop, unstable).
+    pub fn validate(&self, dt: f64, method: Method) -> Result<()> {
+        let field = match *self {
+            Actuator::FirstOrder { time_constant } => {
+                let field = "plant.actuator.time_constant";
+                require_finite_scalar(field, time_constant)?;
+                if time_constant < 0.0 {
+                    return Err(Error::config(
+                        field,
+                        format!("expected a time constant >= 0, got {time_constant}"),
+                    ));
+                }
+                if time_constant == 0.0 {
+                    return Ok(());
+                }
+                field
+            }
+            Actuator::SecondOrder {
+                natural_frequency,
+                damping,
+            } => {
+                let field = "plant.actuator.natural_frequency";
+                require_finite_scalar(field, natural_frequency)?;
+                require_finite_scalar("plant.actuator.damping", damping)?;
+                if natural_frequency <= 0.0 {
+                    return Err(Error::config(
+                        field,
+                        format!("expected a natural frequency > 0, got {natural_frequency}"),
+                    ));
+                }
+                if damping <= 0.0 {
+                    return Err(Error::config(
+                        "plant.actuator.damping",
+                        format!("expected a damping ratio > 0, got {damping}"),
+                    ));
+                }
+                field
+            }
+        };
+        let limit = stable_step_limit(method);
+        let product = self.fastest_mode() * dt;
+        if product > limit {
+            return Err(Error::config(
+                field,
+                format!(
+                    "the actuator's fastest mode ({:.4e} 1/s) times dt = {dt} is {product:.3}, \
+                     more than the {limit} the fixed step integrates stably; use a smaller dt \
+                     or a slower actuator",
+                    self.fastest_mode()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The plant's input u_a from the actuator states `state` (shape (states,)).
+    #[inline(always)]
+    pub fn output(&self, state: &[f64]) -> f64 {
+        state[0]
+    }
+
+    /// The actuator's derivative under the commanded input `u`.
+    #[inline(always)]
+    pub fn derivative(&self, u: f64, state: &[f64], out: &mut [f64]) {
+        match *self {
+            Actuator::FirstOrder { time_constant } => out[0] = (u - state[0]) / time_constant,
+            Actuator::SecondOrder {
+                natural_frequency: omega,
+                damping: zeta,
+            } => {
+                out[0] = state[1];
+                out[1] = omega * omega * (u - state[0]) - 2.0 * zeta * omega * state[1];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn derivatives_follow_the_formulas() {
+        let mut out = [0.0; 2];
+        Actuator::FirstOrder { time_constant: 0.5 }.derivative(3.0, &[1.0], &mut out[..1]);
+        assert_eq!(out[0], 4.0);
+        let second = Actuator::SecondOrder {
+            natural_frequency: 2.0,
+            damping: 0.25,
+        };
+        second.derivative(3.0, &[1.0, 0.5], &mut out);
+        // ü_a = 4 (3 − 1) − 2·0.25·2·0.5 = 7.5.
+        assert_eq!(out, [0.5, 7.5]);
+        assert_eq!(second.output(&[1.25, 9.0]), 1.25);
+    }
+
+    #[test]
+    fn zero_lag_adds_no_state() {
+        assert_eq!(Actuator::FirstOrder { time_constant: 0.0 }.states(), 0);
+        assert_eq!(Actuator::FirstOrder { time_constant: 0.1 }.states(), 1);
+        assert!(Actuator::FirstOrder { time_constant: 0.0 }
+            .validate(1e-3, Method::Rk4)
+            .is_ok());
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let field = |actuator: Actuator| match actuator.validate(1e-3, Method::Rk4) {
+            Err(Error::Configuration { field, .. }) => field,
+            other => panic!("expected a configuration error, got {other:?}"),
+        };
+        assert_eq!(
+            field(Actuator::FirstOrder {
+                time_constant: -1.0
+            }),
+            "plant.actuator.time_constant"
+        );
+        // Faster than the step can follow.
+        assert_eq!(
+            field(Actuator::FirstOrder {
+                time_constant: 1e-4
+            }),
+            "plant.actuator.time_constant"
+        );
+        assert_eq!(
+            field(Actuator::SecondOrder {
+                natural_frequency: 10.0,
+                damping: 0.0
+            }),
+            "plant.actuator.damping"
+        );
+        assert_eq!(
+            field(Actuator::SecondOrder {
+                natural_frequency: -1.0,
+                damping: 0.5
+            }),
+            "plant.actuator.natural_frequency"
+        );
+    }
+}

@@ -1,0 +1,344 @@
+//! Robust modifications of the first level adaptive laws.
+//!
+//! Every first level law of the core has the gradient form `θ̇ = −γ ε φ` with the scalar
+//! error `ε = eᵀPeₙ` and the regressor `φ` = the measured plant state: the gains k of direct
+//! MRAC (e = e_c) and the parameters θ_i of adaptive identification models (e = e_i). The
+//! robust versions (Ioannou & Sun, *Robust Adaptive Control*, ch. 8; Narendra & Annaswamy
+//! 1987 for the e-modification) are all
+//!
+//! ```text
+//! θ̇ = −(γ / m²) [ ε φ + ρ (θ − θ⁰) ]      m² = 1 + φᵀφ (normalized) or 1
+//! ```
+//!
+//! with the leakage `ρ = σ` (σ-modification), `ρ = σ|ε|` (e-modification) or 0, then gated:
+//! the dead zone stops adaptation while ‖e‖ ≤ width, and the projection stops any component
+//! at a face of the box [lower, upper] from moving outwards. θ⁰ is the law's initial value
+//! (k(0), θ(0), θ_i(0)): leakage pulls towards the prior the user gave, which is the
+//! textbook `σθ` when that prior is zero. The projection is *hard*: besides the gated
+//! derivative, the simulation loop clamps the adapted parameters into the box after every
+//! step ([`ParameterBox`]), because the RK4 stages can step across a face.
+
+use std::ops::Range;
+
+use crate::error::{require_finite, require_finite_scalar, Error, Result};
+
+/// Which robust modification the first level law uses.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum Modification {
+    /// The plain gradient law.
+    #[default]
+    None,
+    /// σ-modification (fixed leakage): ρ = σ.
+    Sigma { sigma: f64 },
+    /// e-modification: ρ = σ |ε|.
+    E { sigma: f64 },
+    /// Hard projection onto the box [lower, upper], shape (n,) each.
+    Projection { lower: Vec<f64>, upper: Vec<f64> },
+    /// No adaptation while ‖e‖ ≤ width.
+    DeadZone { width: f64 },
+}
+
+/// The robust form of the scenario's first level law.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct AdaptiveLaw {
+    pub modification: Modification,
+    /// Divide by m² = 1 + φᵀφ.
+    pub normalized: bool,
+}
+
+impl AdaptiveLaw {
+    /// The plain law `θ̇ = −γ ε φ` (the fast path everywhere).
+    pub fn is_plain(&self) -> bool {
+        !self.normalized && self.modification == Modification::None
+    }
+
+    /// Checks the modification's numbers against the plant order `n`.
+    pub fn validate(&self, n: usize) -> Result<()> {
+        let nonnegative = |field: &str, value: f64| -> Result<()> {
+            require_finite_scalar(field, value)?;
+            if value < 0.0 {
+                return Err(Error::config(
+                    field,
+                    format!("expected a number >= 0, got {value}"),
+                ));
+            }
+            Ok(())
+        };
+        match &self.modification {
+            Modification::None => Ok(()),
+            Modification::Sigma { sigma } | Modification::E { sigma } => {
+                nonnegative("controller.modification.sigma", *sigma)
+            }
+            Modification::DeadZone { width } => {
+                nonnegative("controller.modification.width", *width)
+            }
+            Modification::Projection { lower, upper } => {
+                for (field, bound) in [
+                    ("controller.modification.lower", lower),
+                    ("controller.modification.upper", upper),
+                ] {
+                    if bound.len() != n {
+                        return Err(Error::config(
+                            field,
+                            format!("expected shape ({n},), got shape ({},)", bound.len()),
+                        ));
+                    }
+                    // Infinite bounds are allowed (an open side of the box); NaN is not.
+                    if let Some(j) = bound.iter().position(|v| v.is_nan()) {
+                        return Err(Error::config(
+                            format!("{field}[{j}]"),
+                            "expected a number, got NaN",
+                        ));
+                    }
+                }
+                if let Some(j) = (0..n).find(|&j| lower[j] > upper[j]) {
+                    return Err(Error::config(
+                        "controller.modification.lower",
+                        format!(
+                            "expected lower <= upper, got lower[{j}] = {} > upper[{j}] = {}",
+                            lower[j], upper[j]
+                        ),
+                    ));
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Fails unless the initial parameters `theta0` (of the law named `field`) lie in the
+    /// projection's box.
+    pub fn require_inside(&self, field: &str, theta0: &[f64]) -> Result<()> {
+        require_finite(field, theta0)?;
+        if let Modification::Projection { lower, upper } = &self.modification {
+            if let Some(j) =
+                (0..theta0.len()).find(|&j| !(lower[j]..=upper[j]).contains(&theta0[j]))
+            {
+                return Err(Error::config(
+                    format!("{field}[{j}]"),
+                    format!(
+                        "expected the initial value inside the projection box [{}, {}], got {}",
+                        lower[j], upper[j], theta0[j]
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes `θ̇` of one adapted vector into `out` (all shape (n,)).
+    ///
+    /// `error_pb` is ε = eᵀPeₙ, `error_squared` is ‖e‖² (read by the dead zone only),
+    /// `phi` the regressor, `theta` the current and `theta0` the initial parameters.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn rate(
+        &self,
+        gamma: f64,
+        error_pb: f64,
+        error_squared: f64,
+        phi: &[f64],
+        theta: &[f64],
+        theta0: &[f64],
+        out: &mut [f64],
+    ) {
+        let n = out.len();
+        let mut scale = -gamma;
+        if self.normalized {
+            scale /= 1.0 + phi.iter().map(|v| v * v).sum::<f64>();
+        }
+        let leakage = match &self.modification {
+            Modification::Sigma { sigma } => *sigma,
+            Modification::E { sigma } => sigma * error_pb.abs(),
+            Modification::DeadZone { width } if error_squared <= width * width => {
+                out.fill(0.0);
+                return;
+            }
+            _ => 0.0,
+        };
+        for j in 0..n {
+            out[j] = scale * (error_pb * phi[j] + leakage * (theta[j] - theta0[j]));
+        }
+        if let Modification::Projection { lower, upper } = &self.modification {
+            for j in 0..n {
+                let outwards = (theta[j] >= upper[j] && out[j] > 0.0)
+                    || (theta[j] <= lower[j] && out[j] < 0.0);
+                if outwards {
+                    out[j] = 0.0;
+                }
+            }
+        }
+    }
+}
+
+/// The hard part of the projection: clamps the adapted parameter vectors into the box after
+/// every step.
+#[derive(Debug, Clone)]
+pub struct ParameterBox {
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    /// The state ranges of the adapted vectors, each of length n.
+    ranges: Vec<Range<usize>>,
+}
+
+impl ParameterBox {
+    /// The box of `law` over the state `ranges`, or `None` without projection.
+    pub fn new(law: &AdaptiveLaw, ranges: Vec<Range<usize>>) -> Option<Self> {
+        match &law.modification {
+            Modification::Projection { lower, upper } if !ranges.is_empty() => Some(ParameterBox {
+                lower: lower.clone(),
+                upper: upper.clone(),
+                ranges,
+            }),
+            _ => None,
+        }
+    }
+
+    /// Clamps every adapted component of `x` into [lower, upper] (NaN is left to the
+    /// divergence check).
+    pub fn apply(&self, x: &mut [f64]) {
+        for range in &self.ranges {
+            for (j, value) in x[range.clone()].iter_mut().enumerate() {
+                *value = value.max(self.lower[j]).min(self.upper[j]);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PHI: [f64; 2] = [1.0, -2.0];
+    const THETA: [f64; 2] = [3.0, 0.5];
+    const THETA0: [f64; 2] = [1.0, 1.0];
+
+    fn rate(law: &AdaptiveLaw, error_pb: f64, error_squared: f64) -> [f64; 2] {
+        let mut out = [0.0; 2];
+        law.rate(
+            2.0,
+            error_pb,
+            error_squared,
+            &PHI,
+            &THETA,
+            &THETA0,
+            &mut out,
+        );
+        out
+    }
+
+    fn law(modification: Modification, normalized: bool) -> AdaptiveLaw {
+        AdaptiveLaw {
+            modification,
+            normalized,
+        }
+    }
+
+    #[test]
+    fn plain_law_is_the_gradient() {
+        // −γ ε φ with γ = 2, ε = 0.5.
+        assert_eq!(rate(&AdaptiveLaw::default(), 0.5, 1.0), [-1.0, 2.0]);
+    }
+
+    #[test]
+    fn sigma_modification_leaks_towards_the_initial_value() {
+        // −γ [ε φ + σ (θ − θ⁰)] = −2 [(0.5, −1) + 0.1 (2, −0.5)] = (−1.4, 2.1).
+        let out = rate(&law(Modification::Sigma { sigma: 0.1 }, false), 0.5, 1.0);
+        assert!((out[0] + 1.4).abs() < 1e-15 && (out[1] - 2.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn e_modification_scales_the_leakage_by_the_error() {
+        // ρ = σ |ε| = 0.1 · 0.25: −2 [(−0.25, 0.5) + 0.025 (2, −0.5)] = (0.4, −0.975).
+        let out = rate(&law(Modification::E { sigma: 0.1 }, false), -0.25, 1.0);
+        assert!((out[0] - 0.4).abs() < 1e-15 && (out[1] + 0.975).abs() < 1e-15);
+        // No error, no leakage.
+        assert_eq!(
+            rate(&law(Modification::E { sigma: 0.1 }, false), 0.0, 0.0),
+            [0.0; 2]
+        );
+    }
+
+    #[test]
+    fn normalization_divides_by_one_plus_phi_squared() {
+        let plain = rate(&AdaptiveLaw::default(), 0.5, 1.0);
+        let normalized = rate(&law(Modification::None, true), 0.5, 1.0);
+        for j in 0..2 {
+            assert!((normalized[j] - plain[j] / 6.0).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn dead_zone_stops_adaptation_inside_the_width() {
+        let dead_zone = law(Modification::DeadZone { width: 0.5 }, false);
+        assert_eq!(rate(&dead_zone, 0.5, 0.24), [0.0; 2]);
+        assert_eq!(rate(&dead_zone, 0.5, 0.26), [-1.0, 2.0]);
+    }
+
+    #[test]
+    fn projection_stops_outward_motion_at_a_face_only() {
+        // θ = (3, 0.5): at the upper face of component 0 and the lower face of component 1.
+        let projection = law(
+            Modification::Projection {
+                lower: vec![-5.0, 0.5],
+                upper: vec![3.0, 5.0],
+            },
+            false,
+        );
+        // Plain rate (−1, 2): both point inwards, nothing stops.
+        assert_eq!(rate(&projection, 0.5, 1.0), [-1.0, 2.0]);
+        // Rate (1, −2): both point outwards, both stop.
+        assert_eq!(rate(&projection, -0.5, 1.0), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn parameter_box_clamps_only_its_ranges() {
+        let projection = law(
+            Modification::Projection {
+                lower: vec![-1.0, -1.0],
+                upper: vec![1.0, 1.0],
+            },
+            false,
+        );
+        let clamp = ParameterBox::new(&projection, vec![(2..4)]).unwrap();
+        let mut x = [5.0, -5.0, 5.0, -0.5, 9.0];
+        clamp.apply(&mut x);
+        assert_eq!(x, [5.0, -5.0, 1.0, -0.5, 9.0]);
+        assert!(ParameterBox::new(&AdaptiveLaw::default(), vec![(0..2)]).is_none());
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let field = |law: AdaptiveLaw| match law.validate(2) {
+            Err(Error::Configuration { field, .. }) => field,
+            other => panic!("expected a configuration error, got {other:?}"),
+        };
+        assert_eq!(
+            field(law(Modification::Sigma { sigma: -1.0 }, false)),
+            "controller.modification.sigma"
+        );
+        assert_eq!(
+            field(law(Modification::DeadZone { width: -0.1 }, false)),
+            "controller.modification.width"
+        );
+        assert_eq!(
+            field(law(
+                Modification::Projection {
+                    lower: vec![0.0, 2.0],
+                    upper: vec![1.0, 1.0]
+                },
+                false
+            )),
+            "controller.modification.lower"
+        );
+        assert_eq!(
+            field(law(
+                Modification::Projection {
+                    lower: vec![0.0],
+                    upper: vec![1.0, 1.0]
+                },
+                false
+            )),
+            "controller.modification.lower"
+        );
+    }
+}
