@@ -299,11 +299,11 @@ mod tests {
             },
             false,
         );
-        let clamp = ParameterBox::new(&projection, vec![(2..4)]).unwrap();
-        let mut x = [5.0, -5.0, 5.0, -0.5, 9.0];
+        let clamp = ParameterBox::new(&projection, vec![0..2, 3..5]).unwrap();
+        let mut x = [5.0, -0.5, 9.0, -5.0, 0.25];
         clamp.apply(&mut x);
-        assert_eq!(x, [5.0, -5.0, 1.0, -0.5, 9.0]);
-        assert!(ParameterBox::new(&AdaptiveLaw::default(), vec![(0..2)]).is_none());
+        assert_eq!(x, [1.0, -0.5, 9.0, -1.0, 0.25]);
+        assert!(ParameterBox::new(&AdaptiveLaw::default(), vec![0..2, 3..5]).is_none());
     }
 
     #[test]
