@@ -18,12 +18,13 @@ equations in NumPy (:mod:`mmac.reference`) are available with ``backend="numpy"`
 (501, 3)
 """
 
-from . import placement, sampling, signals
+from . import placement, robust, sampling, signals
 from ._core import __version__
-from .controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel
+from .controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from .errors import ConfigurationError, HullWarning, IntegrationError, MmacError
 from .noise import GaussianNoise
 from .result import Metrics, Result, Stats
+from .robust import DeadZone, EModification, FirstOrderLag, Projection, SecondOrderLag, SigmaModification
 from .scenario import Plant, ReferenceModel, Scenario
 from .simulation import simulate
 from .sweep import compare, simulate_many, sweep
@@ -33,6 +34,7 @@ __all__ = [
     "__version__",
     "signals",
     "placement",
+    "robust",
     "sampling",
     "Plant",
     "ReferenceModel",
@@ -41,6 +43,13 @@ __all__ = [
     "IndirectMRAC",
     "SecondLevel",
     "Algebraic",
+    "SwitchingTuning",
+    "SigmaModification",
+    "EModification",
+    "Projection",
+    "DeadZone",
+    "FirstOrderLag",
+    "SecondOrderLag",
     "GaussianNoise",
     "simulate",
     "simulate_many",

@@ -13,8 +13,31 @@ import numpy as np
 import numpy.typing as npt
 
 from ._validate import fail, floats, matrix, nonnegative_gain, positive, rows, vector
+from .robust import Modification, check_law
 
-__all__ = ["DirectMRAC", "IndirectMRAC", "SecondLevel", "Algebraic", "Controller"]
+__all__ = [
+    "DirectMRAC",
+    "IndirectMRAC",
+    "SecondLevel",
+    "SwitchingTuning",
+    "Algebraic",
+    "Controller",
+    "adaptive_flags",
+]
+
+
+def adaptive_flags(adaptive: Any, n_models: int) -> Union[bool, Tuple[bool, ...]]:
+    """``adaptive`` as one bool for all models or a tuple of N flags."""
+    if isinstance(adaptive, (bool, np.bool_)):
+        return bool(adaptive)
+    flags = np.asarray(adaptive)
+    if flags.shape != (n_models,) or flags.dtype != bool:
+        raise fail(
+            "controller.adaptive",
+            f"expected a bool or a bool mask of shape ({n_models},), got shape "
+            f"{flags.shape} of {flags.dtype}",
+        )
+    return tuple(bool(f) for f in flags)
 
 
 @dataclass(frozen=True)
@@ -30,12 +53,19 @@ class DirectMRAC:
         Initial gains k(0); zeros if omitted.
     gamma : float
         Adaptive gain (>= 0).
+    modification : SigmaModification, EModification, Projection or DeadZone, optional
+        A robust modification of the law (:mod:`mmac.robust`); None is the plain law.
+    normalized : bool
+        Divide the law by ``1 + x_p^T x_p``.
     """
 
     k0: Optional[npt.ArrayLike] = None
     gamma: float = 1.0
+    modification: Optional[Modification] = None
+    normalized: bool = False
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "normalized", check_law(self.modification, self.normalized))
         if self.k0 is not None:
             object.__setattr__(self, "k0", vector(self.k0, "controller.k0"))
         object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
@@ -66,12 +96,19 @@ class IndirectMRAC:
         Initial parameter estimate.
     gamma : float
         Adaptive gain (>= 0).
+    modification : SigmaModification, EModification, Projection or DeadZone, optional
+        A robust modification of the law (:mod:`mmac.robust`); None is the plain law.
+    normalized : bool
+        Divide the law by ``1 + x_p^T x_p``.
     """
 
     theta0: npt.ArrayLike
     gamma: float = 1.0
+    modification: Optional[Modification] = None
+    normalized: bool = False
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "normalized", check_law(self.modification, self.normalized))
         object.__setattr__(self, "theta0", vector(self.theta0, "controller.theta0"))
         object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
 
@@ -192,6 +229,10 @@ class SecondLevel:
         ``"simplex"`` projects alpha onto ``{alpha >= 0, sum(alpha) = 1}`` (Euclidean) after
         every step, keeping theta_hat in the models' hull; the paper's law is unconstrained
         (None, the default) and may leave the simplex transiently.
+    modification : SigmaModification, EModification, Projection or DeadZone, optional
+        A robust modification of the adaptive models' law (:mod:`mmac.robust`); None is the plain law.
+    normalized : bool
+        Divide the law by ``1 + x_p^T x_p``.
     """
 
     models: npt.ArrayLike
@@ -201,24 +242,17 @@ class SecondLevel:
     alpha0: Optional[npt.ArrayLike] = None
     estimator: Union[str, Algebraic] = "differential"
     alpha_constraint: Optional[str] = None
+    modification: Optional[Modification] = None
+    normalized: bool = False
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "normalized", check_law(self.modification, self.normalized))
         models = matrix(self.models, "controller.models", None, None)
         if len(models) < 2:
             raise fail("controller.models", f"expected shape (N, n) with N >= 2, got N = {len(models)}")
         object.__setattr__(self, "models", models)
         n_models = len(models)
-        if isinstance(self.adaptive, (bool, np.bool_)):
-            object.__setattr__(self, "adaptive", bool(self.adaptive))
-        else:
-            flags = np.asarray(self.adaptive)
-            if flags.shape != (n_models,) or flags.dtype != bool:
-                raise fail(
-                    "controller.adaptive",
-                    f"expected a bool or a bool mask of shape ({n_models},), got shape "
-                    f"{flags.shape} of {flags.dtype}",
-                )
-            object.__setattr__(self, "adaptive", tuple(bool(f) for f in flags))
+        object.__setattr__(self, "adaptive", adaptive_flags(self.adaptive, n_models))
         object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
         object.__setattr__(self, "alpha_gain", nonnegative_gain(self.alpha_gain, "controller.alpha_gain"))
         if isinstance(self.estimator, Algebraic):
@@ -293,4 +327,128 @@ class SecondLevel:
         }
 
 
-Controller = Union[DirectMRAC, IndirectMRAC, SecondLevel]
+@dataclass(frozen=True)
+class SwitchingTuning:
+    """Switching and tuning (Narendra & Balakrishnan 1997) over N >= 2 identification models.
+
+    The models are those of :class:`SecondLevel`. Each has the performance index
+    ``J_i(t) = c1 |e_i(t)|^2 + c2 int_0^t exp(-forgetting (t - s)) |e_i(s)|^2 ds`` and the
+    controller uses the model with the smallest one, ``u = (theta_m - theta_active)^T x_p + r``.
+    After every step it switches to the best model j only if ``J_j + hysteresis < J_active``
+    and at least ``dwell_time`` has passed since the last switch (ties go to the lower index).
+    ``result.active_model`` records the model in use; ``result.alpha`` is its one-hot weight.
+
+    Parameters
+    ----------
+    models : array_like, shape (N, n)
+        Initial model parameters theta_i(0).
+    adaptive : bool or sequence of bool, shape (N,)
+        Whether the models adapt by law (10b).
+    gamma : float
+        Gain of the model law (>= 0).
+    c1, c2 : float
+        Weights (>= 0, not both 0) of the instantaneous and the integrated squared error.
+    forgetting : float
+        lambda (1/s, >= 0) of the integral's exponential forgetting.
+    hysteresis : float
+        Margin (>= 0) another model's index must beat the active one's by.
+    dwell_time : float
+        Least time (s, >= 0) between two switches.
+    initial_model : int
+        The model in use at t = 0 (every index is 0 then).
+    tuning : {"active", "all"}
+        With adaptive models: only the model in use adapts (``"active"``, tuning the chosen
+        model) or every adaptive model adapts all the time (``"all"``).
+    modification, normalized
+        A robust form of the models' law, as for :class:`SecondLevel`.
+    """
+
+    models: npt.ArrayLike
+    adaptive: Union[bool, Sequence[bool], npt.NDArray[np.bool_]] = False
+    gamma: float = 1.0
+    c1: float = 1.0
+    c2: float = 1.0
+    forgetting: float = 0.0
+    hysteresis: float = 0.0
+    dwell_time: float = 0.0
+    initial_model: int = 0
+    tuning: str = "active"
+    modification: Optional[Modification] = None
+    normalized: bool = False
+
+    def __post_init__(self) -> None:
+        from ._validate import integer, scalar
+
+        object.__setattr__(self, "normalized", check_law(self.modification, self.normalized))
+        models = matrix(self.models, "controller.models", None, None)
+        if len(models) < 2:
+            raise fail("controller.models", f"expected shape (N, n) with N >= 2, got N = {len(models)}")
+        object.__setattr__(self, "models", models)
+        object.__setattr__(self, "adaptive", adaptive_flags(self.adaptive, len(models)))
+        object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
+        for name in ("c1", "c2", "forgetting", "hysteresis", "dwell_time"):
+            value = scalar(getattr(self, name), f"controller.{name}")
+            if value < 0.0:
+                raise fail(f"controller.{name}", f"expected a finite number >= 0, got {value}")
+            object.__setattr__(self, name, value)
+        if self.c1 == 0.0 and self.c2 == 0.0:
+            raise fail("controller.c1", "expected c1 > 0 or c2 > 0 (the index would be zero for every model)")
+        initial = integer(self.initial_model, "controller.initial_model", 0)
+        if initial >= len(models):
+            raise fail(
+                "controller.initial_model",
+                f"expected an index below N = {len(models)}, got {initial}",
+            )
+        object.__setattr__(self, "initial_model", initial)
+        if self.tuning not in ("active", "all"):
+            raise fail("controller.tuning", f"expected 'active' or 'all', got {self.tuning!r}")
+
+    @property
+    def n_models(self) -> int:
+        return int(np.shape(self.models)[0])
+
+    @property
+    def adaptive_mask(self) -> Tuple[bool, ...]:
+        """One flag per model, shape (N,)."""
+        if isinstance(self.adaptive, bool):
+            return (self.adaptive,) * self.n_models
+        return tuple(bool(flag) for flag in self.adaptive)
+
+    def _check_order(self, n: int) -> None:
+        matrix(self.models, "controller.models", self.n_models, n)
+
+    def _to_core(self, n: int) -> Dict[str, Any]:
+        return {
+            "kind": "switching",
+            "models": rows(self.models),
+            "adaptive": list(self.adaptive_mask),
+            "gamma": self.gamma,
+            "c1": self.c1,
+            "c2": self.c2,
+            "forgetting": self.forgetting,
+            "hysteresis": self.hysteresis,
+            "dwell_time": self.dwell_time,
+            "initial_model": self.initial_model,
+            "tuning": self.tuning,
+        }
+
+
+Controller = Union[DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning]
+CONTROLLERS = (DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning)
+
+
+def initial_parameters(controller: Controller, n: int) -> Tuple[Tuple[str, Tuple[float, ...]], ...]:
+    """The initial value of every vector the first level law adapts, with its field name:
+    ``k0`` of direct MRAC (zeros if omitted), ``theta0`` of indirect MRAC, the adaptive models
+    of a bank; n is the plant order."""
+    if isinstance(controller, DirectMRAC):
+        k0 = controller.k0 if controller.k0 is not None else (0.0,) * n
+        return (("controller.k0", tuple(k0)),)  # type: ignore[arg-type]
+    if isinstance(controller, IndirectMRAC):
+        return (("controller.theta0", tuple(controller.theta0)),)  # type: ignore[arg-type]
+    models = controller.models
+    return tuple(
+        (f"controller.models[{i}]", tuple(models[i]))  # type: ignore[index]
+        for i, flag in enumerate(controller.adaptive_mask)
+        if flag
+    )

@@ -13,7 +13,12 @@ The equations (docs/conventions.md has the notation table), with ``b = e_n`` and
   ``dtheta_i/dt = -gamma (e_i^T P b) x_p``, ``e_i = x_i - x_p``; fixed ``dtheta_i/dt = 0``;
 * weights ``d(alpha_bar)/dt = -alpha_gain (E^T E alpha_bar + E^T e_N)``,
   ``E = [e_1 - e_N, ..., e_{N-1} - e_N]``, ``alpha_N = 1 - sum(alpha_bar)``;
-* control ``u = (theta_m - theta_hat)^T x_p + r``, ``theta_hat = sum_i alpha_i theta_i``.
+* control ``u = (theta_m - theta_hat)^T x_p + r``, ``theta_hat = sum_i alpha_i theta_i``;
+* robust laws (:mod:`mmac.robust`) ``dtheta/dt = -(gamma/m^2) [eps phi + rho (theta - theta0)]``
+  gated by the dead zone and the projection (clamped after every step too);
+* an actuator between u and the plant, input and state disturbances at the plant;
+* switching and tuning: ``dz_i/dt = -lambda z_i + |e_i|^2``, ``J_i = c1 |e_i|^2 + c2 z_i``,
+  one-hot weights of the model in use, decided after every step.
 
 Time stepping: step k goes from ``t_k = k dt`` to ``t_{k+1} = (k+1) dt`` with
 ``h = t_{k+1} - t_k``; RK4 evaluates the signals at ``t_k``, ``t_k + h/2`` (twice) and
@@ -28,15 +33,19 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from .controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel
+from .controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from .linalg import companion
 from .noise import NoiseStream
+from .robust import DeadZone, EModification, FirstOrderLag, Projection, SigmaModification
 from .signals import Cosine, Piecewise, Primitive, Signal, Sine, Square, Step, Table
 
 if TYPE_CHECKING:  # pragma: no cover
     from .scenario import Scenario
 
 __all__ = ["simulate", "evaluate_signal"]
+
+#: theta_p(t) (n,), r(t), the input disturbance d_u(t) and the state disturbance d_x(t) (n,).
+Inputs = Tuple[np.ndarray, float, float, np.ndarray]
 
 
 # --------------------------------------------------------------------------- signals
@@ -74,9 +83,10 @@ def evaluate_signal(signal: Signal, t: Any) -> np.ndarray:
 
 class _Layout:
     """Named slices of the flat state vector, in the order of ``rust/layout.rs``:
-    ``[x_p | x_m | k]`` or ``[x_p | x_m | x_1..x_N | theta_1..theta_N | alpha_1..alpha_{N-1}]``."""
+    ``[x_p | x_m | k]`` or ``[x_p | x_m | x_1..x_N | theta_1..theta_N | alpha_1..alpha_{N-1}]``,
+    then the actuator's states and the performance-index integrals, if any."""
 
-    def __init__(self, n: int, n_models: int) -> None:
+    def __init__(self, n: int, n_models: int, actuator_states: int = 0, index_states: int = 0) -> None:
         self.n, self.n_models = n, n_models
         self.x_p = slice(0, n)
         self.x_m = slice(n, 2 * n)
@@ -84,7 +94,10 @@ class _Layout:
         self.x_models = slice(2 * n, (2 + n_models) * n)
         self.theta_models = slice((2 + n_models) * n, (2 + 2 * n_models) * n)
         self.alpha_bar = slice((2 + 2 * n_models) * n, (2 + 2 * n_models) * n + max(n_models - 1, 0))
-        self.dim = 3 * n if n_models == 0 else self.alpha_bar.stop
+        base = 3 * n if n_models == 0 else self.alpha_bar.stop
+        self.actuator = slice(base, base + actuator_states)
+        self.indices = slice(self.actuator.stop, self.actuator.stop + index_states)
+        self.dim = self.indices.stop
 
     def describe(self, index: int) -> str:
         n = self.n
@@ -97,6 +110,7 @@ class _Layout:
                 ("theta_models", self.theta_models, True),
                 ("alpha", self.alpha_bar, False),
             ]
+        parts += [("actuator", self.actuator, False), ("performance_index", self.indices, False)]
         for name, part, is_matrix in parts:
             if part.start <= index < part.stop:
                 j = index - part.start
@@ -125,17 +139,39 @@ class _ClosedLoop:
             self.algebraic = None
         self.feedback = self.algebraic is None
         self.simplex_constraint = getattr(controller, "alpha_constraint", None) == "simplex"
-        if isinstance(controller, SecondLevel):
+        if isinstance(controller, (SecondLevel, SwitchingTuning)):
             self.adaptive = np.array(controller.adaptive_mask, dtype=float)
-            self.alpha_gain = controller.alpha_gain if self.algebraic is None else 0.0
+            alpha_gain = getattr(controller, "alpha_gain", 0.0)
+            self.alpha_gain = alpha_gain if self.algebraic is None else 0.0
         else:  # indirect: one adaptive model; direct: no models
             self.adaptive = np.ones(1)
             self.alpha_gain = 0.0
         self.n_models = 0 if self.direct else self.adaptive.size
-        self.layout = _Layout(n, self.n_models)
+        # The gain each model adapts with now (switching may tune the active model only).
+        self.model_gains = self.gamma * self.adaptive
+        self.switching = controller if isinstance(controller, SwitchingTuning) else None
+        plant = scenario.plant
+        self.actuator = plant.actuator if plant.actuator_states > 0 else None
+        self.layout = _Layout(
+            n, self.n_models, plant.actuator_states, self.n_models if self.switching else 0
+        )
+        self.modification = controller.modification
+        self.normalized = controller.normalized
         # nu of the current step (measurement noise); the controller and the identifiers see
         # x_p + nu, the plant moves on x_p.
         self.noise = np.zeros(n)
+
+    @property
+    def theta0(self) -> np.ndarray:
+        """The initial value of every adapted vector, shape (1, n) or (N, n): the prior the
+        leakage of the robust laws pulls towards."""
+        controller = self.scenario.controller
+        if isinstance(controller, DirectMRAC):
+            k0 = controller.k0 if controller.k0 is not None else np.zeros(self.n)
+            return np.atleast_2d(np.asarray(k0, dtype=float))
+        if isinstance(controller, IndirectMRAC):
+            return np.atleast_2d(np.asarray(controller.theta0, dtype=float))
+        return np.asarray(controller.models, dtype=float)
 
     def measured(self, x: np.ndarray) -> np.ndarray:
         """The plant state as the controller measures it, x_p + nu, shape (n,)."""
@@ -154,6 +190,8 @@ class _ClosedLoop:
             models = np.asarray(controller.theta0)
         else:
             models = np.asarray(controller.models)
+        if isinstance(controller, SwitchingTuning):
+            x[L.alpha_bar] = np.eye(self.n_models)[controller.initial_model][:-1]
         x[L.x_models] = np.tile(np.asarray(s.plant.x0), self.n_models)
         x[L.theta_models] = models.ravel()
         if isinstance(controller, SecondLevel):
@@ -162,21 +200,25 @@ class _ClosedLoop:
             x[L.alpha_bar] = alpha0[:-1]
         return x
 
-    def inputs(self, t: float) -> Tuple[np.ndarray, float]:
-        """theta_p(t), shape (n,), and r(t)."""
-        theta_p = np.array([float(evaluate_signal(s, t)) for s in self.scenario.plant.signals])
-        return theta_p, float(evaluate_signal(self.scenario.input_signal, t))
+    def inputs(self, t: float) -> Inputs:
+        """theta_p(t), shape (n,), r(t), d_u(t) and d_x(t), shape (n,) (zeros without
+        disturbances)."""
+        plant = self.scenario.plant
+        theta_p = np.array([float(evaluate_signal(s, t)) for s in plant.signals])
+        d_u = 0.0 if plant.input_disturbance is None else float(evaluate_signal(plant.input_disturbance, t))
+        d_x = np.zeros(self.n)
+        if plant.state_disturbance is not None:
+            d_x = np.array([float(evaluate_signal(d, t)) for d in plant.state_disturbance])
+        return theta_p, float(evaluate_signal(self.scenario.input_signal, t)), d_u, d_x
 
     def alpha(self, x: np.ndarray) -> np.ndarray:
         """All N weights, alpha_N = 1 - sum(alpha_bar)."""
         alpha_bar = x[self.layout.alpha_bar]
         return np.append(alpha_bar, 1.0 - alpha_bar.sum())
 
-    def observe(
-        self, inputs: Tuple[np.ndarray, float], x: np.ndarray
-    ) -> Tuple[np.ndarray, np.ndarray, float]:
-        """theta_hat (n,), alpha (N,) and u at state x."""
-        _, r = inputs
+    def observe(self, inputs: Inputs, x: np.ndarray) -> Tuple[np.ndarray, np.ndarray, float]:
+        """theta_hat (n,), alpha (N,) and the commanded u at state x."""
+        r = inputs[1]
         L = self.layout
         x_p = self.measured(x)
         if self.direct:
@@ -192,18 +234,44 @@ class _ClosedLoop:
         errors = x[self.layout.x_models].reshape(self.n_models, self.n) - x[self.layout.x_p]
         return (errors[:-1] - errors[-1]).T
 
-    def derivative(self, inputs: Tuple[np.ndarray, float], x: np.ndarray) -> np.ndarray:
-        theta_p, r = inputs
+    def rate(
+        self, gain: float, error: np.ndarray, phi: np.ndarray, theta: np.ndarray, theta0: np.ndarray
+    ) -> np.ndarray:
+        """dtheta/dt of one adapted vector: ``-(gain/m^2) [eps phi + rho (theta - theta0)]``
+        with ``eps = e^T P b``, gated by the dead zone and the projection (rust/robust.rs)."""
+        eps = float(error @ self.p_b)
+        m_squared = 1.0 + float(phi @ phi) if self.normalized else 1.0
+        modification = self.modification
+        rho = 0.0
+        if isinstance(modification, SigmaModification):
+            rho = modification.sigma
+        elif isinstance(modification, EModification):
+            rho = modification.sigma * abs(eps)
+        elif isinstance(modification, DeadZone) and float(error @ error) <= modification.width**2:
+            return np.zeros(self.n)
+        rate = -gain / m_squared * (eps * phi + rho * (theta - theta0))
+        if isinstance(modification, Projection):
+            lower, upper = modification.bounds(self.n)
+            outwards = ((theta >= upper) & (rate > 0.0)) | ((theta <= lower) & (rate < 0.0))
+            rate = np.where(outwards, 0.0, rate)
+        return rate
+
+    def derivative(self, inputs: Inputs, x: np.ndarray) -> np.ndarray:
+        theta_p, r, d_u, d_x = inputs
         L, b = self.layout, self.b
         x_p, x_m = x[L.x_p], x[L.x_m]
         measured = self.measured(x)
         _, _, u = self.observe(inputs, x)
+        # The plant gets the actuator's output (or u itself) plus the input disturbance.
+        plant_input = (x[L.actuator][0] if self.actuator is not None else u) + d_u
         dx = np.zeros_like(x)
-        dx[L.x_p] = companion(theta_p) @ x_p + b * u
+        dx[L.x_p] = companion(theta_p) @ x_p + b * plant_input + d_x
         dx[L.x_m] = self.a_m @ x_m + b * r
+        if self.actuator is not None:
+            dx[L.actuator] = self.actuator_derivative(u, x[L.actuator])
         if self.direct:
             e_c = measured - x_m
-            dx[L.gains] = -self.gamma * (e_c @ self.p_b) * measured
+            dx[L.gains] = self.rate(self.gamma, e_c, measured, x[L.gains], self.theta0[0])
             return dx
         N, n = self.n_models, self.n
         x_models = x[L.x_models].reshape(N, n)
@@ -212,14 +280,61 @@ class _ClosedLoop:
         dx_models = np.array(
             [self.a_m @ x_models[i] + (companion(thetas[i]) - self.a_m) @ measured + b * u for i in range(N)]
         )
-        dthetas = -self.gamma * self.adaptive[:, None] * (errors @ self.p_b)[:, None] * measured[None, :]
+        dthetas = np.array(
+            [self.rate(self.model_gains[i], errors[i], measured, thetas[i], self.theta0[i]) for i in range(N)]
+        )
         dx[L.x_models] = dx_models.ravel()
         dx[L.theta_models] = dthetas.ravel()
         if N > 1:
             e_matrix = self.e_matrix(x)
             alpha_bar = x[L.alpha_bar]
             dx[L.alpha_bar] = -self.alpha_gain * (e_matrix.T @ (e_matrix @ alpha_bar + errors[-1]))
+        if self.switching is not None:
+            z = x[L.indices]
+            dx[L.indices] = -self.switching.forgetting * z + np.sum(errors**2, axis=1)
         return dx
+
+    def actuator_derivative(self, u: float, state: np.ndarray) -> np.ndarray:
+        """``tau du_a/dt = u - u_a`` or ``d^2u_a/dt^2 = omega^2 (u - u_a) - 2 zeta omega du_a/dt``."""
+        actuator = self.actuator
+        if isinstance(actuator, FirstOrderLag):
+            return np.array([(u - state[0]) / actuator.time_constant])
+        assert actuator is not None
+        omega, zeta = actuator.natural_frequency, actuator.damping
+        return np.array([state[1], omega**2 * (u - state[0]) - 2.0 * zeta * omega * state[1]])
+
+
+class _Switcher:
+    """Mirror of ``rust/switching.rs``: the model in use, decided after every step."""
+
+    def __init__(self, controller: SwitchingTuning) -> None:
+        self.controller = controller
+        self.active = controller.initial_model
+        self.last_switch = 0.0
+        self.switches = 0
+
+    def update(self, system: _ClosedLoop, t: float, x: np.ndarray) -> Optional[int]:
+        c = self.controller
+        L = system.layout
+        errors = x[L.x_models].reshape(system.n_models, system.n) - system.measured(x)
+        indices = c.c1 * np.sum(errors**2, axis=1) + c.c2 * x[L.indices]
+        best = int(np.argmin(indices))  # the first minimum, like the core
+        better = indices[best] + c.hysteresis < indices[self.active]
+        if best == self.active or not better or t - self.last_switch < c.dwell_time:
+            return None
+        self.active, self.last_switch = best, t
+        self.switches += 1
+        return best
+
+    def write_weights(self, system: _ClosedLoop, x: np.ndarray) -> None:
+        x[system.layout.alpha_bar] = np.eye(system.n_models)[self.active][:-1]
+
+    def tune(self, system: _ClosedLoop) -> None:
+        """Only the active model adapts under ``tuning="active"``."""
+        if self.controller.tuning == "active":
+            mask = np.zeros(system.n_models)
+            mask[self.active] = 1.0
+            system.model_gains = system.gamma * system.adaptive * mask
 
 
 # --------------------------------------------------------------------------- algebraic
@@ -410,12 +525,32 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
     h_nominal, n_steps = scenario.dt, scenario.n_steps
     rk4 = scenario.method == "rk4"
     fields = ("time", "x_p", "x_m", "theta_hat", "theta_p", "u", "alpha", "theta_models", "k")
-    records: Dict[str, List[Any]] = {name: [] for name in (*fields, "e_matrix_min_singular")}
+    records: Dict[str, List[Any]] = {
+        name: [] for name in (*fields, "e_matrix_min_singular", "active_model")
+    }
+    switcher = None if system.switching is None else _Switcher(system.switching)
+    if switcher is not None:
+        switcher.tune(system)
+    modification = scenario.controller.modification
+    box = modification.bounds(system.n) if isinstance(modification, Projection) else None
+
+    def clamp(x: np.ndarray) -> None:
+        """The hard part of the projection: adapted vectors back into the box."""
+        if box is None:
+            return
+        lower, upper = box
+        if system.direct:
+            x[L.gains] = np.minimum(np.maximum(x[L.gains], lower), upper)
+            return
+        thetas = x[L.theta_models].reshape(system.n_models, system.n)
+        for i in np.flatnonzero(system.adaptive):
+            thetas[i] = np.minimum(np.maximum(thetas[i], lower), upper)
+        x[L.theta_models] = thetas.ravel()
 
     def record(
         t: float,
         x: np.ndarray,
-        inputs: Tuple[np.ndarray, float],
+        inputs: Inputs,
         observation: Tuple[np.ndarray, np.ndarray, float],
     ) -> None:
         theta_hat, alpha, u = observation
@@ -425,6 +560,8 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
         records["theta_hat"].append(theta_hat)
         records["theta_p"].append(inputs[0])
         records["u"].append(u)
+        if switcher is not None:
+            records["active_model"].append(switcher.active)
         if system.direct:
             records["k"].append(x[L.gains].copy())
         else:
@@ -434,7 +571,7 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
                 singular_values = np.linalg.svd(system.e_matrix(x), compute_uv=False)
                 records["e_matrix_min_singular"].append(singular_values.min())
 
-    def measure(t: float, x: np.ndarray, inputs: Tuple[np.ndarray, float], theta_hat: np.ndarray) -> None:
+    def measure(t: float, x: np.ndarray, inputs: Inputs, theta_hat: np.ndarray) -> None:
         theta_p = inputs[0]
         metrics.update(
             t,
@@ -495,6 +632,10 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
             message = f"simulation diverged at t = {t_next}: {failure['part']} = {value} ({reason})"
             break
         x, inputs, steps = x_next, inputs_next, k + 1
+        clamp(x)
+        if switcher is not None and switcher.update(system, t_next, x) is not None:
+            switcher.write_weights(system, x)
+            switcher.tune(system)
         if schedule is not None:
             schedule.run(system, t_next, h_nominal, x, log)
         _constrain_alpha(system, x)
@@ -507,6 +648,8 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
     summary = None if schedule is None else schedule.summary()
     if summary is not None:
         log.append(summary)
+    if switcher is not None:
+        log.append(f"switching: {switcher.switches} switches, model {switcher.active} in use at the end")
     last_time = steps * h_nominal
     if failure is not None and records["time"][-1] != last_time:
         record(last_time, x, inputs, observation)
@@ -526,6 +669,7 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
         "theta_models": stack("theta_models"),
         "k": stack("k"),
         "e_matrix_min_singular": stack("e_matrix_min_singular"),
+        "active_model": None if switcher is None else np.array(records["active_model"], dtype=np.int64),
         "metrics": metrics.finish(failure is None),
         "stats": {
             "steps": steps,

@@ -87,6 +87,8 @@ class Result:
         ``"completed"`` or where and when the run diverged.
     log : list of str
         Events of the run worth reading: algebraic estimates made or skipped, with times.
+    active_model : ndarray of int, shape (K,) or None
+        The model in use (:class:`~mmac.SwitchingTuning` only).
     excitation_gram : ndarray, shape (N-1, N-1) or None
         The integral of ``E^T E`` dt over the run (trapezoidal rule over the steps), when the
         scenario set ``accumulate_excitation``.
@@ -118,6 +120,8 @@ class Result:
         self.failure: Optional[Dict[str, Any]] = data.get("failure")
         self.log: List[str] = list(data.get("log", []))
         self.excitation_gram: Optional[np.ndarray] = data.get("excitation_gram")
+        active = data.get("active_model")
+        self.active_model: Optional[np.ndarray] = None if active is None else np.asarray(active, dtype=np.int64)
 
     @property
     def tracking_error(self) -> np.ndarray:

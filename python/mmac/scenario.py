@@ -14,10 +14,11 @@ import numpy as np
 import numpy.typing as npt
 
 from ._validate import fail, floats, integer, matrix, positive, vector
-from .controllers import Algebraic, Controller, DirectMRAC, IndirectMRAC, SecondLevel
+from .controllers import CONTROLLERS, Algebraic, Controller, SecondLevel, SwitchingTuning, initial_parameters
 from .errors import HullWarning
 from .linalg import companion, is_hurwitz, solve_lyapunov
 from .noise import GaussianNoise
+from .robust import Actuator, FirstOrderLag, Projection, SecondOrderLag, check_actuator_step, law_to_core
 from .signals import Signal, as_signal
 
 __all__ = ["Plant", "ReferenceModel", "Scenario"]
@@ -40,10 +41,20 @@ class Plant:
         The last row of A_p; each component constant or a :class:`~mmac.signals.Signal`.
     x0 : array_like, shape (n,)
         Initial state x_p(0).
+    input_disturbance : Signal or float, optional
+        d_u(t), added to the plant's input (after the actuator): the plant gets ``u_a + d_u``.
+    state_disturbance : sequence of Signal or float, shape (n,), optional
+        d_x(t), added to ``dx_p/dt``.
+    actuator : FirstOrderLag or SecondOrderLag, optional
+        Dynamics between the commanded u and the plant that the controller's design ignores
+        (:mod:`mmac.robust`).
     """
 
     theta: Sequence[Union[Signal, float]]
     x0: npt.ArrayLike
+    input_disturbance: Optional[Union[Signal, float]] = None
+    state_disturbance: Optional[Sequence[Union[Signal, float]]] = None
+    actuator: Optional[Actuator] = None
 
     def __post_init__(self) -> None:
         if isinstance(self.theta, (Signal, str, float, int)) or not hasattr(self.theta, "__iter__"):
@@ -53,6 +64,29 @@ class Plant:
             raise fail("plant.theta", "expected shape (n,) with n >= 1, got shape (0,)")
         object.__setattr__(self, "theta", theta)
         object.__setattr__(self, "x0", vector(self.x0, "plant.x0", len(theta)))
+        if self.input_disturbance is not None:
+            object.__setattr__(
+                self, "input_disturbance", as_signal(self.input_disturbance, "plant.input_disturbance")
+            )
+        if self.state_disturbance is not None:
+            disturbance = self.state_disturbance
+            if isinstance(disturbance, (Signal, str, float, int)) or not hasattr(disturbance, "__iter__"):
+                raise fail(
+                    "plant.state_disturbance",
+                    f"expected a sequence of n numbers or signals, got {disturbance!r}",
+                )
+            signals = tuple(as_signal(d, f"plant.state_disturbance[{j}]") for j, d in enumerate(disturbance))
+            if len(signals) != len(theta):
+                raise fail(
+                    "plant.state_disturbance",
+                    f"expected shape ({len(theta)},), got shape ({len(signals)},)",
+                )
+            object.__setattr__(self, "state_disturbance", signals)
+        if self.actuator is not None and not isinstance(self.actuator, (FirstOrderLag, SecondOrderLag)):
+            raise fail(
+                "plant.actuator",
+                f"expected None, mmac.FirstOrderLag or mmac.SecondOrderLag, got {type(self.actuator).__name__}",
+            )
 
     @property
     def n(self) -> int:
@@ -71,6 +105,24 @@ class Plant:
     def theta_at(self, t: float) -> np.ndarray:
         """theta_p(t), shape (n,)."""
         return np.array([s(t) for s in self.signals])
+
+    @property
+    def actuator_states(self) -> int:
+        """States the actuator adds (0 without one, or with a zero lag)."""
+        return 0 if self.actuator is None else self.actuator.states
+
+    def _to_core(self) -> Dict[str, Any]:
+        input_disturbance = cast(Optional[Signal], self.input_disturbance)
+        state_disturbance = cast(Optional[Tuple[Signal, ...]], self.state_disturbance)
+        return {
+            "theta": [s.to_core() for s in self.signals],
+            "x0": floats(self.x0),
+            "input_disturbance": None if input_disturbance is None else input_disturbance.to_core(),
+            "state_disturbance": None
+            if state_disturbance is None
+            else [d.to_core() for d in state_disturbance],
+            "actuator": None if self.actuator is None else self.actuator._to_core(),
+        }
 
 
 @dataclass(frozen=True)
@@ -139,7 +191,7 @@ class Scenario:
     ----------
     plant : Plant
     reference : ReferenceModel
-    controller : DirectMRAC, IndirectMRAC or SecondLevel
+    controller : DirectMRAC, IndirectMRAC, SecondLevel or SwitchingTuning
     reference_input : Signal or float
         r(t).
     t_final : float
@@ -189,10 +241,10 @@ class Scenario:
             raise fail("plant", f"expected mmac.Plant, got {type(self.plant).__name__}")
         if not isinstance(self.reference, ReferenceModel):
             raise fail("reference", f"expected mmac.ReferenceModel, got {type(self.reference).__name__}")
-        if not isinstance(self.controller, (DirectMRAC, IndirectMRAC, SecondLevel)):
+        if not isinstance(self.controller, CONTROLLERS):
             raise fail(
                 "controller",
-                "expected mmac.DirectMRAC, IndirectMRAC or SecondLevel, "
+                "expected mmac.DirectMRAC, IndirectMRAC, SecondLevel or SwitchingTuning, "
                 f"got {type(self.controller).__name__}",
             )
         n = self.plant.n
@@ -202,6 +254,7 @@ class Scenario:
                 f"expected shape ({n},) to match the plant, got shape ({self.reference.n},)",
             )
         self.controller._check_order(n)
+        self._check_adaptive_law(n)
         self._check_estimator_instants()
         self._warn_if_outside_hull()
         object.__setattr__(self, "reference_input", as_signal(self.reference_input, "reference_input"))
@@ -223,6 +276,8 @@ class Scenario:
         self._check_record_size()
         if self.method not in ("rk4", "euler"):
             raise fail("method", f"expected 'rk4' or 'euler', got {self.method!r}")
+        if self.plant.actuator is not None:
+            check_actuator_step(self.plant.actuator, dt, self.method)
         for name in ("parameter_tolerance", "tracking_tolerance", "divergence_bound"):
             object.__setattr__(self, name, positive(getattr(self, name), name))
         for name in ("accumulate_excitation", "record_excitation"):
@@ -261,7 +316,15 @@ class Scenario:
         n, n_models = self.n, self.controller.n_models
         if n_models == 0:
             return 2 + 5 * n
-        return 2 + 4 * n + n_models + n_models * n + (1 if n_models >= 2 else 0)
+        active = 1 if isinstance(self.controller, SwitchingTuning) else 0
+        return 2 + 4 * n + n_models + n_models * n + (1 if n_models >= 2 else 0) + active
+
+    def _check_adaptive_law(self, n: int) -> None:
+        modification = self.controller.modification
+        if isinstance(modification, Projection):
+            modification.bounds(n)
+            for field_name, theta0 in initial_parameters(self.controller, n):
+                modification.require_inside(field_name, theta0)
 
     def _check_estimator_instants(self) -> None:
         estimator = getattr(self.controller, "estimator", None)
@@ -321,10 +384,7 @@ class Scenario:
     def _to_core(self) -> Dict[str, Any]:
         """The plain specification the Rust core reads (dicts, lists, floats, strings)."""
         return {
-            "plant": {
-                "theta": [s.to_core() for s in self.plant.signals],
-                "x0": floats(self.plant.x0),
-            },
+            "plant": self.plant._to_core(),
             "reference": {
                 "theta": floats(self.reference.theta),
                 "q": None if self.reference.q is None else np.asarray(self.reference.q).tolist(),
@@ -347,4 +407,5 @@ class Scenario:
             "measurement_noise": None
             if self.measurement_noise is None
             else self.measurement_noise._to_core(self.n),
+            "adaptive_law": law_to_core(self.controller.modification, self.controller.normalized, self.n),
         }

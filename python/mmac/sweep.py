@@ -30,7 +30,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from ._validate import fail, integer
-from .controllers import DirectMRAC, IndirectMRAC, SecondLevel
+from .controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from .errors import HullWarning
 from .noise import derive_seed
 from .result import Result
@@ -393,6 +393,8 @@ def _default_label(scenario: Scenario) -> str:
             else "hybrid"
         )
         return f"second level ({kind} models)"
+    if isinstance(controller, SwitchingTuning):
+        return "switching and tuning"
     if isinstance(controller, IndirectMRAC):
         return "first level (indirect)"
     if isinstance(controller, DirectMRAC):

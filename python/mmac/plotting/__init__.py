@@ -25,6 +25,7 @@ from .style import (
     EXTRA_RUN_COLORS,
     FIRST_LEVEL_COLOR,
     SECOND_LEVEL_COLOR,
+    SWITCHING_COLOR,
     method_color,
 )
 from .sweeps import plot_sweeps
@@ -35,6 +36,7 @@ __all__ = [
     "EXTRA_RUN_COLORS",
     "FIRST_LEVEL_COLOR",
     "SECOND_LEVEL_COLOR",
+    "SWITCHING_COLOR",
     "compare_results",
     "method_color",
     "plot_result",

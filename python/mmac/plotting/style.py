@@ -10,7 +10,7 @@ from typing import Any, Dict, List, Tuple
 
 import numpy as np
 
-from ..controllers import DirectMRAC, IndirectMRAC, SecondLevel
+from ..controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from ..errors import ConfigurationError
 
 __all__ = [
@@ -19,6 +19,7 @@ __all__ = [
     "EXTRA_RUN_COLORS",
     "FIRST_LEVEL_COLOR",
     "SECOND_LEVEL_COLOR",
+    "SWITCHING_COLOR",
     "method_color",
     "new_figure",
     "require_matplotlib",
@@ -29,6 +30,8 @@ __all__ = [
 FIRST_LEVEL_COLOR = "#D55E00"
 #: Colour of second level adaptation (model banks): Okabe-Ito blue.
 SECOND_LEVEL_COLOR = "#0072B2"
+#: Switching and tuning (Okabe-Ito bluish green).
+SWITCHING_COLOR = "#009E73"
 #: Colours of the components of one run (states, parameters, model weights), in order.
 COMPONENT_COLORS: Tuple[str, ...] = (
     "#1B9E77",
@@ -98,10 +101,13 @@ def method_color(controller: Any) -> str:
     kind = controller if isinstance(controller, type) else type(controller)
     if issubclass(kind, SecondLevel):
         return SECOND_LEVEL_COLOR
+    if issubclass(kind, SwitchingTuning):
+        return SWITCHING_COLOR
     if issubclass(kind, (DirectMRAC, IndirectMRAC)):
         return FIRST_LEVEL_COLOR
     raise ConfigurationError(
-        f"controller: expected mmac.DirectMRAC, IndirectMRAC or SecondLevel, got {kind.__name__}",
+        "controller: expected mmac.DirectMRAC, IndirectMRAC, SecondLevel or SwitchingTuning, "
+        f"got {kind.__name__}",
         field="controller",
     )
 
