@@ -7,7 +7,7 @@ checks against the plant order happen when it joins a :class:`mmac.Scenario`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Dict, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Optional, Sequence, Tuple, Union, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -446,9 +446,7 @@ def initial_parameters(controller: Controller, n: int) -> Tuple[Tuple[str, Tuple
         return (("controller.k0", tuple(k0)),)  # type: ignore[arg-type]
     if isinstance(controller, IndirectMRAC):
         return (("controller.theta0", tuple(controller.theta0)),)  # type: ignore[arg-type]
-    models = controller.models
+    models = cast(Tuple[Tuple[float, ...], ...], controller.models)
     return tuple(
-        (f"controller.models[{i}]", tuple(models[i]))  # type: ignore[index]
-        for i, flag in enumerate(controller.adaptive_mask)
-        if flag
+        (f"controller.models[{i}]", models[i]) for i, flag in enumerate(controller.adaptive_mask) if flag
     )

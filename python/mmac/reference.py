@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple, cast
 
 import numpy as np
 
@@ -152,9 +152,7 @@ class _ClosedLoop:
         self.switching = controller if isinstance(controller, SwitchingTuning) else None
         plant = scenario.plant
         self.actuator = plant.actuator if plant.actuator_states > 0 else None
-        self.layout = _Layout(
-            n, self.n_models, plant.actuator_states, self.n_models if self.switching else 0
-        )
+        self.layout = _Layout(n, self.n_models, plant.actuator_states, self.n_models if self.switching else 0)
         self.modification = controller.modification
         self.normalized = controller.normalized
         # nu of the current step (measurement noise); the controller and the identifiers see
@@ -205,10 +203,13 @@ class _ClosedLoop:
         disturbances)."""
         plant = self.scenario.plant
         theta_p = np.array([float(evaluate_signal(s, t)) for s in plant.signals])
-        d_u = 0.0 if plant.input_disturbance is None else float(evaluate_signal(plant.input_disturbance, t))
+        # The plant stored both disturbances as signals.
+        input_disturbance = cast(Optional[Signal], plant.input_disturbance)
+        state_disturbance = cast(Optional[Tuple[Signal, ...]], plant.state_disturbance)
+        d_u = 0.0 if input_disturbance is None else float(evaluate_signal(input_disturbance, t))
         d_x = np.zeros(self.n)
-        if plant.state_disturbance is not None:
-            d_x = np.array([float(evaluate_signal(d, t)) for d in plant.state_disturbance])
+        if state_disturbance is not None:
+            d_x = np.array([float(evaluate_signal(d, t)) for d in state_disturbance])
         return theta_p, float(evaluate_signal(self.scenario.input_signal, t)), d_u, d_x
 
     def alpha(self, x: np.ndarray) -> np.ndarray:
@@ -525,9 +526,7 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
     h_nominal, n_steps = scenario.dt, scenario.n_steps
     rk4 = scenario.method == "rk4"
     fields = ("time", "x_p", "x_m", "theta_hat", "theta_p", "u", "alpha", "theta_models", "k")
-    records: Dict[str, List[Any]] = {
-        name: [] for name in (*fields, "e_matrix_min_singular", "active_model")
-    }
+    records: Dict[str, List[Any]] = {name: [] for name in (*fields, "e_matrix_min_singular", "active_model")}
     switcher = None if system.switching is None else _Switcher(system.switching)
     if switcher is not None:
         switcher.tune(system)

@@ -121,7 +121,9 @@ class Result:
         self.log: List[str] = list(data.get("log", []))
         self.excitation_gram: Optional[np.ndarray] = data.get("excitation_gram")
         active = data.get("active_model")
-        self.active_model: Optional[np.ndarray] = None if active is None else np.asarray(active, dtype=np.int64)
+        self.active_model: Optional[np.ndarray] = (
+            None if active is None else np.asarray(active, dtype=np.int64)
+        )
 
     @property
     def tracking_error(self) -> np.ndarray:

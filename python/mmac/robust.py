@@ -159,7 +159,8 @@ class Projection:
             if not lower[j] <= value <= upper[j]:
                 raise fail(
                     f"{field}[{j}]",
-                    f"expected the initial value inside the projection box [{lower[j]}, {upper[j]}], got {value}",
+                    "expected the initial value inside the projection box "
+                    f"[{lower[j]}, {upper[j]}], got {value}",
                 )
 
     def _to_core(self, n: int) -> Dict[str, Any]:

@@ -85,7 +85,8 @@ class Plant:
         if self.actuator is not None and not isinstance(self.actuator, (FirstOrderLag, SecondOrderLag)):
             raise fail(
                 "plant.actuator",
-                f"expected None, mmac.FirstOrderLag or mmac.SecondOrderLag, got {type(self.actuator).__name__}",
+                "expected None, mmac.FirstOrderLag or mmac.SecondOrderLag, "
+                f"got {type(self.actuator).__name__}",
             )
 
     @property

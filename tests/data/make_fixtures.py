@@ -48,8 +48,14 @@ def main() -> None:
             for i in range(result.alpha.shape[1]):
                 columns[f"alpha{i}"] = result.alpha[:, i]
         table = np.column_stack(list(columns.values()))
-        np.savetxt(HERE / f"example1_{name}.csv", table, delimiter=",", header=",".join(columns),
-                   comments="", fmt="%.17g")
+        np.savetxt(
+            HERE / f"example1_{name}.csv",
+            table,
+            delimiter=",",
+            header=",".join(columns),
+            comments="",
+            fmt="%.17g",
+        )
 
 
 if __name__ == "__main__":
