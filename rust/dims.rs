@@ -17,6 +17,14 @@ pub trait Dims: Copy + Send + Sync + 'static {
         0
     }
 
+    /// Whether the scenario uses a robustness extra (disturbances, an actuator, a robust law,
+    /// switching). Always false for [`Fixed`], so its loops carry none of their code: the
+    /// extras run on [`Dynamic`] only.
+    #[inline(always)]
+    fn robust(&self) -> bool {
+        false
+    }
+
     /// Length of the state vector (see `layout.rs`): 3n for direct MRAC (N = 0), else
     /// 2n + 2Nn + N − 1, plus the extra states. A constant for [`Fixed`], so loops over the
     /// state unroll.
@@ -32,13 +40,26 @@ pub trait Dims: Copy + Send + Sync + 'static {
     }
 }
 
-/// Sizes read at run time: any n, any N, any extra states (the only path for scenarios with
-/// an actuator or switching).
+/// Sizes read at run time: any n, any N, any extra states; the only path for scenarios with
+/// robustness extras.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Dynamic {
     pub n: usize,
     pub n_models: usize,
     pub extra_states: usize,
+    pub robust: bool,
+}
+
+impl Dynamic {
+    /// The sizes of a prepared scenario, extras included.
+    pub fn of(prepared: &crate::scenario::Prepared) -> Self {
+        Dynamic {
+            n: prepared.n,
+            n_models: prepared.layout.n_models(),
+            extra_states: prepared.layout.extra_states(),
+            robust: prepared.scenario.uses_robustness_extras(),
+        }
+    }
 }
 
 impl Dims for Dynamic {
@@ -53,6 +74,10 @@ impl Dims for Dynamic {
     #[inline(always)]
     fn extra_states(&self) -> usize {
         self.extra_states
+    }
+    #[inline(always)]
+    fn robust(&self) -> bool {
+        self.robust
     }
 }
 

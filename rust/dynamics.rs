@@ -116,6 +116,17 @@ impl Drive {
     }
 }
 
+/// The plant's input: the commanded `u` itself unless the scenario has robustness extras
+/// (a constant `false` in the sized loops, so they never look at `drive`).
+#[inline(always)]
+fn plant_input<D: Dims>(dims: D, drive: Drive, u: f64) -> f64 {
+    if dims.robust() {
+        drive.plant_input(u)
+    } else {
+        u
+    }
+}
+
 /// The optional parts of the plant side and of switching, with their state ranges.
 #[derive(Debug, Clone)]
 struct Extras {
@@ -393,14 +404,14 @@ fn direct_derivative<D: Dims>(
         &inputs.theta_p[..n],
         &reference.theta_m[..n],
         (x_p, x_m),
-        (drive.plant_input(u), inputs.r),
+        (plant_input(dims, drive, u), inputs.r),
         (dx_p, dx_m),
     );
     let mut error_pb = 0.0;
     for j in 0..n {
         error_pb += (measured[j] - x_m[j]) * p_b[j];
     }
-    if robust.plain {
+    if !dims.robust() || robust.plain {
         for j in 0..n {
             dk[j] = -gamma * error_pb * measured[j];
         }
@@ -483,9 +494,10 @@ impl Bank {
             &inputs.theta_p[..n],
             theta_m,
             (x_p, x_m),
-            (drive.plant_input(u), inputs.r),
+            (plant_input(dims, drive, u), inputs.r),
             (dx_p, dx_m),
         );
+        let error_norm = dims.robust() && robust.needs_error_norm;
 
         for i in 0..n_models {
             let x_i = &x_models[i * n..(i + 1) * n];
@@ -500,12 +512,12 @@ impl Bank {
                 let e_ij = x_i[j] - measured[j];
                 error_pb += e_ij * p_b[j];
                 weighted_error[j] += alpha_i * e_ij;
-                if robust.needs_error_norm {
+                if error_norm {
                     error_squared += e_ij * e_ij;
                 }
             }
             let dtheta_i = &mut dthetas[i * n..(i + 1) * n];
-            if robust.plain {
+            if !dims.robust() || robust.plain {
                 let rate = -model_gains[i] * error_pb;
                 for j in 0..n {
                     dtheta_i[j] = rate * measured[j];
@@ -567,6 +579,9 @@ impl<D: Dims> System for ClosedLoop<D> {
             out.theta_p[*j] = signal.value(time.half_steps, time.t);
         }
         out.r = self.reference_input.value(time.half_steps, time.t);
+        if !self.dims.robust() {
+            return;
+        }
         if let Some(signal) = &mut self.extras.input_disturbance {
             out.input_disturbance = signal.value(time.half_steps, time.t);
         }
@@ -589,15 +604,22 @@ impl<D: Dims> System for ClosedLoop<D> {
             &mut self.measured_scratch[..n],
         );
         let extras = &self.extras;
-        let drive = Drive {
-            actuator_output: extras
-                .actuator
-                .as_ref()
-                .map(|(actuator, range)| actuator.output(&x[range.clone()])),
-            input_disturbance: extras
-                .input_disturbance
-                .is_some()
-                .then_some(inputs.input_disturbance),
+        let drive = if self.dims.robust() {
+            Drive {
+                actuator_output: extras
+                    .actuator
+                    .as_ref()
+                    .map(|(actuator, range)| actuator.output(&x[range.clone()])),
+                input_disturbance: extras
+                    .input_disturbance
+                    .is_some()
+                    .then_some(inputs.input_disturbance),
+            }
+        } else {
+            Drive {
+                actuator_output: None,
+                input_disturbance: None,
+            }
         };
         let u = match &mut self.law {
             Law::Direct { gamma } => direct_derivative(
@@ -616,6 +638,9 @@ impl<D: Dims> System for ClosedLoop<D> {
                 dx,
             ),
         };
+        if !self.dims.robust() {
+            return;
+        }
         if let Some((actuator, range)) = &extras.actuator {
             actuator.derivative(u, &x[range.clone()], &mut dx[range.clone()]);
         }

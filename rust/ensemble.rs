@@ -130,6 +130,7 @@ pub fn run_ensemble(
                         n,
                         n_models,
                         extra_states: 0,
+                        robust: false,
                     },
                     lanes,
                     cancel,

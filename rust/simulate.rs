@@ -107,21 +107,16 @@ const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
 pub fn run_prepared_cancellable(prepared: &Prepared, cancel: Option<&AtomicBool>) -> Simulation {
     let n = prepared.n;
     let n_models = prepared.layout.n_models();
-    let extra_states = prepared.layout.extra_states();
-    if extra_states > 0 {
-        // Actuator and switching states exist only on the generic path.
-        let dims = Dynamic {
-            n,
-            n_models,
-            extra_states,
-        };
-        return run_with(prepared, dims, cancel);
+    if prepared.scenario.uses_robustness_extras() {
+        // Disturbances, actuators, robust laws and switching run on the generic path only, so
+        // that the sized loops stay as lean as before them.
+        return run_with(prepared, Dynamic::of(prepared), cancel);
     }
     macro_rules! dispatch {
         ($(($n:literal, $m:literal)),*) => {
             match (n, n_models) {
                 $(($n, $m) => run_with(prepared, Fixed::<$n, $m>, cancel),)*
-                _ => run_with(prepared, Dynamic { n, n_models, extra_states }, cancel),
+                _ => run_with(prepared, Dynamic::of(prepared), cancel),
             }
         };
     }
@@ -130,12 +125,7 @@ pub fn run_prepared_cancellable(prepared: &Prepared, cancel: Option<&AtomicBool>
 
 /// Runs with the generic sizes [`Dynamic`] only (for tests that compare both paths).
 pub fn run_prepared_dynamic(prepared: &Prepared) -> Simulation {
-    let dims = Dynamic {
-        n: prepared.n,
-        n_models: prepared.layout.n_models(),
-        extra_states: prepared.layout.extra_states(),
-    };
-    run_with(prepared, dims, None)
+    run_with(prepared, Dynamic::of(prepared), None)
 }
 
 fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) -> Simulation {

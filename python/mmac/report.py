@@ -15,6 +15,7 @@ from typing import Any, Dict, List, Optional, Sequence
 from .experiments._common import markdown_table
 from .experiments.paper import FIRST, INPUT_FORMULAS, SECOND, PaperSettings
 from .experiments.reporting import ABOUT_RULE, FigureReport
+from .report_robustness import robustness_markdown
 
 __all__ = ["render_json", "render_markdown", "report_data"]
 
@@ -47,6 +48,7 @@ def report_data(
     sensitivity: Optional[Dict[str, Any]],
     settings: PaperSettings,
     meta: Dict[str, Any],
+    robustness: Optional[Dict[str, Any]] = None,
 ) -> Dict[str, Any]:
     """The report as plain data (what ``report.json`` holds).
 
@@ -60,6 +62,9 @@ def report_data(
     settings : PaperSettings
     meta : dict
         Version, date, wall time and the like.
+    robustness : dict, optional
+        :func:`~mmac.report_robustness.robustness_data`'s result, if the experiments ran (its
+        figure's file is ``files["robustness"]``).
     """
     claims = [claim for figure in figures for claim in figure.claims]
     paper = [c for c in claims if c.kind == "paper"]
@@ -78,6 +83,8 @@ def report_data(
     }
     if sensitivity is not None:
         data["sensitivity"] = dict(sensitivity)
+    if robustness is not None:
+        data["robustness"] = {**robustness, "file": files.get("robustness")}
     return data
 
 
@@ -166,6 +173,11 @@ def _summary_lines(data: Dict[str, Any]) -> List[str]:
     if "sensitivity" in data:
         s = data["sensitivity"]
         lines.append(f"The comparisons' conclusions hold in {s['holds']} of {s['cases']} sensitivity cases.")
+    if "robustness" in data:
+        judged = [o for o in data["robustness"]["observations"] if o["holds"] is not None]
+        lines.append(
+            f"Robustness: {sum(o['holds'] for o in judged)} of {len(judged)} checked statements hold."
+        )
     return [" ".join(lines), ""] if lines else []
 
 
@@ -212,4 +224,6 @@ def render_markdown(data: Dict[str, Any], figures: Sequence[FigureReport], setti
             f"The conclusion holds in **{sensitivity['holds']} of {sensitivity['cases']}** cases.",
             "",
         ]
+    if "robustness" in data:
+        lines += robustness_markdown(data["robustness"], data["robustness"].get("file"))
     return "\n".join(lines)

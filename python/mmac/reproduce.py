@@ -19,13 +19,16 @@ from ._core import __version__
 from .errors import ConfigurationError
 from .experiments.paper import FIGURES, PaperRuns, PaperSettings
 from .experiments.reporting import FigureReport
+from .experiments.robustness import run_robustness_experiments
 from .experiments.sensitivity import sensitivity
 from .report import render_json, render_markdown, report_data
+from .report_robustness import robustness_data
 
 __all__ = ["FORMATS", "STEPS", "Reproduction", "reproduce"]
 
-#: What ``--only`` accepts, in the order they run: the seven figures and the sensitivity table.
-STEPS: Sequence[str] = (*FIGURES, "sensitivity")
+#: What ``--only`` accepts, in the order they run: the seven figures, the sensitivity table and
+#: the robustness experiments (with their figure).
+STEPS: Sequence[str] = (*FIGURES, "sensitivity", "robustness")
 #: Image formats of the figures.
 FORMATS: Sequence[str] = ("png", "pdf", "svg")
 #: Resolution of raster figures: 9-inch figures come out about 1000 pixels wide, readable at
@@ -124,8 +127,8 @@ def reproduce(
     out : str or path
         Output folder, created if missing.
     only : sequence of str, optional
-        A subset of :data:`STEPS` (``"figure1"`` ... ``"figure7"``, ``"sensitivity"``); all if
-        omitted. The report then covers only these.
+        A subset of :data:`STEPS` (``"figure1"`` ... ``"figure7"``, ``"sensitivity"``,
+        ``"robustness"``); all if omitted. The report then covers only these.
     format : {"png", "pdf", "svg"}
         Image format of the figures.
     settings : PaperSettings, optional
@@ -150,6 +153,7 @@ def reproduce(
     settings = settings if settings is not None else PaperSettings()
     runs = PaperRuns(settings)
     from .plotting.paper import draw_paper_figure
+    from .plotting.robustness import plot_robustness
     from .plotting.style import require_matplotlib
 
     require_matplotlib()  # an ImportError naming the extra to install, before any work
@@ -161,10 +165,22 @@ def reproduce(
     # no half-written folder behind.
     drawings: Dict[str, Any] = {}
     table = None
+    robustness = None
     for name in steps:
         if name == "sensitivity":
             bar.begin("sensitivity table: other gains and inputs")
             table = sensitivity(settings)
+            bar.end()
+            continue
+        if name == "robustness":
+            bar.begin("robustness: noise, disturbance, actuator lag, switching and tuning")
+            experiments = run_robustness_experiments(
+                varying_gain=settings.varying_gain,
+                t_varying=settings.varying_t_final,
+                square_period=settings.square_period,
+            )
+            drawings[name] = plot_robustness(experiments)
+            robustness = robustness_data(experiments)
             bar.end()
             continue
         bar.begin(name)
@@ -182,7 +198,7 @@ def reproduce(
         "steps": steps,
         "wall_time_s": round(time.perf_counter() - started, 2),
     }
-    done.report = report_data(done.figures, images, table, settings, meta)
+    done.report = report_data(done.figures, images, table, settings, meta, robustness)
     texts = {
         "report.json": render_json(done.report),
         "report.md": render_markdown(done.report, done.figures, settings),

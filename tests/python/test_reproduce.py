@@ -63,9 +63,11 @@ def quantity(report: Dict[str, Any], figure: str, name: str) -> Any:
     return matches[0]
 
 
-def test_writes_seven_figures_and_both_reports(full: Any) -> None:
+def test_writes_eight_figures_and_both_reports(full: Any) -> None:
     names = sorted(p.name for p in full.out.iterdir())
-    assert names == sorted([f"figure{k}.png" for k in range(1, 8)] + ["report.json", "report.md"])
+    expected = [f"figure{k}.png" for k in range(1, 8)] + ["robustness.png", "report.json", "report.md"]
+    assert names == sorted(expected)
+    assert (full.out / "robustness.png").read_bytes().startswith(PNG_SIGNATURE)
     for k in range(1, 8):
         data = (full.out / f"figure{k}.png").read_bytes()
         assert data.startswith(PNG_SIGNATURE) and len(data) > 20_000
@@ -88,6 +90,21 @@ def test_report_json_holds_every_figure_with_its_file_settings_and_sensitivity(
     assert report["summary"]["claims"] == sum(c["kind"] == "paper" for c in claims)
     assert report["summary"]["checks"] == sum(c["kind"] == "ours" for c in claims) == 2
     assert report["sensitivity"]["cases"] == len(report["sensitivity"]["rows"]) >= 15
+    robustness = report["robustness"]
+    assert robustness["file"] == "robustness.png"
+    assert set(robustness) >= {"noise", "disturbance", "lag", "switching", "observations"}
+    assert robustness["noise"]["seeds"] >= 20
+    for item in robustness["observations"]:
+        assert item["holds"] in (True, False, None) and item["evidence"]
+
+
+def test_report_md_has_the_robustness_section(full: Any) -> None:
+    text = (full.out / "report.md").read_text(encoding="utf-8")
+    section = text[text.index("## Robustness") :]
+    assert "![Robustness experiments](robustness.png)" in section
+    for heading in ("Measurement noise", "Input disturbance", "Unmodeled actuator", "Switching and tuning"):
+        assert heading in section
+    assert "Robustness:" in text.split("## ")[0]  # the summary counts its checks
 
 
 def test_report_json_has_no_nan(full: Any) -> None:
