@@ -34,7 +34,7 @@ from .controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from .errors import HullWarning
 from .noise import derive_seed
 from .result import Result
-from .scenario import Plant, Scenario
+from .scenario import Scenario
 from .simulation import simulate
 from .sweep_result import METRIC_NAMES, Comparison, SweepResult
 
@@ -141,10 +141,11 @@ def _scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run:
     top: Dict[str, Any] = {}
     for name, values in inputs.items():
         row = np.asarray(values[run], dtype=float) if name != SEED_FIELD else np.zeros(0)
+        # replace() keeps the plant's disturbances and actuator, as the core's overrides do.
         if name == "plant.theta":
-            plant = Plant(theta=[float(v) for v in row], x0=plant.x0)
+            plant = replace(plant, theta=[float(v) for v in row])
         elif name == "plant.x0":
-            plant = Plant(theta=list(plant.signals), x0=row)
+            plant = replace(plant, x0=row)
         elif name == "reference.theta":
             reference = replace(reference, theta=row)
         elif name == "reference.x0":

@@ -16,7 +16,7 @@ is sampled (the file ``mmac sweep CONFIG.toml`` reads).
                        { kind = "sine", amplitude = 5.0, omega = 3.0 }]
 
     [methods."first level"]
-    kind = "indirect"    # "direct", "indirect" or "second_level"
+    kind = "indirect"    # "direct", "indirect", "second_level" or "switching"
     theta0 = [3.33, -1.67]
     gamma = 1.0
 
@@ -29,6 +29,14 @@ is sampled (the file ``mmac sweep CONFIG.toml`` reads).
     sampler = "uniform_box"          # or "latin_hypercube", "values", "random_hull"
     lower = [0.0, 0.0]
     upper = [10.0, 6.0]
+
+Robustness (issue 5): ``scenario.plant`` also takes ``input_disturbance`` (a number or a list
+of terms like ``reference_input``), ``state_disturbance`` (n such entries) and ``actuator``
+(``{ kind = "first_order", time_constant = 0.05 }`` or ``{ kind = "second_order",
+natural_frequency = 20.0, damping = 0.7 }``); ``scenario.measurement_noise = { std = 0.01,
+seed = 1 }`` with ``sweep.noise_seed`` giving run i the seed ``derive_seed(noise_seed, i)``;
+every method takes ``modification = { kind = "sigma", sigma = 0.1 }`` (or ``"e"``,
+``"projection"`` with ``lower``/``upper``, ``"dead_zone"`` with ``width``) and ``normalized``.
 
 Samplers: ``uniform_box`` and ``latin_hypercube`` (``lower``, ``upper``: numbers or vectors),
 ``values`` (``values``: one entry per run), ``random_hull`` (for ``controller.models``:
@@ -52,8 +60,10 @@ from typing import Any, Dict, List, Mapping, Tuple
 import numpy as np
 
 from . import placement, sampling, signals
-from .controllers import Controller, DirectMRAC, IndirectMRAC, SecondLevel
+from .controllers import Controller, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from .errors import ConfigurationError, HullWarning
+from .noise import GaussianNoise
+from .robust import DeadZone, EModification, FirstOrderLag, Projection, SecondOrderLag, SigmaModification
 from .scenario import Plant, ReferenceModel, Scenario
 from .sweep import SWEEP_FIELDS
 
@@ -62,7 +72,7 @@ __all__ = ["SweepConfig", "load", "loads"]
 _TOP = {"sweep", "scenario", "methods", "vary"}
 #: Most runs one configuration may ask for (the sampled inputs are held in memory).
 MAX_RUNS = 10_000_000
-_SWEEP_KEYS = {"runs", "seed", "traces"}
+_SWEEP_KEYS = {"runs", "seed", "traces", "noise_seed"}
 _SCENARIO_KEYS = {
     "plant",
     "reference",
@@ -74,12 +84,48 @@ _SCENARIO_KEYS = {
     "parameter_tolerance",
     "tracking_tolerance",
     "divergence_bound",
+    "measurement_noise",
 }
+_LAW_KEYS = {"modification", "normalized"}
 _METHOD_KEYS = {
-    "direct": {"kind", "k0", "gamma"},
-    "indirect": {"kind", "theta0", "gamma"},
-    "second_level": {"kind", "models", "adaptive", "gamma", "alpha_gain", "alpha0", "alpha_constraint"},
+    "direct": {"kind", "k0", "gamma", *_LAW_KEYS},
+    "indirect": {"kind", "theta0", "gamma", *_LAW_KEYS},
+    "second_level": {
+        "kind",
+        "models",
+        "adaptive",
+        "gamma",
+        "alpha_gain",
+        "alpha0",
+        "alpha_constraint",
+        *_LAW_KEYS,
+    },
+    "switching": {
+        "kind",
+        "models",
+        "adaptive",
+        "gamma",
+        "c1",
+        "c2",
+        "forgetting",
+        "hysteresis",
+        "dwell_time",
+        "initial_model",
+        "tuning",
+        *_LAW_KEYS,
+    },
 }
+_MODIFICATION_KEYS = {
+    "sigma": {"kind", "sigma"},
+    "e": {"kind", "sigma"},
+    "projection": {"kind", "lower", "upper"},
+    "dead_zone": {"kind", "width"},
+}
+_ACTUATOR_KEYS = {
+    "first_order": {"kind", "time_constant"},
+    "second_order": {"kind", "natural_frequency", "damping"},
+}
+_PLANT_KEYS = {"theta", "x0", "input_disturbance", "state_disturbance", "actuator"}
 _SAMPLER_KEYS = {
     "uniform_box": {"sampler", "lower", "upper"},
     "latin_hypercube": {"sampler", "lower", "upper"},
@@ -166,6 +212,7 @@ class SweepConfig:
         config = cls(_table(data, "config"))
         _only(config.data, _TOP, "config")
         config.runs  # noqa: B018 - validates [sweep]
+        config.noise_seed  # noqa: B018
         config.scenarios()
         config.overrides()
         return config
@@ -194,6 +241,18 @@ class SweepConfig:
     @property
     def traces(self) -> int:
         return _integer(self._sweep.get("traces", 0), "sweep.traces", 0)
+
+    @property
+    def noise_seed(self) -> Any:
+        """Base seed of the runs' measurement noise seeds, or None (every run the scenario's)."""
+        if "noise_seed" not in self._sweep:
+            return None
+        seed = _integer(self._sweep["noise_seed"], "sweep.noise_seed", 0)
+        if "measurement_noise" not in self._scenario_table():
+            raise ConfigurationError(
+                "sweep.noise_seed: the scenario has no measurement_noise to seed", field="sweep.noise_seed"
+            )
+        return seed
 
     def _scenario_table(self) -> Dict[str, Any]:
         table = _table(_require(self.data, "scenario", "config"), "scenario")
@@ -225,21 +284,23 @@ class SweepConfig:
         """The base scenario of each method, by name."""
         table = self._scenario_table()
         plant_table = _table(_require(table, "plant", "scenario"), "scenario.plant")
-        _only(plant_table, {"theta", "x0"}, "scenario.plant")
+        _only(plant_table, _PLANT_KEYS, "scenario.plant")
         reference_table = _table(_require(table, "reference", "scenario"), "scenario.reference")
         _only(reference_table, {"theta", "q", "x0"}, "scenario.reference")
         try:
             plant = Plant(
                 theta=_require(plant_table, "theta", "scenario.plant"),
                 x0=_require(plant_table, "x0", "scenario.plant"),
+                **_plant_extras(plant_table),
             )
             reference = ReferenceModel(**reference_table)
         except ConfigurationError as error:
             raise _prefixed(error, "scenario") from None
         r = _reference_input(table.get("reference_input", []), "scenario.reference_input")
-        timing = {
-            k: table[k] for k in _SCENARIO_KEYS - {"plant", "reference", "reference_input"} if k in table
-        }
+        special = {"plant", "reference", "reference_input", "measurement_noise"}
+        timing: Dict[str, Any] = {k: table[k] for k in _SCENARIO_KEYS - special if k in table}
+        if "measurement_noise" in table:
+            timing["measurement_noise"] = _noise(table["measurement_noise"], "scenario.measurement_noise")
         out = {}
         first_models = self._first_models(plant.n)
         # The base plant and models stand for every run's; whether the base plant lies in the
@@ -385,10 +446,69 @@ def _reference_input(terms: Any, path: str) -> signals.Signal:
     return total
 
 
+def _signal(value: Any, path: str) -> signals.Signal:
+    """A signal: a number or a list of terms (as ``reference_input``)."""
+    return _reference_input(value, path)
+
+
+def _plant_extras(table: Dict[str, Any]) -> Dict[str, Any]:
+    """The plant's disturbances and actuator from ``scenario.plant``."""
+    path = "scenario.plant"
+    extras: Dict[str, Any] = {}
+    if "input_disturbance" in table:
+        extras["input_disturbance"] = _signal(table["input_disturbance"], f"{path}.input_disturbance")
+    if "state_disturbance" in table:
+        entries = table["state_disturbance"]
+        if not isinstance(entries, list):
+            raise ConfigurationError(
+                f"{path}.state_disturbance: expected a list of n entries, got {entries!r}",
+                field=f"{path}.state_disturbance",
+            )
+        extras["state_disturbance"] = [
+            _signal(entry, f"{path}.state_disturbance[{j}]") for j, entry in enumerate(entries)
+        ]
+    if "actuator" in table:
+        where = f"{path}.actuator"
+        actuator = _table(table["actuator"], where)
+        kind = _string(_require(actuator, "kind", where), f"{where}.kind", _ACTUATOR_KEYS)
+        _only(actuator, _ACTUATOR_KEYS[kind], where)
+        numbers = {k: _number(v, f"{where}.{k}") for k, v in actuator.items() if k != "kind"}
+        try:
+            extras["actuator"] = (
+                FirstOrderLag(**numbers) if kind == "first_order" else SecondOrderLag(**numbers)
+            )
+        except TypeError as error:
+            raise ConfigurationError(f"{where}: {error}", field=where) from None
+    return extras
+
+
+def _noise(value: Any, path: str) -> GaussianNoise:
+    table = _table(value, path)
+    _only(table, {"std", "seed"}, path)
+    try:
+        return GaussianNoise(_require(table, "std", path), seed=_require(table, "seed", path))
+    except ConfigurationError as error:
+        raise _prefixed(error, path, replacing="measurement_noise") from None
+
+
+def _modification(value: Any, path: str) -> Any:
+    table = _table(value, path)
+    kind = _string(_require(table, "kind", path), f"{path}.kind", _MODIFICATION_KEYS)
+    _only(table, _MODIFICATION_KEYS[kind], path)
+    options = {k: v for k, v in table.items() if k != "kind"}
+    make = {"sigma": SigmaModification, "e": EModification, "projection": Projection, "dead_zone": DeadZone}
+    try:
+        return make[kind](**options)
+    except TypeError as error:
+        raise ConfigurationError(f"{path}: {error}", field=path) from None
+
+
 def _controller(table: Dict[str, Any], path: str, first_models: Any) -> Controller:
     kind = _string(_require(table, "kind", path), f"{path}.kind", _METHOD_KEYS)
     _only(table, _METHOD_KEYS[kind], path)
     options = {k: v for k, v in table.items() if k != "kind"}
+    if "modification" in options:
+        options["modification"] = _modification(options["modification"], f"{path}.modification")
     try:
         if kind == "direct":
             return DirectMRAC(**options)
@@ -400,6 +520,8 @@ def _controller(table: Dict[str, Any], path: str, first_models: Any) -> Controll
                     f"{path}.models: missing (and controller.models is not varied)", field=f"{path}.models"
                 )
             options["models"] = first_models
+        if kind == "switching":
+            return SwitchingTuning(**options)
         return SecondLevel(**options)
     except ConfigurationError as error:
         if error.field and error.field.startswith(path):

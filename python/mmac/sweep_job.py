@@ -122,6 +122,7 @@ def run_config(
             executor=executor,
             threads=workers,
             traces=config.traces,
+            seeds=config.noise_seed,
             progress=progress,
         )
     finally:

@@ -394,3 +394,74 @@ def test_the_core_refuses_what_python_refuses():
     spec["controller"]["dwell_time"] = -2.0
     with pytest.raises(mmac.ConfigurationError, match=r"controller\.dwell_time"):
         _core.simulate(spec)
+
+
+def test_sweep_traces_keep_the_plant_extras():
+    s = scenario(CONTROLLERS["second_level"](), PLANTS["everything"])
+    swept = mmac.sweep(s, theta_p=[[4.0, 2.0], [3.0, 3.0]], traces=2, progress=False)
+    for trace in swept.traces:
+        assert trace.scenario.plant.actuator == PLANTS["everything"].actuator
+        assert trace.scenario.plant.input_disturbance == PLANTS["everything"].input_disturbance
+        np.testing.assert_array_equal(mmac.simulate(trace.scenario).x_p, trace.x_p)
+
+
+def test_sweep_configs_describe_every_robustness_feature():
+    from mmac import sweep_config
+
+    text = """
+[sweep]
+runs = 3
+noise_seed = 5
+[scenario]
+t_final = 1.0
+reference = { theta = [-24.0, -8.0] }
+measurement_noise = { std = 0.01, seed = 0 }
+[scenario.plant]
+theta = [5.0, 3.0]
+x0 = [1.0, 0.0]
+input_disturbance = [{ kind = "step", t0 = 0.5, amplitude = -1.0 }]
+state_disturbance = [0.0, 0.1]
+actuator = { kind = "second_order", natural_frequency = 30.0, damping = 0.8 }
+[methods.a]
+kind = "direct"
+modification = { kind = "projection", lower = -50.0, upper = 50.0 }
+normalized = true
+[methods.b]
+kind = "switching"
+models = [[-10.0, -10.0], [15.0, -10.0], [5.0, 15.0]]
+adaptive = true
+dwell_time = 0.1
+modification = { kind = "dead_zone", width = 0.01 }
+[vary."plant.theta"]
+sampler = "uniform_box"
+lower = [4.0, 2.0]
+upper = [6.0, 4.0]
+"""
+    config = sweep_config.loads(text)
+    scenarios = config.scenarios()
+    a, b = scenarios["a"], scenarios["b"]
+    assert a.plant.actuator == mmac.SecondOrderLag(30.0, 0.8)
+    assert a.controller.modification == mmac.Projection(-50.0, 50.0) and a.controller.normalized
+    assert isinstance(b.controller, mmac.SwitchingTuning) and b.controller.dwell_time == 0.1
+    assert b.controller.modification == mmac.DeadZone(0.01)
+    assert config.noise_seed == 5
+    comparison = mmac.compare(
+        scenarios, overrides=config.overrides(), seeds=config.noise_seed, progress=False
+    )
+    assert all(result.metrics["ise"].size == 3 for result in comparison.results.values())
+
+    bad = [
+        (text.replace('kind = "dead_zone", width', 'kind = "leak", width'), "methods.b.modification.kind"),
+        (
+            text.replace("time_constant", "x").replace(
+                "natural_frequency = 30.0", "natural_frequency = -1.0"
+            ),
+            "scenario.plant.actuator.natural_frequency",
+        ),
+        (text.replace("measurement_noise = { std = 0.01, seed = 0 }\n", ""), "sweep.noise_seed"),
+        (text.replace("dwell_time = 0.1", "dwell_time = -0.1"), "methods.b.dwell_time"),
+    ]
+    for changed, field in bad:
+        with pytest.raises(mmac.ConfigurationError) as raised:
+            sweep_config.loads(changed)
+        assert raised.value.field == field, str(raised.value)
