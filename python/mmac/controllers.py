@@ -201,8 +201,39 @@ class Algebraic:
         }
 
 
+class _ModelBank:
+    """What every controller with N identification models shares: their number, the adaptive
+    mask, the shape check and the bank's part of the core's spec."""
+
+    models: Any
+    adaptive: Any
+    gamma: float
+
+    @property
+    def n_models(self) -> int:
+        return int(np.shape(self.models)[0])
+
+    @property
+    def adaptive_mask(self) -> Tuple[bool, ...]:
+        """One flag per model, shape (N,)."""
+        if isinstance(self.adaptive, bool):
+            return (self.adaptive,) * self.n_models
+        return tuple(bool(flag) for flag in self.adaptive)
+
+    def _check_order(self, n: int) -> None:
+        matrix(self.models, "controller.models", self.n_models, n)
+
+    def _bank_to_core(self, kind: str) -> Dict[str, Any]:
+        return {
+            "kind": kind,
+            "models": rows(self.models),
+            "adaptive": list(self.adaptive_mask),
+            "gamma": self.gamma,
+        }
+
+
 @dataclass(frozen=True)
-class SecondLevel:
+class SecondLevel(_ModelBank):
     """Second level adaptation over N >= 2 identification models.
 
     Model i: ``dx_i/dt = A_m x_i + (A_i - A_m) x_p + b u``; adaptive models follow
@@ -296,26 +327,9 @@ class SecondLevel:
                     "would not be unique",
                 )
 
-    @property
-    def n_models(self) -> int:
-        return int(np.shape(self.models)[0])
-
-    @property
-    def adaptive_mask(self) -> Tuple[bool, ...]:
-        """One flag per model, shape (N,)."""
-        if isinstance(self.adaptive, bool):
-            return (self.adaptive,) * self.n_models
-        return tuple(bool(flag) for flag in self.adaptive)
-
-    def _check_order(self, n: int) -> None:
-        matrix(self.models, "controller.models", self.n_models, n)
-
     def _to_core(self, n: int) -> Dict[str, Any]:
         return {
-            "kind": "second_level",
-            "models": rows(self.models),
-            "adaptive": list(self.adaptive_mask),
-            "gamma": self.gamma,
+            **self._bank_to_core("second_level"),
             "alpha_gain": self.alpha_gain,
             "alpha0": floats(self.alpha0) if self.alpha0 is not None else None,
             "simplex_constraint": self.alpha_constraint == "simplex",
@@ -328,7 +342,7 @@ class SecondLevel:
 
 
 @dataclass(frozen=True)
-class SwitchingTuning:
+class SwitchingTuning(_ModelBank):
     """Switching and tuning (Narendra & Balakrishnan 1997) over N >= 2 identification models.
 
     The models are those of :class:`SecondLevel`. Each has the performance index
@@ -403,26 +417,9 @@ class SwitchingTuning:
         if self.tuning not in ("active", "all"):
             raise fail("controller.tuning", f"expected 'active' or 'all', got {self.tuning!r}")
 
-    @property
-    def n_models(self) -> int:
-        return int(np.shape(self.models)[0])
-
-    @property
-    def adaptive_mask(self) -> Tuple[bool, ...]:
-        """One flag per model, shape (N,)."""
-        if isinstance(self.adaptive, bool):
-            return (self.adaptive,) * self.n_models
-        return tuple(bool(flag) for flag in self.adaptive)
-
-    def _check_order(self, n: int) -> None:
-        matrix(self.models, "controller.models", self.n_models, n)
-
     def _to_core(self, n: int) -> Dict[str, Any]:
         return {
-            "kind": "switching",
-            "models": rows(self.models),
-            "adaptive": list(self.adaptive_mask),
-            "gamma": self.gamma,
+            **self._bank_to_core("switching"),
             "c1": self.c1,
             "c2": self.c2,
             "forgetting": self.forgetting,

@@ -50,29 +50,32 @@ def _nonnegative(value: Any, field: str) -> float:
 
 
 @dataclass(frozen=True)
-class SigmaModification:
-    """sigma-modification (fixed leakage): ``rho = sigma``; ``sigma >= 0``."""
+class _Leakage:
+    """A leakage modification with gain ``sigma >= 0``."""
 
     sigma: float
+
+    _kind = ""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "sigma", _nonnegative(self.sigma, "controller.modification.sigma"))
 
     def _to_core(self, n: int) -> Dict[str, Any]:
-        return {"kind": "sigma", "sigma": self.sigma}
+        return {"kind": self._kind, "sigma": self.sigma}
 
 
 @dataclass(frozen=True)
-class EModification:
+class SigmaModification(_Leakage):
+    """sigma-modification (fixed leakage): ``rho = sigma``; ``sigma >= 0``."""
+
+    _kind = "sigma"
+
+
+@dataclass(frozen=True)
+class EModification(_Leakage):
     """e-modification (Narendra & Annaswamy 1987): ``rho = sigma |e^T P b|``; ``sigma >= 0``."""
 
-    sigma: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "sigma", _nonnegative(self.sigma, "controller.modification.sigma"))
-
-    def _to_core(self, n: int) -> Dict[str, Any]:
-        return {"kind": "e", "sigma": self.sigma}
+    _kind = "e"
 
 
 @dataclass(frozen=True)

@@ -331,38 +331,23 @@ fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
             theta0: node.get("theta0")?.vec_f64()?,
             gamma: node.get("gamma")?.f64()?,
         }),
-        "second_level" => Ok(Controller::SecondLevel {
-            models: node
-                .get("models")?
-                .items()?
-                .iter()
-                .map(Node::vec_f64)
-                .collect::<Result<_>>()?,
-            adaptive: node
-                .get("adaptive")?
-                .items()?
-                .iter()
-                .map(Node::bool)
-                .collect::<Result<_>>()?,
+        "second_level" => {
+            let (models, adaptive) = bank_from_node(node)?;
+            Ok(Controller::SecondLevel {
+            models,
+            adaptive,
             gamma: node.get("gamma")?.f64()?,
             alpha_gain: node.get("alpha_gain")?.f64()?,
             alpha0: node.optional("alpha0")?.map(|a| a.vec_f64()).transpose()?,
             estimator: estimator_from_node(&node.get("estimator")?)?,
             simplex_constraint: node.get("simplex_constraint")?.bool()?,
-        }),
-        "switching" => Ok(Controller::Switching {
-            models: node
-                .get("models")?
-                .items()?
-                .iter()
-                .map(Node::vec_f64)
-                .collect::<Result<_>>()?,
-            adaptive: node
-                .get("adaptive")?
-                .items()?
-                .iter()
-                .map(Node::bool)
-                .collect::<Result<_>>()?,
+        })
+        }
+        "switching" => {
+            let (models, adaptive) = bank_from_node(node)?;
+            Ok(Controller::Switching {
+            models,
+            adaptive,
             gamma: node.get("gamma")?.f64()?,
             c1: node.get("c1")?.f64()?,
             c2: node.get("c2")?.f64()?,
@@ -383,7 +368,8 @@ fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
                     }
                 }
             },
-        }),
+        })
+        }
         other => Err(Error::config(
             kind.path,
             format!(
@@ -391,6 +377,23 @@ fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
             ),
         )),
     }
+}
+
+/// A bank's model rows (`models`, shape (N, n)) and adaptive flags (`adaptive`, shape (N,)).
+fn bank_from_node(node: &Node<'_>) -> Result<(Vec<Vec<f64>>, Vec<bool>)> {
+    let models = node
+        .get("models")?
+        .items()?
+        .iter()
+        .map(Node::vec_f64)
+        .collect::<Result<_>>()?;
+    let adaptive = node
+        .get("adaptive")?
+        .items()?
+        .iter()
+        .map(Node::bool)
+        .collect::<Result<_>>()?;
+    Ok((models, adaptive))
 }
 
 fn estimator_from_node(node: &Node<'_>) -> Result<Estimator> {
