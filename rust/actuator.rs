@@ -23,14 +23,20 @@ pub enum Actuator {
     },
 }
 
-/// The largest |λ|·dt we let RK4 (and Euler) take on the actuator's own modes: inside both
-/// stability regions with a margin (RK4's reaches 2.78 on the real axis and 2.83 on the
-/// imaginary one, Euler's 2 on the real axis).
-fn stable_step_limit(method: Method) -> f64 {
-    match method {
-        Method::Rk4 => 2.5,
-        Method::Euler => 1.8,
+/// |R(z)| of the fixed-step method's amplification factor at z = hλ (a complex number as
+/// `(re, im)`): the numerical mode is stable when it is at most 1. RK4: R(z) = 1 + z + z²/2 +
+/// z³/6 + z⁴/24; Euler: R(z) = 1 + z.
+fn amplification(method: Method, (re, im): (f64, f64)) -> f64 {
+    let coefficients: &[f64] = match method {
+        Method::Rk4 => &[1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0],
+        Method::Euler => &[1.0, 1.0],
+    };
+    // Horner's rule in complex arithmetic.
+    let (mut a, mut b) = (0.0, 0.0);
+    for &c in coefficients {
+        (a, b) = (a * re - b * im + c, a * im + b * re);
     }
+    a.hypot(b)
 }
 
 impl Actuator {
@@ -43,18 +49,19 @@ impl Actuator {
         }
     }
 
-    /// The magnitude of the actuator's fastest eigenvalue (1/s).
-    fn fastest_mode(&self) -> f64 {
+    /// The actuator's eigenvalues (1/s) as `(re, im)`; the complex pair's upper member only.
+    fn modes(&self) -> Vec<(f64, f64)> {
         match *self {
-            Actuator::FirstOrder { time_constant } => 1.0 / time_constant,
+            Actuator::FirstOrder { time_constant } => vec![(-1.0 / time_constant, 0.0)],
             Actuator::SecondOrder {
                 natural_frequency: omega,
                 damping: zeta,
             } => {
-                if zeta <= 1.0 {
-                    omega
+                if zeta < 1.0 {
+                    vec![(-zeta * omega, omega * (1.0 - zeta * zeta).sqrt())]
                 } else {
-                    omega * (zeta + (zeta * zeta - 1.0).sqrt())
+                    let root = (zeta * zeta - 1.0).sqrt();
+                    vec![(-omega * (zeta - root), 0.0), (-omega * (zeta + root), 0.0)]
                 }
             }
         }
@@ -82,12 +89,11 @@ impl Actuator {
                 natural_frequency,
                 damping,
             } => {
-                let field = "plant.actuator.natural_frequency";
-                require_finite_scalar(field, natural_frequency)?;
+                require_finite_scalar("plant.actuator.natural_frequency", natural_frequency)?;
                 require_finite_scalar("plant.actuator.damping", damping)?;
                 if natural_frequency <= 0.0 {
                     return Err(Error::config(
-                        field,
+                        "plant.actuator.natural_frequency",
                         format!("expected a natural frequency > 0, got {natural_frequency}"),
                     ));
                 }
@@ -97,21 +103,24 @@ impl Actuator {
                         format!("expected a damping ratio > 0, got {damping}"),
                     ));
                 }
-                field
+                // Frequency and damping together set the modes.
+                "plant.actuator"
             }
         };
-        let limit = stable_step_limit(method);
-        let product = self.fastest_mode() * dt;
-        if product > limit {
-            return Err(Error::config(
-                field,
-                format!(
-                    "the actuator's fastest mode ({:.4e} 1/s) times dt = {dt} is {product:.3}, \
-                     more than the {limit} the fixed step integrates stably; use a smaller dt \
-                     or a slower actuator",
-                    self.fastest_mode()
-                ),
-            ));
+        // The step must integrate the actuator's own modes stably: otherwise the integration,
+        // not the loop, would be what goes unstable.
+        for (re, im) in self.modes() {
+            let factor = amplification(method, (re * dt, im * dt));
+            if factor > 1.0 {
+                return Err(Error::config(
+                    field,
+                    format!(
+                        "the fixed step dt = {dt} integrates the actuator's mode {re:.4e}{im:+.4e}i \
+                         (1/s) unstably (amplification {factor:.4} per step > 1); use a smaller \
+                         dt or a slower actuator"
+                    ),
+                ));
+            }
         }
         Ok(())
     }
@@ -141,6 +150,25 @@ impl Actuator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn amplification_matches_the_stability_regions() {
+        // RK4 reaches about -2.785 on the real axis and ±2.828i on the imaginary one.
+        assert!(amplification(Method::Rk4, (-2.78, 0.0)) < 1.0);
+        assert!(amplification(Method::Rk4, (-2.79, 0.0)) > 1.0);
+        assert!(amplification(Method::Rk4, (-1e-3, 2.8)) < 1.0);
+        assert!(amplification(Method::Rk4, (0.0, 2.9)) > 1.0);
+        // Euler: the unit disc around -1, so a lightly damped mode needs ωh <= 2ζ.
+        assert_eq!(amplification(Method::Euler, (-1.0, 0.0)), 0.0);
+        assert!(amplification(Method::Euler, (-0.1, 1.0)) > 1.0);
+        let underdamped = Actuator::SecondOrder {
+            natural_frequency: 1000.0,
+            damping: 0.1,
+        };
+        assert!(underdamped.validate(1e-3, Method::Euler).is_err());
+        assert!(underdamped.validate(1e-4, Method::Euler).is_ok());
+        assert!(underdamped.validate(1e-3, Method::Rk4).is_ok());
+    }
 
     #[test]
     fn derivatives_follow_the_formulas() {
@@ -184,6 +212,13 @@ mod tests {
                 time_constant: 1e-4
             }),
             "plant.actuator.time_constant"
+        );
+        assert_eq!(
+            field(Actuator::SecondOrder {
+                natural_frequency: 5000.0,
+                damping: 0.5
+            }),
+            "plant.actuator"
         );
         assert_eq!(
             field(Actuator::SecondOrder {

@@ -116,7 +116,8 @@ impl Field {
             | (Field::K0, Controller::Direct { .. }) => Ok(n),
             (Field::AlphaGain, Controller::SecondLevel { .. }) => Ok(1),
             (Field::Alpha0, Controller::SecondLevel { models, .. }) => Ok(models.len()),
-            (Field::Models, Controller::SecondLevel { models, .. }) => Ok(models.len() * n),
+            (Field::Models, Controller::SecondLevel { models, .. })
+            | (Field::Models, Controller::Switching { models, .. }) => Ok(models.len() * n),
             _ => Err(Error::config(
                 self.name(),
                 format!(
@@ -147,7 +148,8 @@ impl Field {
             (Field::K0, Controller::Direct { k0, .. }) => *k0 = row.to_vec(),
             (Field::AlphaGain, Controller::SecondLevel { alpha_gain, .. }) => *alpha_gain = row[0],
             (Field::Alpha0, Controller::SecondLevel { alpha0, .. }) => *alpha0 = Some(row.to_vec()),
-            (Field::Models, Controller::SecondLevel { models, .. }) => {
+            (Field::Models, Controller::SecondLevel { models, .. })
+            | (Field::Models, Controller::Switching { models, .. }) => {
                 let n = models.first().map_or(0, Vec::len);
                 for (model, values) in models.iter_mut().zip(row.chunks(n.max(1))) {
                     model.copy_from_slice(values);

@@ -52,6 +52,17 @@ impl AdaptiveLaw {
         !self.normalized && self.modification == Modification::None
     }
 
+    /// Whether adaptive models started from one x_p(0) keep `Σα*θ_i(t) = θ_p` under this law:
+    /// yes for the plain law, σ-modification and normalization, which change every model's
+    /// law by the same linear map; no for the e-modification, the dead zone and the
+    /// projection, whose change depends on each model's own error or parameters.
+    pub fn keeps_weights_constant(&self) -> bool {
+        matches!(
+            self.modification,
+            Modification::None | Modification::Sigma { .. }
+        )
+    }
+
     /// Checks the modification's numbers against the plant order `n`.
     pub fn validate(&self, n: usize) -> Result<()> {
         let nonnegative = |field: &str, value: f64| -> Result<()> {

@@ -314,6 +314,24 @@ impl Scenario {
     /// projection's box.
     fn validate_adaptive_law(&self, n: usize) -> Result<()> {
         self.adaptive_law.validate(n)?;
+        let two_instant = matches!(
+            &self.controller,
+            Controller::SecondLevel {
+                estimator: Estimator::Algebraic {
+                    pair_spacing: Some(_),
+                    ..
+                },
+                ..
+            }
+        );
+        if two_instant && !self.adaptive_law.keeps_weights_constant() {
+            return Err(Error::config(
+                "controller.modification",
+                "the two-instant algebraic form needs Σα*θ_i(t) = θ_p at all t, which the \
+                 e-modification, the dead zone and the projection break (each model's law is \
+                 changed differently); use none, sigma-modification or normalization",
+            ));
+        }
         match &self.controller {
             Controller::Direct { k0, .. } => self.adaptive_law.require_inside("controller.k0", k0),
             Controller::Indirect { theta0, .. } => self

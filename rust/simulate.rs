@@ -71,6 +71,8 @@ pub struct Simulation {
     /// `∫ EᵀE dt` over the steps reached, row-major (N−1) × (N−1), when the scenario asked for
     /// it (banks of N ≥ 2 models).
     pub excitation_gram: Option<Vec<f64>>,
+    /// Switches made (switching and tuning only): every one, not only those the record shows.
+    pub switches: Option<usize>,
 }
 
 impl Simulation {
@@ -307,6 +309,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
         failure,
         log,
         excitation_gram: gram.map(ExcitationGram::into_integral),
+        switches: switching.as_ref().map(|(switcher, _)| switcher.switches),
     }
 }
 

@@ -414,7 +414,7 @@ class SwitchingTuning(_ModelBank):
                 f"expected an index below N = {len(models)}, got {initial}",
             )
         object.__setattr__(self, "initial_model", initial)
-        if self.tuning not in ("active", "all"):
+        if not isinstance(self.tuning, str) or self.tuning not in ("active", "all"):
             raise fail("controller.tuning", f"expected 'active' or 'all', got {self.tuning!r}")
 
     def _to_core(self, n: int) -> Dict[str, Any]:

@@ -427,6 +427,13 @@ class _AlgebraicSchedule:
         )
 
 
+def _rust_exp(value: float) -> str:
+    """``value`` as Rust's ``{:e}`` writes it (shortest digits, no exponent sign or padding):
+    1e8, 5e1, 1.5e-3, so that the two backends' messages are the same."""
+    mantissa, exponent = np.format_float_scientific(value, trim="-", exp_digits=1).split("e")
+    return f"{mantissa}e{int(exponent)}"
+
+
 def project_onto_simplex(values: np.ndarray) -> np.ndarray:
     """The Euclidean projection onto ``{alpha >= 0, sum(alpha) = 1}`` (sort-based algorithm,
     as ``rust/constraint.rs``)."""
@@ -623,7 +630,7 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
             index = int(bad[0])
             value = float(x_next[index])
             reason = (
-                f"|value| exceeds the divergence bound {scenario.divergence_bound:e}"
+                f"|value| exceeds the divergence bound {_rust_exp(scenario.divergence_bound)}"
                 if math.isfinite(value)
                 else "non-finite value"
             )
@@ -680,4 +687,5 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
         "failure": failure,
         "log": log,
         "excitation_gram": None if gram is None else gram.integral,
+        "switches": None if switcher is None else switcher.switches,
     }

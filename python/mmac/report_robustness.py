@@ -40,11 +40,21 @@ def _noise_observations(noise: Dict[str, Any]) -> List[Dict[str, Any]]:
     ratios = {}
     for level in noisy:
         row = _row(rows, method=second, noise_std=level)
-        ratios[level] = row["alpha_bias"] / row["alpha_rms"]
+        if row.get("alpha_rms"):  # absent when every run failed
+            ratios[level] = row["alpha_bias"] / row["alpha_rms"]
     fast = next(
         r["method"] for r in rows if r["method"].startswith("first level") and "(gamma 1)" not in r["method"]
     )
     first_top, second_top = _row(rows, method=fast, noise_std=top), _row(rows, method=second, noise_std=top)
+    if not (ratios and first_top.get("noise_rms") and second_top.get("noise_rms")):
+        return [
+            {
+                "kind": "ours",
+                "statement": "Measurement noise: too many runs failed to judge.",
+                "holds": None,
+                "evidence": "see the table.",
+            }
+        ]
     return [
         {
             "kind": "paper",
@@ -78,6 +88,8 @@ def _disturbance_observations(disturbance: Dict[str, Any]) -> List[Dict[str, Any
         ("second level, adaptive models", "second level, adaptive + sigma"),
     ):
         a, b = _row(rows, method=plain), _row(rows, method=leaky)
+        if not (a["success"] and b["success"]):
+            continue
         lines.append(
             {
                 "kind": "ours",
@@ -120,6 +132,9 @@ def _switching_observations(switching: Dict[str, Any]) -> List[Dict[str, Any]]:
     out = []
     for plant in dict.fromkeys(r["plant"] for r in switching["rows"]):
         rows = [r for r in switching["rows"] if r["plant"] == plant and r["success"]]
+        methods = {r["method"] for r in rows}
+        if not {"second level, fixed models", "switching and tuning"} <= methods:
+            continue  # a run failed: the table says which
         second = _row(rows, method="second level, fixed models")
         tuning = _row(rows, method="switching and tuning")
         out.append(

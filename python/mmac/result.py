@@ -88,7 +88,9 @@ class Result:
     log : list of str
         Events of the run worth reading: algebraic estimates made or skipped, with times.
     active_model : ndarray of int, shape (K,) or None
-        The model in use (:class:`~mmac.SwitchingTuning` only).
+        The model in use at the recorded times (:class:`~mmac.SwitchingTuning` only).
+    switches : int or None
+        Switches made over the run, every one (the record may miss some between its times).
     excitation_gram : ndarray, shape (N-1, N-1) or None
         The integral of ``E^T E`` dt over the run (trapezoidal rule over the steps), when the
         scenario set ``accumulate_excitation``.
@@ -124,6 +126,8 @@ class Result:
         self.active_model: Optional[np.ndarray] = (
             None if active is None else np.asarray(active, dtype=np.int64)
         )
+        switches = data.get("switches")
+        self.switches: Optional[int] = None if switches is None else int(switches)
 
     @property
     def tracking_error(self) -> np.ndarray:

@@ -198,8 +198,17 @@ def law_to_core(modification: Optional[Modification], normalized: bool, n: int) 
 
 # --------------------------------------------------------------------------- actuators
 
-#: The largest |lambda| dt the fixed step may take on the actuator's own modes (as the core).
-STABLE_STEP_LIMIT = {"rk4": 2.5, "euler": 1.8}
+#: The amplification factor R(z) of each fixed-step method, as polynomial coefficients from the
+#: highest power (RK4: 1 + z + z^2/2 + z^3/6 + z^4/24; Euler: 1 + z).
+AMPLIFICATION = {"rk4": (1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0), "euler": (1.0, 1.0)}
+
+
+def amplification(method: str, z: complex) -> float:
+    """|R(z)| at ``z = dt * lambda``: the numerical mode is stable when it is at most 1."""
+    value = 0j
+    for coefficient in AMPLIFICATION[method]:
+        value = value * z + coefficient
+    return abs(value)
 
 
 @dataclass(frozen=True)
@@ -218,9 +227,9 @@ class FirstOrderLag:
         return 0 if self.time_constant == 0.0 else 1
 
     @property
-    def fastest_mode(self) -> float:
-        """Magnitude of the fastest eigenvalue (1/s)."""
-        return math.inf if self.time_constant == 0.0 else 1.0 / self.time_constant
+    def modes(self) -> Tuple[complex, ...]:
+        """The eigenvalue (1/s); none for a zero lag."""
+        return () if self.time_constant == 0.0 else (complex(-1.0 / self.time_constant, 0.0),)
 
     _field = "plant.actuator.time_constant"
 
@@ -256,11 +265,16 @@ class SecondOrderLag:
     states = 2
 
     @property
-    def fastest_mode(self) -> float:
+    def modes(self) -> Tuple[complex, ...]:
+        """The eigenvalues (1/s): the complex pair's upper member, or both real ones."""
         omega, zeta = self.natural_frequency, self.damping
-        return omega if zeta <= 1.0 else omega * (zeta + math.sqrt(zeta * zeta - 1.0))
+        if zeta < 1.0:
+            return (complex(-zeta * omega, omega * math.sqrt(1.0 - zeta * zeta)),)
+        root = math.sqrt(zeta * zeta - 1.0)
+        return (complex(-omega * (zeta - root), 0.0), complex(-omega * (zeta + root), 0.0))
 
-    _field = "plant.actuator.natural_frequency"
+    # Frequency and damping together set the modes.
+    _field = "plant.actuator"
 
     def _to_core(self) -> Dict[str, Any]:
         return {
@@ -274,15 +288,14 @@ Actuator = Union[FirstOrderLag, SecondOrderLag]
 
 
 def check_actuator_step(actuator: Actuator, dt: float, method: str) -> None:
-    """Raises unless the fixed step integrates the actuator's own modes stably (as the core)."""
-    if actuator.states == 0:
-        return
-    limit = STABLE_STEP_LIMIT[method]
-    product = actuator.fastest_mode * dt
-    if product > limit:
-        raise fail(
-            actuator._field,
-            f"the actuator's fastest mode ({actuator.fastest_mode:.4e} 1/s) times dt = {dt} is "
-            f"{product:.3f}, more than the {limit} the fixed step integrates stably; use a "
-            "smaller dt or a slower actuator",
-        )
+    """Raises unless the fixed step integrates the actuator's own modes stably (as the core):
+    otherwise the integration, not the loop, would be what goes unstable."""
+    for mode in actuator.modes:
+        factor = amplification(method, mode * dt)
+        if factor > 1.0:
+            raise fail(
+                actuator._field,
+                f"the fixed step dt = {dt} integrates the actuator's mode {mode.real:.4e}"
+                f"{mode.imag:+.4e}i (1/s) unstably (amplification {factor:.4f} per step > 1); use a "
+                "smaller dt or a slower actuator",
+            )

@@ -18,7 +18,16 @@ from .controllers import CONTROLLERS, Algebraic, Controller, SecondLevel, Switch
 from .errors import HullWarning
 from .linalg import companion, is_hurwitz, solve_lyapunov
 from .noise import GaussianNoise
-from .robust import Actuator, FirstOrderLag, Projection, SecondOrderLag, check_actuator_step, law_to_core
+from .robust import (
+    Actuator,
+    DeadZone,
+    EModification,
+    FirstOrderLag,
+    Projection,
+    SecondOrderLag,
+    check_actuator_step,
+    law_to_core,
+)
 from .signals import Signal, as_signal
 
 __all__ = ["Plant", "ReferenceModel", "Scenario"]
@@ -322,6 +331,15 @@ class Scenario:
 
     def _check_adaptive_law(self, n: int) -> None:
         modification = self.controller.modification
+        estimator = getattr(self.controller, "estimator", None)
+        two_instant = isinstance(estimator, Algebraic) and estimator.pair_spacing is not None
+        if two_instant and isinstance(modification, (EModification, DeadZone, Projection)):
+            raise fail(
+                "controller.modification",
+                "the two-instant algebraic form needs sum alpha*_i theta_i(t) = theta_p at all t, "
+                "which the e-modification, the dead zone and the projection break (each model's law "
+                "is changed differently); use none, sigma-modification or normalization",
+            )
         if isinstance(modification, Projection):
             modification.bounds(n)
             for field_name, theta0 in initial_parameters(self.controller, n):

@@ -575,8 +575,10 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, int):
         return str(value)
     if isinstance(value, float):
-        if not math.isfinite(value):
-            raise ValueError("TOML has no place for NaN or infinities in a config")
+        if math.isnan(value):
+            raise ValueError("TOML has no place for NaN in a config")
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"  # TOML 1.0's infinities
         return repr(value)
     if isinstance(value, str):
         return _toml_string(value)

@@ -428,6 +428,7 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
         failure,
         log,
         excitation_gram,
+        switches,
     } = simulation;
     let records = trace.time.len();
     let out = PyDict::new(py);
@@ -487,6 +488,7 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
     out.set_item("success", success)?;
     out.set_item("message", message)?;
     out.set_item("log", log)?;
+    out.set_item("switches", switches)?;
     match excitation_gram {
         Some(values) => {
             let size = n_models - 1;

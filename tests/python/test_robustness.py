@@ -6,6 +6,8 @@ derivative follows its formula at a known state, and the behaviour the theory pr
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -62,19 +64,44 @@ PLANTS = {
 }
 
 
-def assert_backends_agree(s, rtol=1e-9):
-    rust, numpy = mmac.simulate(s), mmac.simulate(s, backend="numpy")
-    assert rust.success and numpy.success
-    for name in ("x_p", "x_m", "theta_hat", "u", "alpha", "k", "theta_models"):
+def assert_backends_agree(s, rtol=1e-9, succeed=True):
+    rust, numpy = (
+        mmac.simulate(s, raise_on_failure=False),
+        mmac.simulate(s, backend="numpy", raise_on_failure=False),
+    )
+    assert rust.success == numpy.success == succeed, (rust.message, numpy.message)
+    for name in (
+        "time",
+        "x_p",
+        "x_m",
+        "theta_hat",
+        "u",
+        "alpha",
+        "k",
+        "theta_models",
+        "e_matrix_min_singular",
+    ):
         a, b = getattr(rust, name), getattr(numpy, name)
         if a is None:
-            assert b is None
+            assert b is None, name
             continue
         scale = 1.0 + np.abs(b).max()
         np.testing.assert_allclose(a, b, rtol=0, atol=rtol * scale, err_msg=name)
     if rust.active_model is not None:
         np.testing.assert_array_equal(rust.active_model, numpy.active_model)
-    assert rust.log == numpy.log
+    assert rust.switches == numpy.switches
+    for name, value in rust.metrics.to_dict().items():
+        other = getattr(numpy.metrics, name)
+        assert (np.isnan(value) and np.isnan(other)) or abs(value - other) <= rtol * (1.0 + abs(other)), name
+    # Log lines print full-precision numbers (the algebraic estimates); switching's are exact.
+    assert len(rust.log) == len(numpy.log)
+    assert [line for line in rust.log if line.startswith("switching")] == [
+        line for line in numpy.log if line.startswith("switching")
+    ]
+    assert rust.message.split(" = ")[:2] == numpy.message.split(" = ")[:2]  # time and part
+    if not succeed:
+        assert rust.failure["part"] == numpy.failure["part"]
+        assert rust.failure["time"] == numpy.failure["time"]
     return rust
 
 
@@ -98,6 +125,29 @@ def test_normalized_laws_agree_with_the_reference(controller):
 @pytest.mark.parametrize("controller", ["direct", "second_level", "switching"])
 def test_perturbed_plants_agree_with_the_reference(perturbation, controller):
     assert_backends_agree(scenario(CONTROLLERS[controller](), PLANTS[perturbation]))
+
+
+@pytest.mark.parametrize("controller", ["direct", "switching"])
+def test_euler_runs_agree_with_the_reference(controller):
+    law = {"modification": mmac.EModification(0.2)}
+    assert_backends_agree(scenario(CONTROLLERS[controller](**law), PLANTS["everything"], method="euler"))
+
+
+@pytest.mark.parametrize("controller", ["direct", "second_level", "switching"])
+def test_diverging_runs_fail_alike_on_both_backends(controller):
+    # A lag this slow destabilises every loop; the bound stops it early.
+    s = scenario(
+        CONTROLLERS[controller](),
+        plant(actuator=mmac.SecondOrderLag(3.0, 0.2)),
+        t_final=10.0,
+        divergence_bound=50.0,
+    )
+    rust = assert_backends_agree(s, succeed=False)
+    numpy = mmac.simulate(s, backend="numpy", raise_on_failure=False)
+    # The same message but for the last digits of the value.
+    value = re.compile(r"= [-+0-9.e]+ \(")
+    assert value.sub("= V (", rust.message) == value.sub("= V (", numpy.message)
+    assert rust.failure["value"] == pytest.approx(numpy.failure["value"], rel=1e-9)
 
 
 def test_everything_at_once_with_noise_agrees_with_the_reference():
@@ -378,6 +428,30 @@ def test_bad_input_names_the_field(build, field):
     assert raised.value.field == field, str(raised.value)
 
 
+def test_lightly_damped_lags_run_with_rk4_and_the_two_instant_form_takes_sigma():
+    s = scenario(mmac.DirectMRAC(), plant(actuator=mmac.SecondOrderLag(1000.0, 0.1)), t_final=0.2)
+    assert mmac.simulate(s).success
+    algebraic = mmac.SecondLevel(
+        models=MODELS,
+        adaptive=True,
+        estimator=mmac.Algebraic(at=[0.5], pair_spacing=0.2),
+        modification=mmac.SigmaModification(0.1),
+        normalized=True,
+    )
+    assert_backends_agree(scenario(algebraic))
+
+
+def test_switching_sweeps_vary_the_models():
+    s = scenario(CONTROLLERS["switching"]())
+    models = np.array([MODELS, np.array(MODELS) + 1.0])
+    swept = mmac.sweep(s, overrides={"controller.models": models}, progress=False)
+    for i in range(2):
+        single = mmac.simulate(
+            s.replace(controller=mmac.SwitchingTuning(models=models[i], adaptive=True, forgetting=0.5))
+        )
+        assert swept.metrics["ise"][i] == single.metrics.ise
+
+
 def test_the_core_refuses_what_python_refuses():
     """The core validates on its own (Rust users, hand-built specifications)."""
     from mmac import _core
@@ -393,6 +467,18 @@ def test_the_core_refuses_what_python_refuses():
     spec = scenario(mmac.SwitchingTuning(models=MODELS))._to_core()
     spec["controller"]["dwell_time"] = -2.0
     with pytest.raises(mmac.ConfigurationError, match=r"controller\.dwell_time"):
+        _core.simulate(spec)
+    spec = scenario(
+        mmac.DirectMRAC(), plant(actuator=mmac.SecondOrderLag(100.0, 0.5)), method="euler"
+    )._to_core()
+    spec["plant"]["actuator"]["natural_frequency"] = 1500.0
+    with pytest.raises(mmac.ConfigurationError, match=r"plant\.actuator: "):
+        _core.simulate(spec)
+    spec = scenario(
+        mmac.SecondLevel(models=MODELS, adaptive=True, estimator=mmac.Algebraic(at=[0.5], pair_spacing=0.2))
+    )._to_core()
+    spec["adaptive_law"]["modification"] = {"kind": "dead_zone", "width": 0.1}
+    with pytest.raises(mmac.ConfigurationError, match=r"controller\.modification"):
         _core.simulate(spec)
 
 
@@ -465,3 +551,25 @@ upper = [6.0, 4.0]
         with pytest.raises(mmac.ConfigurationError) as raised:
             sweep_config.loads(changed)
         assert raised.value.field == field, str(raised.value)
+
+
+def test_sweep_configs_with_infinite_box_sides_round_trip():
+    from mmac import sweep_config
+
+    text = """
+[sweep]
+runs = 2
+[scenario]
+t_final = 1.0
+plant = { theta = [5.0, 3.0], x0 = [1.0, 0.0] }
+reference = { theta = [-24.0, -8.0] }
+[methods.a]
+kind = "direct"
+modification = { kind = "projection", lower = [-inf, -50.0], upper = [inf, 50.0] }
+[vary."plant.theta"]
+sampler = "values"
+values = [[5.0, 3.0], [4.0, 2.0]]
+"""
+    config = sweep_config.loads(text)
+    again = sweep_config.loads(config.to_toml())
+    assert again.scenarios()["a"].controller.modification == config.scenarios()["a"].controller.modification

@@ -68,6 +68,17 @@ def test_bisection_brackets_a_threshold():
     assert runs == 12
     assert robustness._bisect(lambda tau: True, 1.0, 10) == (1.0, None, 1)
     assert robustness._bisect(lambda tau: False, 1.0, 10) == (None, 0.0, 2)
+    assert robustness._bisect(lambda tau: tau < 0.1, 1.0, 10, lower=0.25) == (None, 0.25, 2)
+    low, high, _ = robustness._bisect(lambda tau: tau < 0.3, 1.0, 4, lower=0.2)
+    assert 0.2 <= low < 0.3 <= high
+
+
+def test_lag_bisection_survives_a_boundary_below_the_step_limit():
+    # With a threshold below dt / 2.5 every bisection lag fails, and none is refused.
+    row = robustness.lag_tolerance(
+        {"never": mmac.DirectMRAC(gamma=0.0)}, tau_max=0.4, iterations=3, grid=2, t_final=2.0
+    )["rows"][0]
+    assert row["largest_tolerated"] is None and row["smallest_failing"] == pytest.approx(4e-4)
 
 
 def test_lag_rows_agree_with_their_grid(small):

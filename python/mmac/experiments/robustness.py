@@ -248,6 +248,10 @@ def lag_methods() -> Dict[str, Controller]:
     }
 
 
+#: The step of the lag experiment (s).
+LAG_DT = 1e-3
+
+
 def tolerates(result: Result, window: float) -> bool:
     """The loop counts as stable when the run completes (no divergence) and, over the last
     ``window`` seconds, the tracking error stays smaller than the reference output it tracks:
@@ -268,8 +272,9 @@ def lag_tolerance(
 ) -> Dict[str, Any]:
     """The largest first-order actuator time constant each method tolerates on Example 1.
 
-    Bisection over tau in [0, tau_max] (``iterations`` halvings, so the bracket ends
-    ``tau_max / 2**iterations`` wide) finds *a* boundary between tolerated and not; it
+    Bisection over tau in [dt / 2.5, tau_max] (``iterations`` halvings, so the bracket ends
+    about ``tau_max / 2**iterations`` wide; faster lags than dt / 2.5 are refused, the step
+    could not integrate them) finds *a* boundary between tolerated and not; it
     assumes that a loop which tolerates a lag tolerates every smaller one. A grid of ``grid``
     lags over the same interval checks that assumption: ``first_grid_failure`` is the smallest
     grid lag that fails and ``monotone`` says whether every grid lag below the boundary passes
@@ -280,7 +285,7 @@ def lag_tolerance(
     -------
     dict
         ``rows``: per method ``largest_tolerated`` (the bracket's lower end, s; None if even
-        tau -> 0 fails), ``smallest_failing`` (upper end; None if tau_max is tolerated),
+        the fastest lag fails), ``smallest_failing`` (upper end; None if tau_max is tolerated),
         ``first_grid_failure``, ``monotone`` and the runs taken; and the settings.
     """
     methods = methods if methods is not None else lag_methods()
@@ -290,14 +295,16 @@ def lag_tolerance(
 
         def lagged(tau: float, controller: Controller = controller) -> Scenario:
             plant = Plant(theta=list(EXAMPLE1_THETA_P), x0=[1.0, 0.0], actuator=FirstOrderLag(tau))
-            return example1(controller, t_final=t_final, record_every=20).replace(
+            return example1(controller, t_final=t_final, dt=LAG_DT, record_every=20).replace(
                 plant=plant, divergence_bound=1e6
             )
 
         def stable(tau: float) -> bool:
             return tolerates(simulate(lagged(tau), raise_on_failure=False), window)
 
-        low, high, runs = _bisect(stable, tau_max, iterations)
+        # The fastest lag the step integrates stably (dt / 2.5 for RK4, with margin): below it
+        # the actuator would be refused, and it is in any case no lag that matters.
+        low, high, runs = _bisect(stable, tau_max, iterations, lower=LAG_DT / 2.5)
         passed = np.array([tolerates(r, window) for r in simulate_many([lagged(t) for t in taus])])
         failing = taus[~passed]
         boundary = tau_max if high is None else high
@@ -322,16 +329,15 @@ def lag_tolerance(
 
 
 def _bisect(
-    stable: Callable[[float], bool], upper: float, iterations: int
+    stable: Callable[[float], bool], upper: float, iterations: int, lower: float = 0.0
 ) -> Tuple[Optional[float], Optional[float], int]:
-    """(largest stable, smallest unstable, runs) for a predicate that holds below a threshold;
-    the smallest lag tried is the step's stability limit, so tau = 0 is "no lag"."""
+    """(largest stable, smallest unstable, runs) for a predicate that holds below a threshold,
+    bisecting [lower, upper]; (upper, None) if upper holds, (None, lower) if lower fails."""
     if stable(upper):
         return upper, None, 1
-    low, high, runs = 0.0, upper, 1
-    if not stable(0.0):
-        return None, 0.0, 2
-    runs += 1
+    if not stable(lower):
+        return None, lower, 2
+    low, high, runs = lower, upper, 2
     for _ in range(iterations):
         middle = 0.5 * (low + high)
         runs += 1
@@ -414,9 +420,7 @@ def switching_comparison(
                 tracking_rms=_windowed_rms(result, result.tracking_error, 0.0),
                 tracking_rms_last_half=_windowed_rms(result, result.tracking_error, half),
                 parameter_convergence_time=finite_or_none(result.metrics.parameter_convergence_time),
-                switches=None
-                if result.active_model is None
-                else int(np.count_nonzero(np.diff(result.active_model))),
+                switches=result.switches,
             )
         rows.append(row)
     return {"rows": rows, "runs": runs, "varying_gain": varying_gain, "switching_options": SWITCHING_OPTIONS}
