@@ -19,7 +19,7 @@ pub trait Dims: Copy + Send + Sync + 'static {
 
     /// Whether the scenario uses a robustness extra (disturbances, an actuator, a robust law,
     /// switching). Always false for [`Fixed`], so its loops carry none of their code: the
-    /// extras run on [`Dynamic`] only.
+    /// extras run on [`FixedRobust`] and [`Dynamic`] only.
     #[inline(always)]
     fn robust(&self) -> bool {
         false
@@ -93,6 +93,33 @@ impl<const N: usize, const M: usize> Dims for Fixed<N, M> {
     #[inline(always)]
     fn n_models(&self) -> usize {
         M
+    }
+}
+
+/// Sizes fixed at compile time for a scenario with robustness extras (disturbances, an
+/// actuator, a robust law, switching): the loops over n and N unroll as for [`Fixed`], while
+/// the extra states are counted at run time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FixedRobust<const N: usize, const M: usize> {
+    pub extra_states: usize,
+}
+
+impl<const N: usize, const M: usize> Dims for FixedRobust<N, M> {
+    #[inline(always)]
+    fn n(&self) -> usize {
+        N
+    }
+    #[inline(always)]
+    fn n_models(&self) -> usize {
+        M
+    }
+    #[inline(always)]
+    fn extra_states(&self) -> usize {
+        self.extra_states
+    }
+    #[inline(always)]
+    fn robust(&self) -> bool {
+        true
     }
 }
 

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use crate::algebraic::{self, Due, Estimate, Schedule};
 use crate::constraint::project_onto_simplex;
-use crate::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed};
+use crate::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed, FixedRobust};
 use crate::dynamics::{ClosedLoop, Inputs, Observation};
 use crate::error::{Error, Result};
 use crate::excitation::{ExcitationGram, ExcitationMeter};
@@ -110,9 +110,18 @@ pub fn run_prepared_cancellable(prepared: &Prepared, cancel: Option<&AtomicBool>
     let n = prepared.n;
     let n_models = prepared.layout.n_models();
     if prepared.scenario.uses_robustness_extras() {
-        // Disturbances, actuators, robust laws and switching run on the generic path only, so
-        // that the sized loops stay as lean as before them.
-        return run_with(prepared, Dynamic::of(prepared), cancel);
+        // Disturbances, actuators, robust laws and switching have sized loops of their own, so
+        // that the plain sized loops carry none of their code.
+        let extra_states = prepared.layout.extra_states();
+        macro_rules! dispatch_robust {
+            ($(($n:literal, $m:literal)),*) => {
+                match (n, n_models) {
+                    $(($n, $m) => run_with(prepared, FixedRobust::<$n, $m> { extra_states }, cancel),)*
+                    _ => run_with(prepared, Dynamic::of(prepared), cancel),
+                }
+            };
+        }
+        return with_fixed_bank_sizes!(dispatch_robust, (1, 0), (2, 0), (3, 0), (4, 0));
     }
     macro_rules! dispatch {
         ($(($n:literal, $m:literal)),*) => {

@@ -37,14 +37,17 @@ def is_hurwitz(theta: npt.ArrayLike) -> bool:
         return False
     upper = coefficients[0::2]
     lower = coefficients[1::2]
-    while lower:
-        if lower[0] <= 0.0:
-            return False
-        below = [*lower, 0.0]
-        upper, lower = (
-            lower,
-            [upper[j + 1] - upper[0] / lower[0] * below[j + 1] for j in range(len(upper) - 1)],
-        )
+    # Extreme coefficients overflow to inf/NaN exactly as the core's f64 arithmetic does; the
+    # verdict follows the same comparisons, so the overflow is expected, not worth a warning.
+    with np.errstate(over="ignore", invalid="ignore"):
+        while lower:
+            if lower[0] <= 0.0:
+                return False
+            below = [*lower, 0.0]
+            upper, lower = (
+                lower,
+                [upper[j + 1] - upper[0] / lower[0] * below[j + 1] for j in range(len(upper) - 1)],
+            )
     return True
 
 

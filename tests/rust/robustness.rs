@@ -10,7 +10,7 @@ use mmac::integrate::{GridTime, System};
 use mmac::paper::{example1, example1_second_level, EXAMPLE1_MODELS};
 use mmac::scenario::{Actuator, Controller, Modification, Scenario, Tuning};
 use mmac::signal::Signal;
-use mmac::simulate::simulate;
+use mmac::simulate::{run_prepared, run_prepared_dynamic, simulate};
 
 fn direct(k0: Vec<f64>, gamma: f64) -> Controller {
     Controller::Direct { k0, gamma }
@@ -170,4 +170,27 @@ fn the_ensemble_kernel_refuses_every_robustness_extra() {
     for case in cases {
         assert!(!ensemble::supports(&case.prepare().unwrap()), "{case:?}");
     }
+}
+
+#[test]
+fn sized_and_generic_loops_agree_with_every_extra() {
+    let mut scenario = example1(
+        switching(EXAMPLE1_MODELS.iter().map(|m| m.to_vec()).collect(), true),
+        3.0,
+        7,
+    );
+    scenario.plant.actuator = Some(Actuator::SecondOrder {
+        natural_frequency: 40.0,
+        damping: 0.6,
+    });
+    scenario.plant.input_disturbance = Some(Signal::sine(0.3, 2.0, 0.0));
+    scenario.adaptive_law.modification = Modification::E { sigma: 0.2 };
+    scenario.adaptive_law.normalized = true;
+    let prepared = scenario.prepare().unwrap();
+    let (sized, generic) = (run_prepared(&prepared), run_prepared_dynamic(&prepared));
+    assert!(sized.success() && generic.success());
+    for (a, b) in sized.trace.x_p.iter().zip(&generic.trace.x_p) {
+        assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "{a} vs {b}");
+    }
+    assert_eq!(sized.trace.active_model, generic.trace.active_model);
 }
