@@ -3,7 +3,9 @@
 //! divide by 10 000 for ns per step (the throughput line shows steps per second). The
 //! `ensemble` group times 8 runs of 10 000 steps on one thread through the batch engine, with
 //! the SIMD ensemble kernel and with the scalar loop (throughput: run-steps per second); the
-//! `example1_adaptive_2_3` group times the vector field and one RK4 step alone.
+//! `example1_adaptive_2_3` group times the vector field and one RK4 step alone; the
+//! `robust_run_10k_steps` group times one run at (2, 3) with each robustness extra (their own
+//! sized loops) next to the plain one.
 //!
 //! Run with `cargo bench --bench step`.
 
@@ -13,7 +15,7 @@ use mmac::dims::Fixed;
 use mmac::dynamics::ClosedLoop;
 use mmac::integrate::{step, GridTime, Method, System, Workspace};
 use mmac::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
-use mmac::scenario::{Controller, Estimator, Scenario};
+use mmac::scenario::{Actuator, Controller, Estimator, Modification, Scenario, Tuning};
 use mmac::signal::Signal;
 use mmac::simulate::{run_prepared, run_prepared_dynamic};
 use std::sync::atomic::{AtomicBool, AtomicUsize};
@@ -109,6 +111,42 @@ fn ensemble(c: &mut Criterion) {
 }
 
 /// The vector field alone and one RK4 step alone, Example 1 with adaptive models (2, 3).
+fn robust_runs(c: &mut Criterion) {
+    let mut group = c.benchmark_group("robust_run_10k_steps");
+    group.throughput(Throughput::Elements(STEPS as u64));
+    let plain = scenario(2, "adaptive");
+    let mut sigma = plain.clone();
+    sigma.adaptive_law.modification = Modification::Sigma { sigma: 0.1 };
+    let mut lag = plain.clone();
+    lag.plant.actuator = Some(Actuator::FirstOrder {
+        time_constant: 0.02,
+    });
+    lag.plant.input_disturbance = Some(Signal::constant(-0.5));
+    let mut switching = plain.clone();
+    switching.controller = Controller::Switching {
+        models: EXAMPLE1_MODELS.iter().map(|m| m.to_vec()).collect(),
+        adaptive: vec![true; 3],
+        gamma: 1.0,
+        c1: 1.0,
+        c2: 1.0,
+        forgetting: 1.0,
+        hysteresis: 1e-4,
+        dwell_time: 0.0,
+        initial_model: 0,
+        tuning: Tuning::Active,
+    };
+    for (name, scenario) in [
+        ("plain", plain),
+        ("sigma", sigma),
+        ("lag_and_disturbance", lag),
+        ("switching", switching),
+    ] {
+        let prepared = scenario.prepare().expect("valid scenario");
+        group.bench_function(name, |b| b.iter(|| run_prepared(&prepared)));
+    }
+    group.finish();
+}
+
 fn right_hand_side_and_step(c: &mut Criterion) {
     let prepared = scenario(2, "adaptive").prepare().expect("valid scenario");
     let mut system = ClosedLoop::new(&prepared, Fixed::<2, 3>);
@@ -149,5 +187,11 @@ fn right_hand_side_and_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, single_run, ensemble, right_hand_side_and_step);
+criterion_group!(
+    benches,
+    single_run,
+    ensemble,
+    robust_runs,
+    right_hand_side_and_step
+);
 criterion_main!(benches);

@@ -141,7 +141,7 @@ impl AdaptiveLaw {
     /// `error_pb` is ε = eᵀPeₙ, `error_squared` is ‖e‖² (read by the dead zone only),
     /// `phi` the regressor, `theta` the current and `theta0` the initial parameters.
     #[allow(clippy::too_many_arguments)]
-    #[inline]
+    #[inline(always)]
     pub fn rate(
         &self,
         gamma: f64,
