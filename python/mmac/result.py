@@ -142,7 +142,7 @@ class Result:
     def to_pandas(self) -> pd.DataFrame:
         """One row per recorded time (index ``time``), one named column per component:
         ``x_p[0]``, ``x_m[0]``, ``tracking_error[0]``, ``theta_hat[0]``, ``theta_p[0]``, ``u``,
-        ``alpha[i]``, ``theta_models[i][j]``, ``k[j]`` as present."""
+        ``alpha[i]``, ``theta_models[i][j]``, ``k[j]``, ``active_model`` as present."""
         import pandas as pd
 
         columns: Dict[str, np.ndarray] = {}
@@ -163,6 +163,8 @@ class Result:
                 columns[f"k[{j}]"] = self.k[:, j]
         if self.e_matrix_min_singular is not None:
             columns["e_matrix_min_singular"] = self.e_matrix_min_singular
+        if self.active_model is not None:
+            columns["active_model"] = self.active_model
         return pd.DataFrame(columns, index=pd.Index(self.time, name="time"))
 
     def plot(self, axes: Any = None, figsize: Any = None, label: Optional[str] = None) -> Figure:

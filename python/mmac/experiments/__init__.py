@@ -6,7 +6,8 @@ modified with ``scenario.replace``.
 
 Modules: :mod:`.example1` (Example 1), :mod:`.time_varying` (the third order time-varying
 plant), :mod:`.design` (the design questions of issue 3), :mod:`.paper` (the paper's figures
-and claims, run by ``mmac reproduce``).
+and claims, run by ``mmac reproduce``), :mod:`.robustness` (noise, disturbance pulse,
+actuator lag, switching and tuning; also run by ``mmac reproduce``).
 """
 
 from ._common import markdown_table
@@ -27,6 +28,13 @@ from .example1 import (
     example1_controllers,
     example1_reference_input,
 )
+from .robustness import (
+    disturbance_pulse,
+    lag_tolerance,
+    noise_experiment,
+    run_robustness_experiments,
+    switching_comparison,
+)
 from .time_varying import (
     SQUARE_PERIOD,
     VARYING_THETA_M,
@@ -46,14 +54,19 @@ __all__ = [
     "SQUARE_PERIOD",
     "VARYING_THETA_M",
     "algebraic_estimation",
+    "disturbance_pulse",
     "example1",
     "example1_controllers",
     "example1_reference_input",
     "fixed_adaptive_hybrid",
+    "lag_tolerance",
     "markdown_table",
+    "noise_experiment",
     "number_and_placement",
     "run_design_experiments",
+    "run_robustness_experiments",
     "square_wave_theta",
+    "switching_comparison",
     "time_varying_scenario",
     "varying_models",
     "varying_plant_theta",
