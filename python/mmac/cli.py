@@ -86,9 +86,12 @@ def reproduce(args: argparse.Namespace) -> int:
     if "sensitivity" in done.report:
         table = done.report["sensitivity"]
         verdicts.append(f"the conclusions hold in {table['holds']} of {table['cases']} sensitivity cases")
+    if "robustness" in done.report:
+        judged = [o["holds"] for o in done.report["robustness"]["observations"] if o["holds"] is not None]
+        verdicts.append(f"{sum(judged)} of {len(judged)} robustness checks hold")
     print(
-        f"mmac reproduce: wrote {len(done.files)} files to {done.out} in {done.wall_time:.1f} s; "
-        + "; ".join(verdicts)
+        f"mmac reproduce: wrote {len(done.files)} files to {done.out} in {done.wall_time:.1f} s"
+        + "".join(f"; {verdict}" for verdict in verdicts)
         + f" (see {done.out / 'report.md'})"
     )
     return 0

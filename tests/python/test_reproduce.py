@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+import re
 import subprocess
 import sys
 from typing import Any, Dict
@@ -245,6 +246,13 @@ def test_only_runs_a_subset_in_the_chosen_format(
     captured = capsys.readouterr()
     assert "[1/3] Figure 1" in captured.err and "[3/3] writing the figures" in captured.err
     assert "wrote 4 files" in captured.out
+    assert "robustness checks" not in captured.out
+
+
+def test_cli_counts_the_robustness_checks(tmp_path: Any, capsys: Any) -> None:
+    assert cli.main(["reproduce", "--only", "robustness", "--out", str(tmp_path), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"in [0-9.]+ s; \d+ of \d+ robustness checks hold \(see ", out), out
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:  # type: ignore[type-arg]
