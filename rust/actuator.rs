@@ -60,8 +60,10 @@ impl Actuator {
                 if zeta < 1.0 {
                     vec![(-zeta * omega, omega * (1.0 - zeta * zeta).sqrt())]
                 } else {
-                    let root = (zeta * zeta - 1.0).sqrt();
-                    vec![(-omega * (zeta - root), 0.0), (-omega * (zeta + root), 0.0)]
+                    // ω(ζ ± √(ζ² − 1)) written so that a huge ζ does not overflow ζ², and the
+                    // slow mode as ω²/fast (their product), which does not cancel.
+                    let fast = omega * zeta * (1.0 + (1.0 - 1.0 / (zeta * zeta)).sqrt());
+                    vec![(-omega / fast * omega, 0.0), (-fast, 0.0)]
                 }
             }
         }
@@ -111,7 +113,8 @@ impl Actuator {
         // not the loop, would be what goes unstable.
         for (re, im) in self.modes() {
             let factor = amplification(method, (re * dt, im * dt));
-            if factor > 1.0 {
+            // NaN (a mode beyond f64's range) is refused too.
+            if factor.is_nan() || factor > 1.0 {
                 return Err(Error::config(
                     field,
                     format!(
@@ -168,6 +171,32 @@ mod tests {
         assert!(underdamped.validate(1e-3, Method::Euler).is_err());
         assert!(underdamped.validate(1e-4, Method::Euler).is_ok());
         assert!(underdamped.validate(1e-3, Method::Rk4).is_ok());
+        // Modes beyond f64's range are refused, not waved through as NaN.
+        for actuator in [
+            Actuator::FirstOrder {
+                time_constant: 1e-310,
+            },
+            Actuator::SecondOrder {
+                natural_frequency: 1.0,
+                damping: 1e160,
+            },
+            Actuator::SecondOrder {
+                natural_frequency: 1e308,
+                damping: 2.0,
+            },
+        ] {
+            assert!(
+                actuator.validate(1e-3, Method::Rk4).is_err(),
+                "{actuator:?}"
+            );
+        }
+        // A huge damping ratio is a slow mode, ω/(2ζ), and a fast one the step cannot follow.
+        let modes = Actuator::SecondOrder {
+            natural_frequency: 2.0,
+            damping: 1e100,
+        }
+        .modes();
+        assert!((modes[0].0 + 1e-100).abs() < 1e-112 && modes[1].0 == -4e100);
     }
 
     #[test]

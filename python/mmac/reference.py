@@ -27,6 +27,7 @@ Time stepping: step k goes from ``t_k = k dt`` to ``t_{k+1} = (k+1) dt`` with
 
 from __future__ import annotations
 
+import decimal
 import math
 import time as _time
 from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple, cast
@@ -427,6 +428,17 @@ class _AlgebraicSchedule:
         )
 
 
+def _rust_display(value: float) -> str:
+    """``value`` as Rust's ``{}`` writes it (the shortest digits that round-trip, never an
+    exponent: 3, 0.00001, NaN, inf, -0), so that the two backends' messages are the same."""
+    if math.isnan(value):
+        return "NaN"
+    if math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    text = format(decimal.Decimal(repr(value)), "f")
+    return text[:-2] if text.endswith(".0") else text
+
+
 def _rust_exp(value: float) -> str:
     """``value`` as Rust's ``{:e}`` writes it (shortest digits, no exponent sign or padding):
     1e8, 5e1, 1.5e-3, so that the two backends' messages are the same."""
@@ -635,7 +647,10 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
                 else "non-finite value"
             )
             failure = {"time": t_next, "part": L.describe(index), "value": value}
-            message = f"simulation diverged at t = {t_next}: {failure['part']} = {value} ({reason})"
+            message = (
+                f"simulation diverged at t = {_rust_display(t_next)}: {failure['part']} = "
+                f"{_rust_display(value)} ({reason})"
+            )
             break
         x, inputs, steps = x_next, inputs_next, k + 1
         clamp(x)

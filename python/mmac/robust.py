@@ -270,8 +270,9 @@ class SecondOrderLag:
         omega, zeta = self.natural_frequency, self.damping
         if zeta < 1.0:
             return (complex(-zeta * omega, omega * math.sqrt(1.0 - zeta * zeta)),)
-        root = math.sqrt(zeta * zeta - 1.0)
-        return (complex(-omega * (zeta - root), 0.0), complex(-omega * (zeta + root), 0.0))
+        # As the core: no overflow of zeta^2 for a huge zeta, the slow mode as omega^2 / fast.
+        fast = omega * zeta * (1.0 + math.sqrt(1.0 - 1.0 / (zeta * zeta)))
+        return (complex(-omega / fast * omega, 0.0), complex(-fast, 0.0))
 
     # Frequency and damping together set the modes.
     _field = "plant.actuator"
@@ -291,8 +292,8 @@ def check_actuator_step(actuator: Actuator, dt: float, method: str) -> None:
     """Raises unless the fixed step integrates the actuator's own modes stably (as the core):
     otherwise the integration, not the loop, would be what goes unstable."""
     for mode in actuator.modes:
-        factor = amplification(method, mode * dt)
-        if factor > 1.0:
+        factor = amplification(method, complex(mode.real * dt, mode.imag * dt))
+        if not factor <= 1.0:  # NaN (a mode beyond the float range) is refused too
             raise fail(
                 actuator._field,
                 f"the fixed step dt = {dt} integrates the actuator's mode {mode.real:.4e}"

@@ -150,6 +150,27 @@ def test_diverging_runs_fail_alike_on_both_backends(controller):
     assert rust.failure["value"] == pytest.approx(numpy.failure["value"], rel=1e-9)
 
 
+def test_messages_format_numbers_like_the_core():
+    from mmac.reference import _rust_display, _rust_exp
+
+    # What Rust's {} and {:e} print for these f64 values.
+    assert [_rust_display(v) for v in (3.0, 2.5, 1e-5, float("nan"), float("-inf"), -0.0, 0.1 + 0.2)] == [
+        "3",
+        "2.5",
+        "0.00001",
+        "NaN",
+        "-inf",
+        "-0",
+        "0.30000000000000004",
+    ]
+    assert [_rust_exp(v) for v in (1e8, 50.0, 1.5e-3, 123456.0)] == ["1e8", "5e1", "1.5e-3", "1.23456e5"]
+    # An open loop (gamma = 0) diverging at a whole-number time: "t = 3", not "t = 3.0".
+    s = scenario(mmac.DirectMRAC(gamma=0.0), t_final=10.0, dt=1e-2, divergence_bound=258977.5215)
+    rust = mmac.simulate(s, raise_on_failure=False)
+    numpy = mmac.simulate(s, backend="numpy", raise_on_failure=False)
+    assert rust.message.split(":")[0] == numpy.message.split(":")[0]
+
+
 def test_everything_at_once_with_noise_agrees_with_the_reference():
     s = scenario(
         CONTROLLERS["switching"](modification=mmac.EModification(0.2), normalized=True),

@@ -73,6 +73,17 @@ def test_bisection_brackets_a_threshold():
     assert 0.2 <= low < 0.3 <= high
 
 
+def test_lag_grid_skips_lags_the_step_cannot_integrate():
+    row = robustness.lag_tolerance(
+        {"second level": mmac.SecondLevel(models=robustness.EXAMPLE1_MODELS)},
+        tau_max=0.005,
+        iterations=2,
+        grid=26,
+        t_final=2.0,
+    )["rows"][0]
+    assert row["runs"] < 26 + 4  # the grid lost its lags below dt / 2.5
+
+
 def test_lag_bisection_survives_a_boundary_below_the_step_limit():
     # With a threshold below dt / 2.5 every bisection lag fails, and none is refused.
     row = robustness.lag_tolerance(

@@ -273,12 +273,13 @@ def lag_tolerance(
     """The largest first-order actuator time constant each method tolerates on Example 1.
 
     Bisection over tau in [dt / 2.5, tau_max] (``iterations`` halvings, so the bracket ends
-    about ``tau_max / 2**iterations`` wide; faster lags than dt / 2.5 are refused, the step
-    could not integrate them) finds *a* boundary between tolerated and not; it
-    assumes that a loop which tolerates a lag tolerates every smaller one. A grid of ``grid``
-    lags over the same interval checks that assumption: ``first_grid_failure`` is the smallest
-    grid lag that fails and ``monotone`` says whether every grid lag below the boundary passes
-    and every one above fails. :func:`tolerates` decides each run; a run is ``t_final`` s with
+    about ``tau_max / 2**iterations`` wide; RK4 cannot integrate lags much faster than
+    dt / 2.5 — it refuses those below dt / 2.785 — and they are no lags that matter here)
+    finds *a* boundary between tolerated and not; it assumes that a loop which tolerates a lag
+    tolerates every smaller one. A grid of ``grid`` lags over [0, tau_max] (those between 0
+    and dt / 2.5 left out) checks that assumption: ``first_grid_failure`` is the smallest grid
+    lag that fails and ``monotone`` says whether every grid lag below the boundary passes and
+    every one above fails. :func:`tolerates` decides each run; a run is ``t_final`` s with
     the divergence bound lowered to 1e6.
 
     Returns
@@ -289,7 +290,9 @@ def lag_tolerance(
         ``first_grid_failure``, ``monotone`` and the runs taken; and the settings.
     """
     methods = methods if methods is not None else lag_methods()
+    fastest = LAG_DT / 2.5
     taus = np.linspace(0.0, tau_max, grid)
+    taus = taus[(taus == 0.0) | (taus >= fastest)]  # no lag, or one the step can integrate
     rows = []
     for name, controller in methods.items():
 
@@ -304,7 +307,7 @@ def lag_tolerance(
 
         # The fastest lag the step integrates stably (dt / 2.5 for RK4, with margin): below it
         # the actuator would be refused, and it is in any case no lag that matters.
-        low, high, runs = _bisect(stable, tau_max, iterations, lower=LAG_DT / 2.5)
+        low, high, runs = _bisect(stable, tau_max, iterations, lower=fastest)
         passed = np.array([tolerates(r, window) for r in simulate_many([lagged(t) for t in taus])])
         failing = taus[~passed]
         boundary = tau_max if high is None else high
@@ -315,7 +318,7 @@ def lag_tolerance(
                 "smallest_failing": high,
                 "first_grid_failure": float(failing[0]) if failing.size else None,
                 "monotone": bool(np.all(passed[taus < boundary]) and not np.any(passed[taus >= boundary])),
-                "runs": runs + grid,
+                "runs": runs + taus.size,
             }
         )
     return {
