@@ -12,7 +12,7 @@ from typing import Any, Dict, Optional, Sequence, Tuple, Union, cast
 import numpy as np
 import numpy.typing as npt
 
-from ._validate import fail, floats, matrix, nonnegative_gain, positive, rows, vector
+from ._validate import Matrix, fail, floats, matrix, nonnegative_gain, positive, rows, vector
 from .robust import Modification, check_law
 
 __all__ = [
@@ -208,6 +208,20 @@ class _ModelBank:
     models: Any
     adaptive: Any
     gamma: float
+    modification: Optional[Modification]
+    normalized: bool
+
+    def _validate_bank(self) -> Matrix:
+        """Validates and stores the law, the models (N >= 2), the flags and gamma; returns the
+        models."""
+        object.__setattr__(self, "normalized", check_law(self.modification, self.normalized))
+        models = matrix(self.models, "controller.models", None, None)
+        if len(models) < 2:
+            raise fail("controller.models", f"expected shape (N, n) with N >= 2, got N = {len(models)}")
+        object.__setattr__(self, "models", models)
+        object.__setattr__(self, "adaptive", adaptive_flags(self.adaptive, len(models)))
+        object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
+        return models
 
     @property
     def n_models(self) -> int:
@@ -277,14 +291,8 @@ class SecondLevel(_ModelBank):
     normalized: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "normalized", check_law(self.modification, self.normalized))
-        models = matrix(self.models, "controller.models", None, None)
-        if len(models) < 2:
-            raise fail("controller.models", f"expected shape (N, n) with N >= 2, got N = {len(models)}")
-        object.__setattr__(self, "models", models)
+        models = self._validate_bank()
         n_models = len(models)
-        object.__setattr__(self, "adaptive", adaptive_flags(self.adaptive, n_models))
-        object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
         object.__setattr__(self, "alpha_gain", nonnegative_gain(self.alpha_gain, "controller.alpha_gain"))
         if isinstance(self.estimator, Algebraic):
             adaptive = [i for i, flag in enumerate(self.adaptive_mask) if flag]
@@ -393,13 +401,7 @@ class SwitchingTuning(_ModelBank):
     def __post_init__(self) -> None:
         from ._validate import integer, scalar
 
-        object.__setattr__(self, "normalized", check_law(self.modification, self.normalized))
-        models = matrix(self.models, "controller.models", None, None)
-        if len(models) < 2:
-            raise fail("controller.models", f"expected shape (N, n) with N >= 2, got N = {len(models)}")
-        object.__setattr__(self, "models", models)
-        object.__setattr__(self, "adaptive", adaptive_flags(self.adaptive, len(models)))
-        object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
+        models = self._validate_bank()
         for name in ("c1", "c2", "forgetting", "hysteresis", "dwell_time"):
             value = scalar(getattr(self, name), f"controller.{name}")
             if value < 0.0:
