@@ -26,6 +26,7 @@ use crate::actuator::Actuator;
 use crate::companion::{companion_apply, dot};
 use crate::dims::Dims;
 use crate::integrate::{GridTime, System};
+use crate::layout::{bank_parts, bank_parts_mut, BankParts};
 use crate::robust::{AdaptiveLaw, Modification};
 use crate::scenario::{Controller, Estimator, Prepared};
 use crate::signal::GridSignal;
@@ -95,7 +96,8 @@ struct RobustLaw {
     theta0: Vec<f64>,
 }
 
-/// What reaches the plant's input besides the commanded u.
+/// What reaches the plant's input besides the commanded u. Built empty (both `None`) when
+/// the sizes say there are no robustness extras, which the sized loops fold to `u` itself.
 #[derive(Debug, Clone, Copy)]
 struct Drive {
     /// u_a from the actuator states, which reaches the plant instead of u.
@@ -113,17 +115,6 @@ impl Drive {
             input += disturbance;
         }
         input
-    }
-}
-
-/// The plant's input: the commanded `u` itself unless the scenario has robustness extras
-/// (a constant `false` in the sized loops, so they never look at `drive`).
-#[inline(always)]
-fn plant_input<D: Dims>(dims: D, drive: Drive, u: f64) -> f64 {
-    if dims.robust() {
-        drive.plant_input(u)
-    } else {
-        u
     }
 }
 
@@ -404,7 +395,7 @@ fn direct_derivative<D: Dims>(
         &inputs.theta_p[..n],
         &reference.theta_m[..n],
         (x_p, x_m),
-        (plant_input(dims, drive, u), inputs.r),
+        (drive.plant_input(u), inputs.r),
         (dx_p, dx_m),
     );
     let mut error_pb = 0.0;
@@ -450,15 +441,20 @@ impl Bank {
         // Everything the controller and the identifiers compute uses the measured state
         // (x_p + ν); only the plant's own motion uses x_p.
         let measured = &measured[..n];
-        let (x_p, rest) = x.split_at(n);
-        let (x_m, rest) = rest.split_at(n);
-        let (x_models, rest) = rest.split_at(n_models * n);
-        let (thetas, alpha_bar) = rest.split_at(n_models * n);
-        let alpha_bar = &alpha_bar[..n_models - 1];
-        let (dx_p, rest) = dx.split_at_mut(n);
-        let (dx_m, rest) = rest.split_at_mut(n);
-        let (dx_models, rest) = rest.split_at_mut(n_models * n);
-        let (dthetas, dalpha_bar) = rest.split_at_mut(n_models * n);
+        let BankParts {
+            x_p,
+            x_m,
+            x_models,
+            thetas,
+            alpha_bar,
+        } = bank_parts(x, n, n_models);
+        let BankParts {
+            x_p: dx_p,
+            x_m: dx_m,
+            x_models: dx_models,
+            thetas: dthetas,
+            alpha_bar: dalpha_bar,
+        } = bank_parts_mut(dx, n, n_models);
         let theta_m = &reference.theta_m[..n];
         let p_b = &reference.p_b[..n];
         let model_gains = &self.model_gains[..n_models];
@@ -494,7 +490,7 @@ impl Bank {
             &inputs.theta_p[..n],
             theta_m,
             (x_p, x_m),
-            (plant_input(dims, drive, u), inputs.r),
+            (drive.plant_input(u), inputs.r),
             (dx_p, dx_m),
         );
         let error_norm = dims.robust() && robust.needs_error_norm;
@@ -537,7 +533,7 @@ impl Bank {
 
         // ᾱ̇_i = −γ_α (e_i − e_N)ᵀ Σ_j α_j e_j ; e_i − e_N = x_i − x_N.
         let x_last = &x_models[(n_models - 1) * n..n_models * n];
-        for (i, dalpha_i) in dalpha_bar[..n_models - 1].iter_mut().enumerate() {
+        for (i, dalpha_i) in dalpha_bar.iter_mut().enumerate() {
             let x_i = &x_models[i * n..(i + 1) * n];
             let mut projection = 0.0;
             for j in 0..n {

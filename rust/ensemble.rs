@@ -23,6 +23,7 @@ use std::time::Instant;
 use crate::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed};
 use crate::error::Error;
 use crate::integrate::{GridTime, Method};
+use crate::layout::{bank_parts, bank_parts_mut, BankParts};
 use crate::metrics::Metrics;
 use crate::scenario::{Controller, Estimator, Prepared};
 use crate::signal::GridSignal;
@@ -323,15 +324,20 @@ impl<D: Dims> Ensemble<D> {
     fn derivative(&self, inputs: &StageInputs, x: &[V], dx: &mut [V]) {
         let n = self.dims.n();
         let n_models = self.dims.n_models();
-        let (x_p, rest) = x.split_at(n);
-        let (x_m, rest) = rest.split_at(n);
-        let (x_models, rest) = rest.split_at(n_models * n);
-        let (thetas, alpha_bar) = rest.split_at(n_models * n);
-        let alpha_bar = &alpha_bar[..n_models - 1];
-        let (dx_p, rest) = dx.split_at_mut(n);
-        let (dx_m, rest) = rest.split_at_mut(n);
-        let (dx_models, rest) = rest.split_at_mut(n_models * n);
-        let (dthetas, dalpha_bar) = rest.split_at_mut(n_models * n);
+        let BankParts {
+            x_p,
+            x_m,
+            x_models,
+            thetas,
+            alpha_bar,
+        } = bank_parts(x, n, n_models);
+        let BankParts {
+            x_p: dx_p,
+            x_m: dx_m,
+            x_models: dx_models,
+            thetas: dthetas,
+            alpha_bar: dalpha_bar,
+        } = bank_parts_mut(dx, n, n_models);
         let theta_m = &self.theta_m[..n];
         let p_b = &self.p_b[..n];
         let theta_p = &inputs.theta_p[..n];
@@ -405,7 +411,7 @@ impl<D: Dims> Ensemble<D> {
             }
         }
         let x_last = &x_models[(n_models - 1) * n..n_models * n];
-        for (i, dalpha_i) in dalpha_bar[..n_models - 1].iter_mut().enumerate() {
+        for (i, dalpha_i) in dalpha_bar.iter_mut().enumerate() {
             let x_i = &x_models[i * n..(i + 1) * n];
             let mut projection = splat(0.0);
             for j in 0..n {

@@ -22,6 +22,49 @@ pub enum ControllerKind {
     Bank { n_models: usize },
 }
 
+/// A bank's parts of a state (or derivative) vector: x_p, x_m, x_1 … x_N, θ_1 … θ_N, ᾱ.
+pub struct BankParts<S> {
+    pub x_p: S,
+    pub x_m: S,
+    pub x_models: S,
+    pub thetas: S,
+    pub alpha_bar: S,
+}
+
+/// Splits `x` (of any element type: f64 for one run, lanes for the ensemble) into the parts of
+/// a bank of `n_models` models of order `n`, as [`Layout`] places them. Inlined into the sized
+/// loops, where n and N are constants, so it is only address arithmetic.
+#[inline(always)]
+pub fn bank_parts<T>(x: &[T], n: usize, n_models: usize) -> BankParts<&[T]> {
+    let (x_p, rest) = x.split_at(n);
+    let (x_m, rest) = rest.split_at(n);
+    let (x_models, rest) = rest.split_at(n_models * n);
+    let (thetas, rest) = rest.split_at(n_models * n);
+    BankParts {
+        x_p,
+        x_m,
+        x_models,
+        thetas,
+        alpha_bar: &rest[..n_models - 1],
+    }
+}
+
+/// [`bank_parts`] of a mutable vector (a derivative).
+#[inline(always)]
+pub fn bank_parts_mut<T>(x: &mut [T], n: usize, n_models: usize) -> BankParts<&mut [T]> {
+    let (x_p, rest) = x.split_at_mut(n);
+    let (x_m, rest) = rest.split_at_mut(n);
+    let (x_models, rest) = rest.split_at_mut(n_models * n);
+    let (thetas, rest) = rest.split_at_mut(n_models * n);
+    BankParts {
+        x_p,
+        x_m,
+        x_models,
+        thetas,
+        alpha_bar: &mut rest[..n_models - 1],
+    }
+}
+
 /// Named ranges into the state vector.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Layout {

@@ -24,6 +24,31 @@ pub struct Metrics {
     pub tracking_convergence_time: f64,
 }
 
+impl Metrics {
+    /// The metrics' names (the fields of the Python layer's `mmac.Metrics`), in the order of
+    /// [`Metrics::values`]: the one list both result conversions write.
+    pub const NAMES: [&'static str; 6] = [
+        "ise",
+        "max_tracking_error",
+        "final_tracking_error",
+        "final_parameter_error",
+        "parameter_convergence_time",
+        "tracking_convergence_time",
+    ];
+
+    /// The metrics in the order of [`Metrics::NAMES`].
+    pub fn values(&self) -> [f64; 6] {
+        [
+            self.ise,
+            self.max_tracking_error,
+            self.final_tracking_error,
+            self.final_parameter_error,
+            self.parameter_convergence_time,
+            self.tracking_convergence_time,
+        ]
+    }
+}
+
 /// Accumulates [`Metrics`] one step at a time.
 #[derive(Debug, Clone)]
 pub struct MetricsAccumulator {

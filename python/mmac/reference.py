@@ -156,12 +156,14 @@ class _ClosedLoop:
         self.layout = _Layout(n, self.n_models, plant.actuator_states, self.n_models if self.switching else 0)
         self.modification = controller.modification
         self.normalized = controller.normalized
+        self.theta0 = self._initial_parameters()
+        # The projection's (lower, upper), each (n,), or None.
+        self.box = self.modification.bounds(n) if isinstance(self.modification, Projection) else None
         # nu of the current step (measurement noise); the controller and the identifiers see
         # x_p + nu, the plant moves on x_p.
         self.noise = np.zeros(n)
 
-    @property
-    def theta0(self) -> np.ndarray:
+    def _initial_parameters(self) -> np.ndarray:
         """The initial value of every adapted vector, shape (1, n) or (N, n): the prior the
         leakage of the robust laws pulls towards."""
         controller = self.scenario.controller
@@ -252,8 +254,8 @@ class _ClosedLoop:
         elif isinstance(modification, DeadZone) and float(error @ error) <= modification.width**2:
             return np.zeros(self.n)
         rate = -gain / m_squared * (eps * phi + rho * (theta - theta0))
-        if isinstance(modification, Projection):
-            lower, upper = modification.bounds(self.n)
+        if self.box is not None:
+            lower, upper = self.box
             outwards = ((theta >= upper) & (rate > 0.0)) | ((theta <= lower) & (rate < 0.0))
             rate = np.where(outwards, 0.0, rate)
         return rate
@@ -549,8 +551,7 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
     switcher = None if system.switching is None else _Switcher(system.switching)
     if switcher is not None:
         switcher.tune(system)
-    modification = scenario.controller.modification
-    box = modification.bounds(system.n) if isinstance(modification, Projection) else None
+    box = system.box
 
     def clamp(x: np.ndarray) -> None:
         """The hard part of the projection: adapted vectors back into the box."""

@@ -10,6 +10,7 @@ use pyo3::types::{PyDict, PyList};
 
 use super::{convert, errors};
 use crate::batch::{run_batch, Batch, Engine, RunSummary};
+use crate::metrics::Metrics;
 
 /// How often the calling thread looks for Ctrl-C and updates the progress callback.
 const POLL_INTERVAL: Duration = Duration::from_millis(100);
@@ -130,32 +131,14 @@ fn run_watched(
 /// Per-run summaries as arrays (runs,) plus the traced runs' result dicts.
 fn summaries_to_dict(py: Python<'_>, summaries: Vec<RunSummary>) -> PyResult<Bound<'_, PyDict>> {
     let out = PyDict::new(py);
-    let column = |get: fn(&RunSummary) -> f64| -> Bound<'_, PyArray1<f64>> {
+    let column = |get: &dyn Fn(&RunSummary) -> f64| -> Bound<'_, PyArray1<f64>> {
         PyArray1::from_vec(py, summaries.iter().map(get).collect())
     };
-    out.set_item("ise", column(|s| s.metrics.ise))?;
-    out.set_item(
-        "max_tracking_error",
-        column(|s| s.metrics.max_tracking_error),
-    )?;
-    out.set_item(
-        "final_tracking_error",
-        column(|s| s.metrics.final_tracking_error),
-    )?;
-    out.set_item(
-        "final_parameter_error",
-        column(|s| s.metrics.final_parameter_error),
-    )?;
-    out.set_item(
-        "parameter_convergence_time",
-        column(|s| s.metrics.parameter_convergence_time),
-    )?;
-    out.set_item(
-        "tracking_convergence_time",
-        column(|s| s.metrics.tracking_convergence_time),
-    )?;
-    out.set_item("failure_time", column(|s| s.failure_time))?;
-    out.set_item("wall_time", column(|s| s.wall_time))?;
+    for (k, name) in Metrics::NAMES.into_iter().enumerate() {
+        out.set_item(name, column(&|s| s.metrics.values()[k]))?;
+    }
+    out.set_item("failure_time", column(&|s| s.failure_time))?;
+    out.set_item("wall_time", column(&|s| s.wall_time))?;
     out.set_item(
         "steps",
         PyArray1::from_vec(py, summaries.iter().map(|s| s.steps as u64).collect()),

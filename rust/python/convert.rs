@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::error::{Error, Result};
+use crate::metrics::Metrics;
 use crate::scenario::{
     Actuator, AdaptiveLaw, Controller, Estimator, MeasurementNoise, Method, Modification, Plant,
     ReferenceModel, Scenario, Tuning,
@@ -471,12 +472,9 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
     }
 
     let metrics = PyDict::new(py);
-    metrics.set_item("ise", m.ise)?;
-    metrics.set_item("max_tracking_error", m.max_tracking_error)?;
-    metrics.set_item("final_tracking_error", m.final_tracking_error)?;
-    metrics.set_item("final_parameter_error", m.final_parameter_error)?;
-    metrics.set_item("parameter_convergence_time", m.parameter_convergence_time)?;
-    metrics.set_item("tracking_convergence_time", m.tracking_convergence_time)?;
+    for (name, value) in Metrics::NAMES.into_iter().zip(m.values()) {
+        metrics.set_item(name, value)?;
+    }
     out.set_item("metrics", metrics)?;
 
     let stats = PyDict::new(py);
