@@ -217,12 +217,12 @@ impl<D: Dims> ClosedLoop<D> {
             controller => controller.bank().0.concat(),
         };
         let robust = RobustLaw {
-            plain: scenario.adaptive_law.is_plain(),
+            plain: scenario.adaptive_law().is_plain(),
             needs_error_norm: matches!(
-                scenario.adaptive_law.modification,
+                scenario.adaptive_law().modification,
                 Modification::DeadZone { .. }
             ),
-            law: scenario.adaptive_law.clone(),
+            law: scenario.adaptive_law().clone(),
             theta0,
         };
         let layout = &prepared.layout;

@@ -350,6 +350,12 @@ impl Scenario {
         }
     }
 
+    /// The robust form of the first level law (plain gradient by default). The engine reads the
+    /// law through this accessor only, so where the law is stored is the model's business.
+    pub fn adaptive_law(&self) -> &AdaptiveLaw {
+        &self.adaptive_law
+    }
+
     /// Whether the scenario uses any robustness feature beyond measurement noise
     /// (disturbances, an actuator, a robust law, switching): the ensemble kernel has none.
     pub fn uses_robustness_extras(&self) -> bool {

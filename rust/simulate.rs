@@ -166,7 +166,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
     let mut trace = Trace::with_capacity(&layout, scenario.max_records());
     let mut meter = scenario.record_excitation.then(ExcitationMeter::default);
     let parameter_box =
-        ParameterBox::new(&scenario.adaptive_law, adapted_ranges(scenario, &layout));
+        ParameterBox::new(scenario.adaptive_law(), adapted_ranges(scenario, &layout));
     let mut switching = switching_logic(scenario);
     if let Some((switcher, Tuning::Active)) = &switching {
         system.tune_only(switcher.active);
