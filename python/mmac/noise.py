@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, List, Sequence, Tuple, Union
+from typing import Any, Dict, List, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -94,7 +94,7 @@ class GaussianNoise:
             )
         return list(self.std)
 
-    def _to_core(self, n: int) -> dict:
+    def _to_core(self, n: int) -> Dict[str, Any]:
         return {"std": self.std_for(n), "seed": self.seed}
 
 

@@ -50,7 +50,11 @@ def _augmented(models: npt.ArrayLike, theta: npt.ArrayLike) -> tuple[np.ndarray,
     _, widths, axes = np.linalg.svd(m - center, full_matrices=False)
     scale = np.where(widths > 1e-12 * max(widths.max(initial=0.0), 1e-300), widths, 1.0)
     scale = scale / np.sqrt(m.shape[0])
-    project = lambda points: ((points - center) @ axes.T) / scale  # noqa: E731
+
+    def project(points: np.ndarray) -> np.ndarray:
+        projected: np.ndarray = ((points - center) @ axes.T) / scale
+        return projected
+
     residual = (t - center) - ((t - center) @ axes.T) @ axes  # the part outside the models' span
     d, dt = project(m), project(t)
     if residual.size and np.linalg.norm(residual) > 0.0:
@@ -76,7 +80,8 @@ def barycentric(models: npt.ArrayLike, theta: npt.ArrayLike) -> np.ndarray:
     """
     system, rhs = _augmented(models, theta)
     alpha, *_ = np.linalg.lstsq(system, rhs, rcond=None)
-    return alpha
+    result: np.ndarray = alpha
+    return result
 
 
 def _nonnegative_least_squares(a: np.ndarray, b: np.ndarray, max_iterations: int = 500) -> np.ndarray:

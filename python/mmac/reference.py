@@ -66,7 +66,8 @@ def _evaluate_primitive(primitive: Primitive, t: np.ndarray) -> np.ndarray:
         index = np.searchsorted(primitive.times, t, side="right") - 1
         return np.asarray(primitive.values)[np.maximum(index, 0)]
     if isinstance(primitive, Table):
-        return np.interp(t, primitive.times, primitive.values)
+        result: np.ndarray = np.interp(t, primitive.times, primitive.values)
+        return result
     raise TypeError(f"unknown signal primitive {primitive!r}")
 
 
@@ -236,7 +237,8 @@ class _ClosedLoop:
     def e_matrix(self, x: np.ndarray) -> np.ndarray:
         """E = [e_1 - e_N, ..., e_{N-1} - e_N] with e_i = x_i - x_p, shape (n, N-1)."""
         errors = x[self.layout.x_models].reshape(self.n_models, self.n) - x[self.layout.x_p]
-        return (errors[:-1] - errors[-1]).T
+        result: np.ndarray = (errors[:-1] - errors[-1]).T
+        return result
 
     def rate(
         self, gain: float, error: np.ndarray, phi: np.ndarray, theta: np.ndarray, theta0: np.ndarray
@@ -258,7 +260,8 @@ class _ClosedLoop:
             lower, upper = self.box
             outwards = ((theta >= upper) & (rate > 0.0)) | ((theta <= lower) & (rate < 0.0))
             rate = np.where(outwards, 0.0, rate)
-        return rate
+        result: np.ndarray = rate
+        return result
 
     def derivative(self, inputs: Inputs, x: np.ndarray) -> np.ndarray:
         theta_p, r, d_u, d_x = inputs
@@ -456,7 +459,8 @@ def project_onto_simplex(values: np.ndarray) -> np.ndarray:
     ordered = np.sort(values)[::-1]
     candidates = (np.cumsum(ordered) - 1.0) / np.arange(1, values.size + 1)
     threshold = candidates[ordered - candidates > 0.0][-1]
-    return np.maximum(values - threshold, 0.0)
+    result: np.ndarray = np.maximum(values - threshold, 0.0)
+    return result
 
 
 def _constrain_alpha(system: _ClosedLoop, x: np.ndarray) -> None:

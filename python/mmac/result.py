@@ -132,12 +132,14 @@ class Result:
     @property
     def tracking_error(self) -> np.ndarray:
         """``e_c = x_p - x_m``, shape (K, n)."""
-        return self.x_p - self.x_m
+        result: np.ndarray = self.x_p - self.x_m
+        return result
 
     @property
     def parameter_error(self) -> np.ndarray:
         """``theta_hat - theta_p``, shape (K, n)."""
-        return self.theta_hat - self.theta_p
+        result: np.ndarray = self.theta_hat - self.theta_p
+        return result
 
     def to_pandas(self) -> pd.DataFrame:
         """One row per recorded time (index ``time``), one named column per component:

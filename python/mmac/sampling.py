@@ -72,4 +72,5 @@ def latin_hypercube(lower: npt.ArrayLike, upper: npt.ArrayLike, runs: int, seed:
     n = len(low)
     strata = np.stack([rng.permutation(count) for _ in range(n)], axis=1)
     unit = (strata + rng.uniform(size=(count, n))) / count
-    return low + unit * (high - low)
+    result: np.ndarray = low + unit * (high - low)
+    return result

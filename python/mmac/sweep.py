@@ -439,7 +439,8 @@ def _workers_of(executor: concurrent.futures.Executor) -> int:
     client = getattr(executor, "_client", None)
     if client is not None and hasattr(client, "nthreads"):
         try:
-            return max(1, sum(client.nthreads().values()))
+            result: int = max(1, sum(client.nthreads().values()))
+            return result
         except Exception:  # a client that cannot answer: fall back below
             pass
     return getattr(executor, "_max_workers", None) or os.cpu_count() or 2

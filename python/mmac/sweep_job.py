@@ -31,12 +31,12 @@ def _executor(scheduler: Optional[str]) -> Any:
             field="scheduler",
         ) from None
     try:
-        client = distributed.Client(scheduler, timeout="10s")
+        client = distributed.Client(scheduler, timeout="10s")  # type: ignore[no-untyped-call]
     except (OSError, TimeoutError) as error:
         raise ConfigurationError(
             f"scheduler: cannot reach {scheduler!r}: {error}", field="scheduler"
         ) from None
-    return client, client.get_executor()
+    return client, client.get_executor()  # type: ignore[no-untyped-call]
 
 
 def summary_markdown(comparison: Comparison) -> str:

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import Any, Callable, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple, TypeVar, cast
 
 import numpy as np
 
@@ -84,6 +84,9 @@ DT = 1e-3
 _EXAMPLE1_RECORD, _VARYING_RECORD = 10, 20
 #: A settling time must hold for at least this long (s) to count (a dip at the end does not).
 _MIN_HOLD = 1.0
+
+#: What one cached set of runs is (a dict of results and data).
+_Run = TypeVar("_Run")
 
 #: The reference inputs of the sensitivity table, by name; "two sines" is the default.
 REFERENCE_INPUTS: Dict[str, Signal] = {
@@ -181,10 +184,10 @@ class PaperRuns:
     def reference_input(self) -> Signal:
         return REFERENCE_INPUTS[self.settings.reference_input]
 
-    def _once(self, key: str, make: Callable[[], Any]) -> Any:
+    def _once(self, key: str, make: Callable[[], _Run]) -> _Run:
         if key not in self._cache:
             self._cache[key] = make()
-        return self._cache[key]
+        return cast(_Run, self._cache[key])
 
     def algebraic(self) -> Dict[str, Any]:
         """Figure 1's runs (:func:`~mmac.experiments.design.algebraic_estimation`)."""
@@ -583,7 +586,8 @@ def _in_simplex(models: np.ndarray, points: np.ndarray) -> np.ndarray:
     affinely independent ``models``: all barycentric coordinates >= -1e-12. Shape (K,)."""
     augmented = np.vstack([np.asarray(models, dtype=float).T, np.ones(len(models))])
     weights = np.linalg.solve(augmented, np.vstack([np.asarray(points, dtype=float).T, np.ones(len(points))]))
-    return np.all(weights >= -1e-12, axis=0)
+    result: np.ndarray = np.all(weights >= -1e-12, axis=0)
+    return result
 
 
 def _tracking_figure(runs: PaperRuns, number: int, name: str) -> FigureReport:

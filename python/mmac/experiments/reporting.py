@@ -139,7 +139,8 @@ def seconds(value: Optional[float]) -> str:
 
 def norms(values: np.ndarray) -> np.ndarray:
     """Row norms of ``values``, shape (K, m) -> (K,)."""
-    return np.linalg.norm(np.asarray(values, dtype=float), axis=1)
+    result: np.ndarray = np.linalg.norm(np.asarray(values, dtype=float), axis=1)
+    return result
 
 
 def settle_time(

@@ -35,8 +35,8 @@ _COLORS = {"first level": FIRST_LEVEL_COLOR, "second level": SECOND_LEVEL_COLOR}
 
 
 def _figure(rows: int, figsize: Any, sharey: bool = False) -> Tuple[Figure, List[Axes]]:
-    Figure = require_matplotlib()
-    fig = Figure(figsize=figsize, layout="constrained")
+    figure_class = require_matplotlib()
+    fig: Figure = figure_class(figsize=figsize, layout="constrained")
     axes = fig.subplots(rows, 1, sharex=True, sharey=sharey, squeeze=False)
     return fig, list(axes[:, 0])
 
@@ -53,7 +53,8 @@ def _panel_title(ax: Axes, letter: str, text: str) -> None:
 
 
 def _norm(values: np.ndarray) -> np.ndarray:
-    return np.linalg.norm(np.asarray(values, dtype=float), axis=1)
+    result: np.ndarray = np.linalg.norm(np.asarray(values, dtype=float), axis=1)
+    return result
 
 
 def figure1(report: FigureReport) -> Figure:
@@ -127,9 +128,9 @@ def figure3(report: FigureReport) -> Figure:
 def figure4(report: FigureReport) -> Figure:
     """(a) the path of (theta_p1, theta_p2) in both experiments inside the models' hull cut at
     theta_3 = 3; (b) the square wave f(t) of Experiment 2."""
-    Figure = require_matplotlib()
+    figure_class = require_matplotlib()
     data = report.data
-    fig = Figure(figsize=(10.0, 4.8), layout="constrained")
+    fig: Figure = figure_class(figsize=(10.0, 4.8), layout="constrained")
     plane, wave = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.0, 1.5]})
     one, two = data["paths"][1], data["paths"][2]
     section = _hull_section(np.asarray(data["models"]), 2, 3.0)

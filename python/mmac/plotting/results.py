@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, cast
 
 import numpy as np
 
@@ -89,7 +89,8 @@ def _data_lines(ax: Axes) -> List[Any]:
 
 def _finite(values: np.ndarray) -> np.ndarray:
     values = np.asarray(values, dtype=float)
-    return values[np.isfinite(values)]
+    result: np.ndarray = values[np.isfinite(values)]
+    return result
 
 
 def _fit_linear_ylim(ax: Axes, allow_clip: bool = True) -> Optional[str]:
@@ -305,7 +306,8 @@ def _check_axes(result: Result, axes: Any) -> List[Any]:
             raise ConfigurationError(
                 f"axes: expected matplotlib Axes, got {type(ax).__name__} at position {i}", field="axes"
             )
-    return axes
+    checked: List[Any] = axes
+    return checked
 
 
 def plot_result(
@@ -388,7 +390,7 @@ def plot_result(
         fig, axs = new_figure(n_rows, figsize)
     else:
         axs = _check_axes(result, axes)
-        fig = axs[0].figure
+        fig = cast("Figure", axs[0].figure)
     ax_x, ax_e, ax_theta = axs[0], axs[1], axs[2]
 
     t = np.asarray(result.time, dtype=float)

@@ -139,8 +139,8 @@ def plot_robustness(data: Dict[str, Any], switching_plant: str = "Experiment 2 (
     switching_plant : str
         Which plant of the switching comparison panel (d) shows.
     """
-    Figure = require_matplotlib()
-    fig = Figure(figsize=(13.0, 8.5), layout="constrained")
+    figure_class = require_matplotlib()
+    fig: Figure = figure_class(figsize=(13.0, 8.5), layout="constrained")
     axes = fig.subplots(2, 2)
     _noise_panel(axes[0, 0], data["noise"])
     _disturbance_panel(axes[0, 1], data["disturbance"])

@@ -6,12 +6,16 @@ matplotlib is imported only when a figure is made (``require_matplotlib``), so i
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Tuple
+from typing import TYPE_CHECKING, Any, Dict, List, Tuple
 
 import numpy as np
 
 from ..controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from ..errors import ConfigurationError
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 __all__ = [
     "BANK_COLORS",
@@ -112,12 +116,12 @@ def method_color(controller: Any) -> str:
     )
 
 
-def new_figure(n_rows: int, figsize: Any) -> Tuple[Any, List[Any]]:
+def new_figure(n_rows: int, figsize: Any) -> Tuple[Figure, List[Axes]]:
     """A constrained-layout figure with ``n_rows`` axes in one column sharing x."""
-    Figure = require_matplotlib()
+    figure_class = require_matplotlib()
     if figsize is None:
         figsize = (9.0, 0.5 + 1.9 * n_rows)
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig: Figure = figure_class(figsize=figsize, layout="constrained")
     axes = fig.subplots(n_rows, 1, sharex=True, squeeze=False)
     return fig, list(axes[:, 0])
 

@@ -72,10 +72,10 @@ def plot_sweeps(
             raise ConfigurationError(
                 f"metrics: unknown metric {name!r}; expected any of {', '.join(_METRICS)}", field="metrics"
             )
-    Figure = require_matplotlib()
+    figure_class = require_matplotlib()
     columns = 2 if len(chosen) > 1 else 1
     rows = (len(chosen) + columns - 1) // columns
-    fig = Figure(figsize=figsize or (5.0 * columns, 3.4 * rows), layout="constrained")
+    fig: Figure = figure_class(figsize=figsize or (5.0 * columns, 3.4 * rows), layout="constrained")
     axes = np.atleast_1d(fig.subplots(rows, columns, squeeze=False)).ravel()
     colours = _colours(results)
     for ax, name in zip(axes, chosen):
