@@ -55,8 +55,8 @@ impl Plant {
 pub struct ReferenceModel {
     /// θ_m, the last row of A_m, shape (n,).
     pub theta: Vec<f64>,
-    /// Q of A_mᵀP + PA_m = −Q, row-major shape (n, n); `None` is the identity.
-    pub q: Option<Vec<f64>>,
+    /// Q of A_mᵀP + PA_m = −Q, one row per entry, shape (n, n); `None` is the identity.
+    pub q: Option<Vec<Vec<f64>>>,
     /// x_m(0), shape (n,); `None` starts the reference model at x_p(0).
     pub x0: Option<Vec<f64>>,
 }
@@ -467,6 +467,15 @@ impl Scenario {
 }
 
 impl ReferenceModel {
+    /// Checks θ_m, Q and x_m(0) on their own, against the order given by θ_m (a reference
+    /// model built before the scenario that holds it; an empty θ_m is left to the scenario).
+    pub fn validate(&self) -> Result<()> {
+        if self.theta.is_empty() {
+            return Ok(());
+        }
+        self.validated_p(self.theta.len()).map(drop)
+    }
+
     /// Checks θ_m, Q and x_m(0) and returns P.
     fn validated_p(&self, n: usize) -> Result<DMatrix<f64>> {
         require_len("reference.theta", &self.theta, n)?;
@@ -486,19 +495,12 @@ impl ReferenceModel {
         }
         let q = match &self.q {
             None => DMatrix::identity(n, n),
-            Some(values) => {
-                if values.len() != n * n {
-                    return Err(Error::config(
-                        "reference.q",
-                        format!(
-                            "expected {} entries (shape ({n}, {n})), got {}",
-                            n * n,
-                            values.len()
-                        ),
-                    ));
+            Some(rows) => {
+                require_square(rows, n)?;
+                for (i, row) in rows.iter().enumerate() {
+                    require_finite(&format!("reference.q[{i}]"), row)?;
                 }
-                require_finite("reference.q", values)?;
-                let q = DMatrix::from_row_slice(n, n, values);
+                let q = DMatrix::from_fn(n, n, |i, j| rows[i][j]);
                 if !is_symmetric(&q, 1e-12) {
                     return Err(Error::config("reference.q", "expected a symmetric matrix"));
                 }
@@ -542,6 +544,9 @@ impl Controller {
                 ..
             } => {
                 let n_models = validate_models(models, adaptive, n)?;
+                if !adaptive.iter().any(|&a| a) && n_models == n + 1 {
+                    require_affinely_independent(models)?;
+                }
                 require_nonnegative("controller.gamma", *gamma)?;
                 require_nonnegative("controller.alpha_gain", *alpha_gain)?;
                 if let Some(alpha) = alpha0 {
@@ -599,6 +604,28 @@ impl Controller {
     }
 }
 
+/// Fails unless Q's rows form an (n, n) matrix: rows of one common length are a matrix of
+/// the wrong shape, ragged rows (only in a hand-built spec) are named row by row.
+fn require_square(rows: &[Vec<f64>], n: usize) -> Result<()> {
+    let width = rows.first().map_or(0, Vec::len);
+    if rows.iter().all(|row| row.len() == width) {
+        if rows.len() == n && width == n {
+            return Ok(());
+        }
+        return Err(Error::config(
+            "reference.q",
+            format!(
+                "expected shape ({n}, {n}), got shape ({}, {width})",
+                rows.len()
+            ),
+        ));
+    }
+    for (i, row) in rows.iter().enumerate() {
+        require_len(&format!("reference.q[{i}]"), row, n)?;
+    }
+    Ok(())
+}
+
 /// Checks a bank's model rows (N ≥ 2, shape (N, n), finite) and flags; returns N.
 fn validate_models(models: &[Vec<f64>], adaptive: &[bool], n: usize) -> Result<usize> {
     let n_models = models.len();
@@ -606,6 +633,15 @@ fn validate_models(models: &[Vec<f64>], adaptive: &[bool], n: usize) -> Result<u
         return Err(Error::config(
             "controller.models",
             format!("expected shape (N, {n}) with N >= 2 models, got N = {n_models}"),
+        ));
+    }
+    // Rows of one common wrong width are a matrix of the wrong shape; ragged rows (only in a
+    // hand-built spec) are named row by row.
+    let width = models[0].len();
+    if width != n && models.iter().all(|theta| theta.len() == width) {
+        return Err(Error::config(
+            "controller.models",
+            format!("expected shape ({n_models}, {n}), got shape ({n_models}, {width})"),
         ));
     }
     for (i, theta) in models.iter().enumerate() {
@@ -623,6 +659,29 @@ fn validate_models(models: &[Vec<f64>], adaptive: &[bool], n: usize) -> Result<u
         ));
     }
     Ok(n_models)
+}
+
+/// Fails unless the N = n + 1 fixed models span a simplex: with a degenerate one the weights
+/// α* of θ_p are not unique. The rank of the differences θ_i − θ_N is judged relative to their
+/// own size, so a small simplex far from the origin is not mistaken for a degenerate one.
+fn require_affinely_independent(models: &[Vec<f64>]) -> Result<()> {
+    let (n_models, n) = (models.len(), models[0].len());
+    let last = &models[n_models - 1];
+    let differences = DMatrix::from_fn(n_models - 1, n, |i, j| models[i][j] - last[j]);
+    let singular = differences.singular_values();
+    let largest = singular.max();
+    let tolerance = (n_models - 1).max(n) as f64 * f64::EPSILON * largest;
+    let rank = singular.iter().filter(|&&s| s > tolerance).count();
+    if largest > 0.0 && rank == n_models - 1 {
+        return Ok(());
+    }
+    Err(Error::config(
+        "controller.models",
+        format!(
+            "expected {n_models} affinely independent fixed models (a simplex in R^{n}), got a \
+             degenerate one: the weights alpha* of theta_p would not be unique"
+        ),
+    ))
 }
 
 fn require_nonnegative_number(field: &str, value: f64) -> Result<()> {

@@ -10,10 +10,29 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
-__all__ = ["__version__", "evaluate_signal", "is_hurwitz", "lyapunov", "simulate", "simulate_batch"]
+__all__ = [
+    "__version__",
+    "evaluate_signal",
+    "is_hurwitz",
+    "lyapunov",
+    "simulate",
+    "simulate_batch",
+    "validate",
+    "validate_batch",
+    "validate_reference",
+]
 
 def simulate(spec: Dict[str, Any]) -> Dict[str, Any]:
     """Runs one scenario given as ``Scenario._to_core()``; returns arrays, metrics, stats, status."""
+
+def validate(spec: Dict[str, Any]) -> None:
+    """Validates a scenario specification (every field); raises ConfigurationError naming it."""
+
+def validate_reference(spec: Dict[str, Any]) -> None:
+    """Validates a reference model specification on its own (order = len(theta))."""
+
+def validate_batch(spec: Dict[str, Any], overrides: Dict[str, npt.NDArray[np.float64]], runs: int) -> None:
+    """Validates every run of a sweep before any runs (``runs[i].field`` in the message)."""
 
 def simulate_batch(
     spec: Dict[str, Any],

@@ -1,8 +1,9 @@
-"""Conversion and validation helpers shared by the configuration dataclasses.
+"""Conversion helpers shared by the configuration dataclasses.
 
-Each helper turns user input into an immutable value (float, tuple) or raises
-:class:`~mmac.errors.ConfigurationError` naming the field, the shape expected and the shape
-given.
+Each helper turns user input into an immutable value (float, tuple) of the shape the core's
+specification needs, or raises :class:`~mmac.errors.ConfigurationError` naming the field, the
+shape expected and the shape given. Ranges and limits are not checked here: the core is the
+one validator (:func:`mmac._core.validate`).
 """
 
 from __future__ import annotations
@@ -51,12 +52,15 @@ def positive(value: Any, field: str) -> float:
     return number
 
 
-def nonnegative_gain(value: Any, field: str) -> float:
-    """A finite float >= 0 (an adaptive gain)."""
-    number = scalar(value, field)
-    if number < 0.0:
-        raise fail(field, f"expected a non-negative gain, got {number}")
-    return number
+def number(value: Any, field: str) -> float:
+    """A float, finite or not: the core checks its range (and finiteness) with the field's
+    limits, so that every path into it gives the same message."""
+    if isinstance(value, (bool, np.bool_)):
+        raise fail(field, f"expected a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise fail(field, f"expected a number, got {type(value).__name__}") from None
 
 
 def vector(value: Any, field: str, length: Optional[int] = None) -> Vector:
@@ -92,6 +96,30 @@ def matrix(value: Any, field: str, rows: Optional[int], columns: Optional[int]) 
     if bad.size:
         i, j = bad[0]
         raise fail(f"{field}[{i}][{j}]", f"expected a finite number, got {array[i, j]}")
+    return tuple(tuple(float(v) for v in row) for row in array)
+
+
+def numbers(value: Any, field: str) -> Vector:
+    """A tuple of floats, shape (k,) for any k: the spec's conversion of a vector whose length
+    and values the core checks."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise fail(field, f"expected a 1-d array of numbers, got shape {_shape(value)}") from None
+    if array.ndim != 1:
+        raise fail(field, f"expected shape (n,), got shape {array.shape}")
+    return tuple(float(v) for v in array)
+
+
+def number_rows(value: Any, field: str) -> Matrix:
+    """A tuple of tuples of floats, shape (rows, columns) with both >= 1: the spec's conversion
+    of a matrix whose shape against n and values the core checks."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise fail(field, f"expected a 2-d array of numbers, got shape {_shape(value)}") from None
+    if array.ndim != 2 or array.size == 0:
+        raise fail(field, f"expected a 2-d array, got shape {array.shape}")
     return tuple(tuple(float(v) for v in row) for row in array)
 
 

@@ -1,18 +1,18 @@
 """Controllers: first level direct and indirect MRAC, and second level adaptation.
 
-Each is a frozen dataclass that validates what it can know on its own at construction; the
-checks against the plant order happen when it joins a :class:`mmac.Scenario`.
+Each is a frozen dataclass that converts its input on construction (numbers, shapes, flags);
+the core validates the values when it joins a :class:`mmac.Scenario`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Dict, Optional, Sequence, Tuple, Union, cast
+from typing import Any, Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
-from ._validate import Matrix, fail, floats, matrix, nonnegative_gain, positive, rows, vector
+from ._validate import Matrix, fail, floats, integer, number, number_rows, numbers, rows
 from .robust import Modification, check_law
 
 __all__ = [
@@ -67,16 +67,12 @@ class DirectMRAC:
     def __post_init__(self) -> None:
         object.__setattr__(self, "normalized", check_law(self.modification, self.normalized))
         if self.k0 is not None:
-            object.__setattr__(self, "k0", vector(self.k0, "controller.k0"))
-        object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
+            object.__setattr__(self, "k0", numbers(self.k0, "controller.k0"))
+        object.__setattr__(self, "gamma", number(self.gamma, "controller.gamma"))
 
     @property
     def n_models(self) -> int:
         return 0
-
-    def _check_order(self, n: int) -> None:
-        if self.k0 is not None:
-            vector(self.k0, "controller.k0", n)
 
     def _to_core(self, n: int) -> Dict[str, Any]:
         k0 = floats(self.k0) if self.k0 is not None else [0.0] * n
@@ -109,15 +105,12 @@ class IndirectMRAC:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "normalized", check_law(self.modification, self.normalized))
-        object.__setattr__(self, "theta0", vector(self.theta0, "controller.theta0"))
-        object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
+        object.__setattr__(self, "theta0", numbers(self.theta0, "controller.theta0"))
+        object.__setattr__(self, "gamma", number(self.gamma, "controller.gamma"))
 
     @property
     def n_models(self) -> int:
         return 1
-
-    def _check_order(self, n: int) -> None:
-        vector(self.theta0, "controller.theta0", n)
 
     def _to_core(self, n: int) -> Dict[str, Any]:
         return {"kind": "indirect", "theta0": floats(self.theta0), "gamma": self.gamma}
@@ -158,37 +151,17 @@ class Algebraic:
     def __post_init__(self) -> None:
         if np.ndim(self.at) != 1:
             raise fail("controller.estimator.at", f"expected a sequence of instants, got {self.at!r}")
-        at = () if len(self.at) == 0 else vector(self.at, "controller.estimator.at")
-        for k in range(1, len(at)):
-            if not at[k] > at[k - 1]:
-                raise fail(
-                    "controller.estimator.at",
-                    f"expected strictly increasing instants, got at[{k}] = {at[k]} after "
-                    f"at[{k - 1}] = {at[k - 1]}",
-                )
+        at = () if len(self.at) == 0 else numbers(self.at, "controller.estimator.at")
         if not isinstance(self.every_step, (bool, np.bool_)):
             raise fail("controller.estimator.every_step", f"expected a bool, got {self.every_step!r}")
-        if not at and not self.every_step:
-            raise fail("controller.estimator.at", "expected at least one instant (or every_step=True)")
         if self.pair_spacing is not None:
-            spacing = positive(self.pair_spacing, "controller.estimator.pair_spacing")
-            if self.every_step:
-                raise fail(
-                    "controller.estimator.every_step",
-                    "the two-instant form estimates at listed instants only",
-                )
-            for k, instant in enumerate(at):
-                if instant - spacing < 0.0:
-                    raise fail(
-                        "controller.estimator.pair_spacing",
-                        f"expected at[k] - pair_spacing >= 0, got at[{k}] = {instant} with "
-                        f"pair_spacing = {spacing}",
-                    )
-            object.__setattr__(self, "pair_spacing", spacing)
+            object.__setattr__(
+                self, "pair_spacing", number(self.pair_spacing, "controller.estimator.pair_spacing")
+            )
         object.__setattr__(self, "at", at)
         object.__setattr__(self, "every_step", bool(self.every_step))
         object.__setattr__(
-            self, "min_singular", positive(self.min_singular, "controller.estimator.min_singular")
+            self, "min_singular", number(self.min_singular, "controller.estimator.min_singular")
         )
 
     def _to_core(self) -> Dict[str, Any]:
@@ -203,7 +176,7 @@ class Algebraic:
 
 class _ModelBank:
     """What every controller with N identification models shares: their number, the adaptive
-    mask, the shape check and the bank's part of the core's spec."""
+    mask and the bank's part of the core's spec."""
 
     models: Any
     adaptive: Any
@@ -212,15 +185,13 @@ class _ModelBank:
     normalized: bool
 
     def _validate_bank(self) -> Matrix:
-        """Validates and stores the law, the models (N >= 2), the flags and gamma; returns the
+        """Converts and stores the law, the models (a matrix), the flags and gamma; returns the
         models."""
         object.__setattr__(self, "normalized", check_law(self.modification, self.normalized))
-        models = matrix(self.models, "controller.models", None, None)
-        if len(models) < 2:
-            raise fail("controller.models", f"expected shape (N, n) with N >= 2, got N = {len(models)}")
+        models = number_rows(self.models, "controller.models")
         object.__setattr__(self, "models", models)
         object.__setattr__(self, "adaptive", adaptive_flags(self.adaptive, len(models)))
-        object.__setattr__(self, "gamma", nonnegative_gain(self.gamma, "controller.gamma"))
+        object.__setattr__(self, "gamma", number(self.gamma, "controller.gamma"))
         return models
 
     @property
@@ -233,9 +204,6 @@ class _ModelBank:
         if isinstance(self.adaptive, bool):
             return (self.adaptive,) * self.n_models
         return tuple(bool(flag) for flag in self.adaptive)
-
-    def _check_order(self, n: int) -> None:
-        matrix(self.models, "controller.models", self.n_models, n)
 
     def _bank_to_core(self, kind: str) -> Dict[str, Any]:
         return {
@@ -291,25 +259,9 @@ class SecondLevel(_ModelBank):
     normalized: bool = False
 
     def __post_init__(self) -> None:
-        models = self._validate_bank()
-        n_models = len(models)
-        object.__setattr__(self, "alpha_gain", nonnegative_gain(self.alpha_gain, "controller.alpha_gain"))
-        if isinstance(self.estimator, Algebraic):
-            adaptive = [i for i, flag in enumerate(self.adaptive_mask) if flag]
-            if adaptive and self.estimator.pair_spacing is None:
-                raise fail(
-                    "controller.estimator",
-                    f"the one-instant algebraic estimator needs fixed models, got adaptive model "
-                    f"{adaptive[0]} (give pair_spacing for the two-instant form)",
-                )
-            fixed = [i for i, flag in enumerate(self.adaptive_mask) if not flag]
-            if fixed and self.estimator.pair_spacing is not None:
-                raise fail(
-                    "controller.estimator",
-                    "the two-instant form needs every model adaptive (sum alpha*_i theta_i(t) = "
-                    f"theta_p holds only then), got fixed model {fixed[0]}",
-                )
-        elif self.estimator != "differential":
+        self._validate_bank()
+        object.__setattr__(self, "alpha_gain", number(self.alpha_gain, "controller.alpha_gain"))
+        if not isinstance(self.estimator, Algebraic) and self.estimator != "differential":
             raise fail(
                 "controller.estimator",
                 f"expected 'differential' or mmac.Algebraic(...), got {self.estimator!r}",
@@ -320,20 +272,7 @@ class SecondLevel(_ModelBank):
                 f"expected None or 'simplex', got {self.alpha_constraint!r}",
             )
         if self.alpha0 is not None:
-            alpha0 = vector(self.alpha0, "controller.alpha0", n_models)
-            if abs(sum(alpha0) - 1.0) > 1e-9:
-                raise fail("controller.alpha0", f"expected weights summing to 1, got sum {sum(alpha0)}")
-            object.__setattr__(self, "alpha0", alpha0)
-        if not any(self.adaptive_mask) and n_models == len(models[0]) + 1:
-            from .placement import affinely_independent
-
-            if not affinely_independent(models):
-                raise fail(
-                    "controller.models",
-                    f"expected {n_models} affinely independent fixed models (a simplex in "
-                    f"R^{len(models[0])}), got a degenerate one: the weights alpha* of theta_p "
-                    "would not be unique",
-                )
+            object.__setattr__(self, "alpha0", numbers(self.alpha0, "controller.alpha0"))
 
     def _to_core(self, n: int) -> Dict[str, Any]:
         return {
@@ -399,24 +338,11 @@ class SwitchingTuning(_ModelBank):
     normalized: bool = False
 
     def __post_init__(self) -> None:
-        from ._validate import integer, scalar
-
-        models = self._validate_bank()
+        self._validate_bank()
         for name in ("c1", "c2", "forgetting", "hysteresis", "dwell_time"):
-            value = scalar(getattr(self, name), f"controller.{name}")
-            if value < 0.0:
-                raise fail(f"controller.{name}", f"expected a finite number >= 0, got {value}")
-            object.__setattr__(self, name, value)
-        if self.c1 == 0.0 and self.c2 == 0.0:
-            raise fail("controller.c1", "expected c1 > 0 or c2 > 0 (the index would be zero for every model)")
-        initial = integer(self.initial_model, "controller.initial_model", 0)
-        if initial >= len(models):
-            raise fail(
-                "controller.initial_model",
-                f"expected an index below N = {len(models)}, got {initial}",
-            )
-        object.__setattr__(self, "initial_model", initial)
-        if not isinstance(self.tuning, str) or self.tuning not in ("active", "all"):
+            object.__setattr__(self, name, number(getattr(self, name), f"controller.{name}"))
+        object.__setattr__(self, "initial_model", integer(self.initial_model, "controller.initial_model", 0))
+        if not isinstance(self.tuning, str):
             raise fail("controller.tuning", f"expected 'active' or 'all', got {self.tuning!r}")
 
     def _to_core(self, n: int) -> Dict[str, Any]:
@@ -434,18 +360,3 @@ class SwitchingTuning(_ModelBank):
 
 Controller = Union[DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning]
 CONTROLLERS = (DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning)
-
-
-def initial_parameters(controller: Controller, n: int) -> Tuple[Tuple[str, Tuple[float, ...]], ...]:
-    """The initial value of every vector the first level law adapts, with its field name:
-    ``k0`` of direct MRAC (zeros if omitted), ``theta0`` of indirect MRAC, the adaptive models
-    of a bank; n is the plant order."""
-    if isinstance(controller, DirectMRAC):
-        k0 = controller.k0 if controller.k0 is not None else (0.0,) * n
-        return (("controller.k0", tuple(k0)),)  # type: ignore[arg-type]
-    if isinstance(controller, IndirectMRAC):
-        return (("controller.theta0", tuple(controller.theta0)),)  # type: ignore[arg-type]
-    models = cast(Tuple[Tuple[float, ...], ...], controller.models)
-    return tuple(
-        (f"controller.models[{i}]", models[i]) for i, flag in enumerate(controller.adaptive_mask) if flag
-    )

@@ -75,10 +75,6 @@ class GaussianNoise:
         values = np.atleast_1d(np.asarray(self.std, dtype=float)) if _numeric(self.std) else None
         if values is None or values.ndim != 1 or values.size == 0:
             raise fail("measurement_noise.std", f"expected a number or a vector of numbers, got {self.std!r}")
-        for j, value in enumerate(values):
-            if not math.isfinite(value) or value < 0.0:
-                field = "measurement_noise.std" if np.ndim(self.std) == 0 else f"measurement_noise.std[{j}]"
-                raise fail(field, f"expected a standard deviation >= 0, got {value}")
         scalar = np.ndim(self.std) == 0
         object.__setattr__(self, "std", float(values[0]) if scalar else tuple(float(v) for v in values))
         object.__setattr__(self, "seed", _seed(self.seed, "measurement_noise.seed"))
@@ -87,11 +83,6 @@ class GaussianNoise:
         """The standard deviation of each of n components."""
         if isinstance(self.std, float):
             return [self.std] * n
-        if len(self.std) != n:
-            raise fail(
-                "measurement_noise.std",
-                f"expected shape ({n},) to match the plant, got shape ({len(self.std)},)",
-            )
         return list(self.std)
 
     def _to_core(self, n: int) -> dict:

@@ -22,13 +22,12 @@ models are designed as if ``u_a = u`` (the Rohrs-type test). They start at rest.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from ._validate import fail, scalar
+from ._validate import fail, number
 
 __all__ = [
     "SigmaModification",
@@ -42,13 +41,6 @@ __all__ = [
 ]
 
 
-def _nonnegative(value: Any, field: str) -> float:
-    number = scalar(value, field)
-    if number < 0.0:
-        raise fail(field, f"expected a number >= 0, got {number}")
-    return number
-
-
 @dataclass(frozen=True)
 class _Leakage:
     """A leakage modification with gain ``sigma >= 0``."""
@@ -58,7 +50,7 @@ class _Leakage:
     _kind = ""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "sigma", _nonnegative(self.sigma, "controller.modification.sigma"))
+        object.__setattr__(self, "sigma", number(self.sigma, "controller.modification.sigma"))
 
     def _to_core(self, n: int) -> Dict[str, Any]:
         return {"kind": self._kind, "sigma": self.sigma}
@@ -85,7 +77,7 @@ class DeadZone:
     width: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "width", _nonnegative(self.width, "controller.modification.width"))
+        object.__setattr__(self, "width", number(self.width, "controller.modification.width"))
 
     def _to_core(self, n: int) -> Dict[str, Any]:
         return {"kind": "dead_zone", "width": self.width}
@@ -118,23 +110,12 @@ class Projection:
                 raise fail(field, f"expected a number or a 1-d array, got {getattr(self, name)!r}") from None
             if values.ndim > 1 or values.size == 0:
                 raise fail(field, f"expected a number or shape (n,), got shape {values.shape}")
-            bad = np.flatnonzero(np.isnan(values))
-            if bad.size:
-                raise fail(field, "expected numbers, got NaN")
             bounds.append(values)
         lower, upper = bounds
         if lower.ndim == 1 and upper.ndim == 1 and lower.size != upper.size:
             raise fail(
                 "controller.modification.upper",
                 f"expected shape {lower.shape} like lower, got shape {upper.shape}",
-            )
-        bad = np.flatnonzero(np.broadcast_to(lower > upper, np.broadcast(lower, upper).shape))
-        if bad.size:
-            low, up = np.broadcast_arrays(lower, upper)
-            j = int(bad[0])
-            raise fail(
-                "controller.modification.lower",
-                f"expected lower <= upper, got lower = {np.ravel(low)[j]} > upper = {np.ravel(up)[j]}",
             )
         for name, values in (("lower", lower), ("upper", upper)):
             stored: Union[float, Tuple[float, ...]] = (
@@ -154,17 +135,6 @@ class Projection:
                 )
             out.append(np.broadcast_to(values, (n,)).astype(float))
         return out[0], out[1]
-
-    def require_inside(self, field: str, theta0: Sequence[float]) -> None:
-        """Raises unless ``theta0`` (of the law named ``field``) lies in the box."""
-        lower, upper = self.bounds(len(theta0))
-        for j, value in enumerate(theta0):
-            if not lower[j] <= value <= upper[j]:
-                raise fail(
-                    f"{field}[{j}]",
-                    "expected the initial value inside the projection box "
-                    f"[{lower[j]}, {upper[j]}], got {value}",
-                )
 
     def _to_core(self, n: int) -> Dict[str, Any]:
         lower, upper = self.bounds(n)
@@ -198,18 +168,6 @@ def law_to_core(modification: Optional[Modification], normalized: bool, n: int) 
 
 # --------------------------------------------------------------------------- actuators
 
-#: The amplification factor R(z) of each fixed-step method, as polynomial coefficients from the
-#: highest power (RK4: 1 + z + z^2/2 + z^3/6 + z^4/24; Euler: 1 + z).
-AMPLIFICATION = {"rk4": (1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0), "euler": (1.0, 1.0)}
-
-
-def amplification(method: str, z: complex) -> float:
-    """|R(z)| at ``z = dt * lambda``: the numerical mode is stable when it is at most 1."""
-    value = 0j
-    for coefficient in AMPLIFICATION[method]:
-        value = value * z + coefficient
-    return abs(value)
-
 
 @dataclass(frozen=True)
 class FirstOrderLag:
@@ -218,20 +176,11 @@ class FirstOrderLag:
     time_constant: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "time_constant", _nonnegative(self.time_constant, "plant.actuator.time_constant")
-        )
+        object.__setattr__(self, "time_constant", number(self.time_constant, "plant.actuator.time_constant"))
 
     @property
     def states(self) -> int:
         return 0 if self.time_constant == 0.0 else 1
-
-    @property
-    def modes(self) -> Tuple[complex, ...]:
-        """The eigenvalue (1/s); none for a zero lag."""
-        return () if self.time_constant == 0.0 else (complex(-1.0 / self.time_constant, 0.0),)
-
-    _field = "plant.actuator.time_constant"
 
     def _to_core(self) -> Dict[str, Any]:
         return {"kind": "first_order", "time_constant": self.time_constant}
@@ -253,29 +202,12 @@ class SecondOrderLag:
     damping: float = 0.7
 
     def __post_init__(self) -> None:
-        omega = scalar(self.natural_frequency, "plant.actuator.natural_frequency")
-        if omega <= 0.0:
-            raise fail("plant.actuator.natural_frequency", f"expected a natural frequency > 0, got {omega}")
-        zeta = scalar(self.damping, "plant.actuator.damping")
-        if zeta <= 0.0:
-            raise fail("plant.actuator.damping", f"expected a damping ratio > 0, got {zeta}")
-        object.__setattr__(self, "natural_frequency", omega)
-        object.__setattr__(self, "damping", zeta)
+        object.__setattr__(
+            self, "natural_frequency", number(self.natural_frequency, "plant.actuator.natural_frequency")
+        )
+        object.__setattr__(self, "damping", number(self.damping, "plant.actuator.damping"))
 
     states = 2
-
-    @property
-    def modes(self) -> Tuple[complex, ...]:
-        """The eigenvalues (1/s): the complex pair's upper member, or both real ones."""
-        omega, zeta = self.natural_frequency, self.damping
-        if zeta < 1.0:
-            return (complex(-zeta * omega, omega * math.sqrt(1.0 - zeta * zeta)),)
-        # As the core: no overflow of zeta^2 for a huge zeta, the slow mode as omega^2 / fast.
-        fast = omega * zeta * (1.0 + math.sqrt(1.0 - 1.0 / (zeta * zeta)))
-        return (complex(-omega / fast * omega, 0.0), complex(-fast, 0.0))
-
-    # Frequency and damping together set the modes.
-    _field = "plant.actuator"
 
     def _to_core(self) -> Dict[str, Any]:
         return {
@@ -286,17 +218,3 @@ class SecondOrderLag:
 
 
 Actuator = Union[FirstOrderLag, SecondOrderLag]
-
-
-def check_actuator_step(actuator: Actuator, dt: float, method: str) -> None:
-    """Raises unless the fixed step integrates the actuator's own modes stably (as the core):
-    otherwise the integration, not the loop, would be what goes unstable."""
-    for mode in actuator.modes:
-        factor = amplification(method, complex(mode.real * dt, mode.imag * dt))
-        if not factor <= 1.0:  # NaN (a mode beyond the float range) is refused too
-            raise fail(
-                actuator._field,
-                f"the fixed step dt = {dt} integrates the actuator's mode {mode.real:.4e}"
-                f"{mode.imag:+.4e}i (1/s) unstably (amplification {factor:.4f} per step > 1); use a "
-                "smaller dt or a slower actuator",
-            )

@@ -1,7 +1,8 @@
 """The description of one simulation: plant, reference model, controller, input and timing.
 
-All classes are frozen dataclasses that validate and convert on construction, so a
-:class:`Scenario` that exists is one the core accepts.
+All classes are frozen dataclasses that convert their input on construction; a
+:class:`Scenario` then has the core validate the whole specification (the one validator,
+:func:`mmac._core.validate`), so a :class:`Scenario` that exists is one the core accepts.
 """
 
 from __future__ import annotations
@@ -13,31 +14,16 @@ from typing import Any, Dict, Optional, Sequence, Tuple, Union, cast
 import numpy as np
 import numpy.typing as npt
 
-from ._validate import fail, floats, integer, matrix, positive, vector
-from .controllers import CONTROLLERS, Algebraic, Controller, SecondLevel, SwitchingTuning, initial_parameters
+from . import _core
+from ._validate import fail, floats, integer, number, number_rows, numbers
+from .controllers import CONTROLLERS, Controller, SecondLevel
 from .errors import HullWarning
-from .linalg import companion, is_hurwitz, solve_lyapunov
+from .linalg import companion, solve_lyapunov
 from .noise import GaussianNoise
-from .robust import (
-    Actuator,
-    DeadZone,
-    EModification,
-    FirstOrderLag,
-    Projection,
-    SecondOrderLag,
-    check_actuator_step,
-    law_to_core,
-)
+from .robust import Actuator, FirstOrderLag, SecondOrderLag, law_to_core
 from .signals import Signal, as_signal
 
 __all__ = ["Plant", "ReferenceModel", "Scenario"]
-
-#: Largest relative gap between ``t_final / dt`` and a whole number of steps (as in the core).
-STEP_COUNT_TOLERANCE = 1e-6
-#: Most steps one run may take (as in the core): 1e10 RK4 steps are hours of compute.
-MAX_STEPS = 1e10
-#: Most values a record may hold (as in the core): 2 GB of float64.
-MAX_RECORDED_VALUES = 250_000_000
 
 
 @dataclass(frozen=True)
@@ -69,10 +55,8 @@ class Plant:
         if isinstance(self.theta, (Signal, str, float, int)) or not hasattr(self.theta, "__iter__"):
             raise fail("plant.theta", f"expected a sequence of n numbers or signals, got {self.theta!r}")
         theta = tuple(as_signal(c, f"plant.theta[{i}]") for i, c in enumerate(self.theta))
-        if not theta:
-            raise fail("plant.theta", "expected shape (n,) with n >= 1, got shape (0,)")
         object.__setattr__(self, "theta", theta)
-        object.__setattr__(self, "x0", vector(self.x0, "plant.x0", len(theta)))
+        object.__setattr__(self, "x0", numbers(self.x0, "plant.x0"))
         if self.input_disturbance is not None:
             object.__setattr__(
                 self, "input_disturbance", as_signal(self.input_disturbance, "plant.input_disturbance")
@@ -85,11 +69,6 @@ class Plant:
                     f"expected a sequence of n numbers or signals, got {disturbance!r}",
                 )
             signals = tuple(as_signal(d, f"plant.state_disturbance[{j}]") for j, d in enumerate(disturbance))
-            if len(signals) != len(theta):
-                raise fail(
-                    "plant.state_disturbance",
-                    f"expected shape ({len(theta)},), got shape ({len(signals)},)",
-                )
             object.__setattr__(self, "state_disturbance", signals)
         if self.actuator is not None and not isinstance(self.actuator, (FirstOrderLag, SecondOrderLag)):
             raise fail(
@@ -154,28 +133,23 @@ class ReferenceModel:
     x0: Optional[npt.ArrayLike] = None
 
     def __post_init__(self) -> None:
-        theta = vector(self.theta, "reference.theta")
-        if not is_hurwitz(theta):
-            raise fail(
-                "reference.theta",
-                "expected a Hurwitz A_m (all eigenvalues with negative real part), "
-                f"got theta = {list(theta)}",
-            )
-        object.__setattr__(self, "theta", theta)
-        n = len(theta)
-        if self.q is not None:
-            q = np.array(matrix(self.q, "reference.q", n, n))
-            # The core's test: max |Q - Q^T| <= 1e-12 max |Q|; the stored Q is symmetrised.
-            if np.abs(q - q.T).max() > 1e-12 * np.abs(q).max():
-                raise fail("reference.q", "expected a symmetric matrix")
-            q = 0.5 * (q + q.T)
-            try:
-                np.linalg.cholesky(q)
-            except np.linalg.LinAlgError:
-                raise fail("reference.q", "expected a positive definite matrix") from None
-            object.__setattr__(self, "q", tuple(tuple(row) for row in q.tolist()))
+        object.__setattr__(self, "theta", numbers(self.theta, "reference.theta"))
         if self.x0 is not None:
-            object.__setattr__(self, "x0", vector(self.x0, "reference.x0", n))
+            object.__setattr__(self, "x0", numbers(self.x0, "reference.x0"))
+        if self.q is not None:
+            object.__setattr__(self, "q", number_rows(self.q, "reference.q"))
+        _core.validate_reference(self._to_core())
+        if self.q is not None:
+            # Symmetric within the core's tolerance; stored exactly symmetric.
+            q = np.array(self.q)
+            object.__setattr__(self, "q", tuple(tuple(row) for row in (0.5 * (q + q.T)).tolist()))
+
+    def _to_core(self) -> Dict[str, Any]:
+        return {
+            "theta": floats(self.theta),
+            "q": None if self.q is None else np.asarray(self.q).tolist(),
+            "x0": None if self.x0 is None else floats(self.x0),
+        }
 
     @property
     def n(self) -> int:
@@ -257,105 +231,27 @@ class Scenario:
                 "expected mmac.DirectMRAC, IndirectMRAC, SecondLevel or SwitchingTuning, "
                 f"got {type(self.controller).__name__}",
             )
-        n = self.plant.n
-        if self.reference.n != n:
+        if self.measurement_noise is not None and not isinstance(self.measurement_noise, GaussianNoise):
             raise fail(
-                "reference.theta",
-                f"expected shape ({n},) to match the plant, got shape ({self.reference.n},)",
+                "measurement_noise",
+                f"expected None or mmac.GaussianNoise, got {type(self.measurement_noise).__name__}",
             )
-        self.controller._check_order(n)
-        self._check_adaptive_law(n)
-        self._check_estimator_instants()
-        self._warn_if_outside_hull()
         object.__setattr__(self, "reference_input", as_signal(self.reference_input, "reference_input"))
-        t_final = positive(self.t_final, "t_final")
-        dt = positive(self.dt, "dt")
-        if dt > t_final:
-            raise fail("dt", f"expected dt <= t_final = {t_final}, got dt = {dt}")
-        steps = t_final / dt
-        if abs(steps - round(steps)) > STEP_COUNT_TOLERANCE * max(steps, 1.0):
-            raise fail(
-                "dt",
-                f"expected t_final / dt to be a whole number of steps, got {t_final} / {dt} = {steps}",
-            )
-        if round(steps) > MAX_STEPS:
-            raise fail("dt", f"expected at most {MAX_STEPS:.0e} steps, got {steps:.3e}")
-        object.__setattr__(self, "t_final", t_final)
-        object.__setattr__(self, "dt", dt)
-        object.__setattr__(self, "record_every", integer(self.record_every, "record_every", 1))
-        self._check_record_size()
-        if self.method not in ("rk4", "euler"):
-            raise fail("method", f"expected 'rk4' or 'euler', got {self.method!r}")
-        if self.plant.actuator is not None:
-            check_actuator_step(self.plant.actuator, dt, self.method)
-        for name in ("parameter_tolerance", "tracking_tolerance", "divergence_bound"):
-            object.__setattr__(self, name, positive(getattr(self, name), name))
+        for name in ("t_final", "dt", "parameter_tolerance", "tracking_tolerance", "divergence_bound"):
+            object.__setattr__(self, name, number(getattr(self, name), name))
+        object.__setattr__(self, "record_every", integer(self.record_every, "record_every", 0))
         for name in ("accumulate_excitation", "record_excitation"):
             flag = getattr(self, name)
             if not isinstance(flag, (bool, np.bool_)):
                 raise fail(name, f"expected a bool, got {flag!r}")
             object.__setattr__(self, name, bool(flag))
-        if self.measurement_noise is not None:
-            if not isinstance(self.measurement_noise, GaussianNoise):
-                raise fail(
-                    "measurement_noise",
-                    f"expected None or mmac.GaussianNoise, got {type(self.measurement_noise).__name__}",
-                )
-            self.measurement_noise.std_for(n)
-            if isinstance(getattr(self.controller, "estimator", None), Algebraic):
-                raise fail(
-                    "measurement_noise",
-                    "not supported with the algebraic estimator (it reads the noise-free state)",
-                )
+        _core.validate(self._to_core())
+        self._warn_if_outside_hull()
 
     @property
     def n(self) -> int:
         """Plant order."""
         return self.plant.n
-
-    @property
-    def max_records(self) -> int:
-        """Recorded times at most: every ``record_every`` steps, the last step and, for a run
-        that diverges, its last finite state."""
-        return self.n_steps // self.record_every + 2
-
-    @property
-    def record_width(self) -> int:
-        """Values recorded per time: time, x_p, x_m, theta_hat, theta_p, u, and k (direct MRAC)
-        or alpha, the N model parameter vectors and (N >= 2) the smallest singular value of E."""
-        n, n_models = self.n, self.controller.n_models
-        if n_models == 0:
-            return 2 + 5 * n
-        active = 1 if isinstance(self.controller, SwitchingTuning) else 0
-        return 2 + 4 * n + n_models + n_models * n + (1 if n_models >= 2 else 0) + active
-
-    def _check_adaptive_law(self, n: int) -> None:
-        modification = self.controller.modification
-        estimator = getattr(self.controller, "estimator", None)
-        two_instant = isinstance(estimator, Algebraic) and estimator.pair_spacing is not None
-        if two_instant and isinstance(modification, (EModification, DeadZone, Projection)):
-            raise fail(
-                "controller.modification",
-                "the two-instant algebraic form needs sum alpha*_i theta_i(t) = theta_p at all t, "
-                "which the e-modification, the dead zone and the projection break (each model's law "
-                "is changed differently); use none, sigma-modification or normalization",
-            )
-        if isinstance(modification, Projection):
-            modification.bounds(n)
-            for field_name, theta0 in initial_parameters(self.controller, n):
-                modification.require_inside(field_name, theta0)
-
-    def _check_estimator_instants(self) -> None:
-        estimator = getattr(self.controller, "estimator", None)
-        if not isinstance(estimator, Algebraic):
-            return
-        t_final = positive(self.t_final, "t_final")
-        for k, instant in enumerate(estimator.at):
-            if not 0.0 <= instant <= t_final:
-                raise fail(
-                    "controller.estimator.at",
-                    f"expected instants within [0, {t_final}], got at[{k}] = {instant}",
-                )
 
     def _warn_if_outside_hull(self) -> None:
         controller = self.controller
@@ -373,15 +269,6 @@ class Scenario:
                     f"{controller.n_models} fixed models: no convex weights reproduce it"
                 ),
                 stacklevel=4,
-            )
-
-    def _check_record_size(self) -> None:
-        values = self.max_records * self.record_width
-        if values > MAX_RECORDED_VALUES:
-            raise fail(
-                "record_every",
-                f"the record would hold {values} values ({values * 8e-9:.1f} GB), more than "
-                f"{MAX_RECORDED_VALUES}; record less often or shorten the run",
             )
 
     @property
@@ -404,11 +291,7 @@ class Scenario:
         """The plain specification the Rust core reads (dicts, lists, floats, strings)."""
         return {
             "plant": self.plant._to_core(),
-            "reference": {
-                "theta": floats(self.reference.theta),
-                "q": None if self.reference.q is None else np.asarray(self.reference.q).tolist(),
-                "x0": None if self.reference.x0 is None else floats(self.reference.x0),
-            },
+            "reference": self.reference._to_core(),
             "controller": self.controller._to_core(self.n),
             "reference_input": self.input_signal.to_core(),
             "t_final": self.t_final,

@@ -352,6 +352,12 @@ def sweep(
     if chunk_size is not None:
         size = integer(chunk_size, "chunk_size", 1)
     spec = scenario._to_core()
+    if executor is not None or (size is not None and size < runs):
+        # One call validates a whole local sweep before it runs; chunks validate only their
+        # own runs, so the core checks every run here first: a bad row fails at once.
+        from . import _core
+
+        _core.validate_batch(spec, arrays, runs)
     bar = _Progress(runs, progress, label or _default_label(scenario))
     started = time.perf_counter()
     try:

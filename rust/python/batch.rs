@@ -54,15 +54,7 @@ pub fn simulate_batch<'py>(
                 ))
             }
         };
-        let base = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
-        let mut fields = Vec::with_capacity(overrides.len());
-        for (key, value) in overrides.iter() {
-            let name: String = key.extract()?;
-            let array: PyReadonlyArrayDyn<'py, f64> = value.extract()?;
-            fields.push((name, array.as_array().iter().copied().collect::<Vec<f64>>()));
-        }
-        let mut batch = Batch::new(base, fields, runs, first_run, traced_runs)
-            .map_err(|e| errors::to_py_err(py, e))?;
+        let mut batch = batch_from_spec(py, spec, overrides, runs, first_run, traced_runs)?;
         if let Some(seeds) = seeds {
             batch = batch
                 .with_seeds(seeds.as_slice()?.to_vec())
@@ -71,6 +63,43 @@ pub fn simulate_batch<'py>(
         let summaries = run_watched(py, &batch, threads, engine, progress.as_ref())?;
         summaries_to_dict(py, summaries)
     })
+}
+
+/// Validates every run of a sweep (`spec` with row `i` of every array in `overrides` for run
+/// `i`) before any runs, so that a sweep cut into chunks for an executor fails at once, with
+/// the run and field of the first bad row (`runs[17].controller.gamma: ...`).
+#[pyfunction]
+pub fn validate_batch<'py>(
+    py: Python<'py>,
+    spec: &Bound<'py, PyAny>,
+    overrides: &Bound<'py, PyDict>,
+    runs: usize,
+) -> PyResult<()> {
+    errors::guard(py, || {
+        let batch = batch_from_spec(py, spec, overrides, runs, 0, 0)?;
+        py.detach(|| errors::catch_panic(|| batch.validate(0..runs)))
+            .map_err(|message| errors::internal_error(py, &message))?
+            .map_err(|e| errors::to_py_err(py, e))
+    })
+}
+
+/// The batch of `runs` runs of the scenario `spec` with the per-run `overrides`.
+fn batch_from_spec<'py>(
+    py: Python<'py>,
+    spec: &Bound<'py, PyAny>,
+    overrides: &Bound<'py, PyDict>,
+    runs: usize,
+    first_run: usize,
+    traced_runs: usize,
+) -> PyResult<Batch> {
+    let base = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
+    let mut fields = Vec::with_capacity(overrides.len());
+    for (key, value) in overrides.iter() {
+        let name: String = key.extract()?;
+        let array: PyReadonlyArrayDyn<'py, f64> = value.extract()?;
+        fields.push((name, array.as_array().iter().copied().collect::<Vec<f64>>()));
+    }
+    Batch::new(base, fields, runs, first_run, traced_runs).map_err(|e| errors::to_py_err(py, e))
 }
 
 /// Runs the whole batch on a scoped worker thread; this thread polls for signals and calls

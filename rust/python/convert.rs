@@ -203,14 +203,7 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
                 .map(|a| actuator_from_node(&a))
                 .transpose()?,
         },
-        reference: ReferenceModel {
-            theta: reference.get("theta")?.vec_f64()?,
-            q: reference
-                .optional("q")?
-                .map(|q| flatten_rows(&q))
-                .transpose()?,
-            x0: reference.optional("x0")?.map(|x| x.vec_f64()).transpose()?,
-        },
+        reference: reference_from_node(&reference)?,
         controller: controller_from_node(&controller)?,
         reference_input: signal_from_node(&root.get("reference_input")?)?,
         t_final: root.get("t_final")?.f64()?,
@@ -245,6 +238,22 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
             .map(|law| adaptive_law_from_node(&law))
             .transpose()?
             .unwrap_or_default(),
+    })
+}
+
+/// Reads a reference model specification `{"theta", "q", "x0"}` found at `path`.
+pub fn reference_from_spec(spec: &Bound<'_, PyAny>, path: &str) -> Result<ReferenceModel> {
+    reference_from_node(&Node::root(spec, path))
+}
+
+fn reference_from_node(node: &Node<'_>) -> Result<ReferenceModel> {
+    Ok(ReferenceModel {
+        theta: node.get("theta")?.vec_f64()?,
+        q: node
+            .optional("q")?
+            .map(|q| -> Result<Vec<Vec<f64>>> { q.items()?.iter().map(Node::vec_f64).collect() })
+            .transpose()?,
+        x0: node.optional("x0")?.map(|x| x.vec_f64()).transpose()?,
     })
 }
 
@@ -297,28 +306,6 @@ fn adaptive_law_from_node(node: &Node<'_>) -> Result<AdaptiveLaw> {
         modification,
         normalized: node.get("normalized")?.bool()?,
     })
-}
-
-/// A matrix given as a list of rows of equal length, flattened row-major (its shape is
-/// checked against n by the scenario's validation).
-fn flatten_rows(node: &Node<'_>) -> Result<Vec<f64>> {
-    let mut values = Vec::new();
-    let mut width = None;
-    for row in node.items()? {
-        let row_values = row.vec_f64()?;
-        let expected = *width.get_or_insert(row_values.len());
-        if row_values.len() != expected {
-            return Err(Error::config(
-                &row.path,
-                format!(
-                    "expected every row to have {expected} entries like the first, got {}",
-                    row_values.len()
-                ),
-            ));
-        }
-        values.extend(row_values);
-    }
-    Ok(values)
 }
 
 fn controller_from_node(node: &Node<'_>) -> Result<Controller> {

@@ -27,6 +27,28 @@ fn simulate<'py>(py: Python<'py>, spec: &Bound<'py, PyAny>) -> PyResult<Bound<'p
     })
 }
 
+/// Validates a scenario specification the way `simulate` would, without running it: the one
+/// validation of every field (raises `ConfigurationError` naming the field).
+#[pyfunction]
+fn validate(py: Python<'_>, spec: &Bound<'_, PyAny>) -> PyResult<()> {
+    errors::guard(py, || {
+        convert::scenario_from_spec(spec)
+            .and_then(|scenario| scenario.prepare().map(drop))
+            .map_err(|e| errors::to_py_err(py, e))
+    })
+}
+
+/// Validates a reference model specification on its own (its order is the length of its
+/// θ_m), as `validate` checks it within a scenario.
+#[pyfunction]
+fn validate_reference(py: Python<'_>, spec: &Bound<'_, PyAny>) -> PyResult<()> {
+    errors::guard(py, || {
+        convert::reference_from_spec(spec, "reference")
+            .and_then(|reference| reference.validate())
+            .map_err(|e| errors::to_py_err(py, e))
+    })
+}
+
 /// Evaluates a signal specification at the times `t` (s), shape (K,); returns shape (K,).
 #[pyfunction]
 fn evaluate_signal<'py>(
@@ -102,7 +124,10 @@ fn is_hurwitz(theta: Vec<f64>) -> bool {
 fn _core(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add("__version__", env!("CARGO_PKG_VERSION"))?;
     module.add_function(wrap_pyfunction!(simulate, module)?)?;
+    module.add_function(wrap_pyfunction!(validate, module)?)?;
+    module.add_function(wrap_pyfunction!(validate_reference, module)?)?;
     module.add_function(wrap_pyfunction!(batch::simulate_batch, module)?)?;
+    module.add_function(wrap_pyfunction!(batch::validate_batch, module)?)?;
     module.add_function(wrap_pyfunction!(evaluate_signal, module)?)?;
     module.add_function(wrap_pyfunction!(lyapunov, module)?)?;
     module.add_function(wrap_pyfunction!(is_hurwitz, module)?)?;

@@ -303,6 +303,41 @@ def run_both(scenario: mmac.Scenario, **options: Any) -> SimpleNamespace:
     )
 
 
+def in_scenario(component: Any) -> Any:
+    """``component`` placed in a valid Example 1 scenario (t_final = 2 s), so that the core
+    validates it: a plant, reference model, controller, estimator, actuator, robust
+    modification or noise goes where it belongs; anything else (a scenario, a result) is
+    returned as it is. Components only convert their input; their values are checked when
+    they join a scenario."""
+    modifications = (mmac.SigmaModification, mmac.EModification, mmac.Projection, mmac.DeadZone)
+    parts: Dict[str, Any] = {}
+    if isinstance(component, mmac.Plant):
+        parts["plant"] = component
+    elif isinstance(component, mmac.ReferenceModel):
+        parts["reference"] = component
+    elif isinstance(component, (mmac.DirectMRAC, mmac.IndirectMRAC, mmac.SecondLevel, mmac.SwitchingTuning)):
+        parts["controller"] = component
+    elif isinstance(component, mmac.Algebraic):
+        adaptive = component.pair_spacing is not None
+        parts["controller"] = mmac.SecondLevel(models=EXAMPLE1_MODELS, adaptive=adaptive, estimator=component)
+    elif isinstance(component, (mmac.FirstOrderLag, mmac.SecondOrderLag)):
+        parts["plant"] = mmac.Plant(theta=EXAMPLE1_PLANT_THETA, x0=EXAMPLE1_X0, actuator=component)
+    elif isinstance(component, modifications):
+        parts["controller"] = mmac.DirectMRAC(modification=component)
+    elif isinstance(component, mmac.GaussianNoise):
+        parts["measurement_noise"] = component
+    else:
+        return component
+    controller = parts.pop("controller", mmac.IndirectMRAC(theta0=[0.0, 0.0]))
+    return build_example1(controller, t_final=2.0, **parts)
+
+
+@pytest.fixture(scope="session")
+def in_scenario_of():
+    """``in_scenario_of(component) -> Scenario``: see :func:`in_scenario`."""
+    return in_scenario
+
+
 @pytest.fixture(scope="session")
 def example1():
     """``example1(controller, plant_theta=None, **scenario_changes) -> Scenario``."""

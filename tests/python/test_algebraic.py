@@ -137,9 +137,9 @@ def test_the_papers_simulation_with_documented_models() -> None:
         (lambda: _scenario(mmac.Algebraic(at=[-0.1])), "controller.estimator.at"),
     ],
 )
-def test_bad_estimator_input_names_the_field(build, field) -> None:
+def test_bad_estimator_input_names_the_field(build, field, in_scenario_of) -> None:
     with pytest.raises(mmac.ConfigurationError) as info:
-        build()
+        in_scenario_of(build())
     assert info.value.field == field
 
 
@@ -187,15 +187,17 @@ def test_the_guard_skips_a_pair_whose_models_have_barely_moved() -> None:
     assert len(result.log) == 1 and "skipped" in result.log[0]
 
 
-def test_the_two_instant_form_needs_every_model_adaptive() -> None:
+def test_the_two_instant_form_needs_every_model_adaptive(in_scenario_of) -> None:
     # Sum alpha*_i theta_i(t) = theta_p holds only when all models adapt: fixed models make
     # Phi(t1) - Phi(t2) vanish, a hybrid bank gives wrong weights without any warning.
     for adaptive in (False, [True, False, True]):
         with pytest.raises(mmac.ConfigurationError) as info:
-            mmac.SecondLevel(
-                models=EXAMPLE1_MODELS,
-                adaptive=adaptive,
-                estimator=mmac.Algebraic(at=[1.0], pair_spacing=0.5),
+            in_scenario_of(
+                mmac.SecondLevel(
+                    models=EXAMPLE1_MODELS,
+                    adaptive=adaptive,
+                    estimator=mmac.Algebraic(at=[1.0], pair_spacing=0.5),
+                )
             )
         assert info.value.field == "controller.estimator"
     spec = _adaptive(mmac.Algebraic(at=[1.0], pair_spacing=0.5))._to_core()
@@ -234,7 +236,7 @@ def test_an_ill_conditioned_e_is_solved_as_accurately_as_numpy() -> None:
         ),
     ],
 )
-def test_bad_pair_spacing_names_the_field(build, field) -> None:
+def test_bad_pair_spacing_names_the_field(build, field, in_scenario_of) -> None:
     with pytest.raises(mmac.ConfigurationError) as info:
-        build()
+        in_scenario_of(build())
     assert info.value.field == field

@@ -1,7 +1,9 @@
 """Bad input raises the right exception, naming the field; divergence raises IntegrationError.
 
-Both layers validate: the Python dataclasses on construction, and the Rust core at its
-boundary (``mmac._core.simulate`` given a plain spec dict), so both are tested separately.
+The Python dataclasses convert their input (types, shapes) on construction; the Rust core
+validates every value, once, when a Scenario is built (``mmac._core.validate``) and at its
+boundary (``mmac._core.simulate`` given a plain spec dict), so a value error of a component
+shows when it joins a scenario. Both entry points are tested.
 """
 
 from __future__ import annotations
@@ -54,8 +56,8 @@ def _raise(make):
 
 # (id, how to make it, expected field, substrings of the message)
 PYTHON_CASES = [
-    ("plant_x0_vs_theta", lambda: plant(x0=[1.0, 0.0, 0.0]), "plant.x0", ["(2,)", "(3,)"]),
-    ("plant_empty", lambda: plant(theta=[], x0=[]), "plant.theta", ["(0,)"]),
+    ("plant_x0_vs_theta", lambda: scenario(plant=plant(x0=[1.0, 0.0, 0.0])), "plant.x0", ["(2,)", "(3,)"]),
+    ("plant_empty", lambda: scenario(plant=plant(theta=[], x0=[])), "plant.theta", ["(0,)"]),
     ("plant_theta_scalar", lambda: plant(theta=5.0), "plant.theta", ["sequence"]),
     ("plant_theta_text", lambda: plant(theta=[5.0, "three"]), "plant.theta[1]", ["number"]),
     (
@@ -83,35 +85,70 @@ PYTHON_CASES = [
         "controller.theta0",
         ["(2,)", "(1,)"],
     ),
-    ("alpha0_length", lambda: second_level(alpha0=[0.5, 0.5]), "controller.alpha0", ["(3,)", "(2,)"]),
-    ("alpha0_sum", lambda: second_level(alpha0=[0.5, 0.5, 0.5]), "controller.alpha0", ["sum"]),
+    (
+        "alpha0_length",
+        lambda: scenario(controller=second_level(alpha0=[0.5, 0.5])),
+        "controller.alpha0",
+        ["(3,)", "(2,)"],
+    ),
+    (
+        "alpha0_sum",
+        lambda: scenario(controller=second_level(alpha0=[0.5, 0.5, 0.5])),
+        "controller.alpha0",
+        ["sum"],
+    ),
     (
         "adaptive_mask_length",
         lambda: second_level(adaptive=[True, False]),
         "controller.adaptive",
         ["(3,)", "(2,)"],
     ),
-    ("x0_nan", lambda: plant(x0=[math.nan, 0.0]), "plant.x0[0]", ["finite"]),
+    ("x0_nan", lambda: scenario(plant=plant(x0=[math.nan, 0.0])), "plant.x0[0]", ["finite"]),
     (
         "models_inf",
-        lambda: second_level(models=[[1.0, 2.0], [math.inf, 3.0], [0.0, 0.0]]),
+        lambda: scenario(controller=second_level(models=[[1.0, 2.0], [math.inf, 3.0], [0.0, 0.0]])),
         "controller.models[1][0]",
         ["finite"],
     ),
-    ("reference_x0_length", lambda: reference_model(x0=[1.0, 2.0, 3.0]), "reference.x0", ["(2,)", "(3,)"]),
-    ("not_hurwitz", lambda: reference_model(theta=[1.0, -1.0]), "reference.theta", ["Hurwitz"]),
-    ("marginally_stable", lambda: reference_model(theta=[-1.0, 0.0]), "reference.theta", ["Hurwitz"]),
-    ("q_not_symmetric", lambda: reference_model(q=[[1.0, 0.5], [0.0, 1.0]]), "reference.q", ["symmetric"]),
+    (
+        "reference_x0_length",
+        lambda: scenario(reference=reference_model(x0=[1.0, 2.0, 3.0])),
+        "reference.x0",
+        ["(2,)", "(3,)"],
+    ),
+    (
+        "not_hurwitz",
+        lambda: scenario(reference=reference_model(theta=[1.0, -1.0])),
+        "reference.theta",
+        ["Hurwitz"],
+    ),
+    (
+        "marginally_stable",
+        lambda: scenario(reference=reference_model(theta=[-1.0, 0.0])),
+        "reference.theta",
+        ["Hurwitz"],
+    ),
+    (
+        "q_not_symmetric",
+        lambda: scenario(reference=reference_model(q=[[1.0, 0.5], [0.0, 1.0]])),
+        "reference.q",
+        ["symmetric"],
+    ),
     (
         "q_indefinite",
-        lambda: reference_model(q=[[1.0, 0.0], [0.0, -1.0]]),
+        lambda: scenario(reference=reference_model(q=[[1.0, 0.0], [0.0, -1.0]])),
         "reference.q",
         ["positive definite"],
     ),
-    ("q_singular", lambda: reference_model(q=[[1.0, 1.0], [1.0, 1.0]]), "reference.q", ["positive definite"]),
+    (
+        "q_singular",
+        lambda: scenario(reference=reference_model(q=[[1.0, 1.0], [1.0, 1.0]])),
+        "reference.q",
+        ["positive definite"],
+    ),
     (
         "q_shape",
-        lambda: reference_model(q=[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]),
+        lambda: scenario(reference=reference_model(q=[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])),
         "reference.q",
         ["(2, 2)", "(2, 3)"],
     ),
@@ -123,16 +160,36 @@ PYTHON_CASES = [
     ("record_every_zero", lambda: scenario(record_every=0), "record_every", [">= 1"]),
     ("record_every_fraction", lambda: scenario(record_every=1.5), "record_every", ["integer"]),
     ("record_every_bool", lambda: scenario(record_every=True), "record_every", ["integer"]),
-    ("direct_gamma_negative", lambda: mmac.DirectMRAC(gamma=-1.0), "controller.gamma", ["non-negative"]),
     (
-        "indirect_gamma_negative",
-        lambda: mmac.IndirectMRAC(theta0=[0.0, 0.0], gamma=-0.1),
+        "direct_gamma_negative",
+        lambda: scenario(controller=mmac.DirectMRAC(gamma=-1.0)),
         "controller.gamma",
         ["non-negative"],
     ),
-    ("second_level_gamma_negative", lambda: second_level(gamma=-1.0), "controller.gamma", ["non-negative"]),
-    ("alpha_gain_negative", lambda: second_level(alpha_gain=-1.0), "controller.alpha_gain", ["non-negative"]),
-    ("one_model", lambda: second_level(models=[[1.0, 2.0]]), "controller.models", ["N >= 2"]),
+    (
+        "indirect_gamma_negative",
+        lambda: scenario(controller=mmac.IndirectMRAC(theta0=[0.0, 0.0], gamma=-0.1)),
+        "controller.gamma",
+        ["non-negative"],
+    ),
+    (
+        "second_level_gamma_negative",
+        lambda: scenario(controller=second_level(gamma=-1.0)),
+        "controller.gamma",
+        ["non-negative"],
+    ),
+    (
+        "alpha_gain_negative",
+        lambda: scenario(controller=second_level(alpha_gain=-1.0)),
+        "controller.alpha_gain",
+        ["non-negative"],
+    ),
+    (
+        "one_model",
+        lambda: scenario(controller=second_level(models=[[1.0, 2.0]])),
+        "controller.models",
+        ["N >= 2"],
+    ),
     ("table_unsorted", lambda: sig.table([0.0, 2.0, 1.0], [0.0, 1.0, 2.0]), "table.times", ["increasing"]),
     ("piecewise_repeated", lambda: sig.piecewise([0.0, 0.0], [0.0, 1.0]), "piecewise.times", ["increasing"]),
     ("table_values_length", lambda: sig.table([0.0, 1.0], [0.0]), "table.values", ["(2,)", "(1,)"]),

@@ -115,7 +115,7 @@ def test_a_sweep_over_seeds_alone() -> None:
 @pytest.mark.parametrize(
     ("make", "field"),
     [
-        (lambda: mmac.GaussianNoise(std=-0.1), "measurement_noise.std"),
+        (lambda: mmac.GaussianNoise(std=-0.1), "measurement_noise.std[0]"),
         (lambda: mmac.GaussianNoise(std=[0.1, -1.0]), "measurement_noise.std[1]"),
         (lambda: mmac.GaussianNoise(std=0.1, seed=-1), "measurement_noise.seed"),
         (lambda: mmac.GaussianNoise(std=0.1, seed=2**64), "measurement_noise.seed"),
@@ -132,7 +132,7 @@ def test_a_sweep_over_seeds_alone() -> None:
         (lambda: mmac.sweep(noisy("direct"), theta_p=[[5.0, 3.0]], seeds=[1, 2], progress=False), "seeds"),
     ],
 )
-def test_bad_noise_names_the_field(make: Any, field: str) -> None:
+def test_bad_noise_names_the_field(make: Any, field: str, in_scenario_of: Any) -> None:
     with pytest.raises(mmac.ConfigurationError) as info:
-        make()
+        in_scenario_of(make())
     assert info.value.field == field, str(info.value)

@@ -132,15 +132,15 @@ def test_hull_warning_fires_for_a_constant_plant_outside_fixed_models() -> None:
         _scenario([20.0 + mmac.signals.sine(1.0, 1.0), 20.0], mmac.SecondLevel(models=MODELS))
 
 
-def test_degenerate_fixed_simplex_is_refused() -> None:
+def test_degenerate_fixed_simplex_is_refused(in_scenario_of) -> None:
     collinear = [[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]
     with pytest.raises(mmac.ConfigurationError) as info:
-        mmac.SecondLevel(models=collinear)
+        in_scenario_of(mmac.SecondLevel(models=collinear))
     assert info.value.field == "controller.models"
     assert "affinely independent" in str(info.value)
     # Adaptive models move, and wide banks (N > n + 1) have non-unique weights by design.
-    mmac.SecondLevel(models=collinear, adaptive=True)
-    mmac.SecondLevel(models=[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 1.0]])
+    in_scenario_of(mmac.SecondLevel(models=collinear, adaptive=True))
+    in_scenario_of(mmac.SecondLevel(models=[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 1.0]]))
 
 
 def _example1_with(models, **options) -> mmac.Scenario:

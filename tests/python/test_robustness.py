@@ -423,7 +423,7 @@ def test_sweeps_run_robust_scenarios_on_the_scalar_path():
         (lambda: mmac.SwitchingTuning(models=MODELS, initial_model=3), "controller.initial_model"),
         (lambda: mmac.SwitchingTuning(models=MODELS, tuning="some"), "controller.tuning"),
         (lambda: mmac.SwitchingTuning(models=MODELS[:1]), "controller.models"),
-        (lambda: mmac.GaussianNoise(-0.1, seed=1), "measurement_noise.std"),
+        (lambda: mmac.GaussianNoise(-0.1, seed=1), "measurement_noise.std[0]"),
         (lambda: plant(actuator="lag"), "plant.actuator"),
         (lambda: plant(state_disturbance=[0.1]), "plant.state_disturbance"),
         (lambda: mmac.DirectMRAC(modification="sigma"), "controller.modification"),
@@ -443,9 +443,9 @@ def test_sweeps_run_robust_scenarios_on_the_scalar_path():
         ),
     ],
 )
-def test_bad_input_names_the_field(build, field):
+def test_bad_input_names_the_field(build, field, in_scenario_of):
     with pytest.raises(mmac.ConfigurationError) as raised:
-        build()
+        in_scenario_of(build())
     assert raised.value.field == field, str(raised.value)
 
 

@@ -257,10 +257,10 @@ fn bad_input_names_the_field() {
     s.reference.theta = vec![1.0, -1.0];
     assert_eq!(config_field(&s), "reference.theta");
     let mut s = good.clone();
-    s.reference.q = Some(vec![1.0, 0.5, 0.0, 1.0]);
+    s.reference.q = Some(vec![vec![1.0, 0.5], vec![0.0, 1.0]]);
     assert_eq!(config_field(&s), "reference.q");
     let mut s = good.clone();
-    s.reference.q = Some(vec![1.0, 2.0, 2.0, 1.0]);
+    s.reference.q = Some(vec![vec![1.0, 2.0], vec![2.0, 1.0]]);
     assert_eq!(config_field(&s), "reference.q");
     let mut s = good.clone();
     s.dt = 0.0;
