@@ -1,0 +1,330 @@
+"""One message per bad input, whichever way it comes in: the constructor (``mmac.Scenario``), a
+sweep override (``mmac.sweep(..., overrides=...)``) or a TOML sweep configuration
+(``mmac.sweep_config``, what ``mmac sweep`` reads).
+
+The core is the one validator, so the three paths must give the same text after the field:
+the constructor names the field (``controller.gamma``), a sweep names the run in front of it
+(``runs[0].controller.gamma``) and a configuration names the key it came from
+(``methods.m.gamma``, ``scenario.reference.theta``).
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any, Dict, List, Optional, Tuple
+
+import numpy as np
+import pytest
+
+import mmac
+from mmac import signals as sig
+from mmac import sweep_config
+
+MODELS = [[-10.0, -10.0], [15.0, -10.0], [5.0, 15.0]]
+COLLINEAR = [[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]
+
+SCENARIO: Dict[str, Any] = {
+    "t_final": 2.0,
+    "dt": 1e-3,
+    "plant": {"theta": [5.0, 3.0], "x0": [1.0, 0.0]},
+    "reference": {"theta": [-24.0, -8.0]},
+    "reference_input": [{"kind": "sine", "amplitude": 10.0, "omega": 1.0}],
+}
+
+DIRECT = {"kind": "direct"}
+INDIRECT = {"kind": "indirect", "theta0": [0.0, 0.0]}
+FIXED = {"kind": "second_level", "models": MODELS}
+ADAPTIVE = {"kind": "second_level", "models": MODELS, "adaptive": True}
+SWITCHING = {"kind": "switching", "models": MODELS, "adaptive": True}
+
+
+def _box(method: Dict[str, Any], lower: float, upper: float, **start: Any) -> Dict[str, Any]:
+    return {**method, **start, "modification": {"kind": "projection", "lower": lower, "upper": upper}}
+
+
+class Case:
+    """A bad input: ``edits`` (dotted key in the scenario table, or ``method.key``, -> value)
+    applied to a valid scenario and method; ``override`` (sweep field, one run's value) gives
+    the same bad value to a sweep of the valid scenario, where a sweep can vary it."""
+
+    def __init__(
+        self,
+        name: str,
+        field: str,
+        edits: Dict[str, Any],
+        method: Dict[str, Any],
+        override: Optional[Tuple[str, Any]] = None,
+    ) -> None:
+        self.name, self.field, self.edits, self.method, self.override = name, field, edits, method, override
+
+    def tables(self, bad: bool) -> Tuple[Dict[str, Any], Dict[str, Any]]:
+        scenario, method = copy.deepcopy(SCENARIO), copy.deepcopy(self.method)
+        for path, value in (self.edits if bad else {}).items():
+            *parents, last = path.split(".")
+            node = method if parents[:1] == ["method"] else scenario
+            for key in parents[1:] if parents[:1] == ["method"] else parents:
+                node = node[key]
+            node[last] = value
+        return scenario, method
+
+
+CASES: List[Case] = [
+    # reference model
+    Case(
+        "not_hurwitz",
+        "reference.theta",
+        {"reference.theta": [1.0, -1.0]},
+        INDIRECT,
+        ("reference.theta", [1.0, -1.0]),
+    ),
+    Case(
+        "marginally_stable",
+        "reference.theta",
+        {"reference.theta": [-1.0, 0.0]},
+        INDIRECT,
+        ("reference.theta", [-1.0, 0.0]),
+    ),
+    Case("q_not_symmetric", "reference.q", {"reference.q": [[1.0, 0.5], [0.0, 1.0]]}, INDIRECT),
+    Case("q_indefinite", "reference.q", {"reference.q": [[1.0, 0.0], [0.0, -1.0]]}, INDIRECT),
+    # plant
+    Case("plant_x0_length", "plant.x0", {"plant.x0": [1.0, 0.0, 0.0]}, INDIRECT),
+    Case("state_disturbance_length", "plant.state_disturbance", {"plant.state_disturbance": [0.1]}, INDIRECT),
+    # controllers of every kind
+    Case("direct_gamma", "controller.gamma", {"method.gamma": -1.0}, DIRECT, ("controller.gamma", -1.0)),
+    Case("indirect_gamma", "controller.gamma", {"method.gamma": -0.5}, INDIRECT, ("controller.gamma", -0.5)),
+    Case("second_level_gamma", "controller.gamma", {"method.gamma": -2.0}, FIXED, ("controller.gamma", -2.0)),
+    Case(
+        "alpha_gain",
+        "controller.alpha_gain",
+        {"method.alpha_gain": -1.0},
+        FIXED,
+        ("controller.alpha_gain", -1.0),
+    ),
+    Case(
+        "alpha0_sum",
+        "controller.alpha0",
+        {"method.alpha0": [0.5, 0.5, 0.5]},
+        FIXED,
+        ("controller.alpha0", [0.5, 0.5, 0.5]),
+    ),
+    Case(
+        "switching_gamma", "controller.gamma", {"method.gamma": -1.0}, SWITCHING, ("controller.gamma", -1.0)
+    ),
+    Case("switching_no_index", "controller.c1", {"method.c1": 0.0, "method.c2": 0.0}, SWITCHING),
+    Case("switching_initial_model", "controller.initial_model", {"method.initial_model": 5}, SWITCHING),
+    Case("switching_dwell_time", "controller.dwell_time", {"method.dwell_time": -1.0}, SWITCHING),
+    # model banks
+    Case(
+        "affinely_dependent_bank",
+        "controller.models",
+        {"method.models": COLLINEAR},
+        FIXED,
+        ("controller.models", COLLINEAR),
+    ),
+    Case("one_model", "controller.models", {"method.models": [[1.0, 2.0]]}, FIXED),
+    Case("model_columns", "controller.models", {"method.models": [[1.0, 2.0, 3.0]] * 3}, FIXED),
+    # robust laws
+    Case(
+        "sigma_negative",
+        "controller.modification.sigma",
+        {"method.modification": {"kind": "sigma", "sigma": -1.0}},
+        INDIRECT,
+    ),
+    Case(
+        "dead_zone_negative",
+        "controller.modification.width",
+        {"method.modification": {"kind": "dead_zone", "width": -0.1}},
+        INDIRECT,
+    ),
+    Case(
+        "box_upside_down",
+        "controller.modification.lower",
+        {"method.modification": {"kind": "projection", "lower": 3.0, "upper": 1.0}},
+        DIRECT,
+    ),
+    Case(
+        "k0_outside_box",
+        "controller.k0[0]",
+        {"method.k0": [0.0, 0.0]},
+        _box(DIRECT, 1.0, 2.0, k0=[1.5, 1.5]),
+        ("controller.k0", [0.0, 0.0]),
+    ),
+    Case(
+        "theta0_outside_box",
+        "controller.theta0[1]",
+        {"method.theta0": [0.0, 9.0]},
+        _box(INDIRECT, -5.0, 5.0),
+        ("controller.theta0", [0.0, 9.0]),
+    ),
+    Case(
+        "models_outside_box",
+        "controller.models[1][0]",
+        {"method.models": [[0.0, 0.0], [30.0, 0.0], [0.0, 1.0]]},
+        _box(ADAPTIVE, -20.0, 20.0),
+        ("controller.models", [[0.0, 0.0], [30.0, 0.0], [0.0, 1.0]]),
+    ),
+    # actuator
+    Case(
+        "lag_negative",
+        "plant.actuator.time_constant",
+        {"plant.actuator": {"kind": "first_order", "time_constant": -0.1}},
+        INDIRECT,
+    ),
+    Case(
+        "lag_faster_than_the_step",
+        "plant.actuator.time_constant",
+        {"plant.actuator": {"kind": "first_order", "time_constant": 1e-4}},
+        INDIRECT,
+    ),
+    Case(
+        "second_order_damping",
+        "plant.actuator.damping",
+        {"plant.actuator": {"kind": "second_order", "natural_frequency": 10.0, "damping": 0.0}},
+        INDIRECT,
+    ),
+    # noise
+    Case(
+        "noise_std_negative",
+        "measurement_noise.std[0]",
+        {"measurement_noise": {"std": -0.1, "seed": 1}},
+        INDIRECT,
+    ),
+    Case(
+        "noise_std_length",
+        "measurement_noise.std",
+        {"measurement_noise": {"std": [0.1, 0.1, 0.1], "seed": 1}},
+        INDIRECT,
+    ),
+    # timing
+    Case("steps_not_whole", "dt", {"t_final": 2.0005}, INDIRECT, ("t_final", 2.0005)),
+    Case("dt_above_t_final", "dt", {"t_final": 0.0005}, INDIRECT, ("t_final", 0.0005)),
+    Case("t_final_negative", "t_final", {"t_final": -1.0}, INDIRECT, ("t_final", -1.0)),
+    Case("too_many_steps", "dt", {"t_final": 1e8}, INDIRECT, ("t_final", 1e8)),
+    Case("record_every_zero", "record_every", {"record_every": 0}, INDIRECT),
+    Case("method", "method", {"method": "rk45"}, INDIRECT),
+    # tolerances
+    Case(
+        "parameter_tolerance",
+        "parameter_tolerance",
+        {"parameter_tolerance": 0.0},
+        INDIRECT,
+        ("parameter_tolerance", 0.0),
+    ),
+    Case(
+        "tracking_tolerance",
+        "tracking_tolerance",
+        {"tracking_tolerance": -1.0},
+        INDIRECT,
+        ("tracking_tolerance", -1.0),
+    ),
+    Case("divergence_bound", "divergence_bound", {"divergence_bound": 0.0}, INDIRECT),
+]
+
+_CONTROLLERS = {
+    "direct": mmac.DirectMRAC,
+    "indirect": mmac.IndirectMRAC,
+    "second_level": mmac.SecondLevel,
+    "switching": mmac.SwitchingTuning,
+}
+_MODIFICATIONS = {
+    "sigma": mmac.SigmaModification,
+    "e": mmac.EModification,
+    "projection": mmac.Projection,
+    "dead_zone": mmac.DeadZone,
+}
+_ACTUATORS = {"first_order": mmac.FirstOrderLag, "second_order": mmac.SecondOrderLag}
+
+
+def _construct(scenario: Dict[str, Any], method: Dict[str, Any]) -> mmac.Scenario:
+    """The scenario the tables describe, built with the public constructors."""
+    plant = dict(scenario["plant"])
+    if "actuator" in plant:
+        actuator = dict(plant["actuator"])
+        plant["actuator"] = _ACTUATORS[actuator.pop("kind")](**actuator)
+    options = dict(method)
+    kind = options.pop("kind")
+    if "modification" in options:
+        modification = dict(options["modification"])
+        options["modification"] = _MODIFICATIONS[modification.pop("kind")](**modification)
+    rest = {k: v for k, v in scenario.items() if k not in ("plant", "reference", "reference_input")}
+    if "measurement_noise" in rest:
+        rest["measurement_noise"] = mmac.GaussianNoise(**rest["measurement_noise"])
+    return mmac.Scenario(
+        plant=mmac.Plant(**plant),
+        reference=mmac.ReferenceModel(**scenario["reference"]),
+        controller=_CONTROLLERS[kind](**options),
+        reference_input=sig.sine(10.0, 1.0),
+        **rest,
+    )
+
+
+def _toml(scenario: Dict[str, Any], method: Dict[str, Any]) -> str:
+    data = {
+        "sweep": {"runs": 1},
+        "scenario": scenario,
+        "methods": {"m": method},
+        "vary": {"tracking_tolerance": {"sampler": "values", "values": [0.01]}},
+    }
+    return sweep_config.SweepConfig(data).to_toml()
+
+
+def _error(make: Any) -> mmac.ConfigurationError:
+    with pytest.raises(mmac.ConfigurationError) as info:
+        make()
+    assert isinstance(info.value, ValueError)
+    return info.value
+
+
+def _after_field(error: mmac.ConfigurationError) -> str:
+    field, _, text = str(error).partition(": ")
+    assert field == error.field, str(error)
+    return text
+
+
+def _config_field(field: str) -> str:
+    if field.startswith("controller."):
+        return "methods.m." + field[len("controller.") :]
+    return "scenario." + field
+
+
+def test_the_cases_cover_every_part_and_sweep_many() -> None:
+    assert len(CASES) >= 20
+    assert sum(case.override is not None for case in CASES) >= 15
+    assert len({case.name for case in CASES}) == len(CASES)
+
+
+@pytest.mark.parametrize("case", CASES, ids=[case.name for case in CASES])
+def test_one_message_per_bad_input_on_every_path(case: Case) -> None:
+    good_scenario, good_method = case.tables(bad=False)
+    _construct(good_scenario, good_method)  # the valid version is accepted
+    bad_scenario, bad_method = case.tables(bad=True)
+
+    constructed = _error(lambda: _construct(bad_scenario, bad_method))
+    assert constructed.field == case.field, str(constructed)
+    message = _after_field(constructed)
+
+    configured = _error(lambda: sweep_config.loads(_toml(bad_scenario, bad_method)))
+    assert configured.field == _config_field(case.field), str(configured)
+    assert _after_field(configured) == message
+
+    if case.override is not None:
+        name, value = case.override
+        base = _construct(good_scenario, good_method)
+        overrides = {name: np.array([value], dtype=float)}
+        for options in ({}, {"chunk_size": 1}):
+            swept = _error(
+                lambda options=options: mmac.sweep(base, overrides=overrides, progress=False, **options)
+            )
+            assert swept.field == f"runs[0].{case.field}", str(swept)
+            assert _after_field(swept) == message
+
+
+def test_an_affinely_dependent_bank_is_refused_as_a_sweep_override() -> None:
+    base = _construct(*Case("fixed", "", {}, FIXED).tables(bad=False))
+    banks = np.array([MODELS, COLLINEAR, MODELS], dtype=float)
+    error = _error(lambda: mmac.sweep(base, overrides={"controller.models": banks}, progress=False))
+    assert error.field == "runs[1].controller.models"
+    assert "affinely independent" in str(error)
+    # The same bank given to the constructor is refused with the same words.
+    direct = _error(lambda: base.replace(controller=mmac.SecondLevel(models=COLLINEAR)))
+    assert _after_field(direct) == _after_field(error)
