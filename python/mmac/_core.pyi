@@ -9,6 +9,8 @@ from typing import Any, Callable, Dict, List, Optional
 import numpy as np
 import numpy.typing as npt
 
+from mmac._spec import ReferenceSpec, RunData, ScenarioSpec, SignalSpec
+
 __version__: str
 __all__ = [
     "__version__",
@@ -22,20 +24,21 @@ __all__ = [
     "validate_reference",
 ]
 
-def simulate(spec: Dict[str, Any]) -> Dict[str, Any]:
-    """Runs one scenario given as ``Scenario._to_core()``; returns arrays, metrics, stats, status."""
+def simulate(spec: ScenarioSpec) -> RunData:
+    """Runs one scenario given as ``mmac._spec.encode(scenario)``; returns arrays, metrics,
+    stats, status."""
 
-def validate(spec: Dict[str, Any]) -> None:
+def validate(spec: ScenarioSpec) -> None:
     """Validates a scenario specification (every field); raises ConfigurationError naming it."""
 
-def validate_reference(spec: Dict[str, Any]) -> None:
+def validate_reference(spec: ReferenceSpec) -> None:
     """Validates a reference model specification on its own (order = len(theta))."""
 
-def validate_batch(spec: Dict[str, Any], overrides: Dict[str, npt.NDArray[np.float64]], runs: int) -> None:
+def validate_batch(spec: ScenarioSpec, overrides: Dict[str, npt.NDArray[np.float64]], runs: int) -> None:
     """Validates every run of a sweep before any runs (``runs[i].field`` in the message)."""
 
 def simulate_batch(
-    spec: Dict[str, Any],
+    spec: ScenarioSpec,
     overrides: Dict[str, npt.NDArray[np.float64]],
     runs: int,
     first_run: int = 0,
@@ -52,7 +55,7 @@ def simulate_batch(
     ``engine``: "auto" (SIMD ensembles where possible) or "scalar"; ``seeds``: each run's
     measurement noise seed."""
 
-def evaluate_signal(spec: Dict[str, Any], t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+def evaluate_signal(spec: SignalSpec, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Evaluates a signal specification at the times ``t`` (s), shape (K,)."""
 
 def lyapunov(theta: List[float], q: Optional[List[float]] = None) -> List[float]:

@@ -7,12 +7,12 @@ the core validates the values when it joins a :class:`mmac.Scenario`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Dict, Optional, Sequence, Tuple, Union
+from typing import Any, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
-from ._validate import Matrix, fail, floats, integer, number, number_rows, numbers, rows
+from ._validate import Matrix, fail, integer, number, number_rows, numbers
 from .robust import Modification, check_law
 
 __all__ = [
@@ -74,10 +74,6 @@ class DirectMRAC:
     def n_models(self) -> int:
         return 0
 
-    def _to_core(self, n: int) -> Dict[str, Any]:
-        k0 = floats(self.k0) if self.k0 is not None else [0.0] * n
-        return {"kind": "direct", "k0": k0, "gamma": self.gamma}
-
 
 @dataclass(frozen=True)
 class IndirectMRAC:
@@ -111,9 +107,6 @@ class IndirectMRAC:
     @property
     def n_models(self) -> int:
         return 1
-
-    def _to_core(self, n: int) -> Dict[str, Any]:
-        return {"kind": "indirect", "theta0": floats(self.theta0), "gamma": self.gamma}
 
 
 @dataclass(frozen=True)
@@ -164,15 +157,6 @@ class Algebraic:
             self, "min_singular", number(self.min_singular, "controller.estimator.min_singular")
         )
 
-    def _to_core(self) -> Dict[str, Any]:
-        return {
-            "kind": "algebraic",
-            "at": list(self.at),
-            "every_step": self.every_step,
-            "min_singular": self.min_singular,
-            "pair_spacing": self.pair_spacing,
-        }
-
 
 class _ModelBank:
     """What every controller with N identification models shares: their number, the adaptive
@@ -204,14 +188,6 @@ class _ModelBank:
         if isinstance(self.adaptive, bool):
             return (self.adaptive,) * self.n_models
         return tuple(bool(flag) for flag in self.adaptive)
-
-    def _bank_to_core(self, kind: str) -> Dict[str, Any]:
-        return {
-            "kind": kind,
-            "models": rows(self.models),
-            "adaptive": list(self.adaptive_mask),
-            "gamma": self.gamma,
-        }
 
 
 @dataclass(frozen=True)
@@ -274,19 +250,6 @@ class SecondLevel(_ModelBank):
         if self.alpha0 is not None:
             object.__setattr__(self, "alpha0", numbers(self.alpha0, "controller.alpha0"))
 
-    def _to_core(self, n: int) -> Dict[str, Any]:
-        return {
-            **self._bank_to_core("second_level"),
-            "alpha_gain": self.alpha_gain,
-            "alpha0": floats(self.alpha0) if self.alpha0 is not None else None,
-            "simplex_constraint": self.alpha_constraint == "simplex",
-            "estimator": (
-                self.estimator._to_core()
-                if isinstance(self.estimator, Algebraic)
-                else {"kind": "differential"}
-            ),
-        }
-
 
 @dataclass(frozen=True)
 class SwitchingTuning(_ModelBank):
@@ -344,18 +307,6 @@ class SwitchingTuning(_ModelBank):
         object.__setattr__(self, "initial_model", integer(self.initial_model, "controller.initial_model", 0))
         if not isinstance(self.tuning, str):
             raise fail("controller.tuning", f"expected 'active' or 'all', got {self.tuning!r}")
-
-    def _to_core(self, n: int) -> Dict[str, Any]:
-        return {
-            **self._bank_to_core("switching"),
-            "c1": self.c1,
-            "c2": self.c2,
-            "forgetting": self.forgetting,
-            "hysteresis": self.hysteresis,
-            "dwell_time": self.dwell_time,
-            "initial_model": self.initial_model,
-            "tuning": self.tuning,
-        }
 
 
 Controller = Union[DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning]

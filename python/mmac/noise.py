@@ -85,9 +85,6 @@ class GaussianNoise:
             return [self.std] * n
         return list(self.std)
 
-    def _to_core(self, n: int) -> dict:
-        return {"std": self.std_for(n), "seed": self.seed}
-
 
 def _numeric(value: Any) -> bool:
     try:

@@ -41,6 +41,7 @@ from .robust import DeadZone, EModification, FirstOrderLag, Projection, SigmaMod
 from .signals import Cosine, Piecewise, Primitive, Signal, Sine, Square, Step, Table
 
 if TYPE_CHECKING:  # pragma: no cover
+    from ._spec import RunData
     from .scenario import Scenario
 
 __all__ = ["simulate", "evaluate_signal"]
@@ -540,7 +541,7 @@ class _Metrics:
 # --------------------------------------------------------------------------- the loop
 
 
-def simulate(scenario: Scenario) -> Dict[str, Any]:
+def simulate(scenario: Scenario) -> RunData:
     """Runs ``scenario`` and returns the same dict as the Rust core's ``simulate``."""
     system = _ClosedLoop(scenario)
     L = system.layout
@@ -680,28 +681,31 @@ def simulate(scenario: Scenario) -> Dict[str, Any]:
         values = records[name]
         return np.array(values, dtype=float) if values else None
 
-    return {
-        "time": np.array(records["time"]),
-        "x_p": stack("x_p"),
-        "x_m": stack("x_m"),
-        "theta_hat": stack("theta_hat"),
-        "theta_p": stack("theta_p"),
-        "u": np.array(records["u"]),
-        "alpha": stack("alpha"),
-        "theta_models": stack("theta_models"),
-        "k": stack("k"),
-        "e_matrix_min_singular": stack("e_matrix_min_singular"),
-        "active_model": None if switcher is None else np.array(records["active_model"], dtype=np.int64),
-        "metrics": metrics.finish(failure is None),
-        "stats": {
-            "steps": steps,
-            "rhs_evaluations": steps * (4 if rk4 else 1),
-            "wall_time": _time.perf_counter() - started,
+    return cast(
+        "RunData",
+        {
+            "time": np.array(records["time"]),
+            "x_p": stack("x_p"),
+            "x_m": stack("x_m"),
+            "theta_hat": stack("theta_hat"),
+            "theta_p": stack("theta_p"),
+            "u": np.array(records["u"]),
+            "alpha": stack("alpha"),
+            "theta_models": stack("theta_models"),
+            "k": stack("k"),
+            "e_matrix_min_singular": stack("e_matrix_min_singular"),
+            "active_model": None if switcher is None else np.array(records["active_model"], dtype=np.int64),
+            "metrics": metrics.finish(failure is None),
+            "stats": {
+                "steps": steps,
+                "rhs_evaluations": steps * (4 if rk4 else 1),
+                "wall_time": _time.perf_counter() - started,
+            },
+            "success": failure is None,
+            "message": message,
+            "failure": failure,
+            "log": log,
+            "excitation_gram": None if gram is None else gram.integral,
+            "switches": None if switcher is None else switcher.switches,
         },
-        "success": failure is None,
-        "message": message,
-        "failure": failure,
-        "log": log,
-        "excitation_gram": None if gram is None else gram.integral,
-        "switches": None if switcher is None else switcher.switches,
-    }
+    )

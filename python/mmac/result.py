@@ -11,6 +11,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
     from matplotlib.figure import Figure
 
+    from ._spec import FailureData, RunData
     from .scenario import Scenario
 
 __all__ = ["Metrics", "Stats", "Result"]
@@ -97,7 +98,7 @@ class Result:
     scenario : Scenario
     """
 
-    def __init__(self, scenario: Scenario, data: Dict[str, Any], backend: str) -> None:
+    def __init__(self, scenario: Scenario, data: RunData, backend: str) -> None:
         self.scenario = scenario
         self.time: np.ndarray = data["time"]
         self.x_p: np.ndarray = data["x_p"]
@@ -119,7 +120,7 @@ class Result:
         )
         self.success: bool = bool(data["success"])
         self.message: str = str(data["message"])
-        self.failure: Optional[Dict[str, Any]] = data.get("failure")
+        self.failure: Optional[FailureData] = data.get("failure")
         self.log: List[str] = list(data.get("log", []))
         self.excitation_gram: Optional[np.ndarray] = data.get("excitation_gram")
         active = data.get("active_model")

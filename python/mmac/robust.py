@@ -23,7 +23,7 @@ models are designed as if ``u_a = u`` (the Rohrs-type test). They start at rest.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Dict, Optional, Sequence, Tuple, Union
+from typing import Any, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -47,27 +47,18 @@ class _Leakage:
 
     sigma: float
 
-    _kind = ""
-
     def __post_init__(self) -> None:
         object.__setattr__(self, "sigma", number(self.sigma, "controller.modification.sigma"))
-
-    def _to_core(self, n: int) -> Dict[str, Any]:
-        return {"kind": self._kind, "sigma": self.sigma}
 
 
 @dataclass(frozen=True)
 class SigmaModification(_Leakage):
     """sigma-modification (fixed leakage): ``rho = sigma``; ``sigma >= 0``."""
 
-    _kind = "sigma"
-
 
 @dataclass(frozen=True)
 class EModification(_Leakage):
     """e-modification (Narendra & Annaswamy 1987): ``rho = sigma |e^T P b|``; ``sigma >= 0``."""
-
-    _kind = "e"
 
 
 @dataclass(frozen=True)
@@ -78,9 +69,6 @@ class DeadZone:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "width", number(self.width, "controller.modification.width"))
-
-    def _to_core(self, n: int) -> Dict[str, Any]:
-        return {"kind": "dead_zone", "width": self.width}
 
 
 Bound = Union[float, Sequence[float]]
@@ -136,10 +124,6 @@ class Projection:
             out.append(np.broadcast_to(values, (n,)).astype(float))
         return out[0], out[1]
 
-    def _to_core(self, n: int) -> Dict[str, Any]:
-        lower, upper = self.bounds(n)
-        return {"kind": "projection", "lower": lower.tolist(), "upper": upper.tolist()}
-
 
 Modification = Union[SigmaModification, EModification, Projection, DeadZone]
 MODIFICATIONS = (SigmaModification, EModification, Projection, DeadZone)
@@ -158,14 +142,6 @@ def check_law(modification: Optional[Modification], normalized: Any) -> bool:
     return bool(normalized)
 
 
-def law_to_core(modification: Optional[Modification], normalized: bool, n: int) -> Dict[str, Any]:
-    """The ``adaptive_law`` entry of the core's specification."""
-    return {
-        "modification": None if modification is None else modification._to_core(n),
-        "normalized": normalized,
-    }
-
-
 # --------------------------------------------------------------------------- actuators
 
 
@@ -181,9 +157,6 @@ class FirstOrderLag:
     @property
     def states(self) -> int:
         return 0 if self.time_constant == 0.0 else 1
-
-    def _to_core(self) -> Dict[str, Any]:
-        return {"kind": "first_order", "time_constant": self.time_constant}
 
 
 @dataclass(frozen=True)
@@ -208,13 +181,6 @@ class SecondOrderLag:
         object.__setattr__(self, "damping", number(self.damping, "plant.actuator.damping"))
 
     states = 2
-
-    def _to_core(self) -> Dict[str, Any]:
-        return {
-            "kind": "second_order",
-            "natural_frequency": self.natural_frequency,
-            "damping": self.damping,
-        }
 
 
 Actuator = Union[FirstOrderLag, SecondOrderLag]

@@ -9,18 +9,18 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional, Sequence, Tuple, Union, cast
+from typing import Any, Optional, Sequence, Tuple, Union, cast
 
 import numpy as np
 import numpy.typing as npt
 
-from . import _core
-from ._validate import fail, floats, integer, number, number_rows, numbers
+from . import _core, _spec
+from ._validate import fail, integer, number, number_rows, numbers
 from .controllers import CONTROLLERS, Controller, SecondLevel
 from .errors import HullWarning
 from .linalg import companion, solve_lyapunov
 from .noise import GaussianNoise
-from .robust import Actuator, FirstOrderLag, SecondOrderLag, law_to_core
+from .robust import Actuator, FirstOrderLag, SecondOrderLag
 from .signals import Signal, as_signal
 
 __all__ = ["Plant", "ReferenceModel", "Scenario"]
@@ -100,19 +100,6 @@ class Plant:
         """States the actuator adds (0 without one, or with a zero lag)."""
         return 0 if self.actuator is None else self.actuator.states
 
-    def _to_core(self) -> Dict[str, Any]:
-        input_disturbance = cast(Optional[Signal], self.input_disturbance)
-        state_disturbance = cast(Optional[Tuple[Signal, ...]], self.state_disturbance)
-        return {
-            "theta": [s.to_core() for s in self.signals],
-            "x0": floats(self.x0),
-            "input_disturbance": None if input_disturbance is None else input_disturbance.to_core(),
-            "state_disturbance": None
-            if state_disturbance is None
-            else [d.to_core() for d in state_disturbance],
-            "actuator": None if self.actuator is None else self.actuator._to_core(),
-        }
-
 
 @dataclass(frozen=True)
 class ReferenceModel:
@@ -138,18 +125,11 @@ class ReferenceModel:
             object.__setattr__(self, "x0", numbers(self.x0, "reference.x0"))
         if self.q is not None:
             object.__setattr__(self, "q", number_rows(self.q, "reference.q"))
-        _core.validate_reference(self._to_core())
+        _core.validate_reference(_spec.encode_reference(self))
         if self.q is not None:
             # Symmetric within the core's tolerance; stored exactly symmetric.
             q = np.array(self.q)
             object.__setattr__(self, "q", tuple(tuple(row) for row in (0.5 * (q + q.T)).tolist()))
-
-    def _to_core(self) -> Dict[str, Any]:
-        return {
-            "theta": floats(self.theta),
-            "q": None if self.q is None else np.asarray(self.q).tolist(),
-            "x0": None if self.x0 is None else floats(self.x0),
-        }
 
     @property
     def n(self) -> int:
@@ -245,7 +225,7 @@ class Scenario:
             if not isinstance(flag, (bool, np.bool_)):
                 raise fail(name, f"expected a bool, got {flag!r}")
             object.__setattr__(self, name, bool(flag))
-        _core.validate(self._to_core())
+        _core.validate(_spec.encode(self))
         self._warn_if_outside_hull()
 
     @property
@@ -286,28 +266,3 @@ class Scenario:
         from dataclasses import replace
 
         return replace(self, **changes)
-
-    def _to_core(self) -> Dict[str, Any]:
-        """The plain specification the Rust core reads (dicts, lists, floats, strings)."""
-        return {
-            "plant": self.plant._to_core(),
-            "reference": self.reference._to_core(),
-            "controller": self.controller._to_core(self.n),
-            "reference_input": self.input_signal.to_core(),
-            "t_final": self.t_final,
-            "dt": self.dt,
-            # Recording less often than once per run is recording the ends only; capping keeps
-            # the count within the core's integer range (not at this run's step count: a sweep
-            # may lengthen runs, which must still record as their own scenario would).
-            "record_every": min(self.record_every, 2**62),
-            "method": self.method,
-            "parameter_tolerance": self.parameter_tolerance,
-            "tracking_tolerance": self.tracking_tolerance,
-            "divergence_bound": self.divergence_bound,
-            "accumulate_excitation": self.accumulate_excitation,
-            "record_excitation": self.record_excitation,
-            "measurement_noise": None
-            if self.measurement_noise is None
-            else self.measurement_noise._to_core(self.n),
-            "adaptive_law": law_to_core(self.controller.modification, self.controller.normalized, self.n),
-        }

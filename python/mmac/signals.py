@@ -18,9 +18,8 @@ Examples
 
 from __future__ import annotations
 
-import abc
 from dataclasses import dataclass
-from typing import Any, Dict, Sequence, Tuple, Union
+from typing import Any, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -46,14 +45,10 @@ __all__ = [
 ]
 
 
-class Primitive(abc.ABC):
+class Primitive:
     """A waveform of unit amplitude; the amplitude is the coefficient of its term."""
 
     kind: str = ""
-
-    @abc.abstractmethod
-    def to_core(self) -> Dict[str, Any]:
-        """The plain dict the Rust core reads (without the coefficient)."""
 
 
 @dataclass(frozen=True)
@@ -64,9 +59,6 @@ class _Oscillation(Primitive):
     def __post_init__(self) -> None:
         object.__setattr__(self, "omega", scalar(self.omega, f"{self.kind}.omega"))
         object.__setattr__(self, "phase", scalar(self.phase, f"{self.kind}.phase"))
-
-    def to_core(self) -> Dict[str, Any]:
-        return {"kind": self.kind, "omega": self.omega, "phase": self.phase}
 
 
 @dataclass(frozen=True)
@@ -97,9 +89,6 @@ class Square(Primitive):
         object.__setattr__(self, "period", positive(self.period, "square.period"))
         object.__setattr__(self, "phase", scalar(self.phase, "square.phase"))
 
-    def to_core(self) -> Dict[str, Any]:
-        return {"kind": self.kind, "period": self.period, "phase": self.phase}
-
 
 @dataclass(frozen=True)
 class Step(Primitive):
@@ -111,9 +100,6 @@ class Step(Primitive):
     def __post_init__(self) -> None:
         object.__setattr__(self, "t0", scalar(self.t0, "step.t0"))
 
-    def to_core(self) -> Dict[str, Any]:
-        return {"kind": self.kind, "t0": self.t0}
-
 
 @dataclass(frozen=True)
 class _Points(Primitive):
@@ -124,9 +110,6 @@ class _Points(Primitive):
         times, values = _points(self.kind, self.times, self.values)
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "values", values)
-
-    def to_core(self) -> Dict[str, Any]:
-        return {"kind": self.kind, "times": list(self.times), "values": list(self.values)}
 
 
 @dataclass(frozen=True)
@@ -209,17 +192,12 @@ class Signal:
         from . import _core
 
         times = np.asarray(t, dtype=float)
-        values = _core.evaluate_signal(self.to_core(), np.ascontiguousarray(times.ravel()))
+        from ._spec import encode_signal
+
+        values = _core.evaluate_signal(encode_signal(self), np.ascontiguousarray(times.ravel()))
         if times.ndim == 0:
             return float(values[0])
         return values.reshape(times.shape)
-
-    def to_core(self) -> Dict[str, Any]:
-        """The plain dict the Rust core reads."""
-        return {
-            "offset": self.offset,
-            "terms": [dict(p.to_core(), coefficient=k) for k, p in self.terms],
-        }
 
     def __repr__(self) -> str:
         parts = [repr(self.offset)] if self.offset or not self.terms else []

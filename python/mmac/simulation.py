@@ -33,9 +33,9 @@ def simulate(scenario: Scenario, *, backend: str = "rust", raise_on_failure: boo
             f"scenario: expected mmac.Scenario, got {type(scenario).__name__}", field="scenario"
         )
     if backend == "rust":
-        from . import _core
+        from . import _core, _spec
 
-        data = _core.simulate(scenario._to_core())
+        data = _core.simulate(_spec.encode(scenario))
     elif backend == "numpy":
         from . import reference
 
@@ -44,8 +44,11 @@ def simulate(scenario: Scenario, *, backend: str = "rust", raise_on_failure: boo
         raise ConfigurationError(f"backend: expected one of {BACKENDS}, got {backend!r}", field="backend")
     result = Result(scenario, data, backend)
     if not result.success and raise_on_failure:
-        failure = result.failure or {}
+        failure = result.failure
         raise IntegrationError(
-            result.message, time=failure.get("time"), part=failure.get("part"), result=result
+            result.message,
+            time=None if failure is None else failure["time"],
+            part=None if failure is None else failure["part"],
+            result=result,
         )
     return result

@@ -29,6 +29,8 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from . import _spec
+from ._spec import ScenarioSpec
 from ._validate import fail, integer
 from .controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from .errors import HullWarning
@@ -199,7 +201,7 @@ class _Chunk:
     slices of the varied fields and seeds. Plain data, so an executor can ship it; the one
     place that builds the call, whether it runs here or on a worker."""
 
-    spec: Dict[str, Any]
+    spec: ScenarioSpec
     overrides: Dict[str, np.ndarray]
     seeds: Optional[np.ndarray]
     runs: int
@@ -225,7 +227,7 @@ class _Chunk:
 
 
 def _chunks(
-    spec: Dict[str, Any],
+    spec: ScenarioSpec,
     arrays: Dict[str, np.ndarray],
     seeds: Optional[np.ndarray],
     runs: int,
@@ -351,7 +353,7 @@ def sweep(
     size = runs if chunk_size is None and executor is None else None
     if chunk_size is not None:
         size = integer(chunk_size, "chunk_size", 1)
-    spec = scenario._to_core()
+    spec = _spec.encode(scenario)
     if executor is not None or (size is not None and size < runs):
         # One call validates a whole local sweep before it runs; chunks validate only their
         # own runs, so the core checks every run here first: a bad row fails at once.

@@ -1,8 +1,9 @@
 //! Conversion between the Python layer's plain specification and the core types.
 //!
-//! The specification is what `mmac.Scenario._to_core()` builds: dicts, lists, floats and
-//! strings only (see `docs/architecture.md`). Every extraction failure becomes a configuration
-//! error naming the dotted path of the offending field.
+//! The one decoder of the specification, whose one schema on the Python side is
+//! `python/mmac/_spec.py` (TypedDicts, and the encoder `_spec.encode`): dicts, lists, floats
+//! and strings only (see `docs/architecture.md`). Every extraction failure becomes a
+//! configuration error naming the dotted path of the offending field.
 
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
@@ -172,7 +173,7 @@ fn signal_from_node(node: &Node<'_>) -> Result<Signal> {
     Ok(Signal { offset, terms })
 }
 
-/// Reads the scenario specification built by `mmac.Scenario._to_core()`.
+/// Reads the scenario specification built by `mmac._spec.encode` (`ScenarioSpec`).
 pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
     let root = Node::root(spec, "");
     let plant = root.get("plant")?;
@@ -233,7 +234,7 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
                 })
             })
             .transpose()?,
-        adaptive_law: root
+        adaptive_law: controller
             .optional("adaptive_law")?
             .map(|law| adaptive_law_from_node(&law))
             .transpose()?

@@ -12,7 +12,7 @@ use pyo3::types::PyDict;
 
 use crate::simulate::simulate as simulate_core;
 
-/// Runs one scenario given as the plain specification built by `mmac.Scenario._to_core()`.
+/// Runs one scenario given as the specification built by `mmac._spec.encode` (`ScenarioSpec`).
 /// Returns a dict of numpy arrays, metrics, statistics and status.
 #[pyfunction]
 fn simulate<'py>(py: Python<'py>, spec: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {

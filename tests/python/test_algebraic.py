@@ -144,7 +144,7 @@ def test_bad_estimator_input_names_the_field(build, field, in_scenario_of) -> No
 
 
 def test_the_core_validates_the_estimator_too() -> None:
-    spec = _scenario(mmac.Algebraic(at=[0.5]))._to_core()
+    spec = mmac._spec.encode(_scenario(mmac.Algebraic(at=[0.5])))
     spec["controller"]["estimator"]["at"] = [1.0, 0.5]
     with pytest.raises(mmac.ConfigurationError) as info:
         mmac._core.simulate(spec)
@@ -200,7 +200,7 @@ def test_the_two_instant_form_needs_every_model_adaptive(in_scenario_of) -> None
                 )
             )
         assert info.value.field == "controller.estimator"
-    spec = _adaptive(mmac.Algebraic(at=[1.0], pair_spacing=0.5))._to_core()
+    spec = mmac._spec.encode(_adaptive(mmac.Algebraic(at=[1.0], pair_spacing=0.5)))
     spec["controller"]["adaptive"] = [True, False, True]
     with pytest.raises(mmac.ConfigurationError) as info:
         mmac._core.simulate(spec)

@@ -50,7 +50,7 @@ def test_a_record_too_large_to_allocate_is_refused_at_construction(example1) -> 
 
 
 def test_the_core_refuses_the_same_record_size(example1) -> None:
-    spec = example1(mmac.IndirectMRAC(theta0=[0.0, 0.0]), t_final=1.0)._to_core()
+    spec = mmac._spec.encode(example1(mmac.IndirectMRAC(theta0=[0.0, 0.0]), t_final=1.0))
     spec["t_final"] = 1e7
     spec["record_every"] = 1
     with pytest.raises(mmac.ConfigurationError) as info:
@@ -114,7 +114,7 @@ def test_q_symmetry_uses_the_core_tolerance_and_is_stored_symmetric() -> None:
 
 
 def test_ragged_q_rows_in_a_hand_built_spec_are_refused(example1) -> None:
-    spec = example1(mmac.IndirectMRAC(theta0=[0.0, 0.0]), t_final=0.01)._to_core()
+    spec = mmac._spec.encode(example1(mmac.IndirectMRAC(theta0=[0.0, 0.0]), t_final=0.01))
     spec["reference"]["q"] = [[1.0, 0.0, 0.0], [1.0]]
     with pytest.raises(mmac.ConfigurationError) as info:
         mmac._core.simulate(spec)

@@ -232,7 +232,7 @@ def test_valid_edge_values_are_accepted():
 
 
 def _base_spec():
-    return scenario(reference=reference_model(q=[[2.0, 0.5], [0.5, 1.0]], x0=[0.5, 0.0]))._to_core()
+    return mmac._spec.encode(scenario(reference=reference_model(q=[[2.0, 0.5], [0.5, 1.0]], x0=[0.5, 0.0])))
 
 
 def _set(path, value):

@@ -227,7 +227,7 @@ def test_scenarios_pickle_and_round_trip(helpers):
         assert restored == scenario
         assert restored is not scenario
         assert copy.deepcopy(scenario) == scenario
-        assert restored._to_core() == scenario._to_core()
+        assert mmac._spec.encode(restored) == mmac._spec.encode(scenario)
         a, b = mmac.simulate(scenario.replace(t_final=0.2)), mmac.simulate(restored.replace(t_final=0.2))
         np.testing.assert_array_equal(a.x_p, b.x_p)
         np.testing.assert_array_equal(a.theta_hat, b.theta_hat)

@@ -477,28 +477,32 @@ def test_the_core_refuses_what_python_refuses():
     """The core validates on its own (Rust users, hand-built specifications)."""
     from mmac import _core
 
-    spec = scenario(mmac.DirectMRAC(modification=mmac.SigmaModification(0.1)))._to_core()
-    spec["adaptive_law"]["modification"]["sigma"] = -1.0
+    spec = mmac._spec.encode(scenario(mmac.DirectMRAC(modification=mmac.SigmaModification(0.1))))
+    spec["controller"]["adaptive_law"]["modification"]["sigma"] = -1.0
     with pytest.raises(mmac.ConfigurationError, match=r"controller\.modification\.sigma"):
         _core.simulate(spec)
-    spec = scenario(mmac.DirectMRAC(), plant(actuator=mmac.SecondOrderLag(10.0, 0.5)))._to_core()
+    spec = mmac._spec.encode(scenario(mmac.DirectMRAC(), plant(actuator=mmac.SecondOrderLag(10.0, 0.5))))
     spec["plant"]["actuator"]["damping"] = 0.0
     with pytest.raises(mmac.ConfigurationError, match=r"plant\.actuator\.damping"):
         _core.simulate(spec)
-    spec = scenario(mmac.SwitchingTuning(models=MODELS))._to_core()
+    spec = mmac._spec.encode(scenario(mmac.SwitchingTuning(models=MODELS)))
     spec["controller"]["dwell_time"] = -2.0
     with pytest.raises(mmac.ConfigurationError, match=r"controller\.dwell_time"):
         _core.simulate(spec)
-    spec = scenario(
-        mmac.DirectMRAC(), plant(actuator=mmac.SecondOrderLag(100.0, 0.5)), method="euler"
-    )._to_core()
+    spec = mmac._spec.encode(
+        scenario(mmac.DirectMRAC(), plant(actuator=mmac.SecondOrderLag(100.0, 0.5)), method="euler")
+    )
     spec["plant"]["actuator"]["natural_frequency"] = 1500.0
     with pytest.raises(mmac.ConfigurationError, match=r"plant\.actuator: "):
         _core.simulate(spec)
-    spec = scenario(
-        mmac.SecondLevel(models=MODELS, adaptive=True, estimator=mmac.Algebraic(at=[0.5], pair_spacing=0.2))
-    )._to_core()
-    spec["adaptive_law"]["modification"] = {"kind": "dead_zone", "width": 0.1}
+    spec = mmac._spec.encode(
+        scenario(
+            mmac.SecondLevel(
+                models=MODELS, adaptive=True, estimator=mmac.Algebraic(at=[0.5], pair_spacing=0.2)
+            )
+        )
+    )
+    spec["controller"]["adaptive_law"]["modification"] = {"kind": "dead_zone", "width": 0.1}
     with pytest.raises(mmac.ConfigurationError, match=r"controller\.modification"):
         _core.simulate(spec)
 

@@ -270,7 +270,7 @@ def _set_title(ax: Axes, result: Result) -> None:
     """Controller kind as the title; overlays append theirs (``"SecondLevel vs DirectMRAC"``)."""
     kind = _kind(result)
     if not result.success:
-        when = (result.failure or {}).get("time")
+        when = None if result.failure is None else result.failure["time"]
         kind = f"{kind} (diverged at t = {when:.4g} s)" if when is not None else f"{kind} (failed)"
     current = ax.get_title()
     if not current:
@@ -533,7 +533,7 @@ def compare_results(results: Dict[str, Result], figsize: Optional[Tuple[float, f
         tracking_error = np.linalg.norm(np.asarray(result.x_p) - np.asarray(result.x_m), axis=1)
         text = str(key)
         if not result.success:
-            when = (result.failure or {}).get("time")
+            when = None if result.failure is None else result.failure["time"]
             text += f" (diverged at t = {when:.4g} s)" if when is not None else " (failed)"
         ax_p.plot(t, _positive_or_nan(parameter_error), style, color=color, lw=1.5, label=text, gid=_GID_RUN)
         ax_e.plot(t, _positive_or_nan(tracking_error), style, color=color, lw=1.5, label=text, gid=_GID_RUN)

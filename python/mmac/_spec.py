@@ -1,0 +1,417 @@
+"""The one schema of the specification passed to the core, and its one encoder.
+
+The core (``rust/python/convert.rs``, the one decoder) reads exactly these dicts, lists,
+floats, ints, bools and strings; it validates every value (:func:`mmac._core.validate`), so
+the encoder only writes what the dataclasses converted. Shapes: n is the plant order, N the
+number of models; times in seconds.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Dict, List, Literal, Optional, TypedDict, Union
+
+import numpy as np
+
+from .controllers import Algebraic, Controller, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
+from .noise import GaussianNoise
+from .robust import Actuator, DeadZone, EModification, FirstOrderLag, Modification, Projection
+from .signals import Cosine, Piecewise, Primitive, Signal, Sine, Square, Step, Table
+
+if TYPE_CHECKING:
+    from .scenario import Plant, ReferenceModel, Scenario
+
+__all__ = ["RunData", "ScenarioSpec", "encode", "encode_reference", "encode_signal"]
+
+
+# --------------------------------------------------------------------------- signals
+
+
+class OscillationTerm(TypedDict):
+    """``coefficient * sin(omega t + phase)`` (or cos); omega in rad/s, phase in rad."""
+
+    coefficient: float
+    kind: Literal["sine", "cosine"]
+    omega: float
+    phase: float
+
+
+class SquareTerm(TypedDict):
+    coefficient: float
+    kind: Literal["square"]
+    period: float
+    phase: float
+
+
+class StepTerm(TypedDict):
+    coefficient: float
+    kind: Literal["step"]
+    t0: float
+
+
+class PointsTerm(TypedDict):
+    """Zero-order hold (``piecewise``) or linear interpolation (``table``); shape (K,) each."""
+
+    coefficient: float
+    kind: Literal["piecewise", "table"]
+    times: List[float]
+    values: List[float]
+
+
+Term = Union[OscillationTerm, SquareTerm, StepTerm, PointsTerm]
+
+
+class SignalSpec(TypedDict):
+    """``offset + sum(term)``."""
+
+    offset: float
+    terms: List[Term]
+
+
+# --------------------------------------------------------------------------- plant and reference
+
+
+class FirstOrderLagSpec(TypedDict):
+    kind: Literal["first_order"]
+    time_constant: float
+
+
+class SecondOrderLagSpec(TypedDict):
+    kind: Literal["second_order"]
+    natural_frequency: float
+    damping: float
+
+
+class PlantSpec(TypedDict):
+    theta: List[SignalSpec]  # (n,)
+    x0: List[float]  # (n,)
+    input_disturbance: Optional[SignalSpec]
+    state_disturbance: Optional[List[SignalSpec]]  # (n,)
+    actuator: Optional[Union[FirstOrderLagSpec, SecondOrderLagSpec]]
+
+
+class ReferenceSpec(TypedDict):
+    theta: List[float]  # (n,)
+    q: Optional[List[List[float]]]  # (n, n); None is the identity
+    x0: Optional[List[float]]  # (n,); None starts at x_p(0)
+
+
+# --------------------------------------------------------------------------- controllers
+
+
+class LeakageSpec(TypedDict):
+    kind: Literal["sigma", "e"]
+    sigma: float
+
+
+class ProjectionSpec(TypedDict):
+    kind: Literal["projection"]
+    lower: List[float]  # (n,)
+    upper: List[float]  # (n,)
+
+
+class DeadZoneSpec(TypedDict):
+    kind: Literal["dead_zone"]
+    width: float
+
+
+class AdaptiveLawSpec(TypedDict):
+    """The robust form of the controller's first level law (None: the plain gradient law)."""
+
+    modification: Optional[Union[LeakageSpec, ProjectionSpec, DeadZoneSpec]]
+    normalized: bool
+
+
+class DirectSpec(TypedDict):
+    kind: Literal["direct"]
+    k0: List[float]  # (n,)
+    gamma: float
+    adaptive_law: AdaptiveLawSpec
+
+
+class IndirectSpec(TypedDict):
+    kind: Literal["indirect"]
+    theta0: List[float]  # (n,)
+    gamma: float
+    adaptive_law: AdaptiveLawSpec
+
+
+class DifferentialSpec(TypedDict):
+    kind: Literal["differential"]
+
+
+class AlgebraicSpec(TypedDict):
+    kind: Literal["algebraic"]
+    at: List[float]
+    every_step: bool
+    min_singular: float
+    pair_spacing: Optional[float]
+
+
+class SecondLevelSpec(TypedDict):
+    kind: Literal["second_level"]
+    models: List[List[float]]  # (N, n)
+    adaptive: List[bool]  # (N,)
+    gamma: float
+    adaptive_law: AdaptiveLawSpec
+    alpha_gain: float
+    alpha0: Optional[List[float]]  # (N,); None is uniform
+    estimator: Union[DifferentialSpec, AlgebraicSpec]
+    simplex_constraint: bool
+
+
+class SwitchingSpec(TypedDict):
+    kind: Literal["switching"]
+    models: List[List[float]]  # (N, n)
+    adaptive: List[bool]  # (N,)
+    gamma: float
+    adaptive_law: AdaptiveLawSpec
+    c1: float
+    c2: float
+    forgetting: float
+    hysteresis: float
+    dwell_time: float
+    initial_model: int
+    tuning: Literal["active", "all"]
+
+
+ControllerSpec = Union[DirectSpec, IndirectSpec, SecondLevelSpec, SwitchingSpec]
+
+
+# --------------------------------------------------------------------------- the scenario
+
+
+class NoiseSpec(TypedDict):
+    std: List[float]  # (n,)
+    seed: int  # [0, 2^64)
+
+
+class ScenarioSpec(TypedDict):
+    plant: PlantSpec
+    reference: ReferenceSpec
+    controller: ControllerSpec
+    reference_input: SignalSpec
+    t_final: float
+    dt: float
+    record_every: int
+    method: str  # "rk4" or "euler" (the core names anything else)
+    parameter_tolerance: float
+    tracking_tolerance: float
+    divergence_bound: float
+    accumulate_excitation: bool
+    record_excitation: bool
+    measurement_noise: Optional[NoiseSpec]
+
+
+# --------------------------------------------------------------------------- what comes back
+
+
+class StatsData(TypedDict):
+    steps: int
+    rhs_evaluations: int
+    wall_time: float  # s
+
+
+class FailureData(TypedDict):
+    time: float  # s
+    part: str  # the diverged component, e.g. "x_models[1][0]"
+    value: float
+
+
+class RunData(TypedDict):
+    """One run's result, from :func:`mmac._core.simulate` or :func:`mmac.reference.simulate`;
+    K recorded times."""
+
+    time: np.ndarray  # (K,)
+    x_p: np.ndarray  # (K, n)
+    x_m: np.ndarray  # (K, n)
+    theta_hat: np.ndarray  # (K, n)
+    theta_p: np.ndarray  # (K, n)
+    u: np.ndarray  # (K,)
+    alpha: Optional[np.ndarray]  # (K, N)
+    theta_models: Optional[np.ndarray]  # (K, N, n)
+    k: Optional[np.ndarray]  # (K, n), direct MRAC only
+    e_matrix_min_singular: Optional[np.ndarray]  # (K,)
+    active_model: Optional[np.ndarray]  # (K,), switching only
+    metrics: Dict[str, float]  # the names of mmac.Metrics
+    stats: StatsData
+    success: bool
+    message: str
+    log: List[str]
+    switches: Optional[int]  # switching only (the NumPy reference), or always (the core)
+    excitation_gram: Optional[np.ndarray]  # (N - 1, N - 1)
+    failure: Optional[FailureData]
+
+
+# --------------------------------------------------------------------------- the encoder
+
+
+def _floats(values: Any) -> List[float]:
+    return [float(v) for v in np.ravel(values)]
+
+
+def _rows(values: Any) -> List[List[float]]:
+    return [[float(v) for v in row] for row in np.atleast_2d(np.asarray(values, dtype=float))]
+
+
+def _term(coefficient: float, primitive: Primitive) -> Term:
+    if isinstance(primitive, (Sine, Cosine)):
+        kind: Any = primitive.kind
+        return {"coefficient": coefficient, "kind": kind, "omega": primitive.omega, "phase": primitive.phase}
+    if isinstance(primitive, Square):
+        return {
+            "coefficient": coefficient,
+            "kind": "square",
+            "period": primitive.period,
+            "phase": primitive.phase,
+        }
+    if isinstance(primitive, Step):
+        return {"coefficient": coefficient, "kind": "step", "t0": primitive.t0}
+    if isinstance(primitive, (Piecewise, Table)):
+        kind = primitive.kind
+        return {
+            "coefficient": coefficient,
+            "kind": kind,
+            "times": _floats(primitive.times),
+            "values": _floats(primitive.values),
+        }
+    raise TypeError(f"no specification for {type(primitive).__name__}")
+
+
+def encode_signal(signal: Signal) -> SignalSpec:
+    """The specification of a signal."""
+    return {"offset": signal.offset, "terms": [_term(k, p) for k, p in signal.terms]}
+
+
+def _actuator(actuator: Optional[Actuator]) -> Optional[Union[FirstOrderLagSpec, SecondOrderLagSpec]]:
+    if actuator is None:
+        return None
+    if isinstance(actuator, FirstOrderLag):
+        return {"kind": "first_order", "time_constant": actuator.time_constant}
+    return {
+        "kind": "second_order",
+        "natural_frequency": actuator.natural_frequency,
+        "damping": actuator.damping,
+    }
+
+
+def _plant(plant: Plant) -> PlantSpec:
+    input_disturbance: Any = plant.input_disturbance
+    state_disturbance: Any = plant.state_disturbance
+    return {
+        "theta": [encode_signal(s) for s in plant.signals],
+        "x0": _floats(plant.x0),
+        "input_disturbance": None if input_disturbance is None else encode_signal(input_disturbance),
+        "state_disturbance": None
+        if state_disturbance is None
+        else [encode_signal(d) for d in state_disturbance],
+        "actuator": _actuator(plant.actuator),
+    }
+
+
+def encode_reference(reference: ReferenceModel) -> ReferenceSpec:
+    """The specification of a reference model."""
+    return {
+        "theta": _floats(reference.theta),
+        "q": None if reference.q is None else _rows(reference.q),
+        "x0": None if reference.x0 is None else _floats(reference.x0),
+    }
+
+
+def _modification(
+    modification: Optional[Modification], n: int
+) -> Optional[Union[LeakageSpec, ProjectionSpec, DeadZoneSpec]]:
+    if modification is None:
+        return None
+    if isinstance(modification, Projection):
+        lower, upper = modification.bounds(n)
+        return {"kind": "projection", "lower": _floats(lower), "upper": _floats(upper)}
+    if isinstance(modification, DeadZone):
+        return {"kind": "dead_zone", "width": modification.width}
+    return {"kind": "e" if isinstance(modification, EModification) else "sigma", "sigma": modification.sigma}
+
+
+def _law(controller: Controller, n: int) -> AdaptiveLawSpec:
+    return {"modification": _modification(controller.modification, n), "normalized": controller.normalized}
+
+
+def _estimator(estimator: Union[str, Algebraic]) -> Union[DifferentialSpec, AlgebraicSpec]:
+    if not isinstance(estimator, Algebraic):
+        return {"kind": "differential"}
+    return {
+        "kind": "algebraic",
+        "at": _floats(estimator.at),
+        "every_step": estimator.every_step,
+        "min_singular": estimator.min_singular,
+        "pair_spacing": estimator.pair_spacing,
+    }
+
+
+def _controller(controller: Controller, n: int) -> ControllerSpec:
+    law = _law(controller, n)
+    if isinstance(controller, DirectMRAC):
+        k0 = _floats(controller.k0) if controller.k0 is not None else [0.0] * n
+        return {"kind": "direct", "k0": k0, "gamma": controller.gamma, "adaptive_law": law}
+    if isinstance(controller, IndirectMRAC):
+        return {
+            "kind": "indirect",
+            "theta0": _floats(controller.theta0),
+            "gamma": controller.gamma,
+            "adaptive_law": law,
+        }
+    models, adaptive = _rows(controller.models), list(controller.adaptive_mask)
+    if isinstance(controller, SecondLevel):
+        return {
+            "kind": "second_level",
+            "models": models,
+            "adaptive": adaptive,
+            "gamma": controller.gamma,
+            "adaptive_law": law,
+            "alpha_gain": controller.alpha_gain,
+            "alpha0": None if controller.alpha0 is None else _floats(controller.alpha0),
+            "estimator": _estimator(controller.estimator),
+            "simplex_constraint": controller.alpha_constraint == "simplex",
+        }
+    assert isinstance(controller, SwitchingTuning)
+    tuning: Any = controller.tuning
+    return {
+        "kind": "switching",
+        "models": models,
+        "adaptive": adaptive,
+        "gamma": controller.gamma,
+        "adaptive_law": law,
+        "c1": controller.c1,
+        "c2": controller.c2,
+        "forgetting": controller.forgetting,
+        "hysteresis": controller.hysteresis,
+        "dwell_time": controller.dwell_time,
+        "initial_model": controller.initial_model,
+        "tuning": tuning,
+    }
+
+
+def _noise(noise: Optional[GaussianNoise], n: int) -> Optional[NoiseSpec]:
+    return None if noise is None else {"std": noise.std_for(n), "seed": noise.seed}
+
+
+def encode(scenario: Scenario) -> ScenarioSpec:
+    """The specification of a scenario: what :func:`mmac._core.simulate` reads."""
+    n = scenario.n
+    return {
+        "plant": _plant(scenario.plant),
+        "reference": encode_reference(scenario.reference),
+        "controller": _controller(scenario.controller, n),
+        "reference_input": encode_signal(scenario.input_signal),
+        "t_final": scenario.t_final,
+        "dt": scenario.dt,
+        # Recording less often than once per run is recording the ends only; capping keeps
+        # the count within the core's integer range (not at this run's step count: a sweep
+        # may lengthen runs, which must still record as their own scenario would).
+        "record_every": min(scenario.record_every, 2**62),
+        "method": scenario.method,
+        "parameter_tolerance": scenario.parameter_tolerance,
+        "tracking_tolerance": scenario.tracking_tolerance,
+        "divergence_bound": scenario.divergence_bound,
+        "accumulate_excitation": scenario.accumulate_excitation,
+        "record_excitation": scenario.record_excitation,
+        "measurement_noise": _noise(scenario.measurement_noise, n),
+    }
