@@ -45,6 +45,7 @@ fn scenario(n: usize, controller: &str) -> Scenario {
             models,
             adaptive: vec![controller == "adaptive"; n_models],
             gamma: 1.0,
+            adaptive_law: Default::default(),
             alpha_gain: 1.0,
             alpha0: None,
             estimator: Estimator::Differential,
@@ -53,6 +54,7 @@ fn scenario(n: usize, controller: &str) -> Scenario {
         _ => Controller::Indirect {
             theta0: vec![0.0; n],
             gamma: 1.0,
+            adaptive_law: Default::default(),
         },
     };
     let mut scenario = example1(controller, STEPS as f64 * 1e-3, 10);
@@ -116,7 +118,7 @@ fn robust_runs(c: &mut Criterion) {
     group.throughput(Throughput::Elements(STEPS as u64));
     let plain = scenario(2, "adaptive");
     let mut sigma = plain.clone();
-    sigma.adaptive_law.modification = Modification::Sigma { sigma: 0.1 };
+    sigma.controller.adaptive_law_mut().modification = Modification::Sigma { sigma: 0.1 };
     let mut lag = plain.clone();
     lag.plant.actuator = Some(Actuator::FirstOrder {
         time_constant: 0.02,
@@ -127,6 +129,7 @@ fn robust_runs(c: &mut Criterion) {
         models: EXAMPLE1_MODELS.iter().map(|m| m.to_vec()).collect(),
         adaptive: vec![true; 3],
         gamma: 1.0,
+        adaptive_law: Default::default(),
         c1: 1.0,
         c2: 1.0,
         forgetting: 1.0,

@@ -671,6 +671,7 @@ mod tests {
             models: models.clone(),
             adaptive,
             gamma: 1.5,
+            adaptive_law: Default::default(),
             alpha_gain: 3.0,
             alpha0: None,
             estimator: crate::scenario::Estimator::Differential,
@@ -680,6 +681,7 @@ mod tests {
             Controller::Indirect {
                 theta0: vec![1.0, -2.0],
                 gamma: 2.0,
+                adaptive_law: Default::default(),
             },
             second_level(vec![false; 3]),
             second_level(vec![true; 3]),

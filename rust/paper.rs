@@ -24,6 +24,7 @@ pub fn example1_second_level(adaptive: bool) -> Controller {
         models: EXAMPLE1_MODELS.iter().map(|m| m.to_vec()).collect(),
         adaptive: vec![adaptive; EXAMPLE1_MODELS.len()],
         gamma: 1.0,
+        adaptive_law: AdaptiveLaw::default(),
         alpha_gain: 1.0,
         alpha0: None,
         estimator: Estimator::Differential,
@@ -59,6 +60,5 @@ pub fn example1(controller: Controller, t_final: f64, record_every: usize) -> Sc
         accumulate_excitation: false,
         record_excitation: true,
         measurement_noise: None,
-        adaptive_law: AdaptiveLaw::default(),
     }
 }

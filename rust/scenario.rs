@@ -65,9 +65,19 @@ pub struct ReferenceModel {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Controller {
     /// First level direct MRAC: u = kᵀx_p + r, k̇ = −γ e_cᵀPb x_p.
-    Direct { k0: Vec<f64>, gamma: f64 },
+    Direct {
+        k0: Vec<f64>,
+        gamma: f64,
+        /// The robust form of the law of k.
+        adaptive_law: AdaptiveLaw,
+    },
     /// First level indirect MRAC: one adaptive identification model, u = (θ_m − θ̂)ᵀx_p + r.
-    Indirect { theta0: Vec<f64>, gamma: f64 },
+    Indirect {
+        theta0: Vec<f64>,
+        gamma: f64,
+        /// The robust form of the model's law.
+        adaptive_law: AdaptiveLaw,
+    },
     /// Second level adaptation over N ≥ 2 models with the differential α law.
     SecondLevel {
         /// θ_i(0), one row per model, shape (N, n).
@@ -76,6 +86,8 @@ pub enum Controller {
         adaptive: Vec<bool>,
         /// γ of the model law.
         gamma: f64,
+        /// The robust form of the adaptive models' law.
+        adaptive_law: AdaptiveLaw,
         /// γ_α of ᾱ̇ = −γ_α(EᵀEᾱ + Eᵀe_N).
         alpha_gain: f64,
         /// α(0), shape (N,), summing to one; `None` is uniform 1/N.
@@ -93,6 +105,8 @@ pub enum Controller {
         adaptive: Vec<bool>,
         /// γ of the model law.
         gamma: f64,
+        /// The robust form of the adaptive models' law.
+        adaptive_law: AdaptiveLaw,
         /// Weight of the instantaneous error in J_i.
         c1: f64,
         /// Weight of the error integral in J_i.
@@ -111,6 +125,26 @@ pub enum Controller {
 }
 
 impl Controller {
+    /// The robust form of the controller's first level law (plain gradient by default).
+    pub fn adaptive_law(&self) -> &AdaptiveLaw {
+        match self {
+            Controller::Direct { adaptive_law, .. }
+            | Controller::Indirect { adaptive_law, .. }
+            | Controller::SecondLevel { adaptive_law, .. }
+            | Controller::Switching { adaptive_law, .. } => adaptive_law,
+        }
+    }
+
+    /// The robust law, to change it (tests, benches and Rust users building scenarios).
+    pub fn adaptive_law_mut(&mut self) -> &mut AdaptiveLaw {
+        match self {
+            Controller::Direct { adaptive_law, .. }
+            | Controller::Indirect { adaptive_law, .. }
+            | Controller::SecondLevel { adaptive_law, .. }
+            | Controller::Switching { adaptive_law, .. } => adaptive_law,
+        }
+    }
+
     /// The identification models' initial parameters and adaptive flags (empty for direct
     /// MRAC).
     pub fn bank(&self) -> (Vec<&[f64]>, Vec<bool>) {
@@ -187,9 +221,6 @@ pub struct Scenario {
     pub record_excitation: bool,
     /// Noise on the measured plant state, or `None`.
     pub measurement_noise: Option<MeasurementNoise>,
-    /// The robust form of the first level law (k of direct MRAC, the adaptive models of a
-    /// bank); the plain gradient law by default.
-    pub adaptive_law: AdaptiveLaw,
 }
 
 /// A validated scenario with everything the step loop needs precomputed.
@@ -313,7 +344,8 @@ impl Scenario {
     /// The robust law's numbers, and the initial values of every adapted vector inside the
     /// projection's box.
     fn validate_adaptive_law(&self, n: usize) -> Result<()> {
-        self.adaptive_law.validate(n)?;
+        let law = self.adaptive_law();
+        law.validate(n)?;
         let two_instant = matches!(
             &self.controller,
             Controller::SecondLevel {
@@ -324,7 +356,7 @@ impl Scenario {
                 ..
             }
         );
-        if two_instant && !self.adaptive_law.keeps_weights_constant() {
+        if two_instant && !law.keeps_weights_constant() {
             return Err(Error::config(
                 "controller.modification",
                 "the two-instant algebraic form needs Σα*θ_i(t) = θ_p at all t, which the \
@@ -333,16 +365,13 @@ impl Scenario {
             ));
         }
         match &self.controller {
-            Controller::Direct { k0, .. } => self.adaptive_law.require_inside("controller.k0", k0),
-            Controller::Indirect { theta0, .. } => self
-                .adaptive_law
-                .require_inside("controller.theta0", theta0),
+            Controller::Direct { k0, .. } => law.require_inside("controller.k0", k0),
+            Controller::Indirect { theta0, .. } => law.require_inside("controller.theta0", theta0),
             controller => {
                 let (models, adaptive) = controller.bank();
                 for (i, theta) in models.iter().enumerate() {
                     if adaptive[i] {
-                        self.adaptive_law
-                            .require_inside(&format!("controller.models[{i}]"), theta)?;
+                        law.require_inside(&format!("controller.models[{i}]"), theta)?;
                     }
                 }
                 Ok(())
@@ -350,10 +379,10 @@ impl Scenario {
         }
     }
 
-    /// The robust form of the first level law (plain gradient by default). The engine reads the
-    /// law through this accessor only, so where the law is stored is the model's business.
+    /// The robust form of the first level law (k of direct MRAC, the adaptive models of a
+    /// bank), stored with the controller; the engine reads the law through this accessor only.
     pub fn adaptive_law(&self) -> &AdaptiveLaw {
-        &self.adaptive_law
+        self.controller.adaptive_law()
     }
 
     /// Whether the scenario uses any robustness feature beyond measurement noise
@@ -362,7 +391,7 @@ impl Scenario {
         self.plant.input_disturbance.is_some()
             || self.plant.state_disturbance.is_some()
             || self.plant.actuator_states() > 0
-            || !self.adaptive_law.is_plain()
+            || !self.adaptive_law().is_plain()
             || matches!(self.controller, Controller::Switching { .. })
     }
 
@@ -522,13 +551,13 @@ impl Controller {
     /// instants against `t_final`).
     fn validate(&self, n: usize, t_final: f64) -> Result<ControllerKind> {
         match self {
-            Controller::Direct { k0, gamma } => {
+            Controller::Direct { k0, gamma, .. } => {
                 require_len("controller.k0", k0, n)?;
                 require_finite("controller.k0", k0)?;
                 require_nonnegative("controller.gamma", *gamma)?;
                 Ok(ControllerKind::Direct)
             }
-            Controller::Indirect { theta0, gamma } => {
+            Controller::Indirect { theta0, gamma, .. } => {
                 require_len("controller.theta0", theta0, n)?;
                 require_finite("controller.theta0", theta0)?;
                 require_nonnegative("controller.gamma", *gamma)?;

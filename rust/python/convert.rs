@@ -234,11 +234,6 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
                 })
             })
             .transpose()?,
-        adaptive_law: controller
-            .optional("adaptive_law")?
-            .map(|law| adaptive_law_from_node(&law))
-            .transpose()?
-            .unwrap_or_default(),
     })
 }
 
@@ -311,14 +306,22 @@ fn adaptive_law_from_node(node: &Node<'_>) -> Result<AdaptiveLaw> {
 
 fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
     let kind = node.get("kind")?;
+    // The robust law belongs to the controller; absent, it is the plain gradient law.
+    let adaptive_law = node
+        .optional("adaptive_law")?
+        .map(|law| adaptive_law_from_node(&law))
+        .transpose()?
+        .unwrap_or_default();
     match kind.string()?.as_str() {
         "direct" => Ok(Controller::Direct {
             k0: node.get("k0")?.vec_f64()?,
             gamma: node.get("gamma")?.f64()?,
+            adaptive_law,
         }),
         "indirect" => Ok(Controller::Indirect {
             theta0: node.get("theta0")?.vec_f64()?,
             gamma: node.get("gamma")?.f64()?,
+            adaptive_law,
         }),
         "second_level" => {
             let (models, adaptive) = bank_from_node(node)?;
@@ -326,6 +329,7 @@ fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
             models,
             adaptive,
             gamma: node.get("gamma")?.f64()?,
+            adaptive_law,
             alpha_gain: node.get("alpha_gain")?.f64()?,
             alpha0: node.optional("alpha0")?.map(|a| a.vec_f64()).transpose()?,
             estimator: estimator_from_node(&node.get("estimator")?)?,
@@ -338,6 +342,7 @@ fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
             models,
             adaptive,
             gamma: node.get("gamma")?.f64()?,
+            adaptive_law,
             c1: node.get("c1")?.f64()?,
             c2: node.get("c2")?.f64()?,
             forgetting: node.get("forgetting")?.f64()?,

@@ -28,6 +28,7 @@ fn scenario(dt: f64, method: Method) -> Scenario {
         controller: Controller::Direct {
             k0: K0.to_vec(),
             gamma: 0.0,
+            adaptive_law: AdaptiveLaw::default(),
         },
         reference_input: Signal::term(
             1.0,
@@ -46,7 +47,6 @@ fn scenario(dt: f64, method: Method) -> Scenario {
         accumulate_excitation: false,
         record_excitation: true,
         measurement_noise: None,
-        adaptive_law: AdaptiveLaw::default(),
     }
 }
 

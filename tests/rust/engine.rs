@@ -103,6 +103,7 @@ fn agrees_with_the_numpy_reference_fixtures() {
             Controller::Direct {
                 k0: vec![0.0; 2],
                 gamma: 1.0,
+                adaptive_law: Default::default(),
             },
         ),
         (
@@ -110,6 +111,7 @@ fn agrees_with_the_numpy_reference_fixtures() {
             Controller::Indirect {
                 theta0: vec![0.0; 2],
                 gamma: 1.0,
+                adaptive_law: Default::default(),
             },
         ),
         ("second_level_fixed", second_level(false)),
@@ -129,6 +131,7 @@ fn fixed_size_and_runtime_size_loops_agree() {
         Controller::Indirect {
             theta0: vec![1.0, -1.0],
             gamma: 2.0,
+            adaptive_law: Default::default(),
         },
     ] {
         let prepared = example1(controller, 3.0, 7).prepare().unwrap();
@@ -166,6 +169,7 @@ fn true_weights_are_an_equilibrium_of_the_alpha_law_for_fixed_models() {
         models: MODELS.iter().map(|m| m.to_vec()).collect(),
         adaptive: vec![false; 3],
         gamma: 1.0,
+        adaptive_law: Default::default(),
         alpha_gain: 5.0,
         alpha0: Some(alpha_star.clone()),
         estimator: Estimator::Differential,
@@ -210,6 +214,7 @@ fn divergence_is_reported_with_time_and_part() {
         Controller::Direct {
             k0: vec![0.0; 2],
             gamma: 0.0,
+            adaptive_law: Default::default(),
         },
         20.0,
         10,
@@ -242,6 +247,28 @@ fn config_field(scenario: &Scenario) -> String {
         Err(Error::Configuration { field, .. }) => field,
         other => panic!("expected a configuration error, got {other:?}"),
     }
+}
+
+#[test]
+fn an_affinely_dependent_fixed_bank_is_refused() {
+    // N = n + 1 fixed models on a line: the weights α* of θ_p would not be unique.
+    let collinear = vec![vec![0.0, 0.0], vec![1.0, 1.0], vec![2.0, 2.0]];
+    let mut s = example1(second_level(false), 1.0, 10);
+    if let Controller::SecondLevel { models, .. } = &mut s.controller {
+        *models = collinear.clone();
+    }
+    assert_eq!(config_field(&s), "controller.models");
+    // A small simplex far from the origin is not degenerate.
+    if let Controller::SecondLevel { models, .. } = &mut s.controller {
+        *models = vec![vec![1e6, 1e6], vec![1e6 + 1e-3, 1e6], vec![1e6, 1e6 + 1e-3]];
+    }
+    assert!(s.prepare().is_ok());
+    // Adaptive models move, so the same bank is fine for them.
+    let mut s = example1(second_level(true), 1.0, 10);
+    if let Controller::SecondLevel { models, .. } = &mut s.controller {
+        *models = collinear;
+    }
+    assert!(s.prepare().is_ok());
 }
 
 #[test]
@@ -286,6 +313,7 @@ fn bad_input_names_the_field() {
         models: vec![vec![0.0, 0.0]],
         adaptive: vec![true],
         gamma: 1.0,
+        adaptive_law: Default::default(),
         alpha_gain: 1.0,
         alpha0: None,
         estimator: Estimator::Differential,
@@ -296,6 +324,7 @@ fn bad_input_names_the_field() {
     s.controller = Controller::Indirect {
         theta0: vec![0.0; 2],
         gamma: -1.0,
+        adaptive_law: Default::default(),
     };
     assert_eq!(config_field(&s), "controller.gamma");
     let mut s = good.clone();

@@ -13,7 +13,11 @@ use mmac::signal::Signal;
 use mmac::simulate::{run_prepared, run_prepared_dynamic, simulate};
 
 fn direct(k0: Vec<f64>, gamma: f64) -> Controller {
-    Controller::Direct { k0, gamma }
+    Controller::Direct {
+        k0,
+        gamma,
+        adaptive_law: Default::default(),
+    }
 }
 
 fn switching(models: Vec<Vec<f64>>, adaptive: bool) -> Controller {
@@ -22,6 +26,7 @@ fn switching(models: Vec<Vec<f64>>, adaptive: bool) -> Controller {
         models,
         adaptive: vec![adaptive; n_models],
         gamma: 1.0,
+        adaptive_law: Default::default(),
         c1: 1.0,
         c2: 1.0,
         forgetting: 0.0,
@@ -72,7 +77,7 @@ fn disturbed(modification: Modification) -> Scenario {
     scenario.plant.x0 = vec![0.0, 0.0];
     scenario.reference_input = Signal::constant(0.0);
     scenario.plant.input_disturbance = Some(Signal::constant(0.5));
-    scenario.adaptive_law.modification = modification;
+    scenario.controller.adaptive_law_mut().modification = modification;
     scenario
 }
 
@@ -100,7 +105,7 @@ fn plain_law_drifts_and_sigma_modification_stays_bounded() {
 #[test]
 fn projection_keeps_the_gains_in_the_box() {
     let mut scenario = example1(direct(vec![0.0, 0.0], 50.0), 3.0, 1);
-    scenario.adaptive_law.modification = Modification::Projection {
+    scenario.controller.adaptive_law_mut().modification = Modification::Projection {
         lower: vec![-4.0, -2.0],
         upper: vec![4.0, 2.0],
     };
@@ -159,10 +164,10 @@ fn the_ensemble_kernel_refuses_every_robustness_extra() {
     });
     cases.push(s);
     let mut s = base.clone();
-    s.adaptive_law.normalized = true;
+    s.controller.adaptive_law_mut().normalized = true;
     cases.push(s);
     let mut s = base.clone();
-    s.adaptive_law.modification = Modification::E { sigma: 0.1 };
+    s.controller.adaptive_law_mut().modification = Modification::E { sigma: 0.1 };
     cases.push(s);
     let mut s = base.clone();
     s.controller = switching(EXAMPLE1_MODELS.iter().map(|m| m.to_vec()).collect(), true);
@@ -184,8 +189,8 @@ fn sized_and_generic_loops_agree_with_every_extra() {
         damping: 0.6,
     });
     scenario.plant.input_disturbance = Some(Signal::sine(0.3, 2.0, 0.0));
-    scenario.adaptive_law.modification = Modification::E { sigma: 0.2 };
-    scenario.adaptive_law.normalized = true;
+    scenario.controller.adaptive_law_mut().modification = Modification::E { sigma: 0.2 };
+    scenario.controller.adaptive_law_mut().normalized = true;
     let prepared = scenario.prepare().unwrap();
     let (sized, generic) = (run_prepared(&prepared), run_prepared_dynamic(&prepared));
     assert!(sized.success() && generic.success());
