@@ -69,6 +69,26 @@ impl Field {
         ("tracking_tolerance", Field::TrackingTolerance),
     ];
 
+    /// The shape of one run's value, in the plant order n and the number of models N:
+    /// `"()"`, `"(n,)"`, `"(N,)"` or `"(N, n)"` (what `mmac.SWEEP_FIELDS` shows).
+    pub fn shape(self) -> &'static str {
+        match self {
+            Field::PlantTheta
+            | Field::PlantX0
+            | Field::ReferenceTheta
+            | Field::ReferenceX0
+            | Field::Theta0
+            | Field::K0 => "(n,)",
+            Field::Gamma
+            | Field::AlphaGain
+            | Field::TFinal
+            | Field::ParameterTolerance
+            | Field::TrackingTolerance => "()",
+            Field::Alpha0 => "(N,)",
+            Field::Models => "(N, n)",
+        }
+    }
+
     /// The field called `name`, or a configuration error listing the ones there are.
     pub fn parse(name: &str, path: &str) -> Result<Field> {
         Self::ALL

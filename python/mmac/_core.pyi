@@ -4,7 +4,7 @@ The functions take and return the plain specification and result dicts described
 docs/architecture.md; the public API in :mod:`mmac` wraps them.
 """
 
-from typing import Any, Callable, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -12,7 +12,11 @@ import numpy.typing as npt
 from mmac._spec import ReferenceSpec, RunData, ScenarioSpec, SignalSpec
 
 __version__: str
+SWEEP_FIELDS: Dict[str, str]
+METRIC_NAMES: Tuple[str, ...]
 __all__ = [
+    "METRIC_NAMES",
+    "SWEEP_FIELDS",
     "__version__",
     "evaluate_signal",
     "is_hurwitz",

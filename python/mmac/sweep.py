@@ -29,7 +29,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from . import _spec
+from . import _core, _spec
 from ._spec import ScenarioSpec
 from ._validate import fail, integer
 from .controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
@@ -42,22 +42,9 @@ from .sweep_result import METRIC_NAMES, Comparison, SweepResult
 
 __all__ = ["SWEEP_FIELDS", "compare", "scenario_for_run", "simulate_many", "sweep"]
 
-#: The fields a sweep can vary, with the shape of one run's value (n: plant order, N: models).
-SWEEP_FIELDS: Dict[str, str] = {
-    "plant.theta": "(n,)",
-    "plant.x0": "(n,)",
-    "reference.theta": "(n,)",
-    "reference.x0": "(n,)",
-    "controller.gamma": "()",
-    "controller.alpha_gain": "()",
-    "controller.theta0": "(n,)",
-    "controller.k0": "(n,)",
-    "controller.alpha0": "(N,)",
-    "controller.models": "(N, n)",
-    "t_final": "()",
-    "parameter_tolerance": "()",
-    "tracking_tolerance": "()",
-}
+#: The fields a sweep can vary, with the shape of one run's value (n: plant order, N: models),
+#: as the core defines them.
+SWEEP_FIELDS: Dict[str, str] = dict(_core.SWEEP_FIELDS)
 
 #: How a sweep integrates its runs (see :func:`sweep`).
 ENGINES = ("auto", "scalar")
@@ -357,8 +344,6 @@ def sweep(
     if executor is not None or (size is not None and size < runs):
         # One call validates a whole local sweep before it runs; chunks validate only their
         # own runs, so the core checks every run here first: a bad row fails at once.
-        from . import _core
-
         _core.validate_batch(spec, arrays, runs)
     bar = _Progress(runs, progress, label or _default_label(scenario))
     started = time.perf_counter()

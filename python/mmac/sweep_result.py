@@ -3,12 +3,11 @@ sweeps over the same variations)."""
 
 from __future__ import annotations
 
-from dataclasses import fields
-from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .result import Metrics
+from . import _core
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -19,8 +18,9 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["METRIC_NAMES", "Comparison", "SweepResult"]
 
-#: The per-run metrics of a sweep: the fields of :class:`mmac.Metrics`, computed at every step.
-METRIC_NAMES = tuple(field.name for field in fields(Metrics))
+#: The per-run metrics of a sweep, computed at every step: the core's list, which the fields
+#: of :class:`mmac.Metrics` follow.
+METRIC_NAMES: Tuple[str, ...] = tuple(_core.METRIC_NAMES)
 
 #: Quantiles of :meth:`SweepResult.summary`.
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)

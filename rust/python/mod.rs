@@ -123,6 +123,17 @@ fn is_hurwitz(theta: Vec<f64>) -> bool {
 #[pymodule]
 fn _core(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // The one list of each: the fields a sweep can vary (with one run's shape) and the metrics
+    // kept at every step, in the order of the result arrays.
+    let fields = PyDict::new(module.py());
+    for (name, field) in crate::batch::Field::ALL {
+        fields.set_item(name, field.shape())?;
+    }
+    module.add("SWEEP_FIELDS", fields)?;
+    module.add(
+        "METRIC_NAMES",
+        pyo3::types::PyTuple::new(module.py(), crate::metrics::Metrics::NAMES)?,
+    )?;
     module.add_function(wrap_pyfunction!(simulate, module)?)?;
     module.add_function(wrap_pyfunction!(validate, module)?)?;
     module.add_function(wrap_pyfunction!(validate_reference, module)?)?;

@@ -365,3 +365,14 @@ def test_a_huge_thread_count_is_capped(
     base: mmac.Scenario, plants: np.ndarray, reference: mmac.SweepResult
 ) -> None:
     assert_same_sweep(reference, mmac.sweep(base, theta_p=plants, threads=100_000, progress=False))
+
+
+def test_sweep_fields_and_metric_names_are_the_cores() -> None:
+    from dataclasses import fields
+
+    from mmac import _core
+    from mmac.sweep import SWEEP_FIELDS
+
+    assert SWEEP_FIELDS == _core.SWEEP_FIELDS
+    assert _core.SWEEP_FIELDS["controller.models"] == "(N, n)"
+    assert METRIC_NAMES == _core.METRIC_NAMES == tuple(f.name for f in fields(mmac.Metrics))
