@@ -21,6 +21,7 @@ __all__ = [
     "evaluate_signal",
     "is_hurwitz",
     "lyapunov",
+    "run_spec",
     "simulate",
     "simulate_batch",
     "validate",
@@ -40,6 +41,15 @@ def validate_reference(spec: ReferenceSpec) -> None:
 
 def validate_batch(spec: ScenarioSpec, overrides: Dict[str, npt.NDArray[np.float64]], runs: int) -> None:
     """Validates every run of a sweep before any runs (``runs[i].field`` in the message)."""
+
+def run_spec(
+    spec: ScenarioSpec,
+    overrides: Dict[str, npt.NDArray[np.float64]],
+    runs: int,
+    run: int,
+    seeds: Optional[npt.NDArray[np.uint64]] = None,
+) -> ScenarioSpec:
+    """The spec of run ``run`` of a sweep: ``spec`` with that run's overrides (and seed) applied."""
 
 def simulate_batch(
     spec: ScenarioSpec,

@@ -8,7 +8,8 @@ number of models; times in seconds.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Dict, List, Literal, Optional, TypedDict, Union
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any, Dict, List, Literal, Mapping, Optional, TypedDict, Union
 
 import numpy as np
 
@@ -20,7 +21,15 @@ from .signals import Cosine, Piecewise, Primitive, Signal, Sine, Square, Step, T
 if TYPE_CHECKING:
     from .scenario import Plant, ReferenceModel, Scenario
 
-__all__ = ["RunData", "ScenarioSpec", "encode", "encode_reference", "encode_signal"]
+__all__ = [
+    "RunData",
+    "ScenarioSpec",
+    "decode_signal",
+    "encode",
+    "encode_reference",
+    "encode_signal",
+    "rebuild",
+]
 
 
 # --------------------------------------------------------------------------- signals
@@ -415,3 +424,52 @@ def encode(scenario: Scenario) -> ScenarioSpec:
         "record_excitation": scenario.record_excitation,
         "measurement_noise": _noise(scenario.measurement_noise, n),
     }
+
+
+# --------------------------------------------------------------------------- back from the core
+
+_PRIMITIVES: Dict[str, Any] = {"sine": Sine, "cosine": Cosine, "square": Square, "step": Step}
+_POINTS: Dict[str, Any] = {"piecewise": Piecewise, "table": Table}
+
+
+def decode_signal(spec: SignalSpec) -> Signal:
+    """The signal a specification describes (the inverse of :func:`encode_signal`)."""
+    terms = []
+    for term in spec["terms"]:
+        options: Dict[str, Any] = {k: v for k, v in term.items() if k not in ("coefficient", "kind")}
+        make = _PRIMITIVES.get(term["kind"]) or _POINTS[term["kind"]]
+        terms.append((term["coefficient"], make(**options)))
+    return Signal(spec["offset"], tuple(terms))
+
+
+def _changed(new: Mapping[str, Any], old: Mapping[str, Any]) -> Dict[str, Any]:
+    return {key: value for key, value in new.items() if value != old[key]}
+
+
+def rebuild(spec: ScenarioSpec, like: Scenario) -> Scenario:
+    """The scenario ``spec`` describes, as ``like`` with what differs written in: ``spec`` is
+    ``encode(like)`` changed by the core (a sweep's run, :func:`mmac._core.run_spec`), and every
+    entry that differs names the dataclass field it came from. Unchanged parts stay ``like``'s
+    own objects (its signals, disturbances, actuator, law)."""
+    base = encode(like)
+    changes: Dict[str, Any] = _changed(
+        {k: v for k, v in spec.items() if k not in ("plant", "reference", "controller", "measurement_noise")},
+        base,
+    )
+    plant = _changed(spec["plant"], base["plant"])
+    if "theta" in plant:
+        plant["theta"] = [decode_signal(s) for s in spec["plant"]["theta"]]
+    if plant:
+        changes["plant"] = replace(like.plant, **plant)
+    reference = _changed(spec["reference"], base["reference"])
+    if reference:
+        changes["reference"] = replace(like.reference, **reference)
+    controller = _changed(spec["controller"], base["controller"])
+    if controller:
+        changes["controller"] = replace(like.controller, **controller)
+    noise, base_noise = spec["measurement_noise"], base["measurement_noise"]
+    if noise is not None and base_noise is not None and like.measurement_noise is not None:
+        seed = _changed(noise, base_noise)
+        if seed:
+            changes["measurement_noise"] = replace(like.measurement_noise, **seed)
+    return like.replace(**changes) if changes else like

@@ -24,7 +24,7 @@ import math
 import os
 import time
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
@@ -126,30 +126,18 @@ def scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run: 
 
 
 def _scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run: int) -> Scenario:
-    plant, reference, controller = scenario.plant, scenario.reference, scenario.controller
-    top: Dict[str, Any] = {}
-    for name, values in inputs.items():
-        row = np.asarray(values[run], dtype=float) if name != SEED_FIELD else np.zeros(0)
-        # replace() keeps the plant's disturbances and actuator, as the core's overrides do.
-        if name == "plant.theta":
-            plant = replace(plant, theta=[float(v) for v in row])
-        elif name == "plant.x0":
-            plant = replace(plant, x0=row)
-        elif name == "reference.theta":
-            reference = replace(reference, theta=row)
-        elif name == "reference.x0":
-            reference = replace(reference, x0=row)
-        elif name == SEED_FIELD:
-            assert scenario.measurement_noise is not None
-            top["measurement_noise"] = replace(scenario.measurement_noise, seed=int(values[run]))
-            continue
-        elif name.startswith("controller."):
-            attribute = name.split(".", 1)[1]
-            value: Any = float(row) if row.ndim == 0 else row
-            controller = replace(controller, **{attribute: value})
-        else:
-            top[name] = float(row)
-    return scenario.replace(plant=plant, reference=reference, controller=controller, **top)
+    # The core applies the run's overrides (Field::apply) and hands back the run's spec.
+    overrides = {k: np.ascontiguousarray(v, dtype=float) for k, v in inputs.items() if k != SEED_FIELD}
+    seeds = inputs.get(SEED_FIELD)
+    runs = len(next(iter(inputs.values())))
+    spec = _core.run_spec(
+        _spec.encode(scenario),
+        overrides,
+        runs,
+        run,
+        None if seeds is None else np.ascontiguousarray(seeds, dtype=np.uint64),
+    )
+    return _spec.rebuild(spec, scenario)
 
 
 #: The input name of the per-run noise seeds in ``SweepResult.inputs``.

@@ -8,7 +8,7 @@ use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use super::{convert, errors};
+use super::{convert, encode, errors};
 use crate::batch::{run_batch, Batch, Engine, RunSummary};
 use crate::metrics::Metrics;
 
@@ -80,6 +80,36 @@ pub fn validate_batch<'py>(
         py.detach(|| errors::catch_panic(|| batch.validate(0..runs)))
             .map_err(|message| errors::internal_error(py, &message))?
             .map_err(|e| errors::to_py_err(py, e))
+    })
+}
+
+/// The specification of run `run` of a sweep of `runs` runs: `spec` with the core's overrides
+/// of that run applied (and its noise seed, if `seeds` gives them), for Python to rebuild the
+/// run's scenario. The run keeps the base's recording, as a traced run does.
+#[pyfunction]
+#[pyo3(signature = (spec, overrides, runs, run, seeds=None))]
+pub fn run_spec<'py>(
+    py: Python<'py>,
+    spec: &Bound<'py, PyAny>,
+    overrides: &Bound<'py, PyDict>,
+    runs: usize,
+    run: usize,
+    seeds: Option<PyReadonlyArray1<'py, u64>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    errors::guard(py, || {
+        if run >= runs {
+            return Err(errors::to_py_err(
+                py,
+                crate::Error::config("run", format!("expected a run below {runs}, got {run}")),
+            ));
+        }
+        let mut batch = batch_from_spec(py, spec, overrides, runs, 0, run + 1)?;
+        if let Some(seeds) = seeds {
+            batch = batch
+                .with_seeds(seeds.as_slice()?.to_vec())
+                .map_err(|e| errors::to_py_err(py, e))?;
+        }
+        encode::scenario_to_spec(py, &batch.scenario(run))
     })
 }
 

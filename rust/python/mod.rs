@@ -4,6 +4,7 @@
 
 mod batch;
 mod convert;
+mod encode;
 mod errors;
 
 use numpy::{PyArray1, PyReadonlyArray1};
@@ -139,6 +140,7 @@ fn _core(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(validate_reference, module)?)?;
     module.add_function(wrap_pyfunction!(batch::simulate_batch, module)?)?;
     module.add_function(wrap_pyfunction!(batch::validate_batch, module)?)?;
+    module.add_function(wrap_pyfunction!(batch::run_spec, module)?)?;
     module.add_function(wrap_pyfunction!(evaluate_signal, module)?)?;
     module.add_function(wrap_pyfunction!(lyapunov, module)?)?;
     module.add_function(wrap_pyfunction!(is_hurwitz, module)?)?;
