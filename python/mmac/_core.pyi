@@ -18,6 +18,7 @@ __all__ = [
     "METRIC_NAMES",
     "SWEEP_FIELDS",
     "__version__",
+    "divergence",
     "evaluate_signal",
     "is_hurwitz",
     "lyapunov",
@@ -71,6 +72,9 @@ def simulate_batch(
 
 def evaluate_signal(spec: SignalSpec, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Evaluates a signal specification at the times ``t`` (s), shape (K,)."""
+
+def divergence(spec: ScenarioSpec, x: List[float], t: float) -> Tuple[str, str]:
+    """The core's divergence message and component name for the state ``x`` at time ``t``."""
 
 def lyapunov(theta: List[float], q: Optional[List[float]] = None) -> List[float]:
     """P of ``A_m^T P + P A_m = -Q`` for the companion matrix of ``theta``, row-major."""

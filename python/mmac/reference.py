@@ -27,13 +27,13 @@ Time stepping: step k goes from ``t_k = k dt`` to ``t_{k+1} = (k+1) dt`` with
 
 from __future__ import annotations
 
-import decimal
 import math
 import time as _time
 from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple, cast
 
 import numpy as np
 
+from . import _core, _spec
 from .controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from .linalg import companion
 from .noise import NoiseStream
@@ -431,24 +431,6 @@ class _AlgebraicSchedule:
         )
 
 
-def _rust_display(value: float) -> str:
-    """``value`` as Rust's ``{}`` writes it (the shortest digits that round-trip, never an
-    exponent: 3, 0.00001, NaN, inf, -0), so that the two backends' messages are the same."""
-    if math.isnan(value):
-        return "NaN"
-    if math.isinf(value):
-        return "inf" if value > 0 else "-inf"
-    text = format(decimal.Decimal(repr(value)), "f")
-    return text[:-2] if text.endswith(".0") else text
-
-
-def _rust_exp(value: float) -> str:
-    """``value`` as Rust's ``{:e}`` writes it (shortest digits, no exponent sign or padding):
-    1e8, 5e1, 1.5e-3, so that the two backends' messages are the same."""
-    mantissa, exponent = np.format_float_scientific(value, trim="-", exp_digits=1).split("e")
-    return f"{mantissa}e{int(exponent)}"
-
-
 def project_onto_simplex(values: np.ndarray) -> np.ndarray:
     """The Euclidean projection onto ``{alpha >= 0, sum(alpha) = 1}`` (sort-based algorithm,
     as ``rust/constraint.rs``)."""
@@ -641,18 +623,9 @@ def simulate(scenario: Scenario) -> RunData:
             x_next = x + h * system.derivative(inputs, x)
         bad = np.flatnonzero(~(np.abs(x_next) <= scenario.divergence_bound))
         if bad.size:
-            index = int(bad[0])
-            value = float(x_next[index])
-            reason = (
-                f"|value| exceeds the divergence bound {_rust_exp(scenario.divergence_bound)}"
-                if math.isfinite(value)
-                else "non-finite value"
-            )
-            failure = {"time": t_next, "part": L.describe(index), "value": value}
-            message = (
-                f"simulation diverged at t = {_rust_display(t_next)}: {failure['part']} = "
-                f"{_rust_display(value)} ({reason})"
-            )
+            # The core words the failure (which component, the numbers as Rust writes them).
+            message, part = _core.divergence(_spec.encode(scenario), [float(v) for v in x_next], t_next)
+            failure = {"time": t_next, "part": part, "value": float(x_next[int(bad[0])])}
             break
         x, inputs, steps = x_next, inputs_next, k + 1
         clamp(x)

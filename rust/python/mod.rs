@@ -50,6 +50,42 @@ fn validate_reference(py: Python<'_>, spec: &Bound<'_, PyAny>) -> PyResult<()> {
     })
 }
 
+/// The core's divergence message and component name for the state `x` (laid out as the
+/// core lays out `spec`'s state) at time `t`: the first component that is NaN or beyond the
+/// divergence bound. The NumPy reference states its failures with it, so both backends say
+/// the same words and numbers.
+#[pyfunction]
+fn divergence(
+    py: Python<'_>,
+    spec: &Bound<'_, PyAny>,
+    x: Vec<f64>,
+    t: f64,
+) -> PyResult<(String, String)> {
+    errors::guard(py, || {
+        let prepared = convert::scenario_from_spec(spec)
+            .and_then(|scenario| scenario.prepare())
+            .map_err(|e| errors::to_py_err(py, e))?;
+        if x.len() != prepared.layout.dim() {
+            let error = crate::Error::config(
+                "x",
+                format!(
+                    "expected shape ({},), got shape ({},)",
+                    prepared.layout.dim(),
+                    x.len()
+                ),
+            );
+            return Err(errors::to_py_err(py, error));
+        }
+        let bound = prepared.scenario.divergence_bound;
+        let error = crate::simulate::divergence_error(&x, &prepared.layout, bound, t);
+        let part = match &error {
+            crate::Error::Integration { part, .. } => part.clone(),
+            _ => String::new(),
+        };
+        Ok((error.to_string(), part))
+    })
+}
+
 /// Evaluates a signal specification at the times `t` (s), shape (K,); returns shape (K,).
 #[pyfunction]
 fn evaluate_signal<'py>(
@@ -142,6 +178,7 @@ fn _core(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(batch::validate_batch, module)?)?;
     module.add_function(wrap_pyfunction!(batch::run_spec, module)?)?;
     module.add_function(wrap_pyfunction!(evaluate_signal, module)?)?;
+    module.add_function(wrap_pyfunction!(divergence, module)?)?;
     module.add_function(wrap_pyfunction!(lyapunov, module)?)?;
     module.add_function(wrap_pyfunction!(is_hurwitz, module)?)?;
     Ok(())

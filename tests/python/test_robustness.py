@@ -151,24 +151,13 @@ def test_diverging_runs_fail_alike_on_both_backends(controller):
 
 
 def test_messages_format_numbers_like_the_core():
-    from mmac.reference import _rust_display, _rust_exp
-
-    # What Rust's {} and {:e} print for these f64 values.
-    assert [_rust_display(v) for v in (3.0, 2.5, 1e-5, float("nan"), float("-inf"), -0.0, 0.1 + 0.2)] == [
-        "3",
-        "2.5",
-        "0.00001",
-        "NaN",
-        "-inf",
-        "-0",
-        "0.30000000000000004",
-    ]
-    assert [_rust_exp(v) for v in (1e8, 50.0, 1.5e-3, 123456.0)] == ["1e8", "5e1", "1.5e-3", "1.23456e5"]
-    # An open loop (gamma = 0) diverging at a whole-number time: "t = 3", not "t = 3.0".
+    # The reference has the core word its failures (_core.divergence), so the two messages are
+    # one text: times and values as Rust's {} and the bound as its {:e} write them.
     s = scenario(mmac.DirectMRAC(gamma=0.0), t_final=10.0, dt=1e-2, divergence_bound=258977.5215)
     rust = mmac.simulate(s, raise_on_failure=False)
     numpy = mmac.simulate(s, backend="numpy", raise_on_failure=False)
     assert rust.message.split(":")[0] == numpy.message.split(":")[0]
+    assert rust.message == numpy.message and "divergence bound 2.589775215e5" in rust.message
 
 
 def test_everything_at_once_with_noise_agrees_with_the_reference():
