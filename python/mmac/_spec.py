@@ -8,8 +8,8 @@ number of models; times in seconds.
 
 from __future__ import annotations
 
-from dataclasses import replace
-from typing import TYPE_CHECKING, Any, Dict, List, Literal, Mapping, Optional, TypedDict, Union
+from dataclasses import fields, replace
+from typing import TYPE_CHECKING, Any, Dict, List, Literal, Mapping, Optional, TypedDict, Union, cast
 
 import numpy as np
 
@@ -262,28 +262,15 @@ def _rows(values: Any) -> List[List[float]]:
     return [[float(v) for v in row] for row in np.atleast_2d(np.asarray(values, dtype=float))]
 
 
+def _fields(value: Any) -> Dict[str, Any]:
+    """A dataclass's fields as plain data: signal primitives, actuators and the switching
+    constants are named in the schema as in Python."""
+    plain = {f.name: getattr(value, f.name) for f in fields(value)}
+    return {k: _floats(v) if isinstance(v, tuple) else v for k, v in plain.items()}
+
+
 def _term(coefficient: float, primitive: Primitive) -> Term:
-    if isinstance(primitive, (Sine, Cosine)):
-        kind: Any = primitive.kind
-        return {"coefficient": coefficient, "kind": kind, "omega": primitive.omega, "phase": primitive.phase}
-    if isinstance(primitive, Square):
-        return {
-            "coefficient": coefficient,
-            "kind": "square",
-            "period": primitive.period,
-            "phase": primitive.phase,
-        }
-    if isinstance(primitive, Step):
-        return {"coefficient": coefficient, "kind": "step", "t0": primitive.t0}
-    if isinstance(primitive, (Piecewise, Table)):
-        kind = primitive.kind
-        return {
-            "coefficient": coefficient,
-            "kind": kind,
-            "times": _floats(primitive.times),
-            "values": _floats(primitive.values),
-        }
-    raise TypeError(f"no specification for {type(primitive).__name__}")
+    return cast(Term, {"coefficient": coefficient, "kind": primitive.kind, **_fields(primitive)})
 
 
 def encode_signal(signal: Signal) -> SignalSpec:
@@ -294,13 +281,8 @@ def encode_signal(signal: Signal) -> SignalSpec:
 def _actuator(actuator: Optional[Actuator]) -> Optional[Union[FirstOrderLagSpec, SecondOrderLagSpec]]:
     if actuator is None:
         return None
-    if isinstance(actuator, FirstOrderLag):
-        return {"kind": "first_order", "time_constant": actuator.time_constant}
-    return {
-        "kind": "second_order",
-        "natural_frequency": actuator.natural_frequency,
-        "damping": actuator.damping,
-    }
+    kind = "first_order" if isinstance(actuator, FirstOrderLag) else "second_order"
+    return cast(Union[FirstOrderLagSpec, SecondOrderLagSpec], {"kind": kind, **_fields(actuator)})
 
 
 def _plant(plant: Plant) -> PlantSpec:
@@ -381,21 +363,11 @@ def _controller(controller: Controller, n: int) -> ControllerSpec:
             "simplex_constraint": controller.alpha_constraint == "simplex",
         }
     assert isinstance(controller, SwitchingTuning)
-    tuning: Any = controller.tuning
-    return {
-        "kind": "switching",
-        "models": models,
-        "adaptive": adaptive,
-        "gamma": controller.gamma,
-        "adaptive_law": law,
-        "c1": controller.c1,
-        "c2": controller.c2,
-        "forgetting": controller.forgetting,
-        "hysteresis": controller.hysteresis,
-        "dwell_time": controller.dwell_time,
-        "initial_model": controller.initial_model,
-        "tuning": tuning,
-    }
+    constants = ("c1", "c2", "forgetting", "hysteresis", "dwell_time", "initial_model", "tuning")
+    bank = {"models": models, "adaptive": adaptive, "gamma": controller.gamma, "adaptive_law": law}
+    return cast(
+        SwitchingSpec, {"kind": "switching", **bank, **{k: getattr(controller, k) for k in constants}}
+    )
 
 
 def _noise(noise: Optional[GaussianNoise], n: int) -> Optional[NoiseSpec]:

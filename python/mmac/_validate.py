@@ -9,7 +9,7 @@ one validator (:func:`mmac._core.validate`).
 from __future__ import annotations
 
 import math
-from typing import Any, List, Optional, Tuple
+from typing import Any, Optional, Tuple
 
 import numpy as np
 
@@ -130,13 +130,3 @@ def integer(value: Any, field: str, minimum: int) -> int:
     if value < minimum:
         raise fail(field, f"expected an integer >= {minimum}, got {value}")
     return int(value)
-
-
-def floats(values: Any) -> List[float]:
-    """A plain list of floats, flattened (what the core reads)."""
-    return [float(v) for v in np.ravel(values)]
-
-
-def rows(values: Any) -> List[List[float]]:
-    """A plain list of lists of floats from a 2-d array_like."""
-    return [[float(v) for v in row] for row in np.atleast_2d(np.asarray(values, dtype=float))]

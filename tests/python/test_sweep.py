@@ -376,3 +376,47 @@ def test_sweep_fields_and_metric_names_are_the_cores() -> None:
     assert SWEEP_FIELDS == _core.SWEEP_FIELDS
     assert _core.SWEEP_FIELDS["controller.models"] == "(N, n)"
     assert METRIC_NAMES == _core.METRIC_NAMES == tuple(f.name for f in fields(mmac.Metrics))
+
+
+def test_the_core_writes_back_the_spec_it_reads() -> None:
+    """The schema is one on both sides: a spec read by the core and written back (a run
+    without overrides) is the spec Python encoded, for a scenario using every part of it."""
+    from mmac import _core, _spec
+    from mmac import signals as sig
+
+    everything = mmac.Scenario(
+        plant=mmac.Plant(
+            theta=[sig.sine(1.0, 2.0) + 5.0, sig.table([0.0, 1.0], [3.0, 4.0])],
+            x0=[1.0, 0.0],
+            input_disturbance=sig.square(0.1, 2.0) + sig.step(0.5, 0.2),
+            state_disturbance=[sig.piecewise([0.0, 0.5], [0.0, 0.1]), sig.cosine(0.1, 3.0, 0.5)],
+            actuator=mmac.SecondOrderLag(60.0, 0.9),
+        ),
+        reference=mmac.ReferenceModel(theta=[-24.0, -8.0], q=[[2.0, 0.5], [0.5, 1.0]], x0=[0.5, 0.0]),
+        controller=mmac.SwitchingTuning(
+            models=[[-10.0, -10.0], [15.0, -10.0], [5.0, 15.0]],
+            adaptive=[True, False, True],
+            modification=mmac.Projection(-20.0, [20.0, 30.0]),
+            normalized=True,
+            hysteresis=0.1,
+            tuning="all",
+        ),
+        reference_input=sig.sine(10.0, 1.0),
+        t_final=1.0,
+        method="euler",
+        measurement_noise=mmac.GaussianNoise([0.01, 0.02], seed=5),
+    )
+    algebraic = everything.replace(
+        controller=mmac.SecondLevel(
+            models=[[-10.0, -10.0], [15.0, -10.0], [5.0, 15.0]],
+            alpha0=[0.2, 0.3, 0.5],
+            estimator=mmac.Algebraic(at=[0.5]),
+            alpha_constraint="simplex",
+            modification=mmac.DeadZone(0.1),
+        ),
+        measurement_noise=None,
+    )
+    for scenario in (everything, algebraic):
+        spec = _spec.encode(scenario)
+        assert _core.run_spec(spec, {"t_final": np.array([1.0])}, 1, 0) == spec
+        assert _spec.rebuild(spec, scenario) is scenario
