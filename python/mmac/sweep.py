@@ -460,13 +460,14 @@ def compare(
     """
     if not hasattr(scenarios, "items") or not scenarios:
         raise fail("scenarios", "expected a non-empty mapping of name -> mmac.Scenario")
-    # Every method's inputs are checked before any runs, so a method that cannot take a
-    # varied field fails at once, not after the others have run.
+    # Every method's inputs are checked (by the core, run by run) before any runs, so a method
+    # that cannot take a varied field or value fails at once, not after the others have run.
     for name, scenario in scenarios.items():
         if not isinstance(scenario, Scenario):
             raise fail(f"scenarios[{name!r}]", f"expected mmac.Scenario, got {type(scenario).__name__}")
         if theta_p is not None or overrides:
-            _collect_overrides(scenario, theta_p, overrides)
+            arrays, runs = _collect_overrides(scenario, theta_p, overrides)
+            _core.validate_batch(_spec.encode(scenario), arrays, runs)
     results = {
         str(name): sweep(scenario, theta_p=theta_p, overrides=overrides, label=str(name), **options)
         for name, scenario in scenarios.items()

@@ -328,3 +328,15 @@ def test_an_affinely_dependent_bank_is_refused_as_a_sweep_override() -> None:
     # The same bank given to the constructor is refused with the same words.
     direct = _error(lambda: base.replace(controller=mmac.SecondLevel(models=COLLINEAR)))
     assert _after_field(direct) == _after_field(error)
+
+
+def test_compare_checks_every_method_before_any_runs() -> None:
+    # A collinear bank is fine for adaptive models and refused for fixed ones: compare fails
+    # on the second method before the first has run.
+    methods = {
+        name: _construct(*Case(name, "", {}, method).tables(bad=False))
+        for name, method in (("adaptive", ADAPTIVE), ("fixed", FIXED))
+    }
+    banks = {"controller.models": np.array([COLLINEAR], dtype=float)}
+    error = _error(lambda: mmac.compare(methods, overrides=banks, progress=False))
+    assert error.field == "runs[0].controller.models" and "affinely independent" in str(error)
