@@ -168,7 +168,7 @@ class _ModelBank:
     modification: Optional[Modification]
     normalized: bool
 
-    def _validate_bank(self) -> Matrix:
+    def _convert_bank(self) -> Matrix:
         """Converts and stores the law, the models (a matrix), the flags and gamma; returns the
         models."""
         object.__setattr__(self, "normalized", check_law(self.modification, self.normalized))
@@ -235,7 +235,7 @@ class SecondLevel(_ModelBank):
     normalized: bool = False
 
     def __post_init__(self) -> None:
-        self._validate_bank()
+        self._convert_bank()
         object.__setattr__(self, "alpha_gain", number(self.alpha_gain, "controller.alpha_gain"))
         if not isinstance(self.estimator, Algebraic) and self.estimator != "differential":
             raise fail(
@@ -301,7 +301,7 @@ class SwitchingTuning(_ModelBank):
     normalized: bool = False
 
     def __post_init__(self) -> None:
-        self._validate_bank()
+        self._convert_bank()
         for name in ("c1", "c2", "forgetting", "hysteresis", "dwell_time"):
             object.__setattr__(self, name, number(getattr(self, name), f"controller.{name}"))
         object.__setattr__(self, "initial_model", integer(self.initial_model, "controller.initial_model", 0))

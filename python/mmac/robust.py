@@ -130,7 +130,7 @@ MODIFICATIONS = (SigmaModification, EModification, Projection, DeadZone)
 
 
 def check_law(modification: Optional[Modification], normalized: Any) -> bool:
-    """Validates a controller's ``modification`` and ``normalized``; returns normalized."""
+    """Checks the types of a controller's ``modification`` and ``normalized``; returns normalized."""
     if modification is not None and not isinstance(modification, MODIFICATIONS):
         raise fail(
             "controller.modification",
