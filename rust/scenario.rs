@@ -55,8 +55,8 @@ impl Plant {
 pub struct ReferenceModel {
     /// θ_m, the last row of A_m, shape (n,).
     pub theta: Vec<f64>,
-    /// Q of A_mᵀP + PA_m = −Q, row-major shape (n, n); `None` is the identity.
-    pub q: Option<Vec<f64>>,
+    /// Q of A_mᵀP + PA_m = −Q, one row per entry, shape (n, n); `None` is the identity.
+    pub q: Option<Vec<Vec<f64>>>,
     /// x_m(0), shape (n,); `None` starts the reference model at x_p(0).
     pub x0: Option<Vec<f64>>,
 }
@@ -65,9 +65,19 @@ pub struct ReferenceModel {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Controller {
     /// First level direct MRAC: u = kᵀx_p + r, k̇ = −γ e_cᵀPb x_p.
-    Direct { k0: Vec<f64>, gamma: f64 },
+    Direct {
+        k0: Vec<f64>,
+        gamma: f64,
+        /// The robust form of the law of k.
+        adaptive_law: AdaptiveLaw,
+    },
     /// First level indirect MRAC: one adaptive identification model, u = (θ_m − θ̂)ᵀx_p + r.
-    Indirect { theta0: Vec<f64>, gamma: f64 },
+    Indirect {
+        theta0: Vec<f64>,
+        gamma: f64,
+        /// The robust form of the model's law.
+        adaptive_law: AdaptiveLaw,
+    },
     /// Second level adaptation over N ≥ 2 models with the differential α law.
     SecondLevel {
         /// θ_i(0), one row per model, shape (N, n).
@@ -76,6 +86,8 @@ pub enum Controller {
         adaptive: Vec<bool>,
         /// γ of the model law.
         gamma: f64,
+        /// The robust form of the adaptive models' law.
+        adaptive_law: AdaptiveLaw,
         /// γ_α of ᾱ̇ = −γ_α(EᵀEᾱ + Eᵀe_N).
         alpha_gain: f64,
         /// α(0), shape (N,), summing to one; `None` is uniform 1/N.
@@ -93,6 +105,8 @@ pub enum Controller {
         adaptive: Vec<bool>,
         /// γ of the model law.
         gamma: f64,
+        /// The robust form of the adaptive models' law.
+        adaptive_law: AdaptiveLaw,
         /// Weight of the instantaneous error in J_i.
         c1: f64,
         /// Weight of the error integral in J_i.
@@ -111,6 +125,26 @@ pub enum Controller {
 }
 
 impl Controller {
+    /// The robust form of the controller's first level law (plain gradient by default).
+    pub fn adaptive_law(&self) -> &AdaptiveLaw {
+        match self {
+            Controller::Direct { adaptive_law, .. }
+            | Controller::Indirect { adaptive_law, .. }
+            | Controller::SecondLevel { adaptive_law, .. }
+            | Controller::Switching { adaptive_law, .. } => adaptive_law,
+        }
+    }
+
+    /// The robust law, to change it (tests, benches and Rust users building scenarios).
+    pub fn adaptive_law_mut(&mut self) -> &mut AdaptiveLaw {
+        match self {
+            Controller::Direct { adaptive_law, .. }
+            | Controller::Indirect { adaptive_law, .. }
+            | Controller::SecondLevel { adaptive_law, .. }
+            | Controller::Switching { adaptive_law, .. } => adaptive_law,
+        }
+    }
+
     /// The identification models' initial parameters and adaptive flags (empty for direct
     /// MRAC).
     pub fn bank(&self) -> (Vec<&[f64]>, Vec<bool>) {
@@ -187,9 +221,6 @@ pub struct Scenario {
     pub record_excitation: bool,
     /// Noise on the measured plant state, or `None`.
     pub measurement_noise: Option<MeasurementNoise>,
-    /// The robust form of the first level law (k of direct MRAC, the adaptive models of a
-    /// bank); the plain gradient law by default.
-    pub adaptive_law: AdaptiveLaw,
 }
 
 /// A validated scenario with everything the step loop needs precomputed.
@@ -313,7 +344,8 @@ impl Scenario {
     /// The robust law's numbers, and the initial values of every adapted vector inside the
     /// projection's box.
     fn validate_adaptive_law(&self, n: usize) -> Result<()> {
-        self.adaptive_law.validate(n)?;
+        let law = self.adaptive_law();
+        law.validate(n)?;
         let two_instant = matches!(
             &self.controller,
             Controller::SecondLevel {
@@ -324,7 +356,7 @@ impl Scenario {
                 ..
             }
         );
-        if two_instant && !self.adaptive_law.keeps_weights_constant() {
+        if two_instant && !law.keeps_weights_constant() {
             return Err(Error::config(
                 "controller.modification",
                 "the two-instant algebraic form needs Σα*θ_i(t) = θ_p at all t, which the \
@@ -333,16 +365,13 @@ impl Scenario {
             ));
         }
         match &self.controller {
-            Controller::Direct { k0, .. } => self.adaptive_law.require_inside("controller.k0", k0),
-            Controller::Indirect { theta0, .. } => self
-                .adaptive_law
-                .require_inside("controller.theta0", theta0),
+            Controller::Direct { k0, .. } => law.require_inside("controller.k0", k0),
+            Controller::Indirect { theta0, .. } => law.require_inside("controller.theta0", theta0),
             controller => {
                 let (models, adaptive) = controller.bank();
                 for (i, theta) in models.iter().enumerate() {
                     if adaptive[i] {
-                        self.adaptive_law
-                            .require_inside(&format!("controller.models[{i}]"), theta)?;
+                        law.require_inside(&format!("controller.models[{i}]"), theta)?;
                     }
                 }
                 Ok(())
@@ -350,10 +379,10 @@ impl Scenario {
         }
     }
 
-    /// The robust form of the first level law (plain gradient by default). The engine reads the
-    /// law through this accessor only, so where the law is stored is the model's business.
+    /// The robust form of the first level law (k of direct MRAC, the adaptive models of a
+    /// bank), stored with the controller; the engine reads the law through this accessor only.
     pub fn adaptive_law(&self) -> &AdaptiveLaw {
-        &self.adaptive_law
+        self.controller.adaptive_law()
     }
 
     /// Whether the scenario uses any robustness feature beyond measurement noise
@@ -362,7 +391,7 @@ impl Scenario {
         self.plant.input_disturbance.is_some()
             || self.plant.state_disturbance.is_some()
             || self.plant.actuator_states() > 0
-            || !self.adaptive_law.is_plain()
+            || !self.adaptive_law().is_plain()
             || matches!(self.controller, Controller::Switching { .. })
     }
 
@@ -467,6 +496,15 @@ impl Scenario {
 }
 
 impl ReferenceModel {
+    /// Checks θ_m, Q and x_m(0) on their own, against the order given by θ_m (a reference
+    /// model built before the scenario that holds it; an empty θ_m is left to the scenario).
+    pub fn validate(&self) -> Result<()> {
+        if self.theta.is_empty() {
+            return Ok(());
+        }
+        self.validated_p(self.theta.len()).map(drop)
+    }
+
     /// Checks θ_m, Q and x_m(0) and returns P.
     fn validated_p(&self, n: usize) -> Result<DMatrix<f64>> {
         require_len("reference.theta", &self.theta, n)?;
@@ -486,19 +524,12 @@ impl ReferenceModel {
         }
         let q = match &self.q {
             None => DMatrix::identity(n, n),
-            Some(values) => {
-                if values.len() != n * n {
-                    return Err(Error::config(
-                        "reference.q",
-                        format!(
-                            "expected {} entries (shape ({n}, {n})), got {}",
-                            n * n,
-                            values.len()
-                        ),
-                    ));
+            Some(rows) => {
+                require_square(rows, n)?;
+                for (i, row) in rows.iter().enumerate() {
+                    require_finite(&format!("reference.q[{i}]"), row)?;
                 }
-                require_finite("reference.q", values)?;
-                let q = DMatrix::from_row_slice(n, n, values);
+                let q = DMatrix::from_fn(n, n, |i, j| rows[i][j]);
                 if !is_symmetric(&q, 1e-12) {
                     return Err(Error::config("reference.q", "expected a symmetric matrix"));
                 }
@@ -520,13 +551,13 @@ impl Controller {
     /// instants against `t_final`).
     fn validate(&self, n: usize, t_final: f64) -> Result<ControllerKind> {
         match self {
-            Controller::Direct { k0, gamma } => {
+            Controller::Direct { k0, gamma, .. } => {
                 require_len("controller.k0", k0, n)?;
                 require_finite("controller.k0", k0)?;
                 require_nonnegative("controller.gamma", *gamma)?;
                 Ok(ControllerKind::Direct)
             }
-            Controller::Indirect { theta0, gamma } => {
+            Controller::Indirect { theta0, gamma, .. } => {
                 require_len("controller.theta0", theta0, n)?;
                 require_finite("controller.theta0", theta0)?;
                 require_nonnegative("controller.gamma", *gamma)?;
@@ -542,6 +573,9 @@ impl Controller {
                 ..
             } => {
                 let n_models = validate_models(models, adaptive, n)?;
+                if !adaptive.iter().any(|&a| a) && n_models == n + 1 {
+                    require_affinely_independent(models)?;
+                }
                 require_nonnegative("controller.gamma", *gamma)?;
                 require_nonnegative("controller.alpha_gain", *alpha_gain)?;
                 if let Some(alpha) = alpha0 {
@@ -599,6 +633,28 @@ impl Controller {
     }
 }
 
+/// Fails unless Q's rows form an (n, n) matrix: rows of one common length are a matrix of
+/// the wrong shape, ragged rows (only in a hand-built spec) are named row by row.
+fn require_square(rows: &[Vec<f64>], n: usize) -> Result<()> {
+    let width = rows.first().map_or(0, Vec::len);
+    if rows.iter().all(|row| row.len() == width) {
+        if rows.len() == n && width == n {
+            return Ok(());
+        }
+        return Err(Error::config(
+            "reference.q",
+            format!(
+                "expected shape ({n}, {n}), got shape ({}, {width})",
+                rows.len()
+            ),
+        ));
+    }
+    for (i, row) in rows.iter().enumerate() {
+        require_len(&format!("reference.q[{i}]"), row, n)?;
+    }
+    Ok(())
+}
+
 /// Checks a bank's model rows (N ≥ 2, shape (N, n), finite) and flags; returns N.
 fn validate_models(models: &[Vec<f64>], adaptive: &[bool], n: usize) -> Result<usize> {
     let n_models = models.len();
@@ -606,6 +662,15 @@ fn validate_models(models: &[Vec<f64>], adaptive: &[bool], n: usize) -> Result<u
         return Err(Error::config(
             "controller.models",
             format!("expected shape (N, {n}) with N >= 2 models, got N = {n_models}"),
+        ));
+    }
+    // Rows of one common wrong width are a matrix of the wrong shape; ragged rows (only in a
+    // hand-built spec) are named row by row.
+    let width = models[0].len();
+    if width != n && models.iter().all(|theta| theta.len() == width) {
+        return Err(Error::config(
+            "controller.models",
+            format!("expected shape ({n_models}, {n}), got shape ({n_models}, {width})"),
         ));
     }
     for (i, theta) in models.iter().enumerate() {
@@ -623,6 +688,29 @@ fn validate_models(models: &[Vec<f64>], adaptive: &[bool], n: usize) -> Result<u
         ));
     }
     Ok(n_models)
+}
+
+/// Fails unless the N = n + 1 fixed models span a simplex: with a degenerate one the weights
+/// α* of θ_p are not unique. The rank of the differences θ_i − θ_N is judged relative to their
+/// own size, so a small simplex far from the origin is not mistaken for a degenerate one.
+fn require_affinely_independent(models: &[Vec<f64>]) -> Result<()> {
+    let (n_models, n) = (models.len(), models[0].len());
+    let last = &models[n_models - 1];
+    let differences = DMatrix::from_fn(n_models - 1, n, |i, j| models[i][j] - last[j]);
+    let singular = differences.singular_values();
+    let largest = singular.max();
+    let tolerance = (n_models - 1).max(n) as f64 * f64::EPSILON * largest;
+    let rank = singular.iter().filter(|&&s| s > tolerance).count();
+    if largest > 0.0 && rank == n_models - 1 {
+        return Ok(());
+    }
+    Err(Error::config(
+        "controller.models",
+        format!(
+            "expected {n_models} affinely independent fixed models (a simplex in R^{n}), got a \
+             degenerate one: the weights alpha* of theta_p would not be unique"
+        ),
+    ))
 }
 
 fn require_nonnegative_number(field: &str, value: f64) -> Result<()> {

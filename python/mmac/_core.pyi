@@ -4,19 +4,56 @@ The functions take and return the plain specification and result dicts described
 docs/architecture.md; the public API in :mod:`mmac` wraps them.
 """
 
-from typing import Any, Callable, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 import numpy.typing as npt
 
-__version__: str
-__all__ = ["__version__", "evaluate_signal", "is_hurwitz", "lyapunov", "simulate", "simulate_batch"]
+from mmac._spec import ReferenceSpec, RunData, ScenarioSpec, SignalSpec
 
-def simulate(spec: Dict[str, Any]) -> Dict[str, Any]:
-    """Runs one scenario given as ``Scenario._to_core()``; returns arrays, metrics, stats, status."""
+__version__: str
+SWEEP_FIELDS: Dict[str, str]
+METRIC_NAMES: Tuple[str, ...]
+__all__ = [
+    "METRIC_NAMES",
+    "SWEEP_FIELDS",
+    "__version__",
+    "divergence",
+    "evaluate_signal",
+    "is_hurwitz",
+    "lyapunov",
+    "run_spec",
+    "simulate",
+    "simulate_batch",
+    "validate",
+    "validate_batch",
+    "validate_reference",
+]
+
+def simulate(spec: ScenarioSpec) -> RunData:
+    """Runs one scenario given as ``mmac._spec.encode(scenario)``; returns arrays, metrics,
+    stats, status."""
+
+def validate(spec: ScenarioSpec) -> None:
+    """Validates a scenario specification (every field); raises ConfigurationError naming it."""
+
+def validate_reference(spec: ReferenceSpec) -> None:
+    """Validates a reference model specification on its own (order = len(theta))."""
+
+def validate_batch(spec: ScenarioSpec, overrides: Dict[str, npt.NDArray[np.float64]], runs: int) -> None:
+    """Validates every run of a sweep before any runs (``runs[i].field`` in the message)."""
+
+def run_spec(
+    spec: ScenarioSpec,
+    overrides: Dict[str, npt.NDArray[np.float64]],
+    runs: int,
+    run: int,
+    seeds: Optional[npt.NDArray[np.uint64]] = None,
+) -> ScenarioSpec:
+    """The spec of run ``run`` of a sweep: ``spec`` with that run's overrides (and seed) applied."""
 
 def simulate_batch(
-    spec: Dict[str, Any],
+    spec: ScenarioSpec,
     overrides: Dict[str, npt.NDArray[np.float64]],
     runs: int,
     first_run: int = 0,
@@ -33,8 +70,11 @@ def simulate_batch(
     ``engine``: "auto" (SIMD ensembles where possible) or "scalar"; ``seeds``: each run's
     measurement noise seed."""
 
-def evaluate_signal(spec: Dict[str, Any], t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+def evaluate_signal(spec: SignalSpec, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Evaluates a signal specification at the times ``t`` (s), shape (K,)."""
+
+def divergence(spec: ScenarioSpec, x: List[float], t: float) -> Tuple[str, str]:
+    """The core's divergence message and component name for the state ``x`` at time ``t``."""
 
 def lyapunov(theta: List[float], q: Optional[List[float]] = None) -> List[float]:
     """P of ``A_m^T P + P A_m = -Q`` for the companion matrix of ``theta``, row-major."""

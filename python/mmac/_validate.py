@@ -1,14 +1,15 @@
-"""Conversion and validation helpers shared by the configuration dataclasses.
+"""Conversion helpers shared by the configuration dataclasses.
 
-Each helper turns user input into an immutable value (float, tuple) or raises
-:class:`~mmac.errors.ConfigurationError` naming the field, the shape expected and the shape
-given.
+Each helper turns user input into an immutable value (float, tuple) of the shape the core's
+specification needs, or raises :class:`~mmac.errors.ConfigurationError` naming the field, the
+shape expected and the shape given. Ranges and limits are not checked here: the core is the
+one validator (:func:`mmac._core.validate`).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, List, Optional, Tuple
+from typing import Any, Optional, Tuple
 
 import numpy as np
 
@@ -51,12 +52,15 @@ def positive(value: Any, field: str) -> float:
     return number
 
 
-def nonnegative_gain(value: Any, field: str) -> float:
-    """A finite float >= 0 (an adaptive gain)."""
-    number = scalar(value, field)
-    if number < 0.0:
-        raise fail(field, f"expected a non-negative gain, got {number}")
-    return number
+def number(value: Any, field: str) -> float:
+    """A float, finite or not: the core checks its range (and finiteness) with the field's
+    limits, so that every path into it gives the same message."""
+    if isinstance(value, (bool, np.bool_)):
+        raise fail(field, f"expected a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise fail(field, f"expected a number, got {type(value).__name__}") from None
 
 
 def vector(value: Any, field: str, length: Optional[int] = None) -> Vector:
@@ -95,6 +99,30 @@ def matrix(value: Any, field: str, rows: Optional[int], columns: Optional[int]) 
     return tuple(tuple(float(v) for v in row) for row in array)
 
 
+def numbers(value: Any, field: str) -> Vector:
+    """A tuple of floats, shape (k,) for any k: the spec's conversion of a vector whose length
+    and values the core checks."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise fail(field, f"expected a 1-d array of numbers, got shape {_shape(value)}") from None
+    if array.ndim != 1:
+        raise fail(field, f"expected shape (n,), got shape {array.shape}")
+    return tuple(float(v) for v in array)
+
+
+def number_rows(value: Any, field: str) -> Matrix:
+    """A tuple of tuples of floats, shape (rows, columns) with both >= 1: the spec's conversion
+    of a matrix whose shape against n and values the core checks."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise fail(field, f"expected a 2-d array of numbers, got shape {_shape(value)}") from None
+    if array.ndim != 2 or array.size == 0:
+        raise fail(field, f"expected a 2-d array, got shape {array.shape}")
+    return tuple(tuple(float(v) for v in row) for row in array)
+
+
 def integer(value: Any, field: str, minimum: int) -> int:
     """An int >= minimum (bools and non-integral floats are rejected)."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
@@ -102,13 +130,3 @@ def integer(value: Any, field: str, minimum: int) -> int:
     if value < minimum:
         raise fail(field, f"expected an integer >= {minimum}, got {value}")
     return int(value)
-
-
-def floats(values: Any) -> List[float]:
-    """A plain list of floats, flattened (what the core reads)."""
-    return [float(v) for v in np.ravel(values)]
-
-
-def rows(values: Any) -> List[List[float]]:
-    """A plain list of lists of floats from a 2-d array_like."""
-    return [[float(v) for v in row] for row in np.atleast_2d(np.asarray(values, dtype=float))]

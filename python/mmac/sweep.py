@@ -24,11 +24,13 @@ import math
 import os
 import time
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from . import _core, _spec
+from ._spec import ScenarioSpec
 from ._validate import fail, integer
 from .controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from .errors import HullWarning
@@ -40,22 +42,9 @@ from .sweep_result import METRIC_NAMES, Comparison, SweepResult
 
 __all__ = ["SWEEP_FIELDS", "compare", "scenario_for_run", "simulate_many", "sweep"]
 
-#: The fields a sweep can vary, with the shape of one run's value (n: plant order, N: models).
-SWEEP_FIELDS: Dict[str, str] = {
-    "plant.theta": "(n,)",
-    "plant.x0": "(n,)",
-    "reference.theta": "(n,)",
-    "reference.x0": "(n,)",
-    "controller.gamma": "()",
-    "controller.alpha_gain": "()",
-    "controller.theta0": "(n,)",
-    "controller.k0": "(n,)",
-    "controller.alpha0": "(N,)",
-    "controller.models": "(N, n)",
-    "t_final": "()",
-    "parameter_tolerance": "()",
-    "tracking_tolerance": "()",
-}
+#: The fields a sweep can vary, with the shape of one run's value (n: plant order, N: models),
+#: as the core defines them.
+SWEEP_FIELDS: Dict[str, str] = dict(_core.SWEEP_FIELDS)
 
 #: How a sweep integrates its runs (see :func:`sweep`).
 ENGINES = ("auto", "scalar")
@@ -137,30 +126,18 @@ def scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run: 
 
 
 def _scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run: int) -> Scenario:
-    plant, reference, controller = scenario.plant, scenario.reference, scenario.controller
-    top: Dict[str, Any] = {}
-    for name, values in inputs.items():
-        row = np.asarray(values[run], dtype=float) if name != SEED_FIELD else np.zeros(0)
-        # replace() keeps the plant's disturbances and actuator, as the core's overrides do.
-        if name == "plant.theta":
-            plant = replace(plant, theta=[float(v) for v in row])
-        elif name == "plant.x0":
-            plant = replace(plant, x0=row)
-        elif name == "reference.theta":
-            reference = replace(reference, theta=row)
-        elif name == "reference.x0":
-            reference = replace(reference, x0=row)
-        elif name == SEED_FIELD:
-            assert scenario.measurement_noise is not None
-            top["measurement_noise"] = replace(scenario.measurement_noise, seed=int(values[run]))
-            continue
-        elif name.startswith("controller."):
-            attribute = name.split(".", 1)[1]
-            value: Any = float(row) if row.ndim == 0 else row
-            controller = replace(controller, **{attribute: value})
-        else:
-            top[name] = float(row)
-    return scenario.replace(plant=plant, reference=reference, controller=controller, **top)
+    # The core applies the run's overrides (Field::apply) and hands back the run's spec.
+    overrides = {k: np.ascontiguousarray(v, dtype=float) for k, v in inputs.items() if k != SEED_FIELD}
+    seeds = inputs.get(SEED_FIELD)
+    runs = len(next(iter(inputs.values())))
+    spec = _core.run_spec(
+        _spec.encode(scenario),
+        overrides,
+        runs,
+        run,
+        None if seeds is None else np.ascontiguousarray(seeds, dtype=np.uint64),
+    )
+    return _spec.rebuild(spec, scenario)
 
 
 #: The input name of the per-run noise seeds in ``SweepResult.inputs``.
@@ -199,7 +176,7 @@ class _Chunk:
     slices of the varied fields and seeds. Plain data, so an executor can ship it; the one
     place that builds the call, whether it runs here or on a worker."""
 
-    spec: Dict[str, Any]
+    spec: ScenarioSpec
     overrides: Dict[str, np.ndarray]
     seeds: Optional[np.ndarray]
     runs: int
@@ -225,7 +202,7 @@ class _Chunk:
 
 
 def _chunks(
-    spec: Dict[str, Any],
+    spec: ScenarioSpec,
     arrays: Dict[str, np.ndarray],
     seeds: Optional[np.ndarray],
     runs: int,
@@ -351,7 +328,11 @@ def sweep(
     size = runs if chunk_size is None and executor is None else None
     if chunk_size is not None:
         size = integer(chunk_size, "chunk_size", 1)
-    spec = scenario._to_core()
+    spec = _spec.encode(scenario)
+    if executor is not None or (size is not None and size < runs):
+        # One call validates a whole local sweep before it runs; chunks validate only their
+        # own runs, so the core checks every run here first: a bad row fails at once.
+        _core.validate_batch(spec, arrays, runs)
     bar = _Progress(runs, progress, label or _default_label(scenario))
     started = time.perf_counter()
     try:
@@ -480,13 +461,14 @@ def compare(
     """
     if not hasattr(scenarios, "items") or not scenarios:
         raise fail("scenarios", "expected a non-empty mapping of name -> mmac.Scenario")
-    # Every method's inputs are checked before any runs, so a method that cannot take a
-    # varied field fails at once, not after the others have run.
+    # Every method's inputs are checked (by the core, run by run) before any runs, so a method
+    # that cannot take a varied field or value fails at once, not after the others have run.
     for name, scenario in scenarios.items():
         if not isinstance(scenario, Scenario):
             raise fail(f"scenarios[{name!r}]", f"expected mmac.Scenario, got {type(scenario).__name__}")
         if theta_p is not None or overrides:
-            _collect_overrides(scenario, theta_p, overrides)
+            arrays, runs = _collect_overrides(scenario, theta_p, overrides)
+            _core.validate_batch(_spec.encode(scenario), arrays, runs)
     results = {
         str(name): sweep(scenario, theta_p=theta_p, overrides=overrides, label=str(name), **options)
         for name, scenario in scenarios.items()

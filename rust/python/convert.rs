@@ -1,8 +1,9 @@
 //! Conversion between the Python layer's plain specification and the core types.
 //!
-//! The specification is what `mmac.Scenario._to_core()` builds: dicts, lists, floats and
-//! strings only (see `docs/architecture.md`). Every extraction failure becomes a configuration
-//! error naming the dotted path of the offending field.
+//! The one decoder of the specification, whose one schema on the Python side is
+//! `python/mmac/_spec.py` (TypedDicts, and the encoder `_spec.encode`): dicts, lists, floats
+//! and strings only (see `docs/architecture.md`). Every extraction failure becomes a
+//! configuration error naming the dotted path of the offending field.
 
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
@@ -172,7 +173,7 @@ fn signal_from_node(node: &Node<'_>) -> Result<Signal> {
     Ok(Signal { offset, terms })
 }
 
-/// Reads the scenario specification built by `mmac.Scenario._to_core()`.
+/// Reads the scenario specification built by `mmac._spec.encode` (`ScenarioSpec`).
 pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
     let root = Node::root(spec, "");
     let plant = root.get("plant")?;
@@ -203,14 +204,7 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
                 .map(|a| actuator_from_node(&a))
                 .transpose()?,
         },
-        reference: ReferenceModel {
-            theta: reference.get("theta")?.vec_f64()?,
-            q: reference
-                .optional("q")?
-                .map(|q| flatten_rows(&q))
-                .transpose()?,
-            x0: reference.optional("x0")?.map(|x| x.vec_f64()).transpose()?,
-        },
+        reference: reference_from_node(&reference)?,
         controller: controller_from_node(&controller)?,
         reference_input: signal_from_node(&root.get("reference_input")?)?,
         t_final: root.get("t_final")?.f64()?,
@@ -240,11 +234,22 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
                 })
             })
             .transpose()?,
-        adaptive_law: root
-            .optional("adaptive_law")?
-            .map(|law| adaptive_law_from_node(&law))
-            .transpose()?
-            .unwrap_or_default(),
+    })
+}
+
+/// Reads a reference model specification `{"theta", "q", "x0"}` found at `path`.
+pub fn reference_from_spec(spec: &Bound<'_, PyAny>, path: &str) -> Result<ReferenceModel> {
+    reference_from_node(&Node::root(spec, path))
+}
+
+fn reference_from_node(node: &Node<'_>) -> Result<ReferenceModel> {
+    Ok(ReferenceModel {
+        theta: node.get("theta")?.vec_f64()?,
+        q: node
+            .optional("q")?
+            .map(|q| -> Result<Vec<Vec<f64>>> { q.items()?.iter().map(Node::vec_f64).collect() })
+            .transpose()?,
+        x0: node.optional("x0")?.map(|x| x.vec_f64()).transpose()?,
     })
 }
 
@@ -299,38 +304,24 @@ fn adaptive_law_from_node(node: &Node<'_>) -> Result<AdaptiveLaw> {
     })
 }
 
-/// A matrix given as a list of rows of equal length, flattened row-major (its shape is
-/// checked against n by the scenario's validation).
-fn flatten_rows(node: &Node<'_>) -> Result<Vec<f64>> {
-    let mut values = Vec::new();
-    let mut width = None;
-    for row in node.items()? {
-        let row_values = row.vec_f64()?;
-        let expected = *width.get_or_insert(row_values.len());
-        if row_values.len() != expected {
-            return Err(Error::config(
-                &row.path,
-                format!(
-                    "expected every row to have {expected} entries like the first, got {}",
-                    row_values.len()
-                ),
-            ));
-        }
-        values.extend(row_values);
-    }
-    Ok(values)
-}
-
 fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
     let kind = node.get("kind")?;
+    // The robust law belongs to the controller; absent, it is the plain gradient law.
+    let adaptive_law = node
+        .optional("adaptive_law")?
+        .map(|law| adaptive_law_from_node(&law))
+        .transpose()?
+        .unwrap_or_default();
     match kind.string()?.as_str() {
         "direct" => Ok(Controller::Direct {
             k0: node.get("k0")?.vec_f64()?,
             gamma: node.get("gamma")?.f64()?,
+            adaptive_law,
         }),
         "indirect" => Ok(Controller::Indirect {
             theta0: node.get("theta0")?.vec_f64()?,
             gamma: node.get("gamma")?.f64()?,
+            adaptive_law,
         }),
         "second_level" => {
             let (models, adaptive) = bank_from_node(node)?;
@@ -338,6 +329,7 @@ fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
             models,
             adaptive,
             gamma: node.get("gamma")?.f64()?,
+            adaptive_law,
             alpha_gain: node.get("alpha_gain")?.f64()?,
             alpha0: node.optional("alpha0")?.map(|a| a.vec_f64()).transpose()?,
             estimator: estimator_from_node(&node.get("estimator")?)?,
@@ -350,6 +342,7 @@ fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
             models,
             adaptive,
             gamma: node.get("gamma")?.f64()?,
+            adaptive_law,
             c1: node.get("c1")?.f64()?,
             c2: node.get("c2")?.f64()?,
             forgetting: node.get("forgetting")?.f64()?,

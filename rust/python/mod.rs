@@ -4,6 +4,7 @@
 
 mod batch;
 mod convert;
+mod encode;
 mod errors;
 
 use numpy::{PyArray1, PyReadonlyArray1};
@@ -12,7 +13,7 @@ use pyo3::types::PyDict;
 
 use crate::simulate::simulate as simulate_core;
 
-/// Runs one scenario given as the plain specification built by `mmac.Scenario._to_core()`.
+/// Runs one scenario given as the specification built by `mmac._spec.encode` (`ScenarioSpec`).
 /// Returns a dict of numpy arrays, metrics, statistics and status.
 #[pyfunction]
 fn simulate<'py>(py: Python<'py>, spec: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
@@ -24,6 +25,64 @@ fn simulate<'py>(py: Python<'py>, spec: &Bound<'py, PyAny>) -> PyResult<Bound<'p
             .map_err(|message| errors::internal_error(py, &message))?
             .map_err(|e| errors::to_py_err(py, e))?;
         convert::simulation_to_dict(py, simulation)
+    })
+}
+
+/// Validates a scenario specification the way `simulate` would, without running it: the one
+/// validation of every field (raises `ConfigurationError` naming the field).
+#[pyfunction]
+fn validate(py: Python<'_>, spec: &Bound<'_, PyAny>) -> PyResult<()> {
+    errors::guard(py, || {
+        convert::scenario_from_spec(spec)
+            .and_then(|scenario| scenario.prepare().map(drop))
+            .map_err(|e| errors::to_py_err(py, e))
+    })
+}
+
+/// Validates a reference model specification on its own (its order is the length of its
+/// θ_m), as `validate` checks it within a scenario.
+#[pyfunction]
+fn validate_reference(py: Python<'_>, spec: &Bound<'_, PyAny>) -> PyResult<()> {
+    errors::guard(py, || {
+        convert::reference_from_spec(spec, "reference")
+            .and_then(|reference| reference.validate())
+            .map_err(|e| errors::to_py_err(py, e))
+    })
+}
+
+/// The core's divergence message and component name for the state `x` (laid out as the
+/// core lays out `spec`'s state) at time `t`: the first component that is NaN or beyond the
+/// divergence bound. The NumPy reference states its failures with it, so both backends say
+/// the same words and numbers.
+#[pyfunction]
+fn divergence(
+    py: Python<'_>,
+    spec: &Bound<'_, PyAny>,
+    x: Vec<f64>,
+    t: f64,
+) -> PyResult<(String, String)> {
+    errors::guard(py, || {
+        let prepared = convert::scenario_from_spec(spec)
+            .and_then(|scenario| scenario.prepare())
+            .map_err(|e| errors::to_py_err(py, e))?;
+        if x.len() != prepared.layout.dim() {
+            let error = crate::Error::config(
+                "x",
+                format!(
+                    "expected shape ({},), got shape ({},)",
+                    prepared.layout.dim(),
+                    x.len()
+                ),
+            );
+            return Err(errors::to_py_err(py, error));
+        }
+        let bound = prepared.scenario.divergence_bound;
+        let error = crate::simulate::divergence_error(&x, &prepared.layout, bound, t);
+        let part = match &error {
+            crate::Error::Integration { part, .. } => part.clone(),
+            _ => String::new(),
+        };
+        Ok((error.to_string(), part))
     })
 }
 
@@ -101,9 +160,25 @@ fn is_hurwitz(theta: Vec<f64>) -> bool {
 #[pymodule]
 fn _core(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // The one list of each: the fields a sweep can vary (with one run's shape) and the metrics
+    // kept at every step, in the order of the result arrays.
+    let fields = PyDict::new(module.py());
+    for (name, field) in crate::batch::Field::ALL {
+        fields.set_item(name, field.shape())?;
+    }
+    module.add("SWEEP_FIELDS", fields)?;
+    module.add(
+        "METRIC_NAMES",
+        pyo3::types::PyTuple::new(module.py(), crate::metrics::Metrics::NAMES)?,
+    )?;
     module.add_function(wrap_pyfunction!(simulate, module)?)?;
+    module.add_function(wrap_pyfunction!(validate, module)?)?;
+    module.add_function(wrap_pyfunction!(validate_reference, module)?)?;
     module.add_function(wrap_pyfunction!(batch::simulate_batch, module)?)?;
+    module.add_function(wrap_pyfunction!(batch::validate_batch, module)?)?;
+    module.add_function(wrap_pyfunction!(batch::run_spec, module)?)?;
     module.add_function(wrap_pyfunction!(evaluate_signal, module)?)?;
+    module.add_function(wrap_pyfunction!(divergence, module)?)?;
     module.add_function(wrap_pyfunction!(lyapunov, module)?)?;
     module.add_function(wrap_pyfunction!(is_hurwitz, module)?)?;
     Ok(())

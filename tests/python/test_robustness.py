@@ -151,24 +151,13 @@ def test_diverging_runs_fail_alike_on_both_backends(controller):
 
 
 def test_messages_format_numbers_like_the_core():
-    from mmac.reference import _rust_display, _rust_exp
-
-    # What Rust's {} and {:e} print for these f64 values.
-    assert [_rust_display(v) for v in (3.0, 2.5, 1e-5, float("nan"), float("-inf"), -0.0, 0.1 + 0.2)] == [
-        "3",
-        "2.5",
-        "0.00001",
-        "NaN",
-        "-inf",
-        "-0",
-        "0.30000000000000004",
-    ]
-    assert [_rust_exp(v) for v in (1e8, 50.0, 1.5e-3, 123456.0)] == ["1e8", "5e1", "1.5e-3", "1.23456e5"]
-    # An open loop (gamma = 0) diverging at a whole-number time: "t = 3", not "t = 3.0".
+    # The reference has the core word its failures (_core.divergence), so the two messages are
+    # one text: times and values as Rust's {} and the bound as its {:e} write them.
     s = scenario(mmac.DirectMRAC(gamma=0.0), t_final=10.0, dt=1e-2, divergence_bound=258977.5215)
     rust = mmac.simulate(s, raise_on_failure=False)
     numpy = mmac.simulate(s, backend="numpy", raise_on_failure=False)
     assert rust.message.split(":")[0] == numpy.message.split(":")[0]
+    assert rust.message == numpy.message and "divergence bound 2.589775215e5" in rust.message
 
 
 def test_everything_at_once_with_noise_agrees_with_the_reference():
@@ -423,7 +412,7 @@ def test_sweeps_run_robust_scenarios_on_the_scalar_path():
         (lambda: mmac.SwitchingTuning(models=MODELS, initial_model=3), "controller.initial_model"),
         (lambda: mmac.SwitchingTuning(models=MODELS, tuning="some"), "controller.tuning"),
         (lambda: mmac.SwitchingTuning(models=MODELS[:1]), "controller.models"),
-        (lambda: mmac.GaussianNoise(-0.1, seed=1), "measurement_noise.std"),
+        (lambda: mmac.GaussianNoise(-0.1, seed=1), "measurement_noise.std[0]"),
         (lambda: plant(actuator="lag"), "plant.actuator"),
         (lambda: plant(state_disturbance=[0.1]), "plant.state_disturbance"),
         (lambda: mmac.DirectMRAC(modification="sigma"), "controller.modification"),
@@ -443,9 +432,9 @@ def test_sweeps_run_robust_scenarios_on_the_scalar_path():
         ),
     ],
 )
-def test_bad_input_names_the_field(build, field):
+def test_bad_input_names_the_field(build, field, in_scenario_of):
     with pytest.raises(mmac.ConfigurationError) as raised:
-        build()
+        in_scenario_of(build())
     assert raised.value.field == field, str(raised.value)
 
 
@@ -477,28 +466,32 @@ def test_the_core_refuses_what_python_refuses():
     """The core validates on its own (Rust users, hand-built specifications)."""
     from mmac import _core
 
-    spec = scenario(mmac.DirectMRAC(modification=mmac.SigmaModification(0.1)))._to_core()
-    spec["adaptive_law"]["modification"]["sigma"] = -1.0
+    spec = mmac._spec.encode(scenario(mmac.DirectMRAC(modification=mmac.SigmaModification(0.1))))
+    spec["controller"]["adaptive_law"]["modification"]["sigma"] = -1.0
     with pytest.raises(mmac.ConfigurationError, match=r"controller\.modification\.sigma"):
         _core.simulate(spec)
-    spec = scenario(mmac.DirectMRAC(), plant(actuator=mmac.SecondOrderLag(10.0, 0.5)))._to_core()
+    spec = mmac._spec.encode(scenario(mmac.DirectMRAC(), plant(actuator=mmac.SecondOrderLag(10.0, 0.5))))
     spec["plant"]["actuator"]["damping"] = 0.0
     with pytest.raises(mmac.ConfigurationError, match=r"plant\.actuator\.damping"):
         _core.simulate(spec)
-    spec = scenario(mmac.SwitchingTuning(models=MODELS))._to_core()
+    spec = mmac._spec.encode(scenario(mmac.SwitchingTuning(models=MODELS)))
     spec["controller"]["dwell_time"] = -2.0
     with pytest.raises(mmac.ConfigurationError, match=r"controller\.dwell_time"):
         _core.simulate(spec)
-    spec = scenario(
-        mmac.DirectMRAC(), plant(actuator=mmac.SecondOrderLag(100.0, 0.5)), method="euler"
-    )._to_core()
+    spec = mmac._spec.encode(
+        scenario(mmac.DirectMRAC(), plant(actuator=mmac.SecondOrderLag(100.0, 0.5)), method="euler")
+    )
     spec["plant"]["actuator"]["natural_frequency"] = 1500.0
     with pytest.raises(mmac.ConfigurationError, match=r"plant\.actuator: "):
         _core.simulate(spec)
-    spec = scenario(
-        mmac.SecondLevel(models=MODELS, adaptive=True, estimator=mmac.Algebraic(at=[0.5], pair_spacing=0.2))
-    )._to_core()
-    spec["adaptive_law"]["modification"] = {"kind": "dead_zone", "width": 0.1}
+    spec = mmac._spec.encode(
+        scenario(
+            mmac.SecondLevel(
+                models=MODELS, adaptive=True, estimator=mmac.Algebraic(at=[0.5], pair_spacing=0.2)
+            )
+        )
+    )
+    spec["controller"]["adaptive_law"]["modification"] = {"kind": "dead_zone", "width": 0.1}
     with pytest.raises(mmac.ConfigurationError, match=r"controller\.modification"):
         _core.simulate(spec)
 
