@@ -18,17 +18,29 @@ equations in NumPy (:mod:`mmac.reference`) are available with ``backend="numpy"`
 (501, 3)
 """
 
-from . import placement, robust, sampling, signals
+from . import placement, robust, sampling, signals, simulation
 from ._core import __version__
-from .controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from .errors import ConfigurationError, HullWarning, IntegrationError, MmacError
-from .noise import GaussianNoise
+from .model.controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
+from .model.noise import GaussianNoise
+from .model.robust import (
+    DeadZone,
+    EModification,
+    FirstOrderLag,
+    Projection,
+    SecondOrderLag,
+    SigmaModification,
+)
+from .model.scenario import Plant, ReferenceModel, Scenario
 from .result import Metrics, Result, Stats
-from .robust import DeadZone, EModification, FirstOrderLag, Projection, SecondOrderLag, SigmaModification
-from .scenario import Plant, ReferenceModel, Scenario
 from .simulation import simulate
-from .sweep import compare, simulate_many, sweep
-from .sweep_result import Comparison, SweepResult
+from .sweep.result import Comparison, SweepResult
+from .sweep.runner import compare, simulate_many, sweep
+
+# ``excitation`` runs a pilot simulation, so it lives with the engine front end
+# (mmac.simulation) and the geometry of mmac.placement imports no simulation; the name stays
+# reachable where users found it first.
+placement.excitation = simulation.excitation
 
 __all__ = [
     "__version__",

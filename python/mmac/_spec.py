@@ -13,13 +13,13 @@ from typing import TYPE_CHECKING, Any, Dict, List, Literal, Mapping, Optional, T
 
 import numpy as np
 
-from .controllers import Algebraic, Controller, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
-from .noise import GaussianNoise
-from .robust import Actuator, DeadZone, EModification, FirstOrderLag, Modification, Projection
-from .signals import Cosine, Piecewise, Primitive, Signal, Sine, Square, Step, Table
+from .model.controllers import Algebraic, Controller, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
+from .model.noise import GaussianNoise
+from .model.robust import Actuator, DeadZone, EModification, FirstOrderLag, Modification, Projection
+from .model.signals import Cosine, Piecewise, Primitive, Signal, Sine, Square, Step, Table
 
 if TYPE_CHECKING:
-    from .scenario import Plant, ReferenceModel, Scenario
+    from .model.scenario import Plant, ReferenceModel, Scenario
 
 __all__ = [
     "RunData",

@@ -69,7 +69,7 @@ def demo(args: argparse.Namespace) -> int:
 
 def reproduce(args: argparse.Namespace) -> int:
     """The paper's experiments: figures, report.md and report.json in ``args.out``."""
-    from .reproduce import reproduce as run
+    from .reproduce.run import reproduce as run
 
     settings = PaperSettings(square_period=args.square_period, backend=args.backend)
     done = run(
@@ -108,7 +108,7 @@ def _positive_seconds(text: str) -> float:
 
 
 def _add_reproduce(commands: Any) -> None:
-    from .reproduce import FORMATS, STEPS
+    from .reproduce.run import FORMATS, STEPS
 
     parser = commands.add_parser(
         "reproduce",
@@ -140,8 +140,8 @@ def _add_reproduce(commands: Any) -> None:
 
 def sweep(args: argparse.Namespace) -> int:
     """A TOML sweep configuration: per-run table, summary and distribution plot in ``args.out``."""
-    from .sweep_config import load
-    from .sweep_job import run_config
+    from .sweep.config import load
+    from .sweep.job import run_config
 
     config = load(args.config)
     done = run_config(
@@ -169,7 +169,7 @@ def sweep(args: argparse.Namespace) -> int:
 
 
 def _add_sweep(commands: Any) -> None:
-    from .sweep_job import TABLE_FORMATS
+    from .sweep.job import TABLE_FORMATS
 
     parser = commands.add_parser(
         "sweep",

@@ -34,15 +34,15 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple, cast
 import numpy as np
 
 from . import _core, _spec
-from .controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
-from .linalg import companion
-from .noise import NoiseStream
-from .robust import DeadZone, EModification, FirstOrderLag, Projection, SigmaModification
-from .signals import Cosine, Piecewise, Primitive, Signal, Sine, Square, Step, Table
+from .model.controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
+from .model.linalg import companion
+from .model.noise import NoiseStream
+from .model.robust import DeadZone, EModification, FirstOrderLag, Projection, SigmaModification
+from .model.signals import Cosine, Piecewise, Primitive, Signal, Sine, Square, Step, Table
 
 if TYPE_CHECKING:  # pragma: no cover
     from ._spec import RunData
-    from .scenario import Scenario
+    from .model.scenario import Scenario
 
 __all__ = ["simulate", "evaluate_signal"]
 

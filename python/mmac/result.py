@@ -12,7 +12,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
     from ._spec import FailureData, RunData
-    from .scenario import Scenario
+    from .model.scenario import Scenario
 
 __all__ = ["Metrics", "Stats", "Result"]
 

@@ -1,12 +1,17 @@
-"""The single entry point that runs a scenario on a backend."""
+"""The engine front end: :func:`simulate` runs a scenario on a backend; :func:`excitation`
+measures how strongly a pilot run excites the second level."""
 
 from __future__ import annotations
 
-from .errors import ConfigurationError, IntegrationError
-from .result import Result
-from .scenario import Scenario
+import numpy as np
 
-__all__ = ["simulate", "BACKENDS"]
+from .errors import ConfigurationError, IntegrationError
+from .model._validate import fail
+from .model.controllers import SecondLevel
+from .model.scenario import Scenario
+from .result import Result
+
+__all__ = ["simulate", "excitation", "BACKENDS"]
 
 BACKENDS = ("rust", "numpy")
 
@@ -52,3 +57,38 @@ def simulate(scenario: Scenario, *, backend: str = "rust", raise_on_failure: boo
             result=result,
         )
     return result
+
+
+def excitation(scenario: Scenario, t_window: float, *, backend: str = "rust") -> float:
+    """How strongly a pilot run excites the second level: the smallest eigenvalue of
+    ``integral_0^t_window E^T E dt``.
+
+    The alpha error obeys ``d(alpha_err)/dt = -alpha_gain E^T E alpha_err``, so this number
+    bounds how much every direction of it has decayed over the window: a number to rank
+    candidate placements of the models by (larger is better), e.g. "where should additional
+    models be located for maximal marginal benefit".
+
+    Parameters
+    ----------
+    scenario : mmac.Scenario
+        With a :class:`mmac.SecondLevel` controller of N >= 2 models.
+    t_window : float
+        Length of the pilot run (s), a whole number of steps.
+    backend : {"rust", "numpy"}
+
+    Returns
+    -------
+    float
+        The smallest eigenvalue of the (N-1, N-1) Gram integral (0 for N - 1 > n, where E^T E
+        is singular by construction).
+    """
+    if not isinstance(scenario.controller, SecondLevel):
+        raise fail(
+            "scenario.controller",
+            f"expected mmac.SecondLevel, got {type(scenario.controller).__name__}",
+        )
+    pilot = scenario.replace(t_final=t_window, record_every=10**9, accumulate_excitation=True)
+    gram = simulate(pilot, backend=backend).excitation_gram
+    if gram is None:  # SecondLevel guarantees N >= 2, for which the core always returns it
+        raise RuntimeError("the pilot run returned no excitation Gram matrix")
+    return float(np.linalg.eigvalsh(gram).min())

@@ -27,8 +27,8 @@ import numpy as np
 import pytest
 
 import mmac
-from mmac import linalg
 from mmac import signals as sig
+from mmac.model import linalg
 
 EXAMPLE1_PLANT_THETA = (5.0, 3.0)
 EXAMPLE1_X0 = (1.0, 0.0)

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import mmac
-from mmac import linalg
 from mmac import signals as sig
+from mmac.model import linalg
 
 
 def test_orders_above_the_stack_scratch_agree_with_the_reference(helpers) -> None:

@@ -8,8 +8,9 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import mmac
-from mmac import _core, linalg, reference
+from mmac import _core, reference
 from mmac import signals as sig
+from mmac.model import linalg
 
 SETTINGS = settings(
     max_examples=25,

@@ -10,7 +10,7 @@ import pytest
 
 import mmac
 from mmac.experiments import robustness
-from mmac.report_robustness import robustness_data, robustness_markdown
+from mmac.reproduce.report_robustness import robustness_data, robustness_markdown
 
 
 @pytest.fixture(scope="module")

@@ -13,8 +13,8 @@ from typing import Any, Dict, List, Sequence
 import numpy as np
 
 from .. import placement
-from ..controllers import Algebraic, SecondLevel
-from ..scenario import Plant, ReferenceModel, Scenario
+from ..model.controllers import Algebraic, SecondLevel
+from ..model.scenario import Plant, ReferenceModel, Scenario
 from ..simulation import simulate
 from ._common import markdown_table, rounded
 from .example1 import example1, example1_reference_input

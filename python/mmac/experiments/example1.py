@@ -6,9 +6,9 @@ from typing import Dict, List, Sequence
 
 import numpy as np
 
-from ..controllers import Controller, IndirectMRAC, SecondLevel
-from ..scenario import Plant, ReferenceModel, Scenario
-from ..signals import Signal, sine
+from ..model.controllers import Controller, IndirectMRAC, SecondLevel
+from ..model.scenario import Plant, ReferenceModel, Scenario
+from ..model.signals import Signal, sine
 
 __all__ = [
     "EXAMPLE1_MODELS",

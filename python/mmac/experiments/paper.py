@@ -24,10 +24,10 @@ from typing import Any, Callable, Dict, List, Optional, Tuple, TypeVar, cast
 import numpy as np
 
 from .. import placement
-from .._validate import fail
-from ..controllers import Controller, IndirectMRAC, SecondLevel
+from ..model._validate import fail
+from ..model.controllers import Controller, IndirectMRAC, SecondLevel
+from ..model.signals import Signal, sine, square
 from ..result import Result
-from ..signals import Signal, sine, square
 from ..simulation import BACKENDS, simulate
 from .design import ALGEBRAIC_MODELS, ALGEBRAIC_THETA_M, ALGEBRAIC_THETA_P, algebraic_estimation
 from .example1 import (

@@ -13,14 +13,14 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..controllers import Controller, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
-from ..noise import GaussianNoise, derive_seed
+from ..model.controllers import Controller, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
+from ..model.noise import GaussianNoise, derive_seed
+from ..model.robust import FirstOrderLag, SigmaModification
+from ..model.scenario import Plant, Scenario
+from ..model.signals import step
 from ..result import Result
-from ..robust import FirstOrderLag, SigmaModification
-from ..scenario import Plant, Scenario
-from ..signals import step
 from ..simulation import simulate
-from ..sweep import simulate_many
+from ..sweep.runner import simulate_many
 from .example1 import EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P, example1, example1_models_centroid
 from .reporting import finite_or_none, norms, settle_time
 from .time_varying import (

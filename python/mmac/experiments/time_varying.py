@@ -20,9 +20,9 @@ from typing import List, Sequence, Union
 import numpy as np
 
 from .. import placement
-from ..controllers import Controller
-from ..scenario import Plant, ReferenceModel, Scenario
-from ..signals import Signal, cosine, sine, square
+from ..model.controllers import Controller
+from ..model.scenario import Plant, ReferenceModel, Scenario
+from ..model.signals import Signal, cosine, sine, square
 from .example1 import example1_reference_input
 
 __all__ = [

@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING, Any, Dict, List, Tuple
 
 import numpy as np
 
-from ..controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from ..errors import ConfigurationError
+from ..model.controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

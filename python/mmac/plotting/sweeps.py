@@ -12,7 +12,7 @@ from .style import COMPONENT_COLORS, EXTRA_RUN_COLORS, method_color, require_mat
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-    from ..sweep_result import SweepResult
+    from ..sweep.result import SweepResult
 
 __all__ = ["plot_sweeps"]
 

@@ -12,9 +12,9 @@ from __future__ import annotations
 import json
 from typing import Any, Dict, List, Optional, Sequence
 
-from .experiments._common import markdown_table
-from .experiments.paper import FIRST, INPUT_FORMULAS, SECOND, PaperSettings
-from .experiments.reporting import ABOUT_RULE, FigureReport
+from ..experiments._common import markdown_table
+from ..experiments.paper import FIRST, INPUT_FORMULAS, SECOND, PaperSettings
+from ..experiments.reporting import ABOUT_RULE, FigureReport
 from .report_robustness import robustness_markdown
 
 __all__ = ["render_json", "render_markdown", "report_data"]

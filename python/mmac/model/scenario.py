@@ -14,10 +14,10 @@ from typing import Any, Optional, Sequence, Tuple, Union, cast
 import numpy as np
 import numpy.typing as npt
 
-from . import _core, _spec
+from .. import _core, _spec
+from ..errors import HullWarning
 from ._validate import fail, integer, number, number_rows, numbers
 from .controllers import CONTROLLERS, Controller, SecondLevel
-from .errors import HullWarning
 from .linalg import companion, solve_lyapunov
 from .noise import GaussianNoise
 from .robust import Actuator, FirstOrderLag, SecondOrderLag

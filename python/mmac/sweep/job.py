@@ -8,10 +8,10 @@ import math
 import pathlib
 from typing import Any, Dict, List, Optional
 
-from .errors import ConfigurationError
-from .sweep import compare
-from .sweep_config import SweepConfig
-from .sweep_result import Comparison
+from ..errors import ConfigurationError
+from .config import SweepConfig
+from .result import Comparison
+from .runner import compare
 
 __all__ = ["TABLE_FORMATS", "run_config", "summary_markdown"]
 

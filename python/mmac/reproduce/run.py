@@ -15,12 +15,12 @@ import time
 from dataclasses import dataclass, field
 from typing import IO, Any, Dict, List, Optional, Sequence
 
-from ._core import __version__
-from .errors import ConfigurationError
-from .experiments.paper import FIGURES, PaperRuns, PaperSettings
-from .experiments.reporting import FigureReport
-from .experiments.robustness import run_robustness_experiments
-from .experiments.sensitivity import sensitivity
+from .._core import __version__
+from ..errors import ConfigurationError
+from ..experiments.paper import FIGURES, PaperRuns, PaperSettings
+from ..experiments.reporting import FigureReport
+from ..experiments.robustness import run_robustness_experiments
+from ..experiments.sensitivity import sensitivity
 from .report import render_json, render_markdown, report_data
 from .report_robustness import robustness_data
 
@@ -152,9 +152,9 @@ def reproduce(
         )
     settings = settings if settings is not None else PaperSettings()
     runs = PaperRuns(settings)
-    from .plotting.paper import draw_paper_figure
-    from .plotting.robustness import plot_robustness
-    from .plotting.style import require_matplotlib
+    from ..plotting.paper import draw_paper_figure
+    from ..plotting.robustness import plot_robustness
+    from ..plotting.style import require_matplotlib
 
     require_matplotlib()  # an ImportError naming the extra to install, before any work
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any, Dict, List, Optional
 
-from .experiments._common import markdown_table
+from ..experiments._common import markdown_table
 
 __all__ = ["ALPHA_BIAS_RULE", "robustness_data", "robustness_markdown"]
 

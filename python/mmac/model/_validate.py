@@ -13,7 +13,7 @@ from typing import Any, Optional, Tuple
 
 import numpy as np
 
-from .errors import ConfigurationError
+from ..errors import ConfigurationError
 
 Vector = Tuple[float, ...]
 Matrix = Tuple[Tuple[float, ...], ...]

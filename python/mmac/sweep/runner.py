@@ -23,22 +23,21 @@ import concurrent.futures
 import math
 import os
 import time
-import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from . import _core, _spec
-from ._spec import ScenarioSpec
-from ._validate import fail, integer
-from .controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
-from .errors import HullWarning
-from .noise import derive_seed
-from .result import Result
-from .scenario import Scenario
-from .simulation import simulate
-from .sweep_result import METRIC_NAMES, Comparison, SweepResult
+from .. import _core, _spec
+from .._spec import ScenarioSpec
+from ..model._validate import fail, integer
+from ..model.controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
+from ..model.noise import derive_seed
+from ..model.scenario import Scenario
+from ..result import Result
+from ..simulation import simulate
+from .result import METRIC_NAMES, Comparison, SweepResult
+from .runs import SEED_FIELD, scenario_for_run
 
 __all__ = ["SWEEP_FIELDS", "compare", "scenario_for_run", "simulate_many", "sweep"]
 
@@ -116,34 +115,6 @@ def _collect_overrides(
     return arrays, runs
 
 
-def scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run: int) -> Scenario:
-    """The scenario of run ``run`` of a sweep: ``scenario`` with row ``run`` of every varied
-    field written in (what the Rust batch engine runs, as a Python :class:`Scenario`). A sweep
-    does not warn about plants outside the models' hull, and neither does this."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", HullWarning)
-        return _scenario_for_run(scenario, inputs, run)
-
-
-def _scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run: int) -> Scenario:
-    # The core applies the run's overrides (Field::apply) and hands back the run's spec.
-    overrides = {k: np.ascontiguousarray(v, dtype=float) for k, v in inputs.items() if k != SEED_FIELD}
-    seeds = inputs.get(SEED_FIELD)
-    runs = len(next(iter(inputs.values())))
-    spec = _core.run_spec(
-        _spec.encode(scenario),
-        overrides,
-        runs,
-        run,
-        None if seeds is None else np.ascontiguousarray(seeds, dtype=np.uint64),
-    )
-    return _spec.rebuild(spec, scenario)
-
-
-#: The input name of the per-run noise seeds in ``SweepResult.inputs``.
-SEED_FIELD = "measurement_noise.seed"
-
-
 def _run_seeds(scenario: Scenario, seeds: Any, runs: int) -> Optional[np.ndarray]:
     """The measurement noise seed of every run, shape (R,) uint64: ``seeds`` itself (one per
     run) or, for one integer, :func:`mmac.noise.derive_seed` of it and the run index."""
@@ -152,14 +123,14 @@ def _run_seeds(scenario: Scenario, seeds: Any, runs: int) -> Optional[np.ndarray
     if scenario.measurement_noise is None:
         raise fail("seeds", "the scenario has no measurement noise, so there is nothing to seed")
     if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, (bool, np.bool_)):
-        from .noise import _seed
+        from ..model.noise import _seed
 
         base = _seed(seeds, "seeds")
         return np.array([derive_seed(base, i) for i in range(runs)], dtype=np.uint64)
     values = list(seeds) if hasattr(seeds, "__iter__") else None
     if values is None or len(values) != runs:
         raise fail("seeds", f"expected one integer or {runs} integers (one per run), got {seeds!r}")
-    from .noise import _seed
+    from ..model.noise import _seed
 
     return np.array([_seed(v, f"seeds[{i}]") for i, v in enumerate(values)], dtype=np.uint64)
 
@@ -186,7 +157,7 @@ class _Chunk:
     engine: str
 
     def run(self, progress: Optional[Callable[[int], None]] = None) -> Dict[str, Any]:
-        from . import _core
+        from .. import _core
 
         return _core.simulate_batch(
             self.spec,

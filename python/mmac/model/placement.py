@@ -1,0 +1,216 @@
+"""Where to put the identification models: convex hulls, barycentric coordinates, simplices
+around an uncertainty box, random hulls.
+
+Second level adaptation needs theta_p inside the convex hull of the models' parameters
+theta_1..theta_N (shape (N, n)); its true weights are the barycentric coordinates alpha*
+with ``sum_i alpha*_i theta_i = theta_p`` and ``sum_i alpha*_i = 1``.
+
+>>> import numpy as np
+>>> from mmac import placement
+>>> models = placement.simplex_around_box([-1.0, -1.0], [1.0, 1.0])
+>>> models.shape
+(3, 2)
+>>> bool(placement.contains(models, [0.9, 0.9]))
+True
+>>> np.round(placement.barycentric(models, [0.0, 0.0]), 3)
+array([0.5 , 0.25, 0.25])
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Optional
+
+import numpy as np
+import numpy.typing as npt
+
+from ._validate import fail, matrix, vector
+
+__all__ = [
+    "barycentric",
+    "contains",
+    "simplex_around_box",
+    "box_vertices",
+    "random_hull",
+    "affinely_independent",
+]
+
+
+def _augmented(models: npt.ArrayLike, theta: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """``[d_1 .. d_N; 1 .. 1]`` (n+1, N) and ``[d; 1]`` (n+1,) in centred, scaled coordinates
+    ``d = (theta - c) / s`` (c the models' centroid, s their spread). Barycentric coordinates
+    are affine invariant, and this keeps the systems well conditioned for a small bank far
+    from the origin."""
+    m = np.array(matrix(models, "models", None, None))
+    t = np.array(vector(theta, "theta", m.shape[1]))
+    center = m.mean(axis=0)
+    # Whiten the centred models along their principal axes, so that a thin hull is as well
+    # conditioned as a round one; directions without spread keep their raw scale.
+    _, widths, axes = np.linalg.svd(m - center, full_matrices=False)
+    scale = np.where(widths > 1e-12 * max(widths.max(initial=0.0), 1e-300), widths, 1.0)
+    scale = scale / np.sqrt(m.shape[0])
+
+    def project(points: np.ndarray) -> np.ndarray:
+        projected: np.ndarray = ((points - center) @ axes.T) / scale
+        return projected
+
+    residual = (t - center) - ((t - center) @ axes.T) @ axes  # the part outside the models' span
+    d, dt = project(m), project(t)
+    if residual.size and np.linalg.norm(residual) > 0.0:
+        d = np.hstack([d, np.zeros((m.shape[0], 1))])
+        dt = np.append(dt, np.linalg.norm(residual) / max(float(np.abs(m - center).max()), 1e-300))
+    return np.vstack([d.T, np.ones(m.shape[0])]), np.append(dt, 1.0)
+
+
+def barycentric(models: npt.ArrayLike, theta: npt.ArrayLike) -> np.ndarray:
+    """The weights alpha with ``sum_i alpha_i theta_i = theta`` and ``sum_i alpha_i = 1``.
+
+    Parameters
+    ----------
+    models : array_like, shape (N, n)
+    theta : array_like, shape (n,)
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Unique for N = n + 1 affinely independent models. For N > n + 1 the weights are not
+        unique (any of them gives the same ``sum_i alpha_i theta_i``) and the minimum-norm
+        solution is returned; for N < n + 1 the least-squares fit.
+    """
+    system, rhs = _augmented(models, theta)
+    alpha, *_ = np.linalg.lstsq(system, rhs, rcond=None)
+    result: np.ndarray = alpha
+    return result
+
+
+def _nonnegative_least_squares(a: np.ndarray, b: np.ndarray, max_iterations: int = 500) -> np.ndarray:
+    """Lawson-Hanson active-set NNLS: argmin |a x - b| subject to x >= 0."""
+    n = a.shape[1]
+    x = np.zeros(n)
+    passive = np.zeros(n, dtype=bool)
+    tolerance = 1e-12 * max(1.0, float(np.abs(a).max())) * n
+    for _ in range(max_iterations):
+        gradient = a.T @ (b - a @ x)
+        candidates = ~passive & (gradient > tolerance)
+        if not candidates.any():
+            break
+        passive[np.argmax(np.where(candidates, gradient, -np.inf))] = True
+        while True:
+            z = np.zeros(n)
+            z[passive], *_ = np.linalg.lstsq(a[:, passive], b, rcond=None)
+            if np.all(z[passive] > 0.0):
+                x = z
+                break
+            blocking = passive & (z <= 0.0)
+            step = np.min(x[blocking] / (x[blocking] - z[blocking]))
+            x = x + step * (z - x)
+            passive &= x > tolerance
+    return x
+
+
+def contains(models: npt.ArrayLike, theta: npt.ArrayLike, tolerance: float = 1e-9) -> bool:
+    """Whether theta lies in the convex hull of the models (boundary included).
+
+    Decided by non-negative least squares on ``[theta_i; 1] alpha = [theta; 1]``: theta is in
+    the hull when a non-negative alpha reproduces it to ``tolerance`` relative to the models'
+    spread (the distance of the farthest model from their centroid).
+
+    Parameters
+    ----------
+    models : array_like, shape (N, n)
+    theta : array_like, shape (n,)
+    tolerance : float
+    """
+    system, rhs = _augmented(models, theta)
+    alpha = _nonnegative_least_squares(system, rhs)
+    return bool(np.linalg.norm(system @ alpha - rhs) <= tolerance)
+
+
+def affinely_independent(models: npt.ArrayLike) -> bool:
+    """Whether the N models span an (N-1)-dimensional simplex: no model is an affine
+    combination of the others, i.e. the differences ``theta_i - theta_N`` have rank N - 1.
+
+    The rank is judged relative to the size of the differences (not of the models), so a small
+    simplex far from the origin is not mistaken for a degenerate one.
+    """
+    m = np.array(matrix(models, "models", None, None))
+    differences = m[:-1] - m[-1]
+    if differences.size == 0:
+        return True
+    singular = np.linalg.svd(differences, compute_uv=False)
+    tolerance = max(differences.shape) * np.finfo(float).eps * singular.max()
+    return bool(singular.max() > 0.0 and np.sum(singular > tolerance) == m.shape[0] - 1)
+
+
+def _box(lower: npt.ArrayLike, upper: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    low = np.array(vector(lower, "lower"))
+    high = np.array(vector(upper, "upper", low.size))
+    if np.any(high < low):
+        k = int(np.argmax(high < low))
+        raise fail(f"upper[{k}]", f"expected upper >= lower, got {high[k]} < {low[k]}")
+    return low, high
+
+
+def simplex_around_box(lower: npt.ArrayLike, upper: npt.ArrayLike, margin: float = 0.0) -> np.ndarray:
+    """n + 1 vertices of a simplex whose hull contains the box ``lower <= theta <= upper``.
+
+    The corner simplex ``{theta >= lower', sum_j (theta_j - lower'_j) / w_j <= n}`` with
+    ``w = upper' - lower'``: its vertices are ``lower'`` and ``lower' + n w_j e_j``, and the box's
+    far corner lies on its face. ``margin`` (a fraction of the box width) enlarges the box
+    ``lower' = lower - margin w``, ``upper' = upper + margin w`` first, so the box is strictly
+    inside.
+
+    Returns
+    -------
+    ndarray, shape (n + 1, n)
+    """
+    low, high = _box(lower, upper)
+    if margin < 0.0:
+        raise fail("margin", f"expected a non-negative margin, got {margin}")
+    width = high - low
+    width = np.where(width > 0.0, width, 1.0)  # a flat direction still needs a simplex
+    low = low - margin * width
+    width = width * (1.0 + 2.0 * margin)
+    n = low.size
+    return np.vstack([low, low + n * np.diag(width)])
+
+
+def box_vertices(lower: npt.ArrayLike, upper: npt.ArrayLike) -> np.ndarray:
+    """The 2^n corners of the box ``lower <= theta <= upper``, shape (2^n, n)."""
+    low, high = _box(lower, upper)
+    return np.array(list(itertools.product(*zip(low, high))), dtype=float)
+
+
+def random_hull(
+    theta: npt.ArrayLike,
+    n_models: int,
+    rng: Optional[np.random.Generator] = None,
+    spread: float = 1.0,
+) -> np.ndarray:
+    """``n_models`` random models whose convex hull contains theta strictly inside.
+
+    Draws positive weights w (summing to one) and offsets d_i ~ N(0, spread^2), then moves the
+    last model so that ``sum_i w_i d_i = 0``: theta is the w-weighted mean of the models.
+
+    Parameters
+    ----------
+    theta : array_like, shape (n,)
+    n_models : int
+        N >= 2 (N >= n + 1 for a hull with interior).
+    rng : numpy.random.Generator, optional
+    spread : float
+        Scale of the offsets.
+
+    Returns
+    -------
+    ndarray, shape (N, n)
+    """
+    center = np.array(vector(theta, "theta"))
+    if isinstance(n_models, bool) or not isinstance(n_models, (int, np.integer)) or n_models < 2:
+        raise fail("n_models", f"expected an integer >= 2, got {n_models!r}")
+    rng = np.random.default_rng() if rng is None else rng
+    weights = rng.uniform(0.2, 1.0, n_models)
+    weights /= weights.sum()
+    offsets = rng.normal(0.0, spread, (n_models, center.size))
+    offsets[-1] = -(weights[:-1] @ offsets[:-1]) / weights[-1]
+    return center + offsets

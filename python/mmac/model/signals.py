@@ -1,0 +1,271 @@
+"""Time functions: reference inputs and time-varying plant parameters.
+
+A :class:`Signal` is an offset plus a linear combination of primitive waveforms,
+``s(t) = offset + sum_k coefficient_k * primitive_k(t)``. The algebra (``+``, ``-``, scalar
+``*``, float ± signal) stays inside that form, so every signal is plain data that the Rust core
+evaluates at the integrator's stage times; Python is never called inside the step loop.
+
+Examples
+--------
+>>> from mmac import signals as sig
+>>> r = sig.sine(10.0, 1.0) + sig.sine(5.0, 3.0)
+>>> round(float(r(0.5)), 6)
+9.78173
+>>> theta_2 = 3.0 + sig.sine(1.0, 0.5)
+>>> float(theta_2(0.0))
+3.0
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence, Tuple, Union
+
+import numpy as np
+
+from ._validate import fail, positive, scalar, vector
+
+__all__ = [
+    "Signal",
+    "Primitive",
+    "Sine",
+    "Cosine",
+    "Square",
+    "Step",
+    "Piecewise",
+    "Table",
+    "constant",
+    "sine",
+    "cosine",
+    "square",
+    "step",
+    "piecewise",
+    "table",
+    "as_signal",
+]
+
+
+class Primitive:
+    """A waveform of unit amplitude; the amplitude is the coefficient of its term."""
+
+    kind: str = ""
+
+
+@dataclass(frozen=True)
+class _Oscillation(Primitive):
+    omega: float
+    phase: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "omega", scalar(self.omega, f"{self.kind}.omega"))
+        object.__setattr__(self, "phase", scalar(self.phase, f"{self.kind}.phase"))
+
+
+@dataclass(frozen=True)
+class Sine(_Oscillation):
+    """``sin(omega t + phase)``; omega in rad/s, phase in rad."""
+
+    kind = "sine"
+
+
+@dataclass(frozen=True)
+class Cosine(_Oscillation):
+    """``cos(omega t + phase)``; omega in rad/s, phase in rad."""
+
+    kind = "cosine"
+
+
+@dataclass(frozen=True)
+class Square(Primitive):
+    """+1 on ``[kT - s, kT - s + T/2)`` and -1 on ``[kT - s + T/2, (k+1)T - s)`` for every
+    integer k, with period T and shift ``s = phase T / (2 pi)``: a zero-mean square wave that a
+    phase moves like a sine's (``phase = pi`` starts it at -1)."""
+
+    period: float
+    phase: float = 0.0
+    kind = "square"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "period", positive(self.period, "square.period"))
+        object.__setattr__(self, "phase", scalar(self.phase, "square.phase"))
+
+
+@dataclass(frozen=True)
+class Step(Primitive):
+    """0 before ``t0``, 1 from ``t0`` on (inclusive)."""
+
+    t0: float
+    kind = "step"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t0", scalar(self.t0, "step.t0"))
+
+
+@dataclass(frozen=True)
+class _Points(Primitive):
+    times: Sequence[float]
+    values: Sequence[float]
+
+    def __post_init__(self) -> None:
+        times, values = _points(self.kind, self.times, self.values)
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "values", values)
+
+
+@dataclass(frozen=True)
+class Piecewise(_Points):
+    """Zero-order hold: ``values[k]`` on ``[times[k], times[k+1])``; ``values[0]`` before the
+    first time, the last value after the last time. Times strictly increasing."""
+
+    kind = "piecewise"
+
+
+@dataclass(frozen=True)
+class Table(_Points):
+    """Linear interpolation between ``(times[k], values[k])``, flat outside (like
+    ``numpy.interp``). Times strictly increasing."""
+
+    kind = "table"
+
+
+Term = Tuple[float, Primitive]
+
+
+@dataclass(frozen=True)
+class Signal:
+    """``offset + sum(coefficient * primitive(t) for coefficient, primitive in terms)``.
+
+    Build signals with the functions of this module and combine them with ``+``, ``-`` and
+    scalar ``*``. Calling a signal evaluates it (in the Rust core) at a time or an array of
+    times (s) and returns a float or an array of the same shape.
+    """
+
+    offset: float = 0.0
+    terms: Tuple[Term, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "offset", scalar(self.offset, "signal.offset"))
+        terms = []
+        for k, term in enumerate(self.terms):
+            try:
+                coefficient, primitive = term
+            except (TypeError, ValueError):
+                raise fail(f"signal.terms[{k}]", "expected a (coefficient, primitive) pair") from None
+            if not isinstance(primitive, Primitive):
+                raise fail(
+                    f"signal.terms[{k}]",
+                    f"expected an mmac.signals.Primitive, got {type(primitive).__name__}",
+                )
+            terms.append((scalar(coefficient, f"signal.terms[{k}].coefficient"), primitive))
+        object.__setattr__(self, "terms", tuple(terms))
+
+    @property
+    def is_constant(self) -> bool:
+        """Whether the signal does not depend on time."""
+        return not self.terms
+
+    def __add__(self, other: Union[Signal, float]) -> Signal:
+        other = as_signal(other, "signal")
+        return Signal(self.offset + other.offset, self.terms + other.terms)
+
+    def __radd__(self, other: float) -> Signal:
+        return as_signal(other, "signal") + self
+
+    def __neg__(self) -> Signal:
+        return self * -1.0
+
+    def __sub__(self, other: Union[Signal, float]) -> Signal:
+        return self + (-as_signal(other, "signal"))
+
+    def __rsub__(self, other: float) -> Signal:
+        return as_signal(other, "signal") - self
+
+    def __mul__(self, factor: float) -> Signal:
+        if isinstance(factor, Signal):
+            raise TypeError("signals multiply by scalars only (products of signals are not linear)")
+        c = scalar(factor, "factor")
+        return Signal(self.offset * c, tuple((c * k, p) for k, p in self.terms))
+
+    __rmul__ = __mul__
+
+    def __call__(self, t: Union[float, Sequence[float], np.ndarray]) -> Any:
+        from .. import _core
+
+        times = np.asarray(t, dtype=float)
+        from .._spec import encode_signal
+
+        values = _core.evaluate_signal(encode_signal(self), np.ascontiguousarray(times.ravel()))
+        if times.ndim == 0:
+            return float(values[0])
+        return values.reshape(times.shape)
+
+    def __repr__(self) -> str:
+        parts = [repr(self.offset)] if self.offset or not self.terms else []
+        parts += [f"{k!r}*{p!r}" for k, p in self.terms]
+        return "Signal(" + " + ".join(parts) + ")"
+
+
+def as_signal(value: Union[Signal, float], field: str) -> Signal:
+    """A :class:`Signal` from a signal or a number (a constant signal)."""
+    if isinstance(value, Signal):
+        return value
+    return Signal(scalar(value, field))
+
+
+def constant(c: float) -> Signal:
+    """The constant signal ``c``."""
+    return Signal(scalar(c, "constant.c"))
+
+
+def sine(amplitude: float, omega: float, phase: float = 0.0) -> Signal:
+    """``amplitude * sin(omega t + phase)``; omega in rad/s, phase in rad."""
+    return Signal(0.0, ((scalar(amplitude, "sine.amplitude"), Sine(omega, phase)),))
+
+
+def cosine(amplitude: float, omega: float, phase: float = 0.0) -> Signal:
+    """``amplitude * cos(omega t + phase)``; omega in rad/s, phase in rad."""
+    return Signal(0.0, ((scalar(amplitude, "cosine.amplitude"), Cosine(omega, phase)),))
+
+
+def square(amplitude: float, period: float, phase: float = 0.0) -> Signal:
+    """A zero-mean square wave: ``+amplitude`` on the first half of each ``period`` (s),
+    ``-amplitude`` on the second (half-open intervals, see :class:`Square`); ``phase`` (rad)
+    shifts it like a sine's phase."""
+    return Signal(0.0, ((scalar(amplitude, "square.amplitude"), Square(period, phase)),))
+
+
+def step(t0: float, amplitude: float = 1.0) -> Signal:
+    """``amplitude`` from time ``t0`` (s) on, 0 before."""
+    return Signal(0.0, ((scalar(amplitude, "step.amplitude"), Step(t0)),))
+
+
+def _points(
+    name: str, times: Sequence[float], values: Sequence[float]
+) -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
+    t = vector(times, f"{name}.times")
+    v = vector(values, f"{name}.values", len(t))
+    for k in range(1, len(t)):
+        if not t[k] > t[k - 1]:
+            raise fail(
+                f"{name}.times",
+                f"expected strictly increasing times, got times[{k}] = {t[k]} after "
+                f"times[{k - 1}] = {t[k - 1]}",
+            )
+    return t, v
+
+
+def piecewise(times: Sequence[float], values: Sequence[float]) -> Signal:
+    """Zero-order hold through the points: ``values[k]`` on ``[times[k], times[k+1])``,
+    ``values[0]`` before ``times[0]``, ``values[-1]`` after the last time.
+
+    ``times`` must be strictly increasing, shape (K,); ``values`` shape (K,).
+    """
+    return Signal(0.0, ((1.0, Piecewise(times, values)),))
+
+
+def table(times: Sequence[float], values: Sequence[float]) -> Signal:
+    """Linear interpolation through the points, flat outside ``[times[0], times[-1]]``.
+
+    ``times`` must be strictly increasing, shape (K,); ``values`` shape (K,).
+    """
+    return Signal(0.0, ((1.0, Table(times, values)),))

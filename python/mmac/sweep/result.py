@@ -1,0 +1,192 @@
+"""The results of many runs: :class:`SweepResult` (one sweep) and :class:`Comparison` (several
+sweeps over the same variations)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .. import _core
+from .runs import scenario_for_run
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from ..model.scenario import Scenario
+    from ..result import Result
+
+__all__ = ["METRIC_NAMES", "Comparison", "SweepResult"]
+
+#: The per-run metrics of a sweep, computed at every step: the core's list, which the fields
+#: of :class:`mmac.Metrics` follow.
+METRIC_NAMES: Tuple[str, ...] = tuple(_core.METRIC_NAMES)
+
+#: Quantiles of :meth:`SweepResult.summary`.
+QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+
+
+class SweepResult:
+    """Per-run metrics of a sweep, as arrays of shape (R,).
+
+    Attributes
+    ----------
+    ise, max_tracking_error, final_tracking_error, final_parameter_error,
+    parameter_convergence_time, tracking_convergence_time : ndarray, shape (R,)
+        As in :class:`mmac.Metrics` (NaN: not reached, or the run failed).
+    metrics : dict of str to ndarray
+        The same arrays by name.
+    success : ndarray of bool, shape (R,)
+    message : list of str
+        "completed" or where and when the run diverged.
+    failure_time : ndarray, shape (R,)
+        When a failed run diverged (s); NaN for runs that completed.
+    steps : ndarray of int, shape (R,)
+    run_wall_time : ndarray, shape (R,)
+        Seconds each run's loop took (for runs of the ensemble kernel: their group's loop).
+    ensemble : ndarray of bool, shape (R,)
+        Whether the run went through the SIMD ensemble kernel (the numbers are the same).
+    inputs : dict of str to ndarray
+        The varied fields, shape (R, ...) each.
+    traces : list of Result
+        The recorded runs (the first ``traces`` of the sweep).
+    scenario : Scenario
+        The base scenario.
+    wall_time : float
+        Seconds the whole sweep took.
+    label : str
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        inputs: Dict[str, np.ndarray],
+        data: Dict[str, Any],
+        traces: List[Result],
+        wall_time: float,
+        label: str,
+    ) -> None:
+        self.scenario = scenario
+        self.inputs = inputs
+        self.metrics: Dict[str, np.ndarray] = {
+            name: np.asarray(data[name], dtype=float) for name in METRIC_NAMES
+        }
+        self.ise = self.metrics["ise"]
+        self.max_tracking_error = self.metrics["max_tracking_error"]
+        self.final_tracking_error = self.metrics["final_tracking_error"]
+        self.final_parameter_error = self.metrics["final_parameter_error"]
+        self.parameter_convergence_time = self.metrics["parameter_convergence_time"]
+        self.tracking_convergence_time = self.metrics["tracking_convergence_time"]
+        self.success = np.asarray(data["success"], dtype=bool)
+        self.message: List[str] = list(data["message"])
+        self.failure_time = np.asarray(data["failure_time"], dtype=float)
+        self.steps = np.asarray(data["steps"], dtype=np.int64)
+        self.run_wall_time = np.asarray(data["wall_time"], dtype=float)
+        self.ensemble = np.asarray(data.get("ensemble", np.zeros(self.success.size)), dtype=bool)
+        self.traces = traces
+        self.wall_time = float(wall_time)
+        self.label = label
+
+    def __len__(self) -> int:
+        return int(self.success.size)
+
+    @property
+    def runs(self) -> int:
+        return len(self)
+
+    def scenario_of(self, run: int) -> Scenario:
+        """The scenario of run ``run`` (the base with its row of the varied fields)."""
+        return scenario_for_run(self.scenario, self.inputs, run)
+
+    def _input_columns(self) -> Dict[str, np.ndarray]:
+        columns: Dict[str, np.ndarray] = {}
+        for name, values in self.inputs.items():
+            flat = values.reshape(len(self), -1)
+            if values.ndim == 1:
+                columns[name] = values
+                continue
+            for index in np.ndindex(*values.shape[1:]):
+                position = "".join(f"[{i}]" for i in index)
+                columns[f"{name}{position}"] = flat[:, np.ravel_multi_index(index, values.shape[1:])]
+        return columns
+
+    def to_pandas(self) -> pd.DataFrame:
+        """One row per run (index ``run``): the varied inputs (``plant.theta[0]``, ...), the
+        metrics, ``success``, ``message``, ``failure_time``, ``steps``, ``wall_time``."""
+        import pandas as pd
+
+        columns: Dict[str, Any] = self._input_columns()
+        columns.update(self.metrics)
+        columns.update(
+            success=self.success,
+            message=self.message,
+            failure_time=self.failure_time,
+            steps=self.steps,
+            wall_time=self.run_wall_time,
+        )
+        return pd.DataFrame(columns, index=pd.RangeIndex(len(self), name="run"))
+
+    def completed_metrics(self) -> Dict[str, np.ndarray]:
+        """The metrics with NaN for every run that failed (a diverged run keeps the finite
+        values it had when it stopped, which are not comparable with completed runs')."""
+        return {name: np.where(self.success, values, np.nan) for name, values in self.metrics.items()}
+
+    def summary(self, quantiles: Sequence[float] = QUANTILES) -> Dict[str, Dict[str, float]]:
+        """Per metric, over the runs that completed (failed runs count as not reached):
+        ``reached`` (the fraction of all runs with a finite value: converged, for the
+        convergence times), ``mean`` and the ``quantiles`` of the finite values (keys
+        ``q5``, ``q25``, ``q50``, ...; NaN if no run has a finite value); plus ``success``:
+        ``{"fraction": ...}`` of runs that completed."""
+        out: Dict[str, Dict[str, float]] = {}
+        for name, values in self.completed_metrics().items():
+            finite = values[np.isfinite(values)]
+            row = {"reached": finite.size / max(len(self), 1)}
+            row["mean"] = float(finite.mean()) if finite.size else float("nan")
+            for q in quantiles:
+                row[f"q{100 * q:g}"] = float(np.quantile(finite, q)) if finite.size else float("nan")
+            out[name] = row
+        out["success"] = {"fraction": float(self.success.mean()) if len(self) else float("nan")}
+        return out
+
+    def plot(self, metrics: Optional[Sequence[str]] = None, figsize: Any = None) -> Figure:
+        """The distribution (empirical CDF) of each metric; see
+        :func:`mmac.plotting.plot_sweeps` to draw several sweeps on one figure."""
+        from ..plotting import plot_sweeps
+
+        return plot_sweeps({self.label: self}, metrics=metrics, figsize=figsize)
+
+    def __repr__(self) -> str:
+        return (
+            f"SweepResult(label={self.label!r}, runs={len(self)}, failed={int((~self.success).sum())}, "
+            f"wall_time={self.wall_time:.3g} s)"
+        )
+
+
+class Comparison:
+    """Several sweeps over the same variations, by name (from :func:`mmac.compare`)."""
+
+    def __init__(self, results: Mapping[str, SweepResult]) -> None:
+        self.results: Dict[str, SweepResult] = dict(results)
+
+    def to_pandas(self) -> pd.DataFrame:
+        """One table: every run of every method, with a ``method`` column."""
+        import pandas as pd
+
+        frames = [
+            result.to_pandas().assign(method=name).reset_index() for name, result in self.results.items()
+        ]
+        return pd.concat(frames, ignore_index=True).set_index(["method", "run"])
+
+    def summary(self, quantiles: Sequence[float] = QUANTILES) -> Dict[str, Dict[str, Dict[str, float]]]:
+        """:meth:`SweepResult.summary` of each method, by name."""
+        return {name: result.summary(quantiles) for name, result in self.results.items()}
+
+    def plot(self, metrics: Optional[Sequence[str]] = None, figsize: Any = None) -> Figure:
+        """The distributions of every method on one figure."""
+        from ..plotting import plot_sweeps
+
+        return plot_sweeps(self.results, metrics=metrics, figsize=figsize)
+
+    def __repr__(self) -> str:
+        return f"Comparison({', '.join(f'{k!r}: {len(v)} runs' for k, v in self.results.items())})"

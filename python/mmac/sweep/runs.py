@@ -1,0 +1,43 @@
+"""One run of a sweep as a :class:`~mmac.Scenario`: the base with that run's row of every varied
+field written in, as the core applies it (``Field::apply``). Below both the sweep runner and
+:class:`~mmac.SweepResult`, which reconstructs its runs' scenarios through it."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Mapping
+
+import numpy as np
+
+from .. import _core, _spec
+from ..errors import HullWarning
+from ..model.scenario import Scenario
+
+__all__ = ["SEED_FIELD", "scenario_for_run"]
+
+#: The input name of the per-run noise seeds in ``SweepResult.inputs``.
+SEED_FIELD = "measurement_noise.seed"
+
+
+def scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run: int) -> Scenario:
+    """The scenario of run ``run`` of a sweep: ``scenario`` with row ``run`` of every varied
+    field written in (what the Rust batch engine runs, as a Python :class:`Scenario`). A sweep
+    does not warn about plants outside the models' hull, and neither does this."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HullWarning)
+        return _scenario_for_run(scenario, inputs, run)
+
+
+def _scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run: int) -> Scenario:
+    # The core applies the run's overrides (Field::apply) and hands back the run's spec.
+    overrides = {k: np.ascontiguousarray(v, dtype=float) for k, v in inputs.items() if k != SEED_FIELD}
+    seeds = inputs.get(SEED_FIELD)
+    runs = len(next(iter(inputs.values())))
+    spec = _core.run_spec(
+        _spec.encode(scenario),
+        overrides,
+        runs,
+        run,
+        None if seeds is None else np.ascontiguousarray(seeds, dtype=np.uint64),
+    )
+    return _spec.rebuild(spec, scenario)
