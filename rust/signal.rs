@@ -122,7 +122,9 @@ impl Primitive {
         }
     }
 
-    fn validate(&self, path: &str) -> Result<()> {
+    /// Checks the primitive's numbers and table; `path` is the dotted path of the primitive
+    /// (`reference_input.terms[0]`, or `square` for a primitive built on its own).
+    pub fn validate(&self, path: &str) -> Result<()> {
         match self {
             Primitive::Sine { omega, phase } | Primitive::Cosine { omega, phase } => {
                 require_finite_scalar(&format!("{path}.omega"), *omega)?;

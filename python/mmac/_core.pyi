@@ -27,7 +27,9 @@ __all__ = [
     "simulate_batch",
     "validate",
     "validate_batch",
+    "validate_primitive",
     "validate_reference",
+    "validate_signal",
 ]
 
 def simulate(spec: ScenarioSpec) -> RunData:
@@ -72,6 +74,12 @@ def simulate_batch(
 
 def evaluate_signal(spec: SignalSpec, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Evaluates a signal specification at the times ``t`` (s), shape (K,)."""
+
+def validate_signal(spec: SignalSpec, field: str) -> None:
+    """Validates a signal specification as a scenario's signals are, ``field`` its dotted path."""
+
+def validate_primitive(spec: Dict[str, Any], field: str) -> None:
+    """Validates a primitive specification (a term without its coefficient), ``field`` its path."""
 
 def divergence(spec: ScenarioSpec, x: List[float], t: float) -> Tuple[str, str]:
     """The core's divergence message and component name for the state ``x`` at time ``t``."""

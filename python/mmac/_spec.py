@@ -26,6 +26,7 @@ __all__ = [
     "ScenarioSpec",
     "decode_signal",
     "encode",
+    "encode_primitive",
     "encode_reference",
     "encode_signal",
     "rebuild",
@@ -269,8 +270,13 @@ def _fields(value: Any) -> Dict[str, Any]:
     return {k: _floats(v) if isinstance(v, tuple) else v for k, v in plain.items()}
 
 
+def encode_primitive(primitive: Primitive) -> Dict[str, Any]:
+    """The specification of a primitive: a signal's term without its coefficient."""
+    return {"kind": primitive.kind, **_fields(primitive)}
+
+
 def _term(coefficient: float, primitive: Primitive) -> Term:
-    return cast(Term, {"coefficient": coefficient, "kind": primitive.kind, **_fields(primitive)})
+    return cast(Term, {"coefficient": coefficient, **encode_primitive(primitive)})
 
 
 def encode_signal(signal: Signal) -> SignalSpec:

@@ -134,43 +134,52 @@ fn signal_from_node(node: &Node<'_>) -> Result<Signal> {
     let mut terms = Vec::new();
     for term in node.get("terms")?.items()? {
         let coefficient = term.get("coefficient")?.f64()?;
-        let kind = term.get("kind")?;
-        let primitive = match kind.string()?.as_str() {
-            "sine" => Primitive::Sine {
-                omega: term.get("omega")?.f64()?,
-                phase: term.get("phase")?.f64()?,
-            },
-            "cosine" => Primitive::Cosine {
-                omega: term.get("omega")?.f64()?,
-                phase: term.get("phase")?.f64()?,
-            },
-            "square" => Primitive::Square {
-                period: term.get("period")?.f64()?,
-                phase: term.get("phase")?.f64()?,
-            },
-            "step" => Primitive::Step {
-                t0: term.get("t0")?.f64()?,
-            },
-            "piecewise" => Primitive::Piecewise {
-                times: term.get("times")?.vec_f64()?,
-                values: term.get("values")?.vec_f64()?,
-            },
-            "table" => Primitive::Table {
-                times: term.get("times")?.vec_f64()?,
-                values: term.get("values")?.vec_f64()?,
-            },
-            other => {
-                return Err(Error::config(
-                    kind.path,
-                    format!(
-                    "expected one of sine, cosine, square, step, piecewise, table; got {other:?}"
-                ),
-                ))
-            }
-        };
-        terms.push((coefficient, primitive));
+        terms.push((coefficient, primitive_from_node(&term)?));
     }
     Ok(Signal { offset, terms })
+}
+
+/// Reads a primitive specification `{"kind": ..., ...}` (a signal's term without its
+/// coefficient, or a primitive built on its own).
+pub fn primitive_from_spec(spec: &Bound<'_, PyAny>, path: &str) -> Result<Primitive> {
+    primitive_from_node(&Node::root(spec, path))
+}
+
+fn primitive_from_node(term: &Node<'_>) -> Result<Primitive> {
+    let kind = term.get("kind")?;
+    Ok(match kind.string()?.as_str() {
+        "sine" => Primitive::Sine {
+            omega: term.get("omega")?.f64()?,
+            phase: term.get("phase")?.f64()?,
+        },
+        "cosine" => Primitive::Cosine {
+            omega: term.get("omega")?.f64()?,
+            phase: term.get("phase")?.f64()?,
+        },
+        "square" => Primitive::Square {
+            period: term.get("period")?.f64()?,
+            phase: term.get("phase")?.f64()?,
+        },
+        "step" => Primitive::Step {
+            t0: term.get("t0")?.f64()?,
+        },
+        "piecewise" => Primitive::Piecewise {
+            times: term.get("times")?.vec_f64()?,
+            values: term.get("values")?.vec_f64()?,
+        },
+        "table" => Primitive::Table {
+            times: term.get("times")?.vec_f64()?,
+            values: term.get("values")?.vec_f64()?,
+        },
+        other => {
+            return Err(Error::config(
+                kind.path,
+                format!(
+                    "expected one of sine, cosine, square, step, piecewise, table; got {other:?}"
+                ),
+            ))
+        }
+    })
 }
 
 /// Reads the scenario specification built by `mmac._spec.encode` (`ScenarioSpec`).

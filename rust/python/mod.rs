@@ -86,6 +86,29 @@ fn divergence(
     })
 }
 
+/// Validates a signal specification as a scenario checks its signals, with `field` as the
+/// signal's dotted path (`signal.offset`, `signal.terms[0].times`): the signal constructors'
+/// one check, so a signal built on its own fails with the scenario's words.
+#[pyfunction]
+fn validate_signal(py: Python<'_>, spec: &Bound<'_, PyAny>, field: &str) -> PyResult<()> {
+    errors::guard(py, || {
+        convert::signal_from_spec(spec, field)
+            .and_then(|signal| signal.validate(field))
+            .map_err(|e| errors::to_py_err(py, e))
+    })
+}
+
+/// Validates a primitive specification (`{"kind": "square", "period": ..., "phase": ...}`)
+/// as a signal's term is checked, with `field` as its dotted path (`square.period`).
+#[pyfunction]
+fn validate_primitive(py: Python<'_>, spec: &Bound<'_, PyAny>, field: &str) -> PyResult<()> {
+    errors::guard(py, || {
+        convert::primitive_from_spec(spec, field)
+            .and_then(|primitive| primitive.validate(field))
+            .map_err(|e| errors::to_py_err(py, e))
+    })
+}
+
 /// Evaluates a signal specification at the times `t` (s), shape (K,); returns shape (K,).
 #[pyfunction]
 fn evaluate_signal<'py>(
@@ -178,6 +201,8 @@ fn _core(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(batch::validate_batch, module)?)?;
     module.add_function(wrap_pyfunction!(batch::run_spec, module)?)?;
     module.add_function(wrap_pyfunction!(evaluate_signal, module)?)?;
+    module.add_function(wrap_pyfunction!(validate_signal, module)?)?;
+    module.add_function(wrap_pyfunction!(validate_primitive, module)?)?;
     module.add_function(wrap_pyfunction!(divergence, module)?)?;
     module.add_function(wrap_pyfunction!(lyapunov, module)?)?;
     module.add_function(wrap_pyfunction!(is_hurwitz, module)?)?;

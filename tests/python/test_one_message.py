@@ -340,3 +340,108 @@ def test_compare_checks_every_method_before_any_runs() -> None:
     banks = {"controller.models": np.array([COLLINEAR], dtype=float)}
     error = _error(lambda: mmac.compare(methods, overrides=banks, progress=False))
     assert error.field == "runs[0].controller.models" and "affinely independent" in str(error)
+
+
+# --------------------------------------------------------------------------- signals
+
+INF = float("inf")
+
+#: A bad signal: how the constructors build it, the field they name, and the same term as a
+#: TOML ``reference_input`` entry (``None`` where TOML has no such kind) and as a spec term.
+SIGNAL_CASES: List[Tuple[str, Any, str, Optional[Dict[str, Any]], Dict[str, Any]]] = [
+    (
+        "square_period_zero",
+        lambda: sig.square(1.0, 0.0),
+        "square.period",
+        {"kind": "square", "amplitude": 1.0, "period": 0.0},
+        {"kind": "square", "period": 0.0, "phase": 0.0},
+    ),
+    (
+        "square_period_negative",
+        lambda: sig.Square(-2.0),
+        "square.period",
+        {"kind": "square", "period": -2.0},
+        {"kind": "square", "period": -2.0, "phase": 0.0},
+    ),
+    (
+        "square_period_infinite",
+        lambda: sig.square(1.0, INF),
+        "square.period",
+        {"kind": "square", "period": INF},
+        {"kind": "square", "period": INF, "phase": 0.0},
+    ),
+    (
+        "sine_omega_infinite",
+        lambda: sig.sine(1.0, INF),
+        "sine.omega",
+        {"kind": "sine", "omega": INF},
+        {"kind": "sine", "omega": INF, "phase": 0.0},
+    ),
+    (
+        "cosine_phase_infinite",
+        lambda: sig.cosine(1.0, 1.0, -INF),
+        "cosine.phase",
+        {"kind": "cosine", "omega": 1.0, "phase": -INF},
+        {"kind": "cosine", "omega": 1.0, "phase": -INF},
+    ),
+    (
+        "step_t0_infinite",
+        lambda: sig.step(INF),
+        "step.t0",
+        {"kind": "step", "t0": INF},
+        {"kind": "step", "t0": INF},
+    ),
+    (
+        "table_not_increasing",
+        lambda: sig.table([0.0, 1.0, 1.0], [0.0, 1.0, 2.0]),
+        "table.times",
+        None,
+        {"kind": "table", "times": [0.0, 1.0, 1.0], "values": [0.0, 1.0, 2.0]},
+    ),
+    (
+        "piecewise_values_short",
+        lambda: sig.Piecewise([0.0, 1.0], [1.0]),
+        "piecewise.values",
+        None,
+        {"kind": "piecewise", "times": [0.0, 1.0], "values": [1.0]},
+    ),
+    (
+        "table_empty",
+        lambda: sig.table([], []),
+        "table.times",
+        None,
+        {"kind": "table", "times": [], "values": []},
+    ),
+    (
+        "table_time_infinite",
+        lambda: sig.table([0.0, INF], [1.0, 2.0]),
+        "table.times[1]",
+        None,
+        {"kind": "table", "times": [0.0, INF], "values": [1.0, 2.0]},
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("build", "field", "toml_term", "term"), [c[1:] for c in SIGNAL_CASES], ids=[c[0] for c in SIGNAL_CASES]
+)
+def test_one_message_per_bad_signal(build: Any, field: str, toml_term: Any, term: Dict[str, Any]) -> None:
+    constructed = _error(build)
+    assert constructed.field == field, str(constructed)
+    message = _after_field(constructed)
+    rest = field.split(".", 1)[1]
+
+    # The same term inside a scenario's specification, checked by the core's scenario
+    # validation: the same words at the term's place.
+    spec = mmac._spec.encode(_construct(*Case("good", "", {}, INDIRECT).tables(bad=False)))
+    spec["reference_input"] = {"offset": 0.0, "terms": [{"coefficient": 1.0, **term}]}  # type: ignore[typeddict-item]
+    in_scenario = _error(lambda: mmac._core.validate(spec))
+    assert in_scenario.field == f"reference_input.terms[0].{rest}", str(in_scenario)
+    assert _after_field(in_scenario) == message
+
+    if toml_term is not None:
+        scenario, method = Case("good", "", {}, INDIRECT).tables(bad=False)
+        scenario["reference_input"] = [toml_term]
+        configured = _error(lambda: sweep_config.loads(_toml(scenario, method)))
+        assert configured.field == f"scenario.reference_input[0].{rest}", str(configured)
+        assert _after_field(configured) == message

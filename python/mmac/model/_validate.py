@@ -44,14 +44,6 @@ def scalar(value: Any, field: str) -> float:
     return number
 
 
-def positive(value: Any, field: str) -> float:
-    """A finite float > 0."""
-    number = scalar(value, field)
-    if number <= 0.0:
-        raise fail(field, f"expected a positive number, got {number}")
-    return number
-
-
 def number(value: Any, field: str) -> float:
     """A float, finite or not: the core checks its range (and finiteness) with the field's
     limits, so that every path into it gives the same message."""

@@ -23,7 +23,8 @@ from typing import Any, Sequence, Tuple, Union
 
 import numpy as np
 
-from ._validate import fail, positive, scalar, vector
+from .. import _core
+from ._validate import fail, number, numbers, scalar
 
 __all__ = [
     "Signal",
@@ -46,9 +47,19 @@ __all__ = [
 
 
 class Primitive:
-    """A waveform of unit amplitude; the amplitude is the coefficient of its term."""
+    """A waveform of unit amplitude; the amplitude is the coefficient of its term.
+
+    The subclasses convert their fields to floats and have the core check them (the limits
+    and messages of a signal inside a scenario), naming the field by the kind:
+    ``square.period``, ``table.times``.
+    """
 
     kind: str = ""
+
+    def _check(self) -> None:
+        from .._spec import encode_primitive
+
+        _core.validate_primitive(encode_primitive(self), self.kind)
 
 
 @dataclass(frozen=True)
@@ -57,8 +68,9 @@ class _Oscillation(Primitive):
     phase: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "omega", scalar(self.omega, f"{self.kind}.omega"))
-        object.__setattr__(self, "phase", scalar(self.phase, f"{self.kind}.phase"))
+        object.__setattr__(self, "omega", number(self.omega, f"{self.kind}.omega"))
+        object.__setattr__(self, "phase", number(self.phase, f"{self.kind}.phase"))
+        self._check()
 
 
 @dataclass(frozen=True)
@@ -86,8 +98,9 @@ class Square(Primitive):
     kind = "square"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "period", positive(self.period, "square.period"))
-        object.__setattr__(self, "phase", scalar(self.phase, "square.phase"))
+        object.__setattr__(self, "period", number(self.period, "square.period"))
+        object.__setattr__(self, "phase", number(self.phase, "square.phase"))
+        self._check()
 
 
 @dataclass(frozen=True)
@@ -98,7 +111,8 @@ class Step(Primitive):
     kind = "step"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "t0", scalar(self.t0, "step.t0"))
+        object.__setattr__(self, "t0", number(self.t0, "step.t0"))
+        self._check()
 
 
 @dataclass(frozen=True)
@@ -107,9 +121,9 @@ class _Points(Primitive):
     values: Sequence[float]
 
     def __post_init__(self) -> None:
-        times, values = _points(self.kind, self.times, self.values)
-        object.__setattr__(self, "times", times)
-        object.__setattr__(self, "values", values)
+        object.__setattr__(self, "times", numbers(self.times, f"{self.kind}.times"))
+        object.__setattr__(self, "values", numbers(self.values, f"{self.kind}.values"))
+        self._check()
 
 
 @dataclass(frozen=True)
@@ -144,7 +158,7 @@ class Signal:
     terms: Tuple[Term, ...] = ()
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "offset", scalar(self.offset, "signal.offset"))
+        object.__setattr__(self, "offset", number(self.offset, "signal.offset"))
         terms = []
         for k, term in enumerate(self.terms):
             try:
@@ -156,8 +170,11 @@ class Signal:
                     f"signal.terms[{k}]",
                     f"expected an mmac.signals.Primitive, got {type(primitive).__name__}",
                 )
-            terms.append((scalar(coefficient, f"signal.terms[{k}].coefficient"), primitive))
+            terms.append((number(coefficient, f"signal.terms[{k}].coefficient"), primitive))
         object.__setattr__(self, "terms", tuple(terms))
+        from .._spec import encode_signal
+
+        _core.validate_signal(encode_signal(self), "signal")
 
     @property
     def is_constant(self) -> bool:
@@ -189,8 +206,6 @@ class Signal:
     __rmul__ = __mul__
 
     def __call__(self, t: Union[float, Sequence[float], np.ndarray]) -> Any:
-        from .. import _core
-
         times = np.asarray(t, dtype=float)
         from .._spec import encode_signal
 
@@ -237,21 +252,6 @@ def square(amplitude: float, period: float, phase: float = 0.0) -> Signal:
 def step(t0: float, amplitude: float = 1.0) -> Signal:
     """``amplitude`` from time ``t0`` (s) on, 0 before."""
     return Signal(0.0, ((scalar(amplitude, "step.amplitude"), Step(t0)),))
-
-
-def _points(
-    name: str, times: Sequence[float], values: Sequence[float]
-) -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
-    t = vector(times, f"{name}.times")
-    v = vector(values, f"{name}.values", len(t))
-    for k in range(1, len(t)):
-        if not t[k] > t[k - 1]:
-            raise fail(
-                f"{name}.times",
-                f"expected strictly increasing times, got times[{k}] = {t[k]} after "
-                f"times[{k - 1}] = {t[k - 1]}",
-            )
-    return t, v
 
 
 def piecewise(times: Sequence[float], values: Sequence[float]) -> Signal:

@@ -449,7 +449,9 @@ def _reference_input(terms: Any, path: str) -> signals.Signal:
         except ConfigurationError as error:
             if (error.field or "").startswith(where):
                 raise
-            raise _prefixed(error, where) from None
+            # The primitive names its field by its kind (``square.period``): here it is the
+            # term's key, ``reference_input[0].period``.
+            raise _prefixed(error, where, replacing=kind) from None
     return total
 
 
