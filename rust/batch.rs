@@ -116,30 +116,28 @@ impl Field {
             .unwrap_or("?")
     }
 
-    /// How many values one run's row holds for `base`, or an error if `base` has no such
-    /// field (e.g. `controller.alpha_gain` of an indirect controller).
-    fn width(self, base: &Scenario) -> Result<usize> {
+    /// The shape of one run's value for `base` (`[]`, `[n]`, `[N]` or `[N, n]`), or an error
+    /// naming `path` if `base` has no such field (e.g. `controller.alpha_gain` of an indirect
+    /// controller).
+    fn run_shape(self, base: &Scenario, path: &str) -> Result<Vec<usize>> {
         let n = base.plant.theta.len();
-        let scalar_or_vector = match self {
-            Field::PlantTheta | Field::PlantX0 | Field::ReferenceTheta | Field::ReferenceX0 => {
-                Some(n)
-            }
-            Field::TFinal | Field::ParameterTolerance | Field::TrackingTolerance => Some(1),
-            Field::Gamma => Some(1),
-            _ => None,
-        };
-        if let Some(width) = scalar_or_vector {
-            return Ok(width);
-        }
         match (self, &base.controller) {
+            (
+                Field::PlantTheta | Field::PlantX0 | Field::ReferenceTheta | Field::ReferenceX0,
+                _,
+            ) => Ok(vec![n]),
+            (
+                Field::TFinal | Field::ParameterTolerance | Field::TrackingTolerance | Field::Gamma,
+                _,
+            ) => Ok(vec![]),
             (Field::Theta0, Controller::Indirect { .. })
-            | (Field::K0, Controller::Direct { .. }) => Ok(n),
-            (Field::AlphaGain, Controller::SecondLevel { .. }) => Ok(1),
-            (Field::Alpha0, Controller::SecondLevel { models, .. }) => Ok(models.len()),
+            | (Field::K0, Controller::Direct { .. }) => Ok(vec![n]),
+            (Field::AlphaGain, Controller::SecondLevel { .. }) => Ok(vec![]),
+            (Field::Alpha0, Controller::SecondLevel { models, .. }) => Ok(vec![models.len()]),
             (Field::Models, Controller::SecondLevel { models, .. })
-            | (Field::Models, Controller::Switching { models, .. }) => Ok(models.len() * n),
+            | (Field::Models, Controller::Switching { models, .. }) => Ok(vec![models.len(), n]),
             _ => Err(Error::config(
-                self.name(),
+                path,
                 format!(
                     "the scenario's controller ({}) has no such field",
                     controller_kind(&base.controller)
@@ -181,13 +179,89 @@ impl Field {
     }
 }
 
+/// The controller named as the Python class that builds it (what the user wrote).
 fn controller_kind(controller: &Controller) -> &'static str {
     match controller {
-        Controller::Direct { .. } => "direct MRAC",
-        Controller::Indirect { .. } => "indirect MRAC",
-        Controller::SecondLevel { .. } => "second level",
-        Controller::Switching { .. } => "switching and tuning",
+        Controller::Direct { .. } => "DirectMRAC",
+        Controller::Indirect { .. } => "IndirectMRAC",
+        Controller::SecondLevel { .. } => "SecondLevel",
+        Controller::Switching { .. } => "SwitchingTuning",
     }
+}
+
+/// A shape as Python writes a tuple: `()`, `(3,)`, `(3, 2)`.
+fn shape_text<T: std::fmt::Display>(dims: &[T]) -> String {
+    match dims {
+        [one] => format!("({one},)"),
+        _ => {
+            let parts: Vec<String> = dims.iter().map(ToString::to_string).collect();
+            format!("({})", parts.join(", "))
+        }
+    }
+}
+
+/// One varied field given as an array whose first axis is the run: its dotted name, the
+/// array's shape and its values row-major.
+pub type ArrayOverride = (String, Vec<usize>, Vec<f64>);
+
+/// Checks sweep inputs given as arrays whose first axis is the run against `base`: each a field a sweep can vary and
+/// `base`'s controller has, each of shape (runs, one run's shape) with the same number of
+/// runs (`runs` if given, else the first array's), at least one run, every value finite.
+/// Returns the number of runs (`runs`, or 0 if nothing is given). Errors name the override:
+/// `overrides["plant.theta"]`, `overrides["plant.x0"][3, 1]`.
+pub fn check_arrays(
+    base: &Scenario,
+    arrays: &[ArrayOverride],
+    runs: Option<usize>,
+) -> Result<usize> {
+    let mut runs = runs;
+    for (name, shape, values) in arrays {
+        let path = format!("overrides[{name:?}]");
+        let field = Field::parse(name, &path)?;
+        let run_shape = field.run_shape(base, &path)?;
+        if shape.len() != run_shape.len() + 1 || shape[1..] != run_shape[..] {
+            let expected: Vec<String> = std::iter::once("runs".to_string())
+                .chain(run_shape.iter().map(ToString::to_string))
+                .collect();
+            return Err(Error::config(
+                &path,
+                format!(
+                    "expected shape {}, got shape {}",
+                    shape_text(&expected),
+                    shape_text(shape)
+                ),
+            ));
+        }
+        match runs {
+            Some(expected) if shape[0] != expected => {
+                return Err(Error::config(
+                    &path,
+                    format!(
+                        "expected {expected} runs like the other varied fields, got {}",
+                        shape[0]
+                    ),
+                ))
+            }
+            _ => runs = Some(shape[0]),
+        }
+        if shape[0] == 0 {
+            return Err(Error::config(&path, "expected at least one run, got 0"));
+        }
+        if let Some(flat) = values.iter().position(|v| !v.is_finite()) {
+            let mut index = vec![0; shape.len()];
+            let mut rest = flat;
+            for (slot, &dim) in index.iter_mut().zip(shape).rev() {
+                *slot = rest % dim.max(1);
+                rest /= dim.max(1);
+            }
+            let index: Vec<String> = index.iter().map(ToString::to_string).collect();
+            return Err(Error::config(
+                format!("{path}[{}]", index.join(", ")),
+                format!("expected a finite number, got {}", values[flat]),
+            ));
+        }
+    }
+    Ok(runs.unwrap_or(0))
 }
 
 /// One varied field: `values` holds one row of `width` numbers per run, row-major.
@@ -253,10 +327,7 @@ impl Batch {
             if checked.iter().any(|o: &Override| o.field == field) {
                 return Err(Error::config(path, "given twice"));
             }
-            let width = field.width(&base).map_err(|e| match e {
-                Error::Configuration { message, .. } => Error::config(&path, message),
-                other => other,
-            })?;
+            let width = field.run_shape(&base, &path)?.iter().product();
             if values.len() != runs * width {
                 return Err(Error::config(
                     &path,
@@ -639,6 +710,51 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("has no such field"));
+    }
+
+    #[test]
+    fn arrays_are_checked_by_shape_run_count_and_value() {
+        let base = example1(example1_second_level(true), 1.0, 10);
+        let array = |name: &str, shape: &[usize], values: Vec<f64>| -> ArrayOverride {
+            (name.to_string(), shape.to_vec(), values)
+        };
+        let message = |arrays: &[ArrayOverride]| check_arrays(&base, arrays, None).unwrap_err();
+        let good = [
+            array("plant.theta", &[2, 2], vec![1.0; 4]),
+            array("controller.models", &[2, 3, 2], vec![0.0; 12]),
+            array("controller.gamma", &[2], vec![1.0; 2]),
+        ];
+        assert_eq!(check_arrays(&base, &good, None), Ok(2));
+        assert_eq!(
+            message(&[array("plant.theta", &[3, 3], vec![0.0; 9])]).to_string(),
+            "overrides[\"plant.theta\"]: expected shape (runs, 2), got shape (3, 3)"
+        );
+        assert_eq!(
+            message(&[array("controller.gamma", &[], vec![1.0])]).to_string(),
+            "overrides[\"controller.gamma\"]: expected shape (runs,), got shape ()"
+        );
+        let runs = message(&[
+            good[0].clone(),
+            array("controller.gamma", &[3], vec![1.0; 3]),
+        ]);
+        assert_eq!(
+            runs.to_string(),
+            "overrides[\"controller.gamma\"]: expected 2 runs like the other varied fields, got 3"
+        );
+        let nan = message(&[array("plant.x0", &[2, 2], vec![0.0, 0.0, 1.0, f64::NAN])]);
+        assert_eq!(
+            nan.to_string(),
+            "overrides[\"plant.x0\"][1, 1]: expected a finite number, got NaN"
+        );
+        let none = message(&[array("controller.gamma", &[0], vec![])]);
+        assert!(none
+            .to_string()
+            .ends_with("expected at least one run, got 0"));
+        let theta0 = message(&[array("controller.theta0", &[1, 2], vec![0.0; 2])]);
+        assert_eq!(
+            theta0.to_string(),
+            "overrides[\"controller.theta0\"]: the scenario's controller (SecondLevel) has no such field"
+        );
     }
 
     #[test]

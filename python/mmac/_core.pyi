@@ -18,6 +18,7 @@ __all__ = [
     "METRIC_NAMES",
     "SWEEP_FIELDS",
     "__version__",
+    "check_overrides",
     "divergence",
     "evaluate_signal",
     "is_hurwitz",
@@ -25,6 +26,7 @@ __all__ = [
     "run_spec",
     "simulate",
     "simulate_batch",
+    "sweep_field",
     "validate",
     "validate_batch",
     "validate_primitive",
@@ -41,6 +43,14 @@ def validate(spec: ScenarioSpec) -> None:
 
 def validate_reference(spec: ReferenceSpec) -> None:
     """Validates a reference model specification on its own (order = len(theta))."""
+
+def check_overrides(spec: ScenarioSpec, overrides: Dict[str, npt.NDArray[np.float64]]) -> int:
+    """Checks a sweep's overrides against ``spec`` (field names, the controller has them,
+    shapes (runs, ...), one run count, finite values); returns the number of runs."""
+
+def sweep_field(name: str, field: str) -> str:
+    """One run's shape of the sweep field ``name`` (as in ``SWEEP_FIELDS``); the core's
+    "cannot vary" error naming ``field`` otherwise."""
 
 def validate_batch(spec: ScenarioSpec, overrides: Dict[str, npt.NDArray[np.float64]], runs: int) -> None:
     """Validates every run of a sweep before any runs (``runs[i].field`` in the message)."""

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use super::{convert, encode, errors};
-use crate::batch::{run_batch, Batch, Engine, RunSummary};
+use crate::batch::{check_arrays, run_batch, ArrayOverride, Batch, Engine, Field, RunSummary};
 use crate::metrics::Metrics;
 
 /// How often the calling thread looks for Ctrl-C and updates the progress callback.
@@ -113,6 +113,50 @@ pub fn run_spec<'py>(
     })
 }
 
+/// Checks a sweep's overrides (dotted field -> float array of shape (runs, ...)) against the
+/// scenario `spec` the way every sweep call does: the field names, that the controller has
+/// them, the shapes, the same number of runs, finite values. Returns the number of runs. The
+/// values themselves are checked run by run by `validate_batch`.
+#[pyfunction]
+pub fn check_overrides<'py>(
+    py: Python<'py>,
+    spec: &Bound<'py, PyAny>,
+    overrides: &Bound<'py, PyDict>,
+) -> PyResult<usize> {
+    errors::guard(py, || {
+        let base = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
+        let arrays = override_arrays(overrides)?;
+        check_arrays(&base, &arrays, None).map_err(|e| errors::to_py_err(py, e))
+    })
+}
+
+/// The shape of one run's value of the sweep field `name` (`"(n,)"`, as in `SWEEP_FIELDS`), or
+/// the core's error naming `field` if a sweep cannot vary it.
+#[pyfunction]
+pub fn sweep_field(py: Python<'_>, name: &str, field: &str) -> PyResult<&'static str> {
+    errors::guard(py, || {
+        Field::parse(name, field)
+            .map(Field::shape)
+            .map_err(|e| errors::to_py_err(py, e))
+    })
+}
+
+/// Each override as (dotted field, the array's shape, its values row-major).
+fn override_arrays(overrides: &Bound<'_, PyDict>) -> PyResult<Vec<ArrayOverride>> {
+    let mut arrays = Vec::with_capacity(overrides.len());
+    for (key, value) in overrides.iter() {
+        let name: String = key.extract()?;
+        let array: PyReadonlyArrayDyn<'_, f64> = value.extract()?;
+        let array = array.as_array();
+        arrays.push((
+            name,
+            array.shape().to_vec(),
+            array.iter().copied().collect(),
+        ));
+    }
+    Ok(arrays)
+}
+
 /// The batch of `runs` runs of the scenario `spec` with the per-run `overrides`.
 fn batch_from_spec<'py>(
     py: Python<'py>,
@@ -123,12 +167,12 @@ fn batch_from_spec<'py>(
     traced_runs: usize,
 ) -> PyResult<Batch> {
     let base = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
-    let mut fields = Vec::with_capacity(overrides.len());
-    for (key, value) in overrides.iter() {
-        let name: String = key.extract()?;
-        let array: PyReadonlyArrayDyn<'py, f64> = value.extract()?;
-        fields.push((name, array.as_array().iter().copied().collect::<Vec<f64>>()));
-    }
+    let arrays = override_arrays(overrides)?;
+    check_arrays(&base, &arrays, Some(runs)).map_err(|e| errors::to_py_err(py, e))?;
+    let fields = arrays
+        .into_iter()
+        .map(|(name, _, values)| (name, values))
+        .collect();
     Batch::new(base, fields, runs, first_run, traced_runs).map_err(|e| errors::to_py_err(py, e))
 }
 

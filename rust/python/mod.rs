@@ -200,6 +200,8 @@ fn _core(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(batch::simulate_batch, module)?)?;
     module.add_function(wrap_pyfunction!(batch::validate_batch, module)?)?;
     module.add_function(wrap_pyfunction!(batch::run_spec, module)?)?;
+    module.add_function(wrap_pyfunction!(batch::check_overrides, module)?)?;
+    module.add_function(wrap_pyfunction!(batch::sweep_field, module)?)?;
     module.add_function(wrap_pyfunction!(evaluate_signal, module)?)?;
     module.add_function(wrap_pyfunction!(validate_signal, module)?)?;
     module.add_function(wrap_pyfunction!(validate_primitive, module)?)?;

@@ -445,3 +445,80 @@ def test_one_message_per_bad_signal(build: Any, field: str, toml_term: Any, term
         configured = _error(lambda: sweep_config.loads(_toml(scenario, method)))
         assert configured.field == f"scenario.reference_input[0].{rest}", str(configured)
         assert _after_field(configured) == message
+
+
+# --------------------------------------------------------------------------- overrides
+
+NAN = float("nan")
+
+#: A bad sweep input: the method, the overrides of a one-run sweep, and the field the sweep
+#: names (``overrides["..."]`` for the array, ``runs[0]....`` for a value a run refuses).
+OVERRIDE_CASES: List[Tuple[str, Dict[str, Any], Dict[str, Any], str]] = [
+    ("no_such_field", INDIRECT, {"controller.alpha_gain": [1.0]}, 'overrides["controller.alpha_gain"]'),
+    (
+        "no_alpha0_for_switching",
+        SWITCHING,
+        {"controller.alpha0": [[0.5, 0.5, 0.0]]},
+        'overrides["controller.alpha0"]',
+    ),
+    ("cannot_vary", INDIRECT, {"plant.mass": [1.0]}, 'overrides["plant.mass"]'),
+    ("theta_wrong_shape", INDIRECT, {"plant.theta": [[1.0, 2.0, 3.0]]}, 'overrides["plant.theta"]'),
+    ("gamma_as_vector", FIXED, {"controller.gamma": [[1.0, 2.0]]}, 'overrides["controller.gamma"]'),
+    ("models_wrong_count", FIXED, {"controller.models": [MODELS[:2]]}, 'overrides["controller.models"]'),
+    ("x0_infinite", INDIRECT, {"plant.x0": [[1.0, INF]]}, 'overrides["plant.x0"][0, 1]'),
+    ("gamma_nan", FIXED, {"controller.gamma": [NAN]}, 'overrides["controller.gamma"][0]'),
+    (
+        "models_nan",
+        ADAPTIVE,
+        {"controller.models": [[[0.0, 0.0], [1.0, NAN], [2.0, 0.0]]]},
+        'overrides["controller.models"][0, 1, 1]',
+    ),
+    ("alpha_gain_refused", FIXED, {"controller.alpha_gain": [-1.0]}, "runs[0].controller.alpha_gain"),
+    ("reference_refused", INDIRECT, {"reference.theta": [[1.0, 1.0]]}, "runs[0].reference.theta"),
+]
+
+
+def _config_data(method: Dict[str, Any], overrides: Dict[str, Any]) -> Dict[str, Any]:
+    scenario, _ = Case("good", "", {}, method).tables(bad=False)
+    vary = {name: {"sampler": "values", "values": values} for name, values in overrides.items()}
+    return {"sweep": {"runs": 1}, "scenario": scenario, "methods": {"m": dict(method)}, "vary": vary}
+
+
+def _configured_field(field: str) -> str:
+    if field.startswith("runs["):
+        return "methods.m." + field
+    name = field[len('overrides["') : field.index('"]')]
+    return f'vary."{name}"' + field[field.index('"]') + 2 :]
+
+
+@pytest.mark.parametrize(
+    ("method", "overrides", "field"), [c[1:] for c in OVERRIDE_CASES], ids=[c[0] for c in OVERRIDE_CASES]
+)
+def test_one_message_per_bad_override_on_every_path(
+    method: Dict[str, Any], overrides: Dict[str, Any], field: str
+) -> None:
+    base = _construct(*Case("good", "", {}, method).tables(bad=False))
+    swept = _error(lambda: mmac.sweep(base, overrides=overrides, progress=False))
+    assert swept.field == field, str(swept)
+    message = _after_field(swept)
+
+    others = [
+        lambda: mmac.sweep(base, overrides=overrides, chunk_size=1, progress=False),
+        lambda: mmac.compare({"m": base}, overrides=overrides, progress=False),
+    ]
+    if "plant.theta" in overrides:
+        others.append(lambda: mmac.sweep(base, theta_p=overrides["plant.theta"], progress=False))
+    for other in others:
+        error = _error(other)
+        assert error.field in (field, field.replace('overrides["plant.theta"]', "theta_p")), str(error)
+        assert _after_field(error) == message
+
+    data = _config_data(method, overrides)
+    load = (
+        (lambda: sweep_config.SweepConfig.from_dict(data))
+        if any(np.isnan(np.asarray(v, dtype=float)).any() for v in overrides.values())
+        else (lambda: sweep_config.loads(sweep_config.SweepConfig(data).to_toml()))
+    )
+    configured = _error(load)
+    assert configured.field == _configured_field(field), str(configured)
+    assert _after_field(configured) == message

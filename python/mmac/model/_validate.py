@@ -24,6 +24,16 @@ def fail(field: str, message: str) -> ConfigurationError:
     return ConfigurationError(f"{field}: {message}", field=field)
 
 
+def renamed(error: ConfigurationError, old: str, new: str) -> ConfigurationError:
+    """``error`` restated where the input came from: the front ``old`` of its field (and of
+    its message) becomes ``new`` (``overrides["plant.theta"][2, 0]`` -> ``theta_p[2, 0]``)."""
+    field = error.field or ""
+    if not field.startswith(old):
+        return error
+    new_field = new + field[len(old) :]
+    return ConfigurationError(new_field + str(error)[len(field) :], field=new_field)
+
+
 def _shape(value: Any) -> str:
     try:
         return str(np.shape(value))

@@ -43,7 +43,10 @@ Samplers: ``uniform_box`` and ``latin_hypercube`` (``lower``, ``upper``: numbers
 ``n_models`` models drawn around each run's ``plant.theta`` with ``spread``). The field
 ``k``-th in the file draws from ``numpy.random.default_rng([seed, k])``, so a config gives the
 same runs everywhere. Every key is checked: an unknown key, a wrong type or a wrong length is a
-:class:`~mmac.ConfigurationError` naming it (``vary."plant.theta".lower``).
+:class:`~mmac.ConfigurationError` naming it (``vary."plant.theta".lower``). The drawn values
+are checked by the core against every method when the config is loaded, with the words a
+sweep gives (``vary."plant.theta": expected shape (runs, 2), ...``,
+``methods."m".runs[3].controller.gamma: ...``).
 """
 
 from __future__ import annotations
@@ -59,8 +62,9 @@ from typing import Any, Dict, List, Mapping, Tuple
 
 import numpy as np
 
-from .. import placement, sampling, signals
+from .. import _core, _spec, placement, sampling, signals
 from ..errors import ConfigurationError, HullWarning
+from ..model._validate import renamed
 from ..model.controllers import Controller, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from ..model.noise import GaussianNoise
 from ..model.robust import (
@@ -72,7 +76,6 @@ from ..model.robust import (
     SigmaModification,
 )
 from ..model.scenario import Plant, ReferenceModel, Scenario
-from .runner import SWEEP_FIELDS
 
 __all__ = ["SweepConfig", "load", "loads"]
 
@@ -220,9 +223,25 @@ class SweepConfig:
         _only(config.data, _TOP, "config")
         config.runs  # noqa: B018 - validates [sweep]
         config.noise_seed  # noqa: B018
-        config.scenarios()
-        config.overrides()
+        config._check_runs(config.scenarios(), config.overrides())
         return config
+
+    def _check_runs(self, scenarios: Mapping[str, Scenario], overrides: Mapping[str, np.ndarray]) -> None:
+        """The core checks every method's runs now, as the sweep will, with the sweep's words:
+        ``vary."plant.theta"`` for the drawn array, ``methods."m".runs[3].controller.gamma``
+        for a value one method's run refuses."""
+        arrays = {name: np.ascontiguousarray(values, dtype=float) for name, values in overrides.items()}
+        for name, scenario in scenarios.items():
+            spec = _spec.encode(scenario)
+            try:
+                _core.check_overrides(spec, arrays)
+                _core.validate_batch(spec, arrays, self.runs)
+            except ConfigurationError as error:
+                field = error.field or ""
+                if field.startswith("overrides["):
+                    varied = field[len('overrides["') : field.index('"]')]
+                    raise renamed(error, f'overrides["{varied}"]', _key("vary", varied)) from None
+                raise renamed(error, "runs[", f"{_key('methods', name)}.runs[") from None
 
     # -- the parts ----------------------------------------------------------------------
     @property
@@ -279,10 +298,7 @@ class SweepConfig:
         out = {}
         for name, table in vary.items():
             path = _key("vary", name)
-            if name not in SWEEP_FIELDS:
-                raise ConfigurationError(
-                    f"{path}: cannot vary {name!r}; expected any of {', '.join(SWEEP_FIELDS)}", field=path
-                )
+            _core.sweep_field(name, path)
             out[name] = _table(table, path)
         return out
 

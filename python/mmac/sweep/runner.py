@@ -30,7 +30,8 @@ import numpy as np
 
 from .. import _core, _spec
 from .._spec import ScenarioSpec
-from ..model._validate import fail, integer
+from ..errors import ConfigurationError
+from ..model._validate import fail, integer, renamed
 from ..model.controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from ..model.noise import derive_seed
 from ..model.scenario import Scenario
@@ -52,21 +53,12 @@ ENGINES = ("auto", "scalar")
 PROGRESS_DELAY = 1.0
 
 
-def _field_name(name: str) -> str:
-    return f'overrides["{name}"]'
-
-
-def _expected_shape(scenario: Scenario, name: str) -> Tuple[int, ...]:
-    n = scenario.plant.n
-    n_models = scenario.controller.n_models
-    shapes = {"()": (), "(n,)": (n,), "(N,)": (n_models,), "(N, n)": (n_models, n)}
-    return shapes[SWEEP_FIELDS[name]]
-
-
 def _collect_overrides(
-    scenario: Scenario, theta_p: Any, overrides: Optional[Mapping[str, Any]]
+    spec: ScenarioSpec, theta_p: Any, overrides: Optional[Mapping[str, Any]]
 ) -> Tuple[Dict[str, np.ndarray], int]:
-    """The varied fields as float arrays of shape (R, ...), checked against the scenario."""
+    """The varied fields as float arrays of shape (R, ...) and R. Python converts; the core
+    checks them against the scenario (field names, shapes, run counts, finite values) with the
+    messages every sweep path gives, ``theta_p`` named as given."""
     if not hasattr(overrides or {}, "items"):
         raise fail(
             "overrides", f"expected a mapping of dotted field -> array, got {type(overrides).__name__}"
@@ -79,40 +71,20 @@ def _collect_overrides(
     given.update(overrides or {})
     if not given:
         raise fail("theta_p", "nothing to sweep: give theta_p, overrides, seeds, or several")
-    arrays: Dict[str, np.ndarray] = {}
-    runs: Optional[int] = None
-    for name, values in given.items():
-        field = "theta_p" if name == "plant.theta" and theta_p is not None else _field_name(name)
-        if name not in SWEEP_FIELDS:
-            raise fail(
-                field, f"cannot vary {name!r}; the fields a sweep can vary are {', '.join(SWEEP_FIELDS)}"
-            )
-        try:
-            array = np.array(values, dtype=float)
-        except (TypeError, ValueError):
-            raise fail(field, f"expected an array of numbers, got {type(values).__name__}") from None
-        if name.startswith("controller.") and not hasattr(scenario.controller, name.split(".", 1)[1]):
-            raise fail(
-                field,
-                f"the scenario's controller ({type(scenario.controller).__name__}) has no such field",
-            )
-        shape = _expected_shape(scenario, name)
-        if array.ndim != len(shape) + 1 or array.shape[1:] != shape:
-            raise fail(field, f"expected shape (runs, {', '.join(map(str, shape))}), got shape {array.shape}")
-        if not np.all(np.isfinite(array)):
-            bad = np.argwhere(~np.isfinite(array))[0]
-            raise fail(
-                f"{field}[{', '.join(map(str, bad))}]", f"expected a finite number, got {array[tuple(bad)]}"
-            )
-        if runs is None:
-            runs = array.shape[0]
-        elif array.shape[0] != runs:
-            raise fail(field, f"expected {runs} runs like the other varied fields, got {array.shape[0]}")
-        arrays[name] = np.ascontiguousarray(array)
-    assert runs is not None
-    if runs < 1:
-        raise fail(next(iter(given)), "expected at least one run, got 0")
-    return arrays, runs
+    try:
+        arrays = {str(name): _float_array(values, f'overrides["{name}"]') for name, values in given.items()}
+        return arrays, _core.check_overrides(spec, arrays)
+    except ConfigurationError as error:
+        if theta_p is None:
+            raise
+        raise renamed(error, 'overrides["plant.theta"]', "theta_p") from None
+
+
+def _float_array(values: Any, field: str) -> np.ndarray:
+    try:
+        return np.ascontiguousarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise fail(field, f"expected an array of numbers, got {type(values).__name__}") from None
 
 
 def _run_seeds(scenario: Scenario, seeds: Any, runs: int) -> Optional[np.ndarray]:
@@ -288,18 +260,18 @@ def sweep(
     if seeds is not None and scenario.measurement_noise is None:
         raise fail("seeds", "the scenario has no measurement noise, so there is nothing to seed")
     seed_list = seeds is not None and not isinstance(seeds, (int, np.integer))
+    spec = _spec.encode(scenario)
     arrays: Dict[str, np.ndarray]
     if theta_p is None and not overrides and seed_list:
         arrays, runs = {}, len(list(seeds))  # only the noise varies
     else:
-        arrays, runs = _collect_overrides(scenario, theta_p, overrides)
+        arrays, runs = _collect_overrides(spec, theta_p, overrides)
     run_seeds = _run_seeds(scenario, seeds, runs)
     traced = integer(traces, "traces", 0)
     thread_count = _threads(threads)
     size = runs if chunk_size is None and executor is None else None
     if chunk_size is not None:
         size = integer(chunk_size, "chunk_size", 1)
-    spec = _spec.encode(scenario)
     if executor is not None or (size is not None and size < runs):
         # One call validates a whole local sweep before it runs; chunks validate only their
         # own runs, so the core checks every run here first: a bad row fails at once.
@@ -438,8 +410,9 @@ def compare(
         if not isinstance(scenario, Scenario):
             raise fail(f"scenarios[{name!r}]", f"expected mmac.Scenario, got {type(scenario).__name__}")
         if theta_p is not None or overrides:
-            arrays, runs = _collect_overrides(scenario, theta_p, overrides)
-            _core.validate_batch(_spec.encode(scenario), arrays, runs)
+            spec = _spec.encode(scenario)
+            arrays, runs = _collect_overrides(spec, theta_p, overrides)
+            _core.validate_batch(spec, arrays, runs)
     results = {
         str(name): sweep(scenario, theta_p=theta_p, overrides=overrides, label=str(name), **options)
         for name, scenario in scenarios.items()
