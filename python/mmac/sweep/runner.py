@@ -87,13 +87,12 @@ def _float_array(values: Any, field: str) -> np.ndarray:
         raise fail(field, f"expected an array of numbers, got {type(values).__name__}") from None
 
 
-def _run_seeds(scenario: Scenario, seeds: Any, runs: int) -> Optional[np.ndarray]:
+def _run_seeds(seeds: Any, runs: int) -> Optional[np.ndarray]:
     """The measurement noise seed of every run, shape (R,) uint64: ``seeds`` itself (one per
-    run) or, for one integer, :func:`mmac.noise.derive_seed` of it and the run index."""
+    run) or, for one integer, :func:`mmac.noise.derive_seed` of it and the run index (the
+    caller has checked that the scenario has noise)."""
     if seeds is None:
         return None
-    if scenario.measurement_noise is None:
-        raise fail("seeds", "the scenario has no measurement noise, so there is nothing to seed")
     if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, (bool, np.bool_)):
         from ..model.noise import _seed
 
@@ -266,7 +265,7 @@ def sweep(
         arrays, runs = {}, len(list(seeds))  # only the noise varies
     else:
         arrays, runs = _collect_overrides(spec, theta_p, overrides)
-    run_seeds = _run_seeds(scenario, seeds, runs)
+    run_seeds = _run_seeds(seeds, runs)
     traced = integer(traces, "traces", 0)
     thread_count = _threads(threads)
     size = runs if chunk_size is None and executor is None else None
