@@ -18,6 +18,7 @@ __all__ = [
     "METRIC_NAMES",
     "SWEEP_FIELDS",
     "__version__",
+    "check_overrides",
     "divergence",
     "evaluate_signal",
     "is_hurwitz",
@@ -25,9 +26,12 @@ __all__ = [
     "run_spec",
     "simulate",
     "simulate_batch",
+    "sweep_field",
     "validate",
     "validate_batch",
+    "validate_primitive",
     "validate_reference",
+    "validate_signal",
 ]
 
 def simulate(spec: ScenarioSpec) -> RunData:
@@ -39,6 +43,14 @@ def validate(spec: ScenarioSpec) -> None:
 
 def validate_reference(spec: ReferenceSpec) -> None:
     """Validates a reference model specification on its own (order = len(theta))."""
+
+def check_overrides(spec: ScenarioSpec, overrides: Dict[str, npt.NDArray[np.float64]]) -> int:
+    """Checks a sweep's overrides against ``spec`` (field names, the controller has them,
+    shapes (runs, ...), one run count, finite values); returns the number of runs."""
+
+def sweep_field(name: str, field: str) -> str:
+    """One run's shape of the sweep field ``name`` (as in ``SWEEP_FIELDS``); the core's
+    "cannot vary" error naming ``field`` otherwise."""
 
 def validate_batch(spec: ScenarioSpec, overrides: Dict[str, npt.NDArray[np.float64]], runs: int) -> None:
     """Validates every run of a sweep before any runs (``runs[i].field`` in the message)."""
@@ -72,6 +84,12 @@ def simulate_batch(
 
 def evaluate_signal(spec: SignalSpec, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Evaluates a signal specification at the times ``t`` (s), shape (K,)."""
+
+def validate_signal(spec: SignalSpec, field: str) -> None:
+    """Validates a signal specification as a scenario's signals are, ``field`` its dotted path."""
+
+def validate_primitive(spec: Dict[str, Any], field: str) -> None:
+    """Validates a primitive specification (a term without its coefficient), ``field`` its path."""
 
 def divergence(spec: ScenarioSpec, x: List[float], t: float) -> Tuple[str, str]:
     """The core's divergence message and component name for the state ``x`` at time ``t``."""
