@@ -10,6 +10,7 @@
 
 use crate::error::{require_finite_scalar, Error, Result};
 use crate::integrate::Method;
+use crate::lane::Lane;
 
 /// The actuator between the controller and the plant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -128,23 +129,26 @@ impl Actuator {
         Ok(())
     }
 
-    /// The plant's input u_a from the actuator states `state` (shape (states,)).
+    /// The plant's input u_a from the actuator states `state` (shape (states,)), of one run
+    /// or of lanes of runs sharing this actuator.
     #[inline(always)]
-    pub fn output(&self, state: &[f64]) -> f64 {
+    pub fn output<T: Lane>(&self, state: &[T]) -> T {
         state[0]
     }
 
     /// The actuator's derivative under the commanded input `u`.
     #[inline(always)]
-    pub fn derivative(&self, u: f64, state: &[f64], out: &mut [f64]) {
+    pub fn derivative<T: Lane>(&self, u: T, state: &[T], out: &mut [T]) {
         match *self {
-            Actuator::FirstOrder { time_constant } => out[0] = (u - state[0]) / time_constant,
+            Actuator::FirstOrder { time_constant } => {
+                out[0] = (u - state[0]) / T::splat(time_constant);
+            }
             Actuator::SecondOrder {
                 natural_frequency: omega,
                 damping: zeta,
             } => {
                 out[0] = state[1];
-                out[1] = omega * omega * (u - state[0]) - 2.0 * zeta * omega * state[1];
+                out[1] = (u - state[0]) * (omega * omega) - state[1] * (2.0 * zeta * omega);
             }
         }
     }

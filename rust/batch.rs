@@ -13,6 +13,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
+use crate::compiled::Compiled;
 use crate::ensemble::{self, Isa, LANES};
 use crate::error::{require_finite, Error, Result};
 use crate::metrics::Metrics;
@@ -447,12 +448,13 @@ fn run_group(
             .clone()
             .map(|run| batch.scenario(run).prepare().ok())
             .collect::<Option<_>>()?;
-        let fits = prepared
+        let compiled: Vec<Compiled> = prepared.iter().map(Compiled::of).collect();
+        let runs: Vec<ensemble::Run<'_>> = prepared.iter().zip(&compiled).collect();
+        let fits = runs
             .iter()
-            .all(|p| ensemble::supports(p) && ensemble::compatible(&prepared[0], p));
+            .all(|&run| ensemble::supports(run.0) && ensemble::compatible(runs[0], run));
         if fits {
-            let lanes: Vec<&Prepared> = prepared.iter().collect();
-            let (outcomes, wall_time) = ensemble::run_ensemble(&lanes, cancel, batch.isa)?;
+            let (outcomes, wall_time) = ensemble::run_ensemble(&runs, cancel, batch.isa)?;
             return Some(
                 outcomes
                     .into_iter()

@@ -1,5 +1,7 @@
 //! The closed-loop vector field: plant, reference model, controller and, for banks, the N
-//! identification models, their adaptive laws and the differential α law.
+//! identification models, their adaptive laws and the differential α law — written once,
+//! generic over the lane type ([`Lane`]: `f64` for one run, [`crate::lane::Lanes`] for the
+//! ensemble kernel's runs side by side).
 //!
 //! Equations (docs/conventions.md has the full table):
 //!
@@ -19,33 +21,44 @@
 //! Companion structure is used throughout: `A x` is a shift plus one dot product, so one
 //! evaluation costs O(nN) and never forms a matrix. State offsets follow `layout.rs` but are
 //! computed from [`Dims`] so that they are compile-time constants for fixed sizes.
+//!
+//! Lanes of one closed loop share their structure (sizes, law kind, which extras, the
+//! signals) and carry their own numbers (gains, θ_m, P eₙ, models, box, noise); a decision
+//! that differs between runs (the dead zone, the projection's faces, whether u feeds back
+//! yet) is a per-lane select, computing both sides, so every lane gets the bits of its run.
 
 use std::ops::Range;
 
 use crate::actuator::Actuator;
-use crate::companion::{companion_apply, dot};
+use crate::after_step::LawControl;
+use crate::compiled::{Compiled, LawKind};
 use crate::dims::Dims;
 use crate::integrate::{GridTime, System};
+use crate::lane::{dot, sum, Lane};
 use crate::layout::{bank_parts, bank_parts_mut, BankParts};
-use crate::robust::{AdaptiveLaw, Modification};
-use crate::scenario::{Controller, Estimator, Prepared};
+use crate::robust::RobustRate;
+use crate::scenario::{Prepared, Tuning};
 use crate::signal::GridSignal;
 
-/// Orders up to this keep their scratch vector on the stack.
+/// Orders up to this keep their scratch vectors on the stack.
 const STACK_ORDER: usize = 16;
+
+/// Banks up to this size keep each θ_iᵀx_p on the stack (it enters u and the model's own
+/// derivative); larger banks compute it twice (the same value either way).
+const STACK_MODELS: usize = 16;
 
 /// The time-dependent inputs of the vector field at one instant: θ_p(t), r(t) and the
 /// disturbances.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Inputs {
+pub struct Inputs<T = f64> {
     /// θ_p(t), shape (n,).
-    pub theta_p: Vec<f64>,
+    pub theta_p: Vec<T>,
     /// r(t).
-    pub r: f64,
+    pub r: T,
     /// d_u(t) (0 and unused without an input disturbance).
-    pub input_disturbance: f64,
+    pub input_disturbance: T,
     /// d_x(t), shape (n,) (empty without a state disturbance).
-    pub state_disturbance: Vec<f64>,
+    pub state_disturbance: Vec<T>,
 }
 
 /// What the controller does at one instant, derived from the state (not integrated).
@@ -61,171 +74,146 @@ pub struct Observation {
 
 /// The reference model's part of every law: θ_m and P eₙ.
 #[derive(Debug, Clone)]
-struct Reference {
-    theta_m: Vec<f64>,
-    p_b: Vec<f64>,
+struct Reference<T> {
+    theta_m: Vec<T>,
+    p_b: Vec<T>,
 }
 
-/// A bank of identification models with the differential α law.
+/// The first level law's numbers and, for banks, the α law's.
 #[derive(Debug, Clone)]
-struct Bank {
+struct Law<T: Lane> {
+    kind: LawKind,
+    /// γ of direct MRAC.
+    gamma: T,
     /// γ for adaptive models and 0 for fixed ones, shape (N,): one branch-free law for both.
-    model_gains: Vec<f64>,
-    /// γ_α (unused for N = 1, indirect MRAC; 0 for the algebraic estimator, whose ᾱ is held
-    /// between estimates).
-    alpha_gain: f64,
-    /// Whether u feeds back the estimate; false until the algebraic estimator's first
-    /// estimate (u = r before it), always true otherwise.
-    feedback: bool,
+    model_gains: Vec<T>,
+    /// What `model_gains` holds when every model is tuned (switching with
+    /// [`Tuning::Active`] zeroes all but one).
+    adaptive_gains: Vec<T>,
+    /// γ_α (0 where α is held between its writers).
+    alpha_gain: T,
+    /// Whether u feeds back the estimate, per lane.
+    feedback: T::Mask,
+    /// Whether some lane does not feed back yet (algebraic estimator only).
+    any_open_loop: bool,
     /// Σ α_i e_i for orders above [`STACK_ORDER`], allocated once so the loop never allocates.
-    weighted_error: Vec<f64>,
-    /// γ of each adaptive model and 0 for fixed ones, shape (N,): what `model_gains` holds
-    /// when every model is tuned (switching with [`Tuning::Active`] zeroes all but one).
-    adaptive_gains: Vec<f64>,
+    weighted_error: Vec<T>,
 }
 
 /// The robust form of the first level law and the initial values its leakage pulls to.
 #[derive(Debug, Clone)]
-struct RobustLaw {
-    law: AdaptiveLaw,
+struct RobustLaw<T> {
+    rate: RobustRate<T>,
     /// The plain gradient law: the fast path, with the original arithmetic.
     plain: bool,
     /// Whether ‖e‖² is needed (the dead zone).
     needs_error_norm: bool,
     /// θ⁰: k(0) for direct MRAC (n), θ_1(0) … θ_N(0) for banks (N·n).
-    theta0: Vec<f64>,
-}
-
-/// What reaches the plant's input besides the commanded u. Built empty (both `None`) when
-/// the sizes say there are no robustness extras, which the sized loops fold to `u` itself.
-#[derive(Debug, Clone, Copy)]
-struct Drive {
-    /// u_a from the actuator states, which reaches the plant instead of u.
-    actuator_output: Option<f64>,
-    /// d_u(t).
-    input_disturbance: Option<f64>,
-}
-
-impl Drive {
-    /// The plant's input when the controller commands `u`.
-    #[inline(always)]
-    fn plant_input(self, u: f64) -> f64 {
-        let mut input = self.actuator_output.unwrap_or(u);
-        if let Some(disturbance) = self.input_disturbance {
-            input += disturbance;
-        }
-        input
-    }
+    theta0: Vec<T>,
 }
 
 /// The optional parts of the plant side and of switching, with their state ranges.
 #[derive(Debug, Clone)]
-struct Extras {
+struct Extras<T> {
     actuator: Option<(Actuator, Range<usize>)>,
     input_disturbance: Option<GridSignal>,
     state_disturbance: Vec<GridSignal>,
     /// λ of the performance-index integrals and their state range (switching only).
-    performance_indices: Option<(f64, Range<usize>)>,
+    performance_indices: Option<(T, Range<usize>)>,
 }
 
-/// The adaptive law that closes the loop.
+/// The closed loop of one scenario (or of [`Lane::WIDTH`] runs of one structure), generic
+/// over how its sizes are known.
 #[derive(Debug, Clone)]
-enum Law {
-    Direct { gamma: f64 },
-    Bank(Bank),
-}
-
-/// The closed loop of one scenario, generic over how its sizes are known.
-#[derive(Debug, Clone)]
-pub struct ClosedLoop<D: Dims> {
+pub struct ClosedLoop<D: Dims, T: Lane = f64> {
     dims: D,
-    reference: Reference,
+    reference: Reference<T>,
     /// θ_p(0); components that never change are not evaluated again.
-    initial_theta_p: Vec<f64>,
-    /// The time-varying components of θ_p with their indices.
+    initial_theta_p: Vec<T>,
+    /// The time-varying components of θ_p with their indices (shared by all lanes).
     varying_theta_p: Vec<(usize, GridSignal)>,
     reference_input: GridSignal,
-    law: Law,
-    robust: RobustLaw,
-    extras: Extras,
+    law: Law<T>,
+    robust: RobustLaw<T>,
+    extras: Extras<T>,
     /// ν of the current step, shape (n,) (zeros and unused without measurement noise).
-    noise: Vec<f64>,
+    noise: Vec<T>,
     /// Whether the scenario has measurement noise (x_p + ν is then what the controller sees).
     noisy: bool,
     /// Room for x_p + ν, shape (n,), allocated once.
-    measured_scratch: Vec<f64>,
+    measured_scratch: Vec<T>,
 }
 
 /// The plant state as the controller and the identifiers measure it: `x_p + ν` with noise
 /// (written into `scratch`, of length n), `x_p` itself without.
 #[inline(always)]
-fn measured<'a>(x_p: &'a [f64], noise: &[f64], noisy: bool, scratch: &'a mut [f64]) -> &'a [f64] {
+fn measured<'a, T: Lane>(x_p: &'a [T], noise: &[T], noisy: bool, scratch: &'a mut [T]) -> &'a [T] {
     if !noisy {
         return x_p;
     }
-    for ((out, x), nu) in scratch.iter_mut().zip(x_p).zip(noise) {
+    for ((out, &x), &nu) in scratch.iter_mut().zip(x_p).zip(noise) {
         *out = x + nu;
     }
     &scratch[..x_p.len()]
 }
 
-impl<D: Dims> ClosedLoop<D> {
+impl<D: Dims> ClosedLoop<D, f64> {
     /// Builds the vector field of a prepared scenario. `dims` must match it.
     pub fn new(prepared: &Prepared, dims: D) -> Self {
-        debug_assert_eq!(dims.n(), prepared.n);
-        debug_assert_eq!(dims.n_models(), prepared.layout.n_models());
-        let scenario = &prepared.scenario;
-        let bank = |model_gains: Vec<f64>, alpha_gain: f64, feedback: bool| {
-            Law::Bank(Bank {
-                adaptive_gains: model_gains.clone(),
-                model_gains,
-                alpha_gain,
-                feedback,
-                weighted_error: vec![0.0; prepared.n],
+        ClosedLoop::from_runs(&[(prepared, &Compiled::of(prepared))], dims)
+    }
+}
+
+impl<D: Dims, T: Lane> ClosedLoop<D, T> {
+    /// The vector field of up to [`Lane::WIDTH`] compiled runs of one structure (see
+    /// `Compiled::same_structure`), one per lane; fewer runs are padded with the last.
+    /// The signals (θ_p's time variation, r, the disturbances) and the actuator are the
+    /// first run's, which must be every run's.
+    pub fn from_runs(runs: &[(&Prepared, &Compiled)], dims: D) -> Self {
+        let (first, compiled) = runs[0];
+        debug_assert_eq!(dims.n(), first.n);
+        debug_assert_eq!(dims.n_models(), first.layout.n_models());
+        let n = first.n;
+        let lanes = |value: &dyn Fn(&Prepared, &Compiled) -> f64| -> T {
+            T::from_fn(|l| {
+                let (prepared, compiled) = runs[l.min(runs.len() - 1)];
+                value(prepared, compiled)
             })
         };
-        let adaptive_gains = |adaptive: &[bool], gamma: f64| -> Vec<f64> {
-            adaptive
-                .iter()
-                .map(|&a| if a { gamma } else { 0.0 })
+        let vector = |len: usize, value: &dyn Fn(&Prepared, &Compiled, usize) -> f64| -> Vec<T> {
+            (0..len)
+                .map(|j| lanes(&|p: &Prepared, c: &Compiled| value(p, c, j)))
                 .collect()
         };
-        let law = match &scenario.controller {
-            Controller::Direct { gamma, .. } => Law::Direct { gamma: *gamma },
-            Controller::Indirect { gamma, .. } => bank(vec![*gamma], 0.0, true),
-            Controller::SecondLevel {
-                adaptive,
-                gamma,
-                alpha_gain,
-                estimator,
-                ..
-            } => {
-                let differential = matches!(estimator, Estimator::Differential);
-                bank(
-                    adaptive_gains(adaptive, *gamma),
-                    if differential { *alpha_gain } else { 0.0 },
-                    differential,
-                )
+        let scenario = &first.scenario;
+        let n_models = first.layout.n_models();
+        let model_gains = vector(n_models, &|_, c, i| c.model_gains[i]);
+        let mut law = Law {
+            kind: compiled.kind,
+            gamma: lanes(&|_, c| c.gamma),
+            adaptive_gains: model_gains.clone(),
+            model_gains,
+            alpha_gain: lanes(&|_, c| c.alpha_gain),
+            feedback: T::splat_mask(compiled.feedback),
+            any_open_loop: !compiled.feedback,
+            weighted_error: vec![T::splat(0.0); n],
+        };
+        for (l, &(_, compiled)) in runs.iter().enumerate() {
+            if let Some(rule) = compiled.switching {
+                if rule.tuning == Tuning::Active {
+                    law.tune_only(l, rule.initial_model);
+                }
             }
-            // The weights are one-hot and held (written by the switcher), so no α law.
-            Controller::Switching {
-                adaptive, gamma, ..
-            } => bank(adaptive_gains(adaptive, *gamma), 0.0, true),
-        };
-        let theta0 = match &scenario.controller {
-            Controller::Direct { k0, .. } => k0.clone(),
-            controller => controller.bank().0.concat(),
-        };
+        }
+        let rate =
+            RobustRate::for_lanes(|l| runs[l.min(runs.len() - 1)].0.scenario.adaptive_law(), n);
         let robust = RobustLaw {
-            plain: scenario.adaptive_law().is_plain(),
-            needs_error_norm: matches!(
-                scenario.adaptive_law().modification,
-                Modification::DeadZone { .. }
-            ),
-            law: scenario.adaptive_law().clone(),
-            theta0,
+            plain: rate.is_plain(),
+            needs_error_norm: rate.needs_error_norm(),
+            rate,
+            theta0: vector(compiled.theta0.len(), &|_, c, j| c.theta0[j]),
         };
-        let layout = &prepared.layout;
+        let layout = &first.layout;
         let plant = &scenario.plant;
         let extras = Extras {
             actuator: plant
@@ -242,22 +230,23 @@ impl<D: Dims> ClosedLoop<D> {
                 .flatten()
                 .map(|signal| GridSignal::new(signal, scenario.dt))
                 .collect(),
-            performance_indices: match &scenario.controller {
-                Controller::Switching { forgetting, .. } => {
-                    Some((*forgetting, layout.performance_indices()))
-                }
-                _ => None,
-            },
+            performance_indices: compiled.switching.map(|_| {
+                (
+                    lanes(&|_, c| c.switching.map_or(0.0, |rule| rule.forgetting)),
+                    layout.performance_indices(),
+                )
+            }),
         };
-        let theta = &scenario.plant.theta;
         ClosedLoop {
             dims,
             reference: Reference {
-                theta_m: scenario.reference.theta.clone(),
-                p_b: prepared.p_b.clone(),
+                theta_m: vector(n, &|p, _, j| p.scenario.reference.theta[j]),
+                p_b: vector(n, &|p, _, j| p.p_b[j]),
             },
-            initial_theta_p: theta.iter().map(|signal| signal.eval(0.0)).collect(),
-            varying_theta_p: theta
+            initial_theta_p: vector(n, &|p, _, j| p.scenario.plant.theta[j].eval(0.0)),
+            varying_theta_p: scenario
+                .plant
+                .theta
                 .iter()
                 .enumerate()
                 .filter(|(_, signal)| !signal.is_constant())
@@ -267,45 +256,91 @@ impl<D: Dims> ClosedLoop<D> {
             law,
             robust,
             extras,
-            noise: vec![0.0; prepared.n],
+            noise: vec![T::splat(0.0); n],
             noisy: scenario.measurement_noise.is_some(),
-            measured_scratch: vec![0.0; prepared.n],
+            measured_scratch: vec![T::splat(0.0); n],
         }
     }
 
     /// Sets ν for the coming step (measurement noise; see `noise.rs`).
-    pub fn set_noise(&mut self, noise: &[f64]) {
+    pub fn set_noise(&mut self, noise: &[T]) {
         self.noise.copy_from_slice(noise);
     }
 
     /// ν of the current step, shape (n,) (zeros without measurement noise).
-    pub fn noise(&self) -> &[f64] {
+    pub fn noise(&self) -> &[T] {
         &self.noise
     }
 
-    /// With switching and `Tuning::Active`: only model `active` adapts from now on.
-    pub fn tune_only(&mut self, active: usize) {
-        if let Law::Bank(bank) = &mut self.law {
-            for (i, gain) in bank.model_gains.iter_mut().enumerate() {
-                *gain = if i == active {
-                    bank.adaptive_gains[i]
-                } else {
-                    0.0
-                };
-            }
+    /// The after-step operations' handle on lane `lane` of this vector field.
+    pub fn control(&mut self, lane: usize) -> LaneControl<'_, T> {
+        LaneControl {
+            law: &mut self.law,
+            lane,
         }
     }
 
     /// A fresh input buffer of the right size (θ_p(0) in it, so constant components are set).
-    pub fn new_inputs(&self) -> Inputs {
+    pub fn new_inputs(&self) -> Inputs<T> {
         Inputs {
             theta_p: self.initial_theta_p.clone(),
-            r: 0.0,
-            input_disturbance: 0.0,
-            state_disturbance: vec![0.0; self.extras.state_disturbance.len()],
+            r: T::splat(0.0),
+            input_disturbance: T::splat(0.0),
+            state_disturbance: vec![T::splat(0.0); self.extras.state_disturbance.len()],
         }
     }
 
+    /// ‖e_c‖², ‖θ̂ − θ_p‖² and ‖θ_p‖² at state `x` under `inputs`, what the online metrics
+    /// take at every step (θ̂ as [`ClosedLoop::observe`] forms it, in the same order).
+    #[inline(always)]
+    pub fn squared_errors(&self, inputs: &Inputs<T>, x: &[T]) -> (T, T, T) {
+        let n = self.dims.n();
+        let n_models = self.dims.n_models();
+        let (x_p, x_m) = (&x[..n], &x[n..2 * n]);
+        let theta_p = &inputs.theta_p[..n];
+        let theta_m = &self.reference.theta_m[..n];
+        let zero = T::splat(0.0);
+        let (mut tracking, mut parameter, mut theta_p_squared) = (zero, zero, zero);
+        let mut accumulate = |j: usize, theta_hat: T| {
+            let e_c = x_p[j] - x_m[j];
+            let e_theta = theta_hat - theta_p[j];
+            tracking += e_c * e_c;
+            parameter += e_theta * e_theta;
+            theta_p_squared += theta_p[j] * theta_p[j];
+        };
+        match self.law.kind {
+            LawKind::Direct => {
+                let k = &x[2 * n..3 * n];
+                for j in 0..n {
+                    accumulate(j, theta_m[j] - k[j]);
+                }
+            }
+            LawKind::Bank => {
+                let thetas_start = (2 + n_models) * n;
+                let thetas = &x[thetas_start..thetas_start + n_models * n];
+                let alpha_start = thetas_start + n_models * n;
+                let alpha_bar = &x[alpha_start..alpha_start + n_models - 1];
+                let alpha_last = T::splat(1.0) - sum(alpha_bar);
+                for j in 0..n {
+                    // θ̂_j = Σ_i α_i θ_ij, accumulated from 0 in model order.
+                    let mut theta_hat = zero;
+                    for i in 0..n_models {
+                        let alpha_i = if i + 1 < n_models {
+                            alpha_bar[i]
+                        } else {
+                            alpha_last
+                        };
+                        theta_hat += alpha_i * thetas[i * n + j];
+                    }
+                    accumulate(j, theta_hat);
+                }
+            }
+        }
+        (tracking, parameter, theta_p_squared)
+    }
+}
+
+impl<D: Dims> ClosedLoop<D, f64> {
     /// A fresh observation buffer of the right size.
     pub fn new_observation(&self) -> Observation {
         Observation {
@@ -315,16 +350,7 @@ impl<D: Dims> ClosedLoop<D> {
         }
     }
 
-    /// Switches the control from u = r to the estimate-based law (after the algebraic
-    /// estimator's first estimate).
-    pub fn enable_feedback(&mut self) {
-        if let Law::Bank(bank) = &mut self.law {
-            bank.feedback = true;
-        }
-    }
-
-    /// θ̂, α and u at state `x` under `inputs`.
-    #[inline]
+    /// θ̂, α and u at state `x` under `inputs` (for the record).
     pub fn observe(&mut self, inputs: &Inputs, x: &[f64], out: &mut Observation) {
         let n = self.dims.n();
         let n_models = self.dims.n_models();
@@ -336,22 +362,22 @@ impl<D: Dims> ClosedLoop<D> {
         );
         let theta_m = &self.reference.theta_m[..n];
         let theta_hat = &mut out.theta_hat[..n];
-        match self.law {
-            Law::Direct { .. } => {
+        match self.law.kind {
+            LawKind::Direct => {
                 let k = &x[2 * n..3 * n];
                 for j in 0..n {
                     theta_hat[j] = theta_m[j] - k[j];
                 }
                 out.u = dot(k, x_p) + inputs.r;
             }
-            Law::Bank(ref bank) => {
+            LawKind::Bank => {
                 let thetas_start = (2 + n_models) * n;
                 let thetas = &x[thetas_start..thetas_start + n_models * n];
                 let alpha_start = thetas_start + n_models * n;
                 let alpha_bar = &x[alpha_start..alpha_start + n_models - 1];
                 let alpha = &mut out.alpha[..n_models];
                 alpha[..n_models - 1].copy_from_slice(alpha_bar);
-                alpha[n_models - 1] = 1.0 - alpha_bar.iter().sum::<f64>();
+                alpha[n_models - 1] = 1.0 - sum(alpha_bar);
                 theta_hat.fill(0.0);
                 for (i, &alpha_i) in alpha.iter().enumerate() {
                     let theta_i = &thetas[i * n..(i + 1) * n];
@@ -360,7 +386,7 @@ impl<D: Dims> ClosedLoop<D> {
                     }
                 }
                 let mut u = inputs.r;
-                if bank.feedback {
+                if self.law.feedback {
                     for j in 0..n {
                         u += (theta_m[j] - theta_hat[j]) * x_p[j];
                     }
@@ -371,73 +397,150 @@ impl<D: Dims> ClosedLoop<D> {
     }
 }
 
-/// Direct MRAC: `u = kᵀx_p + r`, `k̇ = −γ (e_cᵀPeₙ) x_p` (or its robust form). Returns u.
-#[inline(always)]
-fn direct_derivative<D: Dims>(
-    dims: D,
-    reference: &Reference,
-    (gamma, robust): (f64, &RobustLaw),
-    (inputs, drive): (&Inputs, Drive),
-    (x, measured): (&[f64], &[f64]),
-    dx: &mut [f64],
-) -> f64 {
-    let n = dims.n();
-    let (x_p, rest) = x.split_at(n);
-    let (x_m, k) = rest.split_at(n);
-    let k = &k[..n];
-    let (dx_p, rest) = dx.split_at_mut(n);
-    let (dx_m, dk) = rest.split_at_mut(n);
-    let dk = &mut dk[..n];
-    let p_b = &reference.p_b[..n];
-    // The controller sees the measured state `measured` (x_p + ν); the plant moves on x_p.
-    let u = dot(k, measured) + inputs.r;
-    plant_and_reference(
-        &inputs.theta_p[..n],
-        &reference.theta_m[..n],
-        (x_p, x_m),
-        (drive.plant_input(u), inputs.r),
-        (dx_p, dx_m),
-    );
-    let mut error_pb = 0.0;
-    for j in 0..n {
-        error_pb += (measured[j] - x_m[j]) * p_b[j];
-    }
-    if !dims.robust() || robust.plain {
-        for j in 0..n {
-            dk[j] = -gamma * error_pb * measured[j];
+impl<T: Lane> Law<T> {
+    /// Lane `lane` adapts only model `active` from now on.
+    fn tune_only(&mut self, lane: usize, active: usize) {
+        for (i, gain) in self.model_gains.iter_mut().enumerate() {
+            let tuned = if i == active {
+                self.adaptive_gains[i].lane(lane)
+            } else {
+                0.0
+            };
+            gain.set_lane(lane, tuned);
         }
-    } else {
-        let error_squared = if robust.needs_error_norm {
-            (0..n).map(|j| (measured[j] - x_m[j]).powi(2)).sum()
-        } else {
-            0.0
-        };
-        robust.law.rate(
-            gamma,
-            error_pb,
-            error_squared,
-            measured,
-            k,
-            &robust.theta0[..n],
-            dk,
-        );
     }
-    u
 }
 
-impl Bank {
+/// The after-step operations' handle on one lane of a vector field's law.
+pub struct LaneControl<'a, T: Lane> {
+    law: &'a mut Law<T>,
+    lane: usize,
+}
+
+impl<T: Lane> LawControl for LaneControl<'_, T> {
+    fn tune_only(&mut self, model: usize) {
+        self.law.tune_only(self.lane, model);
+    }
+
+    fn enable_feedback(&mut self) {
+        T::set_mask_lane(&mut self.law.feedback, self.lane, true);
+    }
+}
+
+/// What reaches the plant's input besides the commanded u. Built empty (both `None`) when
+/// the sizes say there are no robustness extras, which the sized loops fold to `u` itself.
+#[derive(Debug, Clone, Copy)]
+struct Drive<T> {
+    /// u_a from the actuator states, which reaches the plant instead of u.
+    actuator_output: Option<T>,
+    /// d_u(t).
+    input_disturbance: Option<T>,
+}
+
+impl<T: Lane> Drive<T> {
+    /// The plant's input when the controller commands `u`.
+    #[inline(always)]
+    fn plant_input(self, u: T) -> T {
+        let mut input = self.actuator_output.unwrap_or(u);
+        if let Some(disturbance) = self.input_disturbance {
+            input += disturbance;
+        }
+        input
+    }
+}
+
+/// ẋ_p = A_p x_p + eₙ u_p and ẋ_m = A_m x_m + eₙ r, using the companion structure.
+#[inline(always)]
+fn plant_and_reference<T: Lane>(
+    (theta_p, theta_m): (&[T], &[T]),
+    (x_p, x_m): (&[T], &[T]),
+    (plant_input, r): (T, T),
+    (dx_p, dx_m): (&mut [T], &mut [T]),
+) {
+    let n = x_p.len();
+    dx_p[..n - 1].copy_from_slice(&x_p[1..n]);
+    let plant_last = dot(theta_p, x_p);
+    dx_m[..n - 1].copy_from_slice(&x_m[1..n]);
+    let reference_last = dot(theta_m, x_m);
+    dx_p[n - 1] = plant_last + plant_input;
+    dx_m[n - 1] = reference_last + r;
+}
+
+/// The parts of a [`ClosedLoop`] one evaluation of a law reads (the measured state borrows the
+/// rest).
+struct Parts<'a, D, T: Lane> {
+    dims: D,
+    reference: &'a Reference<T>,
+    law: &'a mut Law<T>,
+    robust: &'a RobustLaw<T>,
+}
+
+impl<D: Dims, T: Lane> Parts<'_, D, T> {
+    /// Direct MRAC: `u = kᵀx_p + r`, `k̇ = −γ (e_cᵀPeₙ) x_p` (or its robust form). Returns u.
+    #[inline(always)]
+    fn direct_derivative(
+        &self,
+        (inputs, drive): (&Inputs<T>, Drive<T>),
+        (x, measured): (&[T], &[T]),
+        dx: &mut [T],
+    ) -> T {
+        let n = self.dims.n();
+        let (x_p, rest) = x.split_at(n);
+        let (x_m, k) = rest.split_at(n);
+        let k = &k[..n];
+        let (dx_p, rest) = dx.split_at_mut(n);
+        let (dx_m, dk) = rest.split_at_mut(n);
+        let dk = &mut dk[..n];
+        let p_b = &self.reference.p_b[..n];
+        let gamma = self.law.gamma;
+        // The controller sees the measured state (x_p + ν); the plant moves on x_p.
+        let u = dot(k, measured) + inputs.r;
+        plant_and_reference(
+            (&inputs.theta_p[..n], &self.reference.theta_m[..n]),
+            (x_p, x_m),
+            (drive.plant_input(u), inputs.r),
+            (dx_p, dx_m),
+        );
+        let mut error_pb = T::splat(0.0);
+        for j in 0..n {
+            error_pb += (measured[j] - x_m[j]) * p_b[j];
+        }
+        if !self.dims.robust() || self.robust.plain {
+            for j in 0..n {
+                dk[j] = -gamma * error_pb * measured[j];
+            }
+        } else {
+            let error_squared = if self.robust.needs_error_norm {
+                let mut total = T::splat(-0.0);
+                for j in 0..n {
+                    let e = measured[j] - x_m[j];
+                    total += e * e;
+                }
+                total
+            } else {
+                T::splat(0.0)
+            };
+            self.robust.rate.rate(
+                gamma,
+                (error_pb, error_squared),
+                measured,
+                (k, &self.robust.theta0[..n]),
+                dk,
+            );
+        }
+        u
+    }
+
     /// The models, their laws and the α law. Returns the commanded u.
     #[inline(always)]
-    fn derivative<D: Dims>(
+    fn bank_derivative(
         &mut self,
-        dims: D,
-        (reference, robust): (&Reference, &RobustLaw),
-        (inputs, drive): (&Inputs, Drive),
-        (x, measured): (&[f64], &[f64]),
-        dx: &mut [f64],
-    ) -> f64 {
-        let n = dims.n();
-        let n_models = dims.n_models();
+        (inputs, drive): (&Inputs<T>, Drive<T>),
+        (x, measured): (&[T], &[T]),
+        dx: &mut [T],
+    ) -> T {
+        let n = self.dims.n();
+        let n_models = self.dims.n_models();
         // Everything the controller and the identifiers compute uses the measured state
         // (x_p + ν); only the plant's own motion uses x_p.
         let measured = &measured[..n];
@@ -455,20 +558,23 @@ impl Bank {
             thetas: dthetas,
             alpha_bar: dalpha_bar,
         } = bank_parts_mut(dx, n, n_models);
-        let theta_m = &reference.theta_m[..n];
-        let p_b = &reference.p_b[..n];
-        let model_gains = &self.model_gains[..n_models];
+        let law = &mut *self.law;
+        let robust = self.robust;
+        let theta_m = &self.reference.theta_m[..n];
+        let p_b = &self.reference.p_b[..n];
+        let model_gains = &law.model_gains[..n_models];
+        let zero = T::splat(0.0);
         // Σ α_i e_i lives on the stack for the usual orders, so it can stay in registers.
-        let mut on_stack = [0.0; STACK_ORDER];
+        let mut on_stack = [zero; STACK_ORDER];
         let weighted_error = if n <= STACK_ORDER {
             &mut on_stack[..n]
         } else {
-            let on_heap = &mut self.weighted_error[..n];
-            on_heap.fill(0.0);
+            let on_heap = &mut law.weighted_error[..n];
+            on_heap.fill(zero);
             on_heap
         };
 
-        let alpha_last = 1.0 - alpha_bar.iter().sum::<f64>();
+        let alpha_last = T::splat(1.0) - sum(alpha_bar);
         let alpha = |i: usize| {
             if i + 1 < n_models {
                 alpha_bar[i]
@@ -479,31 +585,45 @@ impl Bank {
 
         // u = (θ_m − Σα_iθ_i)ᵀ x_p + r, or u = r before the first algebraic estimate.
         let theta_m_x_p = dot(theta_m, measured);
-        let mut u = inputs.r;
-        if self.feedback {
-            u += theta_m_x_p;
-            for i in 0..n_models {
-                u -= alpha(i) * dot(&thetas[i * n..(i + 1) * n], measured);
+        let mut theta_i_x_p = [zero; STACK_MODELS];
+        let cached = n_models <= STACK_MODELS;
+        let mut u_feedback = inputs.r + theta_m_x_p;
+        for i in 0..n_models {
+            let d = dot(&thetas[i * n..(i + 1) * n], measured);
+            if cached {
+                theta_i_x_p[i] = d;
             }
+            u_feedback -= alpha(i) * d;
         }
+        let u = if law.any_open_loop {
+            T::select(law.feedback, u_feedback, inputs.r)
+        } else {
+            u_feedback
+        };
         plant_and_reference(
-            &inputs.theta_p[..n],
-            theta_m,
+            (&inputs.theta_p[..n], theta_m),
             (x_p, x_m),
             (drive.plant_input(u), inputs.r),
             (dx_p, dx_m),
         );
-        let error_norm = dims.robust() && robust.needs_error_norm;
+        let robust_rate = self.dims.robust() && !robust.plain;
+        let error_norm = robust_rate && robust.needs_error_norm;
 
         for i in 0..n_models {
             let x_i = &x_models[i * n..(i + 1) * n];
             let theta_i = &thetas[i * n..(i + 1) * n];
             let dx_i = &mut dx_models[i * n..(i + 1) * n];
             dx_i[..n - 1].copy_from_slice(&x_i[1..n]);
-            dx_i[n - 1] = dot(theta_m, x_i) + dot(theta_i, measured) - theta_m_x_p + u;
+            let a_part = dot(theta_m, x_i);
+            let b_part = if cached {
+                theta_i_x_p[i]
+            } else {
+                dot(theta_i, measured)
+            };
+            dx_i[n - 1] = a_part + b_part - theta_m_x_p + u;
             let alpha_i = alpha(i);
-            let mut error_pb = 0.0;
-            let mut error_squared = 0.0;
+            let mut error_pb = zero;
+            let mut error_squared = zero;
             for j in 0..n {
                 let e_ij = x_i[j] - measured[j];
                 error_pb += e_ij * p_b[j];
@@ -513,21 +633,19 @@ impl Bank {
                 }
             }
             let dtheta_i = &mut dthetas[i * n..(i + 1) * n];
-            if !dims.robust() || robust.plain {
+            if robust_rate {
+                robust.rate.rate(
+                    model_gains[i],
+                    (error_pb, error_squared),
+                    measured,
+                    (theta_i, &robust.theta0[i * n..(i + 1) * n]),
+                    dtheta_i,
+                );
+            } else {
                 let rate = -model_gains[i] * error_pb;
                 for j in 0..n {
                     dtheta_i[j] = rate * measured[j];
                 }
-            } else {
-                robust.law.rate(
-                    model_gains[i],
-                    error_pb,
-                    error_squared,
-                    measured,
-                    theta_i,
-                    &robust.theta0[i * n..(i + 1) * n],
-                    dtheta_i,
-                );
             }
         }
 
@@ -535,34 +653,19 @@ impl Bank {
         let x_last = &x_models[(n_models - 1) * n..n_models * n];
         for (i, dalpha_i) in dalpha_bar.iter_mut().enumerate() {
             let x_i = &x_models[i * n..(i + 1) * n];
-            let mut projection = 0.0;
+            let mut projection = zero;
             for j in 0..n {
                 projection += (x_i[j] - x_last[j]) * weighted_error[j];
             }
-            *dalpha_i = -self.alpha_gain * projection;
+            *dalpha_i = -law.alpha_gain * projection;
         }
         u
     }
 }
 
-/// ẋ_p = A_p x_p + eₙ u and ẋ_m = A_m x_m + eₙ r, using the companion structure.
-#[inline(always)]
-fn plant_and_reference(
-    theta_p: &[f64],
-    theta_m: &[f64],
-    (x_p, x_m): (&[f64], &[f64]),
-    (u, r): (f64, f64),
-    (dx_p, dx_m): (&mut [f64], &mut [f64]),
-) {
-    let n = x_p.len();
-    companion_apply(theta_p, x_p, dx_p);
-    dx_p[n - 1] += u;
-    companion_apply(theta_m, x_m, dx_m);
-    dx_m[n - 1] += r;
-}
-
-impl<D: Dims> System for ClosedLoop<D> {
-    type Inputs = Inputs;
+impl<D: Dims, T: Lane> System for ClosedLoop<D, T> {
+    type Inputs = Inputs<T>;
+    type Value = T;
 
     #[inline(always)]
     fn dim(&self) -> usize {
@@ -570,28 +673,28 @@ impl<D: Dims> System for ClosedLoop<D> {
     }
 
     #[inline]
-    fn inputs(&mut self, time: GridTime, out: &mut Inputs) {
+    fn inputs(&mut self, time: GridTime, out: &mut Inputs<T>) {
         for (j, signal) in &mut self.varying_theta_p {
-            out.theta_p[*j] = signal.value(time.half_steps, time.t);
+            out.theta_p[*j] = T::splat(signal.value(time.half_steps, time.t));
         }
-        out.r = self.reference_input.value(time.half_steps, time.t);
+        out.r = T::splat(self.reference_input.value(time.half_steps, time.t));
         if !self.dims.robust() {
             return;
         }
         if let Some(signal) = &mut self.extras.input_disturbance {
-            out.input_disturbance = signal.value(time.half_steps, time.t);
+            out.input_disturbance = T::splat(signal.value(time.half_steps, time.t));
         }
         for (value, signal) in out
             .state_disturbance
             .iter_mut()
             .zip(&mut self.extras.state_disturbance)
         {
-            *value = signal.value(time.half_steps, time.t);
+            *value = T::splat(signal.value(time.half_steps, time.t));
         }
     }
 
     #[inline(always)]
-    fn derivative(&mut self, inputs: &Inputs, x: &[f64], dx: &mut [f64]) {
+    fn derivative(&mut self, inputs: &Inputs<T>, x: &[T], dx: &mut [T]) {
         let n = self.dims.n();
         let measured = measured(
             &x[..n],
@@ -599,14 +702,15 @@ impl<D: Dims> System for ClosedLoop<D> {
             self.noisy,
             &mut self.measured_scratch[..n],
         );
-        let extras = &self.extras;
         let drive = if self.dims.robust() {
             Drive {
-                actuator_output: extras
+                actuator_output: self
+                    .extras
                     .actuator
                     .as_ref()
                     .map(|(actuator, range)| actuator.output(&x[range.clone()])),
-                input_disturbance: extras
+                input_disturbance: self
+                    .extras
                     .input_disturbance
                     .is_some()
                     .then_some(inputs.input_disturbance),
@@ -617,38 +721,35 @@ impl<D: Dims> System for ClosedLoop<D> {
                 input_disturbance: None,
             }
         };
-        let u = match &mut self.law {
-            Law::Direct { gamma } => direct_derivative(
-                self.dims,
-                &self.reference,
-                (*gamma, &self.robust),
-                (inputs, drive),
-                (x, measured),
-                dx,
-            ),
-            Law::Bank(bank) => bank.derivative(
-                self.dims,
-                (&self.reference, &self.robust),
-                (inputs, drive),
-                (x, measured),
-                dx,
-            ),
+        let mut parts = Parts {
+            dims: self.dims,
+            reference: &self.reference,
+            law: &mut self.law,
+            robust: &self.robust,
         };
-        if !self.dims.robust() {
-            return;
-        }
-        if let Some((actuator, range)) = &extras.actuator {
-            actuator.derivative(u, &x[range.clone()], &mut dx[range.clone()]);
-        }
-        for (dx_p, disturbance) in dx[..n].iter_mut().zip(&inputs.state_disturbance) {
-            *dx_p += disturbance;
-        }
-        if let Some((forgetting, range)) = &extras.performance_indices {
-            // ż_i = −λ z_i + ‖e_i‖², e_i = x_i − (x_p + ν).
-            for (i, z) in range.clone().enumerate() {
-                let x_i = &x[(2 + i) * n..(3 + i) * n];
-                let squared: f64 = (0..n).map(|j| (x_i[j] - measured[j]).powi(2)).sum();
-                dx[z] = -forgetting * x[z] + squared;
+        let u = match parts.law.kind {
+            LawKind::Direct => parts.direct_derivative((inputs, drive), (x, measured), dx),
+            LawKind::Bank => parts.bank_derivative((inputs, drive), (x, measured), dx),
+        };
+        if self.dims.robust() {
+            let extras = &self.extras;
+            if let Some((actuator, range)) = &extras.actuator {
+                actuator.derivative(u, &x[range.clone()], &mut dx[range.clone()]);
+            }
+            for (dx_p, &disturbance) in dx[..n].iter_mut().zip(&inputs.state_disturbance) {
+                *dx_p += disturbance;
+            }
+            if let Some((forgetting, range)) = &extras.performance_indices {
+                // ż_i = −λ z_i + ‖e_i‖², e_i = x_i − (x_p + ν).
+                for (i, z) in range.clone().enumerate() {
+                    let x_i = &x[(2 + i) * n..(3 + i) * n];
+                    let mut squared = T::splat(-0.0);
+                    for j in 0..n {
+                        let e = x_i[j] - measured[j];
+                        squared += e * e;
+                    }
+                    dx[z] = -*forgetting * x[z] + squared;
+                }
             }
         }
     }

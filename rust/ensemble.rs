@@ -1,60 +1,42 @@
 //! The ensemble kernel: [`LANES`] runs of one structure advanced in lockstep, one run per SIMD
 //! lane (structure of arrays).
 //!
-//! Runs of a sweep that share their sizes, controller kind, step count and inputs differ only
-//! in numbers (plant parameters, initial states, gains, models). Their states are stored as
-//! `[f64; LANES]` per component, and every operation of the vector field, RK4 and the metrics
-//! is written as a loop over the lanes, which the compiler turns into vector instructions. The
-//! kernel is compiled three times — for AVX-512, for AVX2 and for baseline x86-64 (SSE2) — and
+//! Runs of a sweep that share their structure (sizes, law, extras, signals, step count) differ
+//! only in numbers (plant parameters, initial states, gains, models, seeds). They are packed
+//! into one [`ClosedLoop`] over [`Lanes`] — the vector field, RK4/Euler and the metrics are
+//! the single-run loop's own code, instantiated for the lane type — and every lane's
+//! after-step operations (`after_step.rs`) run on that lane's state, unpacked. This module is
+//! only that packing, the per-lane bookkeeping (divergence, masks) and the CPU dispatch: the
+//! loop is compiled three times — for AVX-512, for AVX2 and for baseline x86-64 (SSE2) — and
 //! the best one the CPU supports is picked at run time, so one wheel runs anywhere.
 //!
-//! The arithmetic is the scalar path's, operation for operation and in the same order, with
-//! no fused multiply-add: every lane's result equals `simulate` of that run bit for bit on
-//! every CPU (tested), so the choice of kernel never changes a number.
+//! Every operation on a lane is the scalar path's, in the same order, with no fused
+//! multiply-add, so every lane's result equals `simulate` of that run bit for bit on every CPU
+//! (tested), and the choice of kernel never changes a number.
 //!
-//! Scope: bank controllers (indirect MRAC, second level with the differential α law, no
-//! simplex projection), RK4, no measurement noise, disturbances, actuator or robust law, runs with the same step count and no
-//! recorded trajectory; the
-//! batch engine runs everything else on the scalar path.
+//! Scope: every feature of the scalar loop; runs with a recorded trajectory or an excitation
+//! Gram integral stay on the scalar path (the batch engine sends them there).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use crate::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed};
+use crate::after_step::AfterStep;
+use crate::compiled::Compiled;
+use crate::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed, FixedRobust};
+use crate::dynamics::ClosedLoop;
 use crate::error::Error;
-use crate::integrate::{GridTime, Method};
-use crate::layout::{bank_parts, bank_parts_mut, BankParts};
-use crate::metrics::Metrics;
-use crate::scenario::{Controller, Estimator, Prepared};
-use crate::signal::GridSignal;
-
-/// Runs per ensemble: 8 doubles fill one AVX-512 register (two AVX2 registers).
-pub const LANES: usize = 8;
-
-/// One value per lane.
-type V = [f64; LANES];
-
-/// `[expr for l in 0..LANES]` as a local array. A plain loop into a local rather than
-/// `std::array::from_fn`, which is not inlined into the CPU-specific builds (and so never
-/// vectorised there).
-macro_rules! lanes {
-    ($l:ident => $value:expr) => {{
-        let mut out = [0.0f64; LANES];
-        for $l in 0..LANES {
-            out[$l] = $value;
-        }
-        out
-    }};
-}
-
-/// The largest plant order the kernel takes (its Σ α_i e_i lives on the stack).
-pub const MAX_ORDER: usize = 16;
-
-/// The most models the kernel takes (their θ_iᵀx_p live on the stack).
-pub const MAX_MODELS: usize = 16;
+use crate::integrate::{step, GridTime, System, Workspace};
+pub use crate::lane::LANES;
+use crate::lane::{Lane, LaneMask, Lanes};
+use crate::metrics::{Metrics, MetricsAccumulator};
+use crate::noise::NoiseSource;
+use crate::scenario::Prepared;
 
 /// Steps between two looks at the cancellation flag.
 const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
+
+/// A run of an ensemble: the prepared scenario and its compiled form.
+pub type Run<'a> = (&'a Prepared, &'a Compiled);
 
 /// What one lane's run produced.
 #[derive(Debug, Clone)]
@@ -64,34 +46,19 @@ pub struct LaneOutcome {
     pub steps: usize,
 }
 
-/// Whether a prepared run can go into an ensemble (see the module documentation).
+/// Whether a prepared run can go into an ensemble: any run without a recorded trajectory
+/// (only its first and last state) and without the excitation Gram integral, which only the
+/// scalar loop returns.
 pub fn supports(prepared: &Prepared) -> bool {
     let scenario = &prepared.scenario;
-    let controller_ok = match &scenario.controller {
-        Controller::Indirect { .. } => true,
-        Controller::SecondLevel {
-            estimator,
-            simplex_constraint,
-            ..
-        } => matches!(estimator, Estimator::Differential) && !simplex_constraint,
-        Controller::Direct { .. } | Controller::Switching { .. } => false,
-    };
-    controller_ok
-        && prepared.n <= MAX_ORDER
-        && prepared.layout.n_models() <= MAX_MODELS
-        && scenario.method == Method::Rk4
-        && !scenario.accumulate_excitation
-        && scenario.measurement_noise.is_none()
-        && !scenario.uses_robustness_extras()
-        && scenario.record_every >= prepared.n_steps.max(1)
+    !scenario.accumulate_excitation && scenario.record_every >= prepared.n_steps.max(1)
 }
 
-/// Whether `lanes` can share one ensemble: the same sizes, controller kind and step count,
-/// the same reference input and the same time variation of θ_p (constants may differ).
-pub fn compatible(a: &Prepared, b: &Prepared) -> bool {
+/// Whether two runs can share one ensemble: the same sizes, step count, method, law structure
+/// and extras, the same signals (reference input, time variation of θ_p, disturbances) and
+/// actuator; their numbers may differ.
+pub fn compatible((a, compiled_a): Run<'_>, (b, compiled_b): Run<'_>) -> bool {
     let (sa, sb) = (&a.scenario, &b.scenario);
-    let same_kind =
-        std::mem::discriminant(&sa.controller) == std::mem::discriminant(&sb.controller);
     let varying = |p: &Prepared| -> Vec<(usize, crate::signal::Signal)> {
         p.scenario
             .plant
@@ -102,45 +69,55 @@ pub fn compatible(a: &Prepared, b: &Prepared) -> bool {
             .map(|(j, s)| (j, s.clone()))
             .collect()
     };
-    same_kind
-        && a.n == b.n
-        && a.layout.n_models() == b.layout.n_models()
+    a.layout == b.layout
         && a.n_steps == b.n_steps
         && sa.dt == sb.dt
+        && sa.method == sb.method
         && sa.reference_input == sb.reference_input
         && sa.divergence_bound == sb.divergence_bound
+        && sa.plant.input_disturbance == sb.plant.input_disturbance
+        && sa.plant.state_disturbance == sb.plant.state_disturbance
+        && sa.plant.actuator == sb.plant.actuator
+        && sa.measurement_noise.is_some() == sb.measurement_noise.is_some()
+        && sa.uses_robustness_extras() == sb.uses_robustness_extras()
+        && compiled_a.same_structure(compiled_b, a, b)
         && varying(a) == varying(b)
 }
 
-/// Runs up to [`LANES`] compatible prepared runs together (fewer are padded with copies of
-/// the last). Returns one outcome per given run, or `None` if `cancel` was set.
+/// Runs up to [`LANES`] compatible runs together (fewer are padded with copies of the last).
+/// Returns one outcome per given run and the loop's wall time, or `None` if `cancel` was set.
 pub fn run_ensemble(
-    lanes: &[&Prepared],
+    runs: &[Run<'_>],
     cancel: &AtomicBool,
     isa: Isa,
 ) -> Option<(Vec<LaneOutcome>, f64)> {
-    assert!(!lanes.is_empty() && lanes.len() <= LANES);
-    let n = lanes[0].n;
-    let n_models = lanes[0].layout.n_models();
+    if runs.is_empty() || runs.len() > LANES {
+        return Some((Vec::new(), 0.0));
+    }
+    let first = runs[0].0;
+    let n = first.n;
+    let n_models = first.layout.n_models();
+    if first.scenario.uses_robustness_extras() {
+        let extra_states = first.layout.extra_states();
+        macro_rules! dispatch_robust {
+            ($(($n:literal, $m:literal)),*) => {
+                match (n, n_models) {
+                    $(($n, $m) => run_dispatched(FixedRobust::<$n, $m> { extra_states }, runs, cancel, isa),)*
+                    _ => run_dispatched(Dynamic::of(first), runs, cancel, isa),
+                }
+            };
+        }
+        return with_fixed_bank_sizes!(dispatch_robust, (1, 0), (2, 0), (3, 0), (4, 0));
+    }
     macro_rules! dispatch {
         ($(($n:literal, $m:literal)),*) => {
             match (n, n_models) {
-                $(($n, $m) => run_dispatched(Fixed::<$n, $m>, lanes, cancel, isa),)*
-                _ => run_dispatched(
-                    Dynamic {
-                        n,
-                        n_models,
-                        extra_states: 0,
-                        robust: false,
-                    },
-                    lanes,
-                    cancel,
-                    isa,
-                ),
+                $(($n, $m) => run_dispatched(Fixed::<$n, $m>, runs, cancel, isa),)*
+                _ => run_dispatched(Dynamic::of(first), runs, cancel, isa),
             }
         };
     }
-    with_fixed_bank_sizes!(dispatch)
+    with_fixed_bank_sizes!(dispatch, (1, 0), (2, 0), (3, 0), (4, 0))
 }
 
 /// An instruction set the kernel is built for.
@@ -149,6 +126,24 @@ pub enum Isa {
     Avx512,
     Avx2,
     Baseline,
+}
+
+impl Isa {
+    /// Every instruction set this CPU runs, best first (for tests and benchmarks).
+    pub fn available() -> Vec<Isa> {
+        let mut isas = Vec::new();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                isas.push(Isa::Avx512);
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                isas.push(Isa::Avx2);
+            }
+        }
+        isas.push(Isa::Baseline);
+        isas
+    }
 }
 
 /// The best kernel this CPU runs, unless the environment variable `MMAC_SIMD` asks for a
@@ -177,7 +172,7 @@ pub fn isa() -> Isa {
 /// The CPU-specific build of the kernel: AVX-512, AVX2 or baseline.
 fn run_dispatched<D: Dims>(
     dims: D,
-    lanes: &[&Prepared],
+    runs: &[Run<'_>],
     cancel: &AtomicBool,
     isa: Isa,
 ) -> Option<(Vec<LaneOutcome>, f64)> {
@@ -187,14 +182,14 @@ fn run_dispatched<D: Dims>(
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 if std::arch::is_x86_feature_detected!("avx512f") => {
             // SAFETY: the CPU supports AVX-512F (checked in the guard).
-            unsafe { run_avx512(dims, lanes, cancel) }
+            unsafe { run_avx512(dims, runs, cancel) }
         }
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 | Isa::Avx2 if std::arch::is_x86_feature_detected!("avx2") => {
             // SAFETY: the CPU supports AVX2 (checked in the guard).
-            unsafe { run_avx2(dims, lanes, cancel) }
+            unsafe { run_avx2(dims, runs, cancel) }
         }
-        _ => run_kernel(dims, lanes, cancel),
+        _ => run_kernel(dims, runs, cancel),
     }
 }
 
@@ -202,495 +197,213 @@ fn run_dispatched<D: Dims>(
 #[target_feature(enable = "avx512f")]
 unsafe fn run_avx512<D: Dims>(
     dims: D,
-    lanes: &[&Prepared],
+    runs: &[Run<'_>],
     cancel: &AtomicBool,
 ) -> Option<(Vec<LaneOutcome>, f64)> {
-    run_kernel(dims, lanes, cancel)
+    run_kernel(dims, runs, cancel)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn run_avx2<D: Dims>(
     dims: D,
-    lanes: &[&Prepared],
+    runs: &[Run<'_>],
     cancel: &AtomicBool,
 ) -> Option<(Vec<LaneOutcome>, f64)> {
-    run_kernel(dims, lanes, cancel)
+    run_kernel(dims, runs, cancel)
 }
 
-/// The parameters of the vector field, one value per lane.
-struct Ensemble<D: Dims> {
-    dims: D,
-    theta_m: Vec<V>,
-    p_b: Vec<V>,
-    model_gains: Vec<V>,
-    alpha_gain: V,
-    /// θ_p per lane, with the time-varying components (shared by all lanes) overwritten.
-    theta_p: Vec<V>,
-    varying: Vec<(usize, GridSignal)>,
-    reference_input: GridSignal,
+/// The lanes' measurement noise: one generator per lane (each run its own seed), drawn into
+/// per-lane rows (the after-step switcher reads its lane's) and packed into lanes.
+struct LaneNoise {
+    sources: Vec<NoiseSource>,
+    /// ν of each lane, LANES rows of n.
+    rows: Vec<Vec<f64>>,
+    packed: Vec<Lanes>,
 }
 
-/// θ_p and r at one stage time.
-#[derive(Clone)]
-struct StageInputs {
-    theta_p: Vec<V>,
-    r: f64,
-}
-
-#[inline(always)]
-fn splat(v: f64) -> V {
-    [v; LANES]
-}
-
-#[inline(always)]
-fn lanes_of<F: Fn(&Prepared) -> f64>(lanes: &[&Prepared], f: F) -> V {
-    let mut out = [0.0; LANES];
-    for (l, slot) in out.iter_mut().enumerate() {
-        *slot = f(lanes[l.min(lanes.len() - 1)]);
-    }
-    out
-}
-
-/// Σ_j a_j b_j per lane, summed in order from −0.0 like `Iterator::sum` in the scalar path.
-#[inline(always)]
-fn dot(a: &[V], b: &[V]) -> V {
-    let mut sum = splat(-0.0);
-    for (aj, bj) in a.iter().zip(b) {
-        for l in 0..LANES {
-            sum[l] += aj[l] * bj[l];
-        }
-    }
-    sum
-}
-
-impl<D: Dims> Ensemble<D> {
-    fn new(dims: D, lanes: &[&Prepared]) -> Self {
-        let n = dims.n();
-        let n_models = dims.n_models();
-        let first = &lanes[0].scenario;
-        let gains = |p: &Prepared, i: usize| match &p.scenario.controller {
-            Controller::Indirect { gamma, .. } => *gamma,
-            Controller::SecondLevel {
-                adaptive, gamma, ..
-            } => {
-                if adaptive[i] {
-                    *gamma
-                } else {
-                    0.0
-                }
-            }
-            Controller::Direct { .. } | Controller::Switching { .. } => 0.0,
-        };
-        let alpha_gain = |p: &Prepared| match &p.scenario.controller {
-            Controller::SecondLevel { alpha_gain, .. } => *alpha_gain,
-            _ => 0.0,
-        };
-        Ensemble {
-            dims,
-            theta_m: (0..n)
-                .map(|j| lanes_of(lanes, |p| p.scenario.reference.theta[j]))
-                .collect(),
-            p_b: (0..n).map(|j| lanes_of(lanes, |p| p.p_b[j])).collect(),
-            model_gains: (0..n_models)
-                .map(|i| lanes_of(lanes, |p| gains(p, i)))
-                .collect(),
-            alpha_gain: lanes_of(lanes, alpha_gain),
-            theta_p: (0..n)
-                .map(|j| lanes_of(lanes, |p| p.scenario.plant.theta[j].eval(0.0)))
-                .collect(),
-            varying: first
-                .plant
-                .theta
-                .iter()
-                .enumerate()
-                .filter(|(_, s)| !s.is_constant())
-                .map(|(j, s)| (j, GridSignal::new(s, first.dt)))
-                .collect(),
-            reference_input: GridSignal::new(&first.reference_input, first.dt),
+impl LaneNoise {
+    fn new(runs: &[Run<'_>], n: usize) -> Self {
+        let sources = (0..LANES)
+            .filter_map(|l| {
+                let noise = runs[l.min(runs.len() - 1)]
+                    .0
+                    .scenario
+                    .measurement_noise
+                    .as_ref()?;
+                Some(NoiseSource::new(&noise.std, noise.seed))
+            })
+            .collect();
+        LaneNoise {
+            sources,
+            rows: vec![vec![0.0; n]; LANES],
+            packed: vec![Lanes::splat(0.0); n],
         }
     }
 
-    #[inline(always)]
-    fn inputs(&mut self, time: GridTime, out: &mut StageInputs) {
-        for (j, signal) in &mut self.varying {
-            out.theta_p[*j] = splat(signal.value(time.half_steps, time.t));
+    /// Draws ν for the coming step into `system` (nothing without noise).
+    fn draw<D: Dims>(&mut self, system: &mut ClosedLoop<D, Lanes>) {
+        if self.sources.is_empty() {
+            return;
         }
-        out.r = self.reference_input.value(time.half_steps, time.t);
-    }
-
-    /// The bank's vector field (dynamics.rs, `Bank::derivative`) on every lane.
-    #[inline(always)]
-    fn derivative(&self, inputs: &StageInputs, x: &[V], dx: &mut [V]) {
-        let n = self.dims.n();
-        let n_models = self.dims.n_models();
-        let BankParts {
-            x_p,
-            x_m,
-            x_models,
-            thetas,
-            alpha_bar,
-        } = bank_parts(x, n, n_models);
-        let BankParts {
-            x_p: dx_p,
-            x_m: dx_m,
-            x_models: dx_models,
-            thetas: dthetas,
-            alpha_bar: dalpha_bar,
-        } = bank_parts_mut(dx, n, n_models);
-        let theta_m = &self.theta_m[..n];
-        let p_b = &self.p_b[..n];
-        let theta_p = &inputs.theta_p[..n];
-
-        let mut alpha_sum = splat(-0.0);
-        for a in alpha_bar {
-            for l in 0..LANES {
-                alpha_sum[l] += a[l];
+        for (l, (source, row)) in self.sources.iter_mut().zip(&mut self.rows).enumerate() {
+            source.sample(row);
+            for (packed, &value) in self.packed.iter_mut().zip(row.iter()) {
+                packed.set_lane(l, value);
             }
         }
-        let mut alpha_last = [0.0; LANES];
-        for l in 0..LANES {
-            alpha_last[l] = 1.0 - alpha_sum[l];
-        }
-        let alpha = |i: usize| -> V {
-            if i + 1 < n_models {
-                alpha_bar[i]
-            } else {
-                alpha_last
-            }
-        };
-
-        let theta_m_x_p = dot(theta_m, x_p);
-        let mut u = splat(inputs.r);
-        for l in 0..LANES {
-            u[l] += theta_m_x_p[l];
-        }
-        // θ_iᵀx_p enters u and the model's own derivative: computed once (the same value, so
-        // the same result as the scalar path, which computes it twice).
-        let mut theta_i_x_p = [[0.0; LANES]; MAX_MODELS];
-        for i in 0..n_models {
-            let a = alpha(i);
-            let d = dot(&thetas[i * n..(i + 1) * n], x_p);
-            theta_i_x_p[i] = d;
-            for l in 0..LANES {
-                u[l] -= a[l] * d[l];
-            }
-        }
-        dx_p[..n - 1].copy_from_slice(&x_p[1..n]);
-        let plant_last = dot(theta_p, x_p);
-        dx_m[..n - 1].copy_from_slice(&x_m[1..n]);
-        let reference_last = dot(theta_m, x_m);
-        // Every lane of a component is computed into a local value and stored whole: the
-        // compiler cannot tell the state from its derivative apart, and a store between the
-        // loads of one component would keep it from vectorising across the lanes.
-        dx_p[n - 1] = lanes!(l => plant_last[l] + u[l]);
-        dx_m[n - 1] = lanes!(l => reference_last[l] + inputs.r);
-
-        let mut weighted_error = [[0.0; LANES]; MAX_ORDER];
-        for i in 0..n_models {
-            let x_i = &x_models[i * n..(i + 1) * n];
-            let dx_i = &mut dx_models[i * n..(i + 1) * n];
-            dx_i[..n - 1].copy_from_slice(&x_i[1..n]);
-            let a_part = dot(theta_m, x_i);
-            let b_part = theta_i_x_p[i];
-            dx_i[n - 1] = lanes!(l => a_part[l] + b_part[l] - theta_m_x_p[l] + u[l]);
-            let alpha_i = alpha(i);
-            let mut error_pb = splat(0.0);
-            for j in 0..n {
-                for l in 0..LANES {
-                    let e = x_i[j][l] - x_p[j][l];
-                    error_pb[l] += e * p_b[j][l];
-                    weighted_error[j][l] += alpha_i[l] * e;
-                }
-            }
-            let gains = self.model_gains[i];
-            let rate: V = lanes!(l => -gains[l] * error_pb[l]);
-            let dtheta_i = &mut dthetas[i * n..(i + 1) * n];
-            for (dtheta_ij, x_pj) in dtheta_i.iter_mut().zip(x_p) {
-                *dtheta_ij = lanes!(l => rate[l] * x_pj[l]);
-            }
-        }
-        let x_last = &x_models[(n_models - 1) * n..n_models * n];
-        for (i, dalpha_i) in dalpha_bar.iter_mut().enumerate() {
-            let x_i = &x_models[i * n..(i + 1) * n];
-            let mut projection = splat(0.0);
-            for j in 0..n {
-                for l in 0..LANES {
-                    projection[l] += (x_i[j][l] - x_last[j][l]) * weighted_error[j][l];
-                }
-            }
-            *dalpha_i = lanes!(l => -self.alpha_gain[l] * projection[l]);
-        }
-    }
-
-    /// ‖e_c‖², ‖θ̂ − θ_p‖² and ‖θ_p‖² per lane at state `x` (simulate.rs, `update_metrics`).
-    #[inline(always)]
-    fn squared_errors(&self, inputs: &StageInputs, x: &[V]) -> (V, V, V) {
-        let n = self.dims.n();
-        let n_models = self.dims.n_models();
-        let thetas_start = (2 + n_models) * n;
-        let alpha_start = thetas_start + n_models * n;
-        let alpha_bar = &x[alpha_start..alpha_start + n_models - 1];
-        let mut alpha_sum = splat(-0.0);
-        for a in alpha_bar {
-            for l in 0..LANES {
-                alpha_sum[l] += a[l];
-            }
-        }
-        let mut alpha = [[0.0; LANES]; MAX_MODELS];
-        alpha[..n_models - 1].copy_from_slice(alpha_bar);
-        alpha[n_models - 1] = lanes!(l => 1.0 - alpha_sum[l]);
-        let thetas = &x[thetas_start..thetas_start + n_models * n];
-        let (mut tracking, mut parameter, mut theta_p_squared) =
-            (splat(0.0), splat(0.0), splat(0.0));
-        for j in 0..n {
-            // θ̂_j = Σ_i α_i θ_ij, accumulated from 0 in model order as `observe` does.
-            let mut theta_hat = splat(0.0);
-            for (i, alpha_i) in alpha[..n_models].iter().enumerate() {
-                let theta_ij = &thetas[i * n + j];
-                theta_hat = lanes!(l => theta_hat[l] + alpha_i[l] * theta_ij[l]);
-            }
-            let (x_pj, x_mj, theta_pj) = (&x[j], &x[n + j], &inputs.theta_p[j]);
-            tracking = lanes!(l => tracking[l] + (x_pj[l] - x_mj[l]) * (x_pj[l] - x_mj[l]));
-            parameter = lanes!(l => parameter[l] + (theta_hat[l] - theta_pj[l]) * (theta_hat[l] - theta_pj[l]));
-            theta_p_squared = lanes!(l => theta_p_squared[l] + theta_pj[l] * theta_pj[l]);
-        }
-        (tracking, parameter, theta_p_squared)
+        system.set_noise(&self.packed);
     }
 }
 
-/// The lockstep loop: RK4 on all lanes, divergence per lane, metrics per lane.
+/// The lockstep loop: one step on all lanes, divergence per lane, the after-step operations
+/// lane by lane, metrics on all lanes.
 #[inline(always)]
 fn run_kernel<D: Dims>(
     dims: D,
-    lanes: &[&Prepared],
+    runs: &[Run<'_>],
     cancel: &AtomicBool,
 ) -> Option<(Vec<LaneOutcome>, f64)> {
-    let first = lanes[0];
+    let run = |l: usize| runs[l.min(runs.len() - 1)];
+    let first = runs[0].0;
     let scenario = &first.scenario;
+    let layout = first.layout;
     let dim = dims.state_dim();
-    let h_dt = scenario.dt;
+    let h = scenario.dt;
     let bound = scenario.divergence_bound;
-    let mut system = Ensemble::new(dims, lanes);
-    let mut x: Vec<V> = (0..dim).map(|c| lanes_of(lanes, |p| p.x0[c])).collect();
+    let mut system: ClosedLoop<D, Lanes> = ClosedLoop::from_runs(runs, dims);
+    // Padding lanes repeat the last run, after-step operations and noise included.
+    let mut after_steps: Vec<AfterStep> = (0..LANES)
+        .map(|l| {
+            let (prepared, compiled) = run(l);
+            AfterStep::new(prepared, compiled)
+        })
+        .collect();
+    let pipeline = !after_steps[0].is_empty();
+    let mut noise = LaneNoise::new(runs, first.n);
+    let no_noise = vec![0.0; first.n];
+    let mut lane_state = vec![0.0; dim];
+
+    let mut x: Vec<Lanes> = (0..dim)
+        .map(|c| Lanes::from_fn(|l| run(l).0.x0[c]))
+        .collect();
     let mut x_next = x.clone();
-    let (mut k1, mut k2, mut k3, mut k4, mut stage) =
-        (x.clone(), x.clone(), x.clone(), x.clone(), x.clone());
-    let mut inputs_now = StageInputs {
-        theta_p: system.theta_p.clone(),
-        r: 0.0,
-    };
+    let mut inputs_now = system.new_inputs();
     let mut inputs_next = inputs_now.clone();
-    let mut inputs_mid = inputs_now.clone();
-    let mut metrics = LaneMetrics::new(lanes);
-    let mut alive = [true; LANES];
+    let mut work = Workspace::new(dim, &inputs_now);
+    let mut metrics = MetricsAccumulator::<Lanes>::with_tolerances(
+        Lanes::from_fn(|l| run(l).0.scenario.parameter_tolerance),
+        Lanes::from_fn(|l| run(l).0.scenario.tracking_tolerance),
+    );
+    let mut alive = LaneMask([true; LANES]);
     let mut failures: Vec<Option<Error>> = vec![None; LANES];
     let mut steps = [0usize; LANES];
 
+    // The after-step operations of every live lane, on its unpacked state.
+    macro_rules! after_step_lanes {
+        ($after:ident, $state:ident, $lane_noise:ident, $control:ident => $body:expr) => {
+            if pipeline {
+                for l in 0..LANES {
+                    if !alive.0[l] {
+                        continue;
+                    }
+                    for (value, component) in lane_state.iter_mut().zip(&x) {
+                        *value = component.0[l];
+                    }
+                    {
+                        let $lane_noise: &[f64] = if noise.sources.is_empty() {
+                            &no_noise
+                        } else {
+                            &noise.rows[l]
+                        };
+                        let $after = &mut after_steps[l];
+                        let $state = &mut lane_state[..];
+                        let $control = &mut system.control(l);
+                        $body;
+                    }
+                    for (component, &value) in x.iter_mut().zip(&lane_state) {
+                        component.0[l] = value;
+                    }
+                }
+            }
+        };
+    }
+
     let started = Instant::now();
-    system.inputs(GridTime::step_start(0, h_dt), &mut inputs_now);
-    let (tracking, parameter, theta_p_squared) = system.squared_errors(&inputs_now, &x);
-    metrics.update(&alive, 0.0, &tracking, &parameter, &theta_p_squared);
+    noise.draw(&mut system);
+    system.inputs(GridTime::step_start(0, h), &mut inputs_now);
+    after_step_lanes!(after, state, _lane_noise, control => {
+        after.start(&layout, (h, state), control, None)
+    });
+    metrics.update_lanes(alive, 0.0, system.squared_errors(&inputs_now, &x));
     for k in 0..first.n_steps {
         if k % CANCEL_CHECK_INTERVAL == 0 && cancel.load(Ordering::Relaxed) {
             return None;
         }
-        let start = GridTime::step_start(k as u64, h_dt);
-        let end = GridTime::step_start(k as u64 + 1, h_dt);
-        let h = end.t - start.t;
-        let half = 0.5 * h;
-        let midpoint = GridTime {
-            t: start.t + half,
-            half_steps: start.half_steps + 1,
-        };
-        system.derivative(&inputs_now, &x, &mut k1);
-        system.inputs(midpoint, &mut inputs_mid);
-        system.inputs(end, &mut inputs_next);
-        axpy(&mut stage, &x, half, &k1);
-        system.derivative(&inputs_mid, &stage, &mut k2);
-        axpy(&mut stage, &x, half, &k2);
-        system.derivative(&inputs_mid, &stage, &mut k3);
-        axpy(&mut stage, &x, h, &k3);
-        system.derivative(&inputs_next, &stage, &mut k4);
-        let sixth = h / 6.0;
-        // Per lane, the largest |component| (NaN never wins the comparison) and a NaN detector
-        // (v·0 is NaN for NaN and ±inf):
-        // three vector operations per component instead of per-lane boolean logic.
-        let (mut largest, mut not_finite) = (splat(0.0), splat(0.0));
-        // Slices of the known length, so the loop carries no bounds checks.
-        let (xs, k1s, k2s, k3s, k4s) = (&x[..dim], &k1[..dim], &k2[..dim], &k3[..dim], &k4[..dim]);
-        for (c, next) in x_next[..dim].iter_mut().enumerate() {
-            let v: V = lanes!(l => xs[c][l] + sixth * (k1s[c][l] + 2.0 * k2s[c][l] + 2.0 * k3s[c][l] + k4s[c][l]));
-            // A compare-and-select, not f64::max, whose NaN rules cost extra instructions.
-            largest = lanes!(l => if v[l].abs() > largest[l] { v[l].abs() } else { largest[l] });
-            not_finite = lanes!(l => not_finite[l] + v[l] * 0.0);
-            *next = v;
+        if k > 0 {
+            noise.draw(&mut system);
         }
-        let outside: [bool; LANES] =
-            std::array::from_fn(|l| largest[l] > bound || not_finite[l].is_nan());
-        let t_next = end.t;
-        for l in 0..LANES {
-            if alive[l] && outside[l] {
+        step(
+            scenario.method,
+            &mut system,
+            &mut work,
+            k as u64,
+            h,
+            &inputs_now,
+            &mut inputs_next,
+            &x,
+            &mut x_next,
+        );
+        // Per lane, the largest |component| (NaN never wins the comparison) and a NaN detector
+        // (v·0 is NaN for NaN and ±inf): three vector operations per component instead of
+        // per-lane boolean logic.
+        let (mut largest, mut not_finite) = (Lanes::splat(0.0), Lanes::splat(0.0));
+        for v in &x_next[..dim] {
+            let magnitude = v.abs();
+            largest = magnitude.max_by_compare(largest);
+            not_finite += *v * 0.0;
+        }
+        let t_next = (k + 1) as f64 * h;
+        let mut any_dead = false;
+        for (l, failure) in failures.iter_mut().enumerate() {
+            if alive.0[l] && (largest.0[l] > bound || not_finite.0[l].is_nan()) {
                 // The same error as the scalar path, from this lane's state.
-                let lane_state: Vec<f64> = x_next.iter().map(|c| c[l]).collect();
-                failures[l] = Some(crate::simulate::divergence_error(
-                    &lane_state,
-                    &first.layout,
-                    bound,
-                    t_next,
+                let state: Vec<f64> = x_next.iter().map(|c| c.0[l]).collect();
+                *failure = Some(crate::simulate::divergence_error(
+                    &state, &layout, bound, t_next,
                 ));
-                alive[l] = false;
+                alive.0[l] = false;
             }
-            if !alive[l] {
-                // A dead lane keeps its last good state (benign numbers for the others' sake).
-                for c in 0..dim {
-                    x_next[c][l] = x[c][l];
-                }
+            any_dead |= !alive.0[l];
+        }
+        if any_dead {
+            if !alive.0.iter().any(|&a| a) {
+                break;
+            }
+            // A dead lane keeps its last good state (benign numbers for the others' sake).
+            for (next, now) in x_next.iter_mut().zip(&x) {
+                *next = Lanes::select(alive, *next, *now);
             }
         }
         std::mem::swap(&mut x, &mut x_next);
         std::mem::swap(&mut inputs_now, &mut inputs_next);
-        let (tracking, parameter, theta_p_squared) = system.squared_errors(&inputs_now, &x);
-        metrics.update(&alive, t_next, &tracking, &parameter, &theta_p_squared);
-        for l in 0..LANES {
-            if alive[l] {
-                steps[l] = k + 1;
+        after_step_lanes!(after, state, lane_noise, control => {
+            after.apply(&layout, (t_next, h, state), lane_noise, control, None)
+        });
+        metrics.update_lanes(alive, t_next, system.squared_errors(&inputs_now, &x));
+        for (steps, &alive) in steps.iter_mut().zip(&alive.0) {
+            if alive {
+                *steps = k + 1;
             }
         }
     }
     let wall_time = started.elapsed().as_secs_f64();
-    let outcomes = (0..lanes.len())
+    let outcomes = (0..runs.len())
         .map(|l| LaneOutcome {
-            metrics: metrics.finish(l, alive[l]),
+            metrics: metrics.finish_lane(l, alive.0[l]),
             failure: failures[l].clone(),
             steps: steps[l],
         })
         .collect();
     Some((outcomes, wall_time))
-}
-
-/// [`crate::metrics::MetricsAccumulator`] for every lane at once, with the same arithmetic:
-/// "not yet" (`None` there) is NaN here. Lanes that are not alive keep their values.
-struct LaneMetrics {
-    parameter_tolerance_squared: V,
-    tracking_tolerance_squared: V,
-    ise: V,
-    max_tracking_squared: V,
-    final_tracking_squared: V,
-    final_parameter_squared: V,
-    previous_time: f64,
-    previous_tracking_squared: V,
-    last_parameter_exit: V,
-    last_tracking_exit: V,
-    parameter_inside: [bool; LANES],
-    tracking_inside: [bool; LANES],
-}
-
-impl LaneMetrics {
-    fn new(lanes: &[&Prepared]) -> Self {
-        let squared = |value: f64| value * value;
-        LaneMetrics {
-            parameter_tolerance_squared: lanes_of(lanes, |p| {
-                squared(p.scenario.parameter_tolerance)
-            }),
-            tracking_tolerance_squared: lanes_of(lanes, |p| squared(p.scenario.tracking_tolerance)),
-            ise: splat(0.0),
-            max_tracking_squared: splat(0.0),
-            final_tracking_squared: splat(f64::NAN),
-            final_parameter_squared: splat(f64::NAN),
-            previous_time: f64::NAN,
-            previous_tracking_squared: splat(f64::NAN),
-            last_parameter_exit: splat(f64::NAN),
-            last_tracking_exit: splat(f64::NAN),
-            parameter_inside: [false; LANES],
-            tracking_inside: [false; LANES],
-        }
-    }
-
-    /// One step's squared errors, branch-free per lane (selects), so that it vectorises.
-    #[inline(always)]
-    fn update(
-        &mut self,
-        alive: &[bool; LANES],
-        t: f64,
-        tracking: &V,
-        parameter: &V,
-        theta_p_squared: &V,
-    ) {
-        let accumulate = !self.previous_time.is_nan();
-        let dt = t - self.previous_time;
-        let pick = |new: bool, a: f64, b: f64| if new { a } else { b };
-        for l in 0..LANES {
-            let live = alive[l];
-            let ise = self.ise[l] + 0.5 * dt * (tracking[l] + self.previous_tracking_squared[l]);
-            self.ise[l] = pick(live & accumulate, ise, self.ise[l]);
-            self.previous_tracking_squared[l] =
-                pick(live, tracking[l], self.previous_tracking_squared[l]);
-            // Compare-and-select rather than f64::max: the same value for the finite squares of a
-            // live lane, fewer instructions.
-            let max = if tracking[l] > self.max_tracking_squared[l] {
-                tracking[l]
-            } else {
-                self.max_tracking_squared[l]
-            };
-            self.max_tracking_squared[l] = pick(live, max, self.max_tracking_squared[l]);
-            self.final_tracking_squared[l] =
-                pick(live, tracking[l], self.final_tracking_squared[l]);
-            self.final_parameter_squared[l] =
-                pick(live, parameter[l], self.final_parameter_squared[l]);
-            let theta_p_floor = if theta_p_squared[l] > 1.0 {
-                theta_p_squared[l]
-            } else {
-                1.0
-            };
-            let parameter_inside =
-                parameter[l] <= self.parameter_tolerance_squared[l] * theta_p_floor;
-            let tracking_inside = tracking[l] <= self.tracking_tolerance_squared[l];
-            self.parameter_inside[l] =
-                (live & parameter_inside) | (!live & self.parameter_inside[l]);
-            self.tracking_inside[l] = (live & tracking_inside) | (!live & self.tracking_inside[l]);
-            self.last_parameter_exit[l] =
-                pick(live & !parameter_inside, t, self.last_parameter_exit[l]);
-            self.last_tracking_exit[l] =
-                pick(live & !tracking_inside, t, self.last_tracking_exit[l]);
-        }
-        self.previous_time = t;
-    }
-
-    /// Lane `l`'s metrics; `completed` if it reached the final time.
-    fn finish(&self, l: usize, completed: bool) -> Metrics {
-        let convergence = |inside: bool, last_exit: f64| {
-            if completed && inside {
-                if last_exit.is_nan() {
-                    0.0
-                } else {
-                    last_exit
-                }
-            } else {
-                f64::NAN
-            }
-        };
-        Metrics {
-            ise: self.ise[l],
-            max_tracking_error: self.max_tracking_squared[l].sqrt(),
-            final_tracking_error: self.final_tracking_squared[l].sqrt(),
-            final_parameter_error: self.final_parameter_squared[l].sqrt(),
-            parameter_convergence_time: convergence(
-                self.parameter_inside[l],
-                self.last_parameter_exit[l],
-            ),
-            tracking_convergence_time: convergence(
-                self.tracking_inside[l],
-                self.last_tracking_exit[l],
-            ),
-        }
-    }
-}
-
-/// `out = x + a·y` per component and lane.
-#[inline(always)]
-fn axpy(out: &mut [V], x: &[V], a: f64, y: &[V]) {
-    for ((o, xc), yc) in out.iter_mut().zip(x).zip(y) {
-        *o = lanes!(l => xc[l] + a * yc[l]);
-    }
 }

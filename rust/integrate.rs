@@ -9,6 +9,8 @@
 //! carries its index on the half-step grid ([`GridTime`]) so that periodic inputs can be
 //! advanced by recurrence (`signal::GridSignal`).
 
+use crate::lane::Lane;
+
 /// A stage time: `t` (s) and its index `half_steps` on the grid `t ≈ half_steps · dt/2`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GridTime {
@@ -31,35 +33,38 @@ impl GridTime {
 pub trait System {
     /// The time-dependent inputs at one instant.
     type Inputs: Clone;
+    /// A state component: `f64` for one run, [`crate::lane::Lanes`] for runs side by side.
+    type Value: Lane;
     /// Length of the state vector.
     fn dim(&self) -> usize;
     /// Evaluates the inputs at `time` into `out`. Called with non-decreasing grid indices
     /// within a run.
     fn inputs(&mut self, time: GridTime, out: &mut Self::Inputs);
     /// Writes f(inputs, x) into `dx` (same length as `x`).
-    fn derivative(&mut self, inputs: &Self::Inputs, x: &[f64], dx: &mut [f64]);
+    fn derivative(&mut self, inputs: &Self::Inputs, x: &[Self::Value], dx: &mut [Self::Value]);
 }
 
 /// The scratch space of one integrator, allocated once per run.
 #[derive(Debug, Clone)]
-pub struct Workspace<I> {
-    k1: Vec<f64>,
-    k2: Vec<f64>,
-    k3: Vec<f64>,
-    k4: Vec<f64>,
-    stage: Vec<f64>,
+pub struct Workspace<I, T = f64> {
+    k1: Vec<T>,
+    k2: Vec<T>,
+    k3: Vec<T>,
+    k4: Vec<T>,
+    stage: Vec<T>,
     midpoint_inputs: I,
 }
 
-impl<I: Clone> Workspace<I> {
+impl<I: Clone, T: Lane> Workspace<I, T> {
     /// Buffers for a state of length `dim`; `inputs` is any input value of the right shape.
     pub fn new(dim: usize, inputs: &I) -> Self {
+        let zeros = vec![T::splat(0.0); dim];
         Workspace {
-            k1: vec![0.0; dim],
-            k2: vec![0.0; dim],
-            k3: vec![0.0; dim],
-            k4: vec![0.0; dim],
-            stage: vec![0.0; dim],
+            k1: zeros.clone(),
+            k2: zeros.clone(),
+            k3: zeros.clone(),
+            k4: zeros.clone(),
+            stage: zeros,
             midpoint_inputs: inputs.clone(),
         }
     }
@@ -88,17 +93,17 @@ impl Method {
 /// `t_k`). Writes the inputs at `t_{k+1}` into `inputs_next` and the new state into `x_next`,
 /// leaving `x` intact, so a caller that finds `x_next` diverged still has the last good state.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 pub fn step<S: System>(
     method: Method,
     system: &mut S,
-    work: &mut Workspace<S::Inputs>,
+    work: &mut Workspace<S::Inputs, S::Value>,
     k: u64,
     dt: f64,
     inputs_now: &S::Inputs,
     inputs_next: &mut S::Inputs,
-    x: &[f64],
-    x_next: &mut [f64],
+    x: &[S::Value],
+    x_next: &mut [S::Value],
 ) {
     let dim = system.dim();
     let (x, x_next) = (&x[..dim], &mut x_next[..dim]);
@@ -110,7 +115,7 @@ pub fn step<S: System>(
         Method::Euler => {
             system.inputs(end, inputs_next);
             for j in 0..dim {
-                x_next[j] = x[j] + h * work.k1[j];
+                x_next[j] = x[j] + work.k1[j] * h;
             }
         }
         Method::Rk4 => {
@@ -143,8 +148,10 @@ pub fn step<S: System>(
                 &work.k3[..dim],
                 &work.k4[..dim],
             );
+            // Every component is computed into a value and stored whole: a store between the
+            // loads of one component would keep the lanes from vectorising.
             for j in 0..dim {
-                x_next[j] = x[j] + sixth * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+                x_next[j] = x[j] + (k1[j] + k2[j] * 2.0 + k3[j] * 2.0 + k4[j]) * sixth;
             }
         }
     }
@@ -152,9 +159,9 @@ pub fn step<S: System>(
 
 /// `out = x + a·y`.
 #[inline(always)]
-fn axpy_into(out: &mut [f64], x: &[f64], a: f64, y: &[f64]) {
-    for ((o, xi), yi) in out.iter_mut().zip(x).zip(y) {
-        *o = xi + a * yi;
+fn axpy_into<T: Lane>(out: &mut [T], x: &[T], a: f64, y: &[T]) {
+    for ((o, &xi), &yi) in out.iter_mut().zip(x).zip(y) {
+        *o = xi + yi * a;
     }
 }
 
@@ -167,6 +174,7 @@ mod tests {
 
     impl System for Forced {
         type Inputs = f64;
+        type Value = f64;
         fn dim(&self) -> usize {
             1
         }
@@ -188,7 +196,7 @@ mod tests {
     }
 
     /// `steps` steps of a scalar system from x(0) = `x0`; returns the final state.
-    fn run_steps<S: System<Inputs = f64>>(
+    fn run_steps<S: System<Inputs = f64, Value = f64>>(
         method: Method,
         system: &mut S,
         steps: u64,
@@ -223,6 +231,7 @@ mod tests {
 
     impl System for IndexProbe {
         type Inputs = f64;
+        type Value = f64;
         fn dim(&self) -> usize {
             1
         }

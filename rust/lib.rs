@@ -21,9 +21,11 @@
 //! ```
 
 pub mod actuator;
+pub mod after_step;
 pub mod algebraic;
 pub mod batch;
 pub mod companion;
+pub mod compiled;
 pub mod constraint;
 pub mod dims;
 pub mod dynamics;
@@ -31,6 +33,7 @@ pub mod ensemble;
 pub mod error;
 pub mod excitation;
 pub mod integrate;
+pub mod lane;
 pub mod layout;
 pub mod metrics;
 pub mod noise;

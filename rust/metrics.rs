@@ -5,6 +5,8 @@
 //! compared squared as well, `‖θ̂ − θ_p‖² ≤ tol²·max(‖θ_p‖², 1)` and `‖e_c‖² ≤ tol²`, and
 //! `mmac.reference` does the same so both agree on every boundary case.
 
+use crate::lane::Lane;
+
 /// Scalar summaries of one run. Norms are Euclidean; times in seconds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Metrics {
@@ -49,41 +51,35 @@ impl Metrics {
     }
 }
 
-/// Accumulates [`Metrics`] one step at a time.
+/// The metrics of one run (`T = f64`) or of lanes of runs, accumulated step by step with the
+/// same arithmetic either way: "not yet" is NaN, and each update takes a mask of the lanes
+/// still running (a diverged lane keeps its values). Everything is a select per lane, so the
+/// lane version vectorises.
 #[derive(Debug, Clone)]
-pub struct MetricsAccumulator {
-    parameter_tolerance_squared: f64,
-    tracking_tolerance_squared: f64,
-    ise: f64,
-    max_tracking_squared: f64,
-    final_tracking_squared: f64,
-    final_parameter_squared: f64,
-    previous: Option<(f64, f64)>,
-    last_parameter_exit: Option<f64>,
-    last_tracking_exit: Option<f64>,
-    parameter_inside: bool,
-    tracking_inside: bool,
+pub struct MetricsAccumulator<T: Lane = f64> {
+    parameter_tolerance_squared: T,
+    tracking_tolerance_squared: T,
+    ise: T,
+    max_tracking_squared: T,
+    final_tracking_squared: T,
+    final_parameter_squared: T,
+    /// The previous step time (NaN before the first update).
+    previous_time: f64,
+    previous_tracking_squared: T,
+    last_parameter_exit: T,
+    last_tracking_exit: T,
+    parameter_inside: T::Mask,
+    tracking_inside: T::Mask,
 }
 
-impl MetricsAccumulator {
+impl MetricsAccumulator<f64> {
+    /// The accumulator of one run with its two bands.
     pub fn new(parameter_tolerance: f64, tracking_tolerance: f64) -> Self {
-        MetricsAccumulator {
-            parameter_tolerance_squared: parameter_tolerance * parameter_tolerance,
-            tracking_tolerance_squared: tracking_tolerance * tracking_tolerance,
-            ise: 0.0,
-            max_tracking_squared: 0.0,
-            final_tracking_squared: f64::NAN,
-            final_parameter_squared: f64::NAN,
-            previous: None,
-            last_parameter_exit: None,
-            last_tracking_exit: None,
-            parameter_inside: false,
-            tracking_inside: false,
-        }
+        Self::with_tolerances(parameter_tolerance, tracking_tolerance)
     }
 
-    /// Takes the squared errors at step time `t`: ‖e_c‖², ‖θ̂ − θ_p‖² and ‖θ_p(t)‖².
-    #[inline]
+    /// One step's squared errors at step time `t` (s).
+    #[inline(always)]
     pub fn update(
         &mut self,
         t: f64,
@@ -91,39 +87,95 @@ impl MetricsAccumulator {
         parameter_squared: f64,
         theta_p_squared: f64,
     ) {
-        if let Some((t_previous, squared_previous)) = self.previous {
-            self.ise += 0.5 * (t - t_previous) * (tracking_squared + squared_previous);
-        }
-        self.previous = Some((t, tracking_squared));
-        self.max_tracking_squared = self.max_tracking_squared.max(tracking_squared);
-        self.final_tracking_squared = tracking_squared;
-        self.final_parameter_squared = parameter_squared;
+        self.update_lanes(
+            true,
+            t,
+            (tracking_squared, parameter_squared, theta_p_squared),
+        );
+    }
 
-        self.parameter_inside =
-            parameter_squared <= self.parameter_tolerance_squared * theta_p_squared.max(1.0);
-        if !self.parameter_inside {
-            self.last_parameter_exit = Some(t);
-        }
-        self.tracking_inside = tracking_squared <= self.tracking_tolerance_squared;
-        if !self.tracking_inside {
-            self.last_tracking_exit = Some(t);
+    /// The metrics; `completed` if the run reached the final time.
+    pub fn finish(&self, completed: bool) -> Metrics {
+        self.finish_lane(0, completed)
+    }
+}
+
+impl<T: Lane> MetricsAccumulator<T> {
+    /// The accumulator with the bands `‖θ̂ − θ_p‖ ≤ tol·max(‖θ_p‖, 1)` and `‖e_c‖ ≤ tol`, one
+    /// tolerance per lane.
+    pub fn with_tolerances(parameter_tolerance: T, tracking_tolerance: T) -> Self {
+        let nan = T::splat(f64::NAN);
+        MetricsAccumulator {
+            parameter_tolerance_squared: parameter_tolerance * parameter_tolerance,
+            tracking_tolerance_squared: tracking_tolerance * tracking_tolerance,
+            ise: T::splat(0.0),
+            max_tracking_squared: T::splat(0.0),
+            final_tracking_squared: nan,
+            final_parameter_squared: nan,
+            previous_time: f64::NAN,
+            previous_tracking_squared: nan,
+            last_parameter_exit: nan,
+            last_tracking_exit: nan,
+            parameter_inside: T::splat_mask(false),
+            tracking_inside: T::splat_mask(false),
         }
     }
 
-    /// The metrics of a run that reached its final time (`completed`) or stopped early.
-    pub fn finish(&self, completed: bool) -> Metrics {
-        let convergence = |inside: bool, last_exit: Option<f64>| {
-            if completed && inside {
-                last_exit.unwrap_or(0.0)
+    /// One step's squared errors ‖e_c‖², ‖θ̂ − θ_p‖², ‖θ_p‖² at step time `t` for the lanes
+    /// in `live`.
+    #[inline(always)]
+    pub fn update_lanes(
+        &mut self,
+        live: T::Mask,
+        t: f64,
+        (tracking, parameter, theta_p_squared): (T, T, T),
+    ) {
+        let accumulate = !self.previous_time.is_nan();
+        let step = t - self.previous_time;
+        if accumulate {
+            let ise = self.ise + (tracking + self.previous_tracking_squared) * (0.5 * step);
+            self.ise = T::select(live, ise, self.ise);
+        }
+        self.previous_tracking_squared = T::select(live, tracking, self.previous_tracking_squared);
+        // The compare-and-select maximum equals f64::max on the finite squares of a live lane.
+        self.max_tracking_squared = T::select(
+            live,
+            tracking.max_by_compare(self.max_tracking_squared),
+            self.max_tracking_squared,
+        );
+        self.final_tracking_squared = T::select(live, tracking, self.final_tracking_squared);
+        self.final_parameter_squared = T::select(live, parameter, self.final_parameter_squared);
+        let band = self.parameter_tolerance_squared * theta_p_squared.max_by_compare(T::splat(1.0));
+        let parameter_inside = parameter.le(band);
+        let tracking_inside = tracking.le(self.tracking_tolerance_squared);
+        self.parameter_inside = (live & parameter_inside) | (!live & self.parameter_inside);
+        self.tracking_inside = (live & tracking_inside) | (!live & self.tracking_inside);
+        let time = T::splat(t);
+        self.last_parameter_exit =
+            T::select(live & !parameter_inside, time, self.last_parameter_exit);
+        self.last_tracking_exit = T::select(live & !tracking_inside, time, self.last_tracking_exit);
+        self.previous_time = t;
+    }
+
+    /// Lane `l`'s metrics; `completed` if it reached the final time.
+    pub fn finish_lane(&self, l: usize, completed: bool) -> Metrics {
+        let convergence = |inside: T::Mask, last_exit: T| {
+            let last_exit = last_exit.lane(l);
+            if completed && T::mask_lane(inside, l) {
+                if last_exit.is_nan() {
+                    0.0
+                } else {
+                    last_exit
+                }
             } else {
                 f64::NAN
             }
         };
         Metrics {
-            ise: self.ise,
-            max_tracking_error: self.max_tracking_squared.sqrt(),
-            final_tracking_error: self.final_tracking_squared.sqrt(),
-            final_parameter_error: self.final_parameter_squared.sqrt(),
+            ise: self.ise.lane(l),
+            max_tracking_error: self.max_tracking_squared.lane(l).sqrt(),
+            final_tracking_error: self.final_tracking_squared.lane(l).sqrt(),
+            final_parameter_error: self.final_parameter_squared.lane(l).sqrt(),
             parameter_convergence_time: convergence(
                 self.parameter_inside,
                 self.last_parameter_exit,

@@ -21,6 +21,7 @@
 use std::ops::Range;
 
 use crate::error::{require_finite, require_finite_scalar, Error, Result};
+use crate::lane::{dot, Lane};
 
 /// Which robust modification the first level law uses.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -135,48 +136,108 @@ impl AdaptiveLaw {
         }
         Ok(())
     }
+}
 
-    /// Writes `θ̇` of one adapted vector into `out` (all shape (n,)).
+/// The robust law compiled for the engine: its form (shared by every lane) and its numbers
+/// (one per lane: σ, the dead zone's width², the box), for one run (`T = f64`) or lanes of runs.
+#[derive(Debug, Clone)]
+pub struct RobustRate<T> {
+    modification: Modification,
+    normalized: bool,
+    /// σ of the σ- and e-modification.
+    sigma: T,
+    /// The dead zone's width².
+    width_squared: T,
+    /// The projection's box, shape (n,) each (empty without projection).
+    lower: Vec<T>,
+    upper: Vec<T>,
+}
+
+impl<T: Lane> RobustRate<T> {
+    /// The law of lane `l` is `law(l)`; every lane's must have the form of lane 0's. `n` is
+    /// the plant order.
+    pub fn for_lanes<'a>(law: impl Fn(usize) -> &'a AdaptiveLaw, n: usize) -> Self {
+        let first = law(0);
+        let number = |value: &dyn Fn(&AdaptiveLaw) -> f64| T::from_fn(|l| value(law(l)));
+        let bound = |j: usize, lower: bool| {
+            number(&|law: &AdaptiveLaw| match &law.modification {
+                Modification::Projection { lower: low, upper } if lower => low[j],
+                Modification::Projection { upper, .. } => upper[j],
+                _ => 0.0,
+            })
+        };
+        let projection = matches!(first.modification, Modification::Projection { .. });
+        let box_len = if projection { n } else { 0 };
+        RobustRate {
+            modification: first.modification.clone(),
+            normalized: first.normalized,
+            sigma: number(&|law: &AdaptiveLaw| match law.modification {
+                Modification::Sigma { sigma } | Modification::E { sigma } => sigma,
+                _ => 0.0,
+            }),
+            width_squared: number(&|law: &AdaptiveLaw| match law.modification {
+                Modification::DeadZone { width } => width * width,
+                _ => 0.0,
+            }),
+            lower: (0..box_len).map(|j| bound(j, true)).collect(),
+            upper: (0..box_len).map(|j| bound(j, false)).collect(),
+        }
+    }
+
+    /// The plain gradient law (no modification, no normalization).
+    pub fn is_plain(&self) -> bool {
+        !self.normalized && self.modification == Modification::None
+    }
+
+    /// Whether ‖e‖² is read (the dead zone).
+    pub fn needs_error_norm(&self) -> bool {
+        matches!(self.modification, Modification::DeadZone { .. })
+    }
+
+    /// Writes `θ̇` of one adapted vector into `out` (all shape (n,)) by
+    /// `θ̇ = −(γ/m²)[εφ + ρ(θ − θ⁰)]`, gated by the dead zone and the projection. A gate that
+    /// differs between lanes is a select per lane, computing the rate either way.
     ///
     /// `error_pb` is ε = eᵀPeₙ, `error_squared` is ‖e‖² (read by the dead zone only),
     /// `phi` the regressor, `theta` the current and `theta0` the initial parameters.
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub fn rate(
         &self,
-        gamma: f64,
-        error_pb: f64,
-        error_squared: f64,
-        phi: &[f64],
-        theta: &[f64],
-        theta0: &[f64],
-        out: &mut [f64],
+        gamma: T,
+        (error_pb, error_squared): (T, T),
+        phi: &[T],
+        (theta, theta0): (&[T], &[T]),
+        out: &mut [T],
     ) {
         let n = out.len();
+        let zero = T::splat(0.0);
         let mut scale = -gamma;
         if self.normalized {
-            scale /= 1.0 + phi.iter().map(|v| v * v).sum::<f64>();
+            scale = scale / (dot(phi, phi) + 1.0);
         }
         let leakage = match &self.modification {
-            Modification::Sigma { sigma } => *sigma,
-            Modification::E { sigma } => sigma * error_pb.abs(),
-            Modification::DeadZone { width } if error_squared <= width * width => {
-                out.fill(0.0);
-                return;
-            }
-            _ => 0.0,
+            Modification::Sigma { .. } => self.sigma,
+            Modification::E { .. } => self.sigma * error_pb.abs(),
+            _ => zero,
         };
         for j in 0..n {
             out[j] = scale * (error_pb * phi[j] + leakage * (theta[j] - theta0[j]));
         }
-        if let Modification::Projection { lower, upper } = &self.modification {
-            for j in 0..n {
-                let outwards = (theta[j] >= upper[j] && out[j] > 0.0)
-                    || (theta[j] <= lower[j] && out[j] < 0.0);
-                if outwards {
-                    out[j] = 0.0;
+        match &self.modification {
+            Modification::DeadZone { .. } => {
+                let inside = error_squared.le(self.width_squared);
+                for value in out.iter_mut() {
+                    *value = T::select(inside, zero, *value);
                 }
             }
+            Modification::Projection { .. } => {
+                for j in 0..n {
+                    let outwards = (theta[j].ge(self.upper[j]) & out[j].gt(zero))
+                        | (theta[j].le(self.lower[j]) & out[j].lt(zero));
+                    out[j] = T::select(outwards, zero, out[j]);
+                }
+            }
+            _ => {}
         }
     }
 }
@@ -225,13 +286,11 @@ mod tests {
 
     fn rate(law: &AdaptiveLaw, error_pb: f64, error_squared: f64) -> [f64; 2] {
         let mut out = [0.0; 2];
-        law.rate(
+        RobustRate::<f64>::for_lanes(|_| law, 2).rate(
             2.0,
-            error_pb,
-            error_squared,
+            (error_pb, error_squared),
             &PHI,
-            &THETA,
-            &THETA0,
+            (&THETA, &THETA0),
             &mut out,
         );
         out

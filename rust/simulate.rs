@@ -4,19 +4,17 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use crate::algebraic::{self, Due, Estimate, Schedule};
-use crate::constraint::project_onto_simplex;
+use crate::after_step::AfterStep;
+use crate::compiled::Compiled;
 use crate::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed, FixedRobust};
 use crate::dynamics::{ClosedLoop, Inputs, Observation};
 use crate::error::{Error, Result};
-use crate::excitation::{ExcitationGram, ExcitationMeter};
+use crate::excitation::ExcitationMeter;
 use crate::integrate::{step, GridTime, System, Workspace};
 use crate::layout::{ControllerKind, Layout};
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::noise::NoiseSource;
-use crate::robust::ParameterBox;
-use crate::scenario::{Controller, Estimator, Prepared, Scenario, Tuning};
-use crate::switching::Switcher;
+use crate::scenario::{Prepared, Scenario};
 
 /// The recorded trajectory, time-first and flattened row-major.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -141,7 +139,9 @@ pub fn run_prepared_dynamic(prepared: &Prepared) -> Simulation {
 
 fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) -> Simulation {
     let scenario = &prepared.scenario;
-    let mut system = ClosedLoop::new(prepared, dims);
+    let compiled = Compiled::of(prepared);
+    let mut system = ClosedLoop::from_runs(&[(prepared, &compiled)], dims);
+    let mut after_step = AfterStep::new(prepared, &compiled);
     let layout = prepared.layout;
     let h = scenario.dt;
     let n_steps = prepared.n_steps;
@@ -155,58 +155,37 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
     let mut work = Workspace::new(system.dim(), &inputs_now);
     let mut metrics =
         MetricsAccumulator::new(scenario.parameter_tolerance, scenario.tracking_tolerance);
-    let mut schedule = algebraic_schedule(scenario);
-    let mut simplex = simplex_projection(scenario, &layout);
-    let mut gram = if scenario.accumulate_excitation {
-        ExcitationGram::new(&layout)
-    } else {
-        None
-    };
     let mut log = Vec::new();
     let mut trace = Trace::with_capacity(&layout, scenario.max_records());
     let mut meter = scenario.record_excitation.then(ExcitationMeter::default);
-    let parameter_box =
-        ParameterBox::new(scenario.adaptive_law(), adapted_ranges(scenario, &layout));
-    let mut switching = switching_logic(scenario);
-    if let Some((switcher, Tuning::Active)) = &switching {
-        system.tune_only(switcher.active);
-    }
 
     // ν_k is drawn at the start of step k and held over its stages; the initial observation
     // and the record after step k use the sample held then.
     let mut noise = scenario
         .measurement_noise
         .as_ref()
-        .map(|m| (NoiseSource::new(&m.std, m.seed), vec![0.0; dims.n()]));
-    let mut draw_noise = |system: &mut ClosedLoop<D>| {
-        if let Some((source, sample)) = &mut noise {
+        .map(|m| NoiseSource::new(&m.std, m.seed));
+    let mut sample = vec![0.0; dims.n()];
+    let mut draw_noise = |system: &mut ClosedLoop<D>, sample: &mut [f64]| {
+        if let Some(source) = &mut noise {
             source.sample(sample);
             system.set_noise(sample);
         }
     };
 
     let started = Instant::now();
-    draw_noise(&mut system);
+    draw_noise(&mut system, &mut sample);
     system.inputs(GridTime::step_start(0, h), &mut inputs_now);
-    if let Some(schedule) = &mut schedule {
-        run_algebraic(schedule, &mut system, &layout, 0.0, h, &mut x, &mut log);
-    }
-    if let Some(projection) = &mut simplex {
-        projection.apply(&layout, &mut x);
-    }
-    if let Some(gram) = &mut gram {
-        gram.accumulate(&layout, &x, 0.0);
-    }
+    after_step.start(&layout, (h, &mut x), &mut system.control(0), Some(&mut log));
+    metrics.update_lanes(true, 0.0, system.squared_errors(&inputs_now, &x));
     system.observe(&inputs_now, &x, &mut observation);
-    update_metrics(&mut metrics, 0.0, dims.n(), &x, &inputs_now, &observation);
-    let active = |switching: &Option<(Switcher, Tuning)>| switching.as_ref().map(|s| s.0.active);
     trace.push(
         &layout,
         (0.0, &x),
         &inputs_now,
         &observation,
         &mut meter,
-        active(&switching),
+        after_step.active_model(),
     );
 
     let mut failure = None;
@@ -219,7 +198,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
         }
         let t_next = (k + 1) as f64 * h;
         if k > 0 {
-            draw_noise(&mut system);
+            draw_noise(&mut system, &mut sample);
         }
         step(
             scenario.method,
@@ -245,63 +224,38 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
         std::mem::swap(&mut x, &mut x_next);
         std::mem::swap(&mut inputs_now, &mut inputs_next);
         steps = k + 1;
-        if let Some(parameter_box) = &parameter_box {
-            parameter_box.apply(&mut x);
-        }
-        if let Some((switcher, tuning)) = &mut switching {
-            if let Some(model) = switcher.update(t_next, &layout, &x, system.noise()) {
-                switcher.write_weights(&layout, &mut x);
-                if *tuning == Tuning::Active {
-                    system.tune_only(model);
-                }
-            }
-        }
-        if let Some(schedule) = &mut schedule {
-            run_algebraic(schedule, &mut system, &layout, t_next, h, &mut x, &mut log);
-        }
-        if let Some(projection) = &mut simplex {
-            projection.apply(&layout, &mut x);
-        }
-        if let Some(gram) = &mut gram {
-            gram.accumulate(&layout, &x, t_next);
-        }
-        system.observe(&inputs_now, &x, &mut observation);
-        update_metrics(
-            &mut metrics,
-            t_next,
-            dims.n(),
-            &x,
-            &inputs_now,
-            &observation,
+        after_step.apply(
+            &layout,
+            (t_next, h, &mut x),
+            &sample,
+            &mut system.control(0),
+            Some(&mut log),
         );
+        metrics.update_lanes(true, t_next, system.squared_errors(&inputs_now, &x));
         if steps % scenario.record_every == 0 || steps == n_steps {
+            system.observe(&inputs_now, &x, &mut observation);
             trace.push(
                 &layout,
                 (t_next, &x),
                 &inputs_now,
                 &observation,
                 &mut meter,
-                active(&switching),
+                after_step.active_model(),
             );
         }
     }
-    log.extend(schedule.as_ref().and_then(Schedule::summary));
-    if let Some((switcher, _)) = &switching {
-        log.push(format!(
-            "switching: {} switches, model {} in use at the end",
-            switcher.switches, switcher.active
-        ));
-    }
+    after_step.summary(&mut log);
     let last_time = steps as f64 * h;
     if failure.is_some() && trace.time.last() != Some(&last_time) {
         // The last finite state belongs to the partial result even off the record grid.
+        system.observe(&inputs_now, &x, &mut observation);
         trace.push(
             &layout,
             (last_time, &x),
             &inputs_now,
             &observation,
             &mut meter,
-            active(&switching),
+            after_step.active_model(),
         );
     }
     let wall_time = started.elapsed().as_secs_f64();
@@ -317,155 +271,8 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
         },
         failure,
         log,
-        excitation_gram: gram.map(ExcitationGram::into_integral),
-        switches: switching.as_ref().map(|(switcher, _)| switcher.switches),
-    }
-}
-
-/// Projection of α onto the simplex after every step, with its scratch space.
-struct SimplexProjection {
-    alpha: Vec<f64>,
-    sorted: Vec<f64>,
-}
-
-impl SimplexProjection {
-    /// Projects all N weights (ᾱ and α_N = 1 − Σᾱ) and writes ᾱ back into the state.
-    fn apply(&mut self, layout: &Layout, x: &mut [f64]) {
-        let alpha_bar = &mut x[layout.alpha_bar()];
-        let last = self.alpha.len() - 1;
-        self.alpha[..last].copy_from_slice(alpha_bar);
-        self.alpha[last] = 1.0 - alpha_bar.iter().sum::<f64>();
-        project_onto_simplex(&mut self.alpha, &mut self.sorted);
-        alpha_bar.copy_from_slice(&self.alpha[..last]);
-    }
-}
-
-/// The simplex projection, if the scenario asks for it.
-fn simplex_projection(scenario: &Scenario, layout: &Layout) -> Option<SimplexProjection> {
-    match &scenario.controller {
-        Controller::SecondLevel {
-            simplex_constraint: true,
-            ..
-        } => Some(SimplexProjection {
-            alpha: vec![0.0; layout.n_models()],
-            sorted: vec![0.0; layout.n_models()],
-        }),
-        _ => None,
-    }
-}
-
-/// The state ranges of the parameter vectors the first level law adapts: k of direct MRAC,
-/// the adaptive models of a bank.
-fn adapted_ranges(scenario: &Scenario, layout: &Layout) -> Vec<std::ops::Range<usize>> {
-    match &scenario.controller {
-        Controller::Direct { .. } => vec![layout.gains()],
-        controller => {
-            let (_, adaptive) = controller.bank();
-            (0..adaptive.len())
-                .filter(|&i| adaptive[i])
-                .map(|i| layout.theta_model(i))
-                .collect()
-        }
-    }
-}
-
-/// The switcher and its tuning policy, if the scenario switches.
-fn switching_logic(scenario: &Scenario) -> Option<(Switcher, Tuning)> {
-    match &scenario.controller {
-        Controller::Switching {
-            models,
-            c1,
-            c2,
-            hysteresis,
-            dwell_time,
-            initial_model,
-            tuning,
-            ..
-        } => Some((
-            Switcher::new(
-                *c1,
-                *c2,
-                *hysteresis,
-                *dwell_time,
-                *initial_model,
-                models.len(),
-            ),
-            *tuning,
-        )),
-        _ => None,
-    }
-}
-
-/// The algebraic estimator's schedule, if the scenario uses it.
-fn algebraic_schedule(scenario: &Scenario) -> Option<Schedule> {
-    match &scenario.controller {
-        Controller::SecondLevel {
-            estimator:
-                Estimator::Algebraic {
-                    at,
-                    every_step,
-                    min_singular,
-                    pair_spacing,
-                },
-            ..
-        } => Some(Schedule::new(
-            at.clone(),
-            *every_step,
-            *min_singular,
-            *pair_spacing,
-        )),
-        _ => None,
-    }
-}
-
-/// Estimates ᾱ algebraically at step time `t` if the schedule says so: writes it into the
-/// state, switches the feedback on, and logs listed instants.
-fn run_algebraic<D: Dims>(
-    schedule: &mut Schedule,
-    system: &mut ClosedLoop<D>,
-    layout: &Layout,
-    t: f64,
-    h: f64,
-    x: &mut [f64],
-    log: &mut Vec<String>,
-) {
-    schedule.take_snapshots(t, h, &x[layout.theta_models()]);
-    let Some(due) = schedule.due(t, h) else {
-        return;
-    };
-    let (estimate, regressor) = match (due, schedule.pair_spacing) {
-        (Due::Instant { index }, Some(_)) => match schedule.snapshot(index) {
-            Some(then) => (
-                algebraic::estimate_pair(layout, then, x, schedule.min_singular),
-                "Phi(t1) - Phi(t2)",
-            ),
-            None => return,
-        },
-        _ => (algebraic::estimate(layout, x, schedule.min_singular), "E"),
-    };
-    match estimate {
-        Estimate::Solved {
-            alpha_bar,
-            min_singular,
-        } => {
-            x[layout.alpha_bar()].copy_from_slice(&alpha_bar);
-            system.enable_feedback();
-            match due {
-                Due::Instant { .. } => log.push(format!(
-                    "t = {t}: alpha estimated algebraically, alpha_bar = {alpha_bar:?} \
-                     (smallest singular value of {regressor} {min_singular:.3e})"
-                )),
-                Due::EveryStep => schedule.estimated_steps += 1,
-            }
-        }
-        Estimate::IllConditioned { min_singular } => match due {
-            Due::Instant { .. } => log.push(format!(
-                "t = {t}: algebraic estimate skipped: smallest singular value of {regressor} \
-                 {min_singular:.3e} < min_singular {:e}",
-                schedule.min_singular
-            )),
-            Due::EveryStep => schedule.skipped_steps += 1,
-        },
+        switches: after_step.switches(),
+        excitation_gram: after_step.into_gram(),
     }
 }
 
@@ -540,30 +347,6 @@ impl Trace {
             }
         }
     }
-}
-
-/// Feeds the squared errors at step time `t` to the accumulator; `n` is the plant order
-/// (a constant in loops compiled for fixed sizes, hence the forced inlining).
-#[inline(always)]
-fn update_metrics(
-    metrics: &mut MetricsAccumulator,
-    t: f64,
-    n: usize,
-    x: &[f64],
-    inputs: &Inputs,
-    observation: &Observation,
-) {
-    let (x_p, x_m) = (&x[..n], &x[n..2 * n]);
-    let (theta_hat, theta_p) = (&observation.theta_hat[..n], &inputs.theta_p[..n]);
-    let mut tracking = 0.0;
-    let mut parameter = 0.0;
-    let mut theta_p_squared = 0.0;
-    for j in 0..n {
-        tracking += (x_p[j] - x_m[j]).powi(2);
-        parameter += (theta_hat[j] - theta_p[j]).powi(2);
-        theta_p_squared += theta_p[j].powi(2);
-    }
-    metrics.update(t, tracking, parameter, theta_p_squared);
 }
 
 /// Whether a component of `x` is NaN or beyond ±`bound`: one branch-free pass per step,

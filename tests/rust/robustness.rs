@@ -1,7 +1,7 @@
 //! The robustness features through the public API: the vector field with an actuator and
 //! disturbances at a known state, zero lag equal to no actuator, drift under a constant
 //! disturbance against σ-modification, the projection's box, switching to the coinciding
-//! model, and the ensemble kernel refusing all of them.
+//! model, and the ensemble kernel taking all of them.
 
 use mmac::dims::Dynamic;
 use mmac::dynamics::ClosedLoop;
@@ -142,7 +142,7 @@ fn tuning_the_active_model_leaves_the_others_alone() {
 }
 
 #[test]
-fn the_ensemble_kernel_refuses_every_robustness_extra() {
+fn the_ensemble_kernel_takes_every_robustness_extra() {
     let base = example1(example1_second_level(true), 1.0, 1_000_000);
     assert!(ensemble::supports(&base.prepare().unwrap()));
     let mut cases = Vec::new();
@@ -168,7 +168,7 @@ fn the_ensemble_kernel_refuses_every_robustness_extra() {
     s.controller = switching(EXAMPLE1_MODELS.iter().map(|m| m.to_vec()).collect(), true);
     cases.push(s);
     for case in cases {
-        assert!(!ensemble::supports(&case.prepare().unwrap()), "{case:?}");
+        assert!(ensemble::supports(&case.prepare().unwrap()), "{case:?}");
     }
 }
 

@@ -1,0 +1,237 @@
+//! The operations between two steps, in their one order (docs/conventions.md): clamp the
+//! adapted parameters into the projection's box, decide on switching, estimate α
+//! algebraically, project α onto the simplex, accumulate the excitation Gram integral.
+//!
+//! They work on one run's state, so the single-run loop and the ensemble kernel (lane by
+//! lane) run the same code; what they change in the law (the tuned model, the estimate-based
+//! feedback) goes through [`LawControl`].
+
+use crate::algebraic::{self, Due, Estimate, Schedule};
+use crate::compiled::Compiled;
+use crate::constraint::project_onto_simplex;
+use crate::excitation::ExcitationGram;
+use crate::layout::Layout;
+use crate::robust::ParameterBox;
+use crate::scenario::{Prepared, Tuning};
+use crate::switching::Switcher;
+
+/// What the after-step operations may change in a run's vector field.
+pub trait LawControl {
+    /// Only model `model` adapts from now on (switching with `Tuning::Active`).
+    fn tune_only(&mut self, model: usize);
+    /// u feeds back the estimate from now on (after the first algebraic estimate).
+    fn enable_feedback(&mut self);
+}
+
+/// One run's after-step operations, each present only if the scenario asks for it.
+#[derive(Debug, Clone)]
+pub struct AfterStep {
+    parameter_box: Option<ParameterBox>,
+    switching: Option<(Switcher, Tuning)>,
+    schedule: Option<Schedule>,
+    simplex: Option<SimplexProjection>,
+    gram: Option<ExcitationGram>,
+}
+
+impl AfterStep {
+    /// The operations of one compiled run.
+    pub fn new(prepared: &Prepared, compiled: &Compiled) -> Self {
+        let scenario = &prepared.scenario;
+        let layout = &prepared.layout;
+        let n_models = layout.n_models();
+        AfterStep {
+            parameter_box: ParameterBox::new(scenario.adaptive_law(), compiled.adapted.clone()),
+            switching: compiled.switching.map(|rule| {
+                (
+                    Switcher::new(
+                        rule.c1,
+                        rule.c2,
+                        rule.hysteresis,
+                        rule.dwell_time,
+                        rule.initial_model,
+                        n_models,
+                    ),
+                    rule.tuning,
+                )
+            }),
+            schedule: compiled.algebraic.as_ref().map(|rule| {
+                Schedule::new(
+                    rule.at.clone(),
+                    rule.every_step,
+                    rule.min_singular,
+                    rule.pair_spacing,
+                )
+            }),
+            simplex: compiled.simplex.then(|| SimplexProjection {
+                alpha: vec![0.0; n_models],
+                sorted: vec![0.0; n_models],
+            }),
+            gram: if scenario.accumulate_excitation {
+                ExcitationGram::new(layout)
+            } else {
+                None
+            },
+        }
+    }
+
+    /// Whether there is nothing to do between steps (the ensemble kernel then never unpacks
+    /// a lane).
+    pub fn is_empty(&self) -> bool {
+        self.parameter_box.is_none()
+            && self.switching.is_none()
+            && self.schedule.is_none()
+            && self.simplex.is_none()
+            && self.gram.is_none()
+    }
+
+    /// At t = 0, before the first step: the operations that also hold for the initial state
+    /// (the algebraic estimate, the simplex, the Gram integral's first point).
+    pub fn start(
+        &mut self,
+        layout: &Layout,
+        (h, x): (f64, &mut [f64]),
+        control: &mut impl LawControl,
+        log: Option<&mut Vec<String>>,
+    ) {
+        if let Some(schedule) = &mut self.schedule {
+            run_algebraic(schedule, control, layout, (0.0, h), x, log);
+        }
+        if let Some(projection) = &mut self.simplex {
+            projection.apply(layout, x);
+        }
+        if let Some(gram) = &mut self.gram {
+            gram.accumulate(layout, x, 0.0);
+        }
+    }
+
+    /// After the step that reached time `t`, in the documented order. `noise` is the step's
+    /// ν (what the switcher's errors see).
+    pub fn apply(
+        &mut self,
+        layout: &Layout,
+        (t, h, x): (f64, f64, &mut [f64]),
+        noise: &[f64],
+        control: &mut impl LawControl,
+        log: Option<&mut Vec<String>>,
+    ) {
+        if let Some(parameter_box) = &self.parameter_box {
+            parameter_box.apply(x);
+        }
+        if let Some((switcher, tuning)) = &mut self.switching {
+            if let Some(model) = switcher.update(t, layout, x, noise) {
+                switcher.write_weights(layout, x);
+                if *tuning == Tuning::Active {
+                    control.tune_only(model);
+                }
+            }
+        }
+        if let Some(schedule) = &mut self.schedule {
+            run_algebraic(schedule, control, layout, (t, h), x, log);
+        }
+        if let Some(projection) = &mut self.simplex {
+            projection.apply(layout, x);
+        }
+        if let Some(gram) = &mut self.gram {
+            gram.accumulate(layout, x, t);
+        }
+    }
+
+    /// The model in use (switching only).
+    pub fn active_model(&self) -> Option<usize> {
+        self.switching.as_ref().map(|(switcher, _)| switcher.active)
+    }
+
+    /// Switches made (switching only).
+    pub fn switches(&self) -> Option<usize> {
+        self.switching
+            .as_ref()
+            .map(|(switcher, _)| switcher.switches)
+    }
+
+    /// The end-of-run lines for the log (the every-step estimates, the switches).
+    pub fn summary(&self, log: &mut Vec<String>) {
+        log.extend(self.schedule.as_ref().and_then(Schedule::summary));
+        if let Some((switcher, _)) = &self.switching {
+            log.push(format!(
+                "switching: {} switches, model {} in use at the end",
+                switcher.switches, switcher.active
+            ));
+        }
+    }
+
+    /// `∫ EᵀE dt` over the steps reached, if the scenario asked for it.
+    pub fn into_gram(self) -> Option<Vec<f64>> {
+        self.gram.map(ExcitationGram::into_integral)
+    }
+}
+
+/// Projection of α onto the simplex after every step, with its scratch space.
+#[derive(Debug, Clone)]
+struct SimplexProjection {
+    alpha: Vec<f64>,
+    sorted: Vec<f64>,
+}
+
+impl SimplexProjection {
+    /// Projects all N weights (ᾱ and α_N = 1 − Σᾱ) and writes ᾱ back into the state.
+    fn apply(&mut self, layout: &Layout, x: &mut [f64]) {
+        let alpha_bar = &mut x[layout.alpha_bar()];
+        let last = self.alpha.len() - 1;
+        self.alpha[..last].copy_from_slice(alpha_bar);
+        self.alpha[last] = 1.0 - alpha_bar.iter().sum::<f64>();
+        project_onto_simplex(&mut self.alpha, &mut self.sorted);
+        alpha_bar.copy_from_slice(&self.alpha[..last]);
+    }
+}
+
+/// Estimates ᾱ algebraically at step time `t` if the schedule says so: writes it into the
+/// state, switches the feedback on, and logs listed instants (when there is a log).
+fn run_algebraic(
+    schedule: &mut Schedule,
+    control: &mut impl LawControl,
+    layout: &Layout,
+    (t, h): (f64, f64),
+    x: &mut [f64],
+    log: Option<&mut Vec<String>>,
+) {
+    schedule.take_snapshots(t, h, &x[layout.theta_models()]);
+    let Some(due) = schedule.due(t, h) else {
+        return;
+    };
+    let (estimate, regressor) = match (due, schedule.pair_spacing) {
+        (Due::Instant { index }, Some(_)) => match schedule.snapshot(index) {
+            Some(then) => (
+                algebraic::estimate_pair(layout, then, x, schedule.min_singular),
+                "Phi(t1) - Phi(t2)",
+            ),
+            None => return,
+        },
+        _ => (algebraic::estimate(layout, x, schedule.min_singular), "E"),
+    };
+    match estimate {
+        Estimate::Solved {
+            alpha_bar,
+            min_singular,
+        } => {
+            x[layout.alpha_bar()].copy_from_slice(&alpha_bar);
+            control.enable_feedback();
+            match (due, log) {
+                (Due::Instant { .. }, Some(log)) => log.push(format!(
+                    "t = {t}: alpha estimated algebraically, alpha_bar = {alpha_bar:?} \
+                     (smallest singular value of {regressor} {min_singular:.3e})"
+                )),
+                (Due::Instant { .. }, None) => {}
+                (Due::EveryStep, _) => schedule.estimated_steps += 1,
+            }
+        }
+        Estimate::IllConditioned { min_singular } => match (due, log) {
+            (Due::Instant { .. }, Some(log)) => log.push(format!(
+                "t = {t}: algebraic estimate skipped: smallest singular value of {regressor} \
+                 {min_singular:.3e} < min_singular {:e}",
+                schedule.min_singular
+            )),
+            (Due::Instant { .. }, None) => {}
+            (Due::EveryStep, _) => schedule.skipped_steps += 1,
+        },
+    }
+}
