@@ -4,7 +4,8 @@
 //!
 //! They work on one run's state, so the single-run loop and the ensemble kernel (lane by
 //! lane) run the same code; what they change in the law (the tuned model, the estimate-based
-//! feedback) goes through [`LawControl`].
+//! feedback) they return as [`LawChanges`] for the loop to apply: the vector field is never
+//! handed to this (not inlined) code, so the optimiser may keep its numbers in registers.
 
 use crate::algebraic::{self, Due, Estimate, Schedule};
 use crate::compiled::Compiled;
@@ -15,12 +16,13 @@ use crate::robust::ParameterBox;
 use crate::scenario::{Prepared, Tuning};
 use crate::switching::Switcher;
 
-/// What the after-step operations may change in a run's vector field.
-pub trait LawControl {
-    /// Only model `model` adapts from now on (switching with `Tuning::Active`).
-    fn tune_only(&mut self, model: usize);
+/// What the after-step operations of one step ask of a run's law.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LawChanges {
+    /// Only this model adapts from now on (switching with `Tuning::Active`).
+    pub tune_only: Option<usize>,
     /// u feeds back the estimate from now on (after the first algebraic estimate).
-    fn enable_feedback(&mut self);
+    pub enable_feedback: bool,
 }
 
 /// One run's after-step operations, each present only if the scenario asks for it.
@@ -90,11 +92,11 @@ impl AfterStep {
         &mut self,
         layout: &Layout,
         (h, x): (f64, &mut [f64]),
-        control: &mut impl LawControl,
         log: Option<&mut Vec<String>>,
-    ) {
+    ) -> LawChanges {
+        let mut changes = LawChanges::default();
         if let Some(schedule) = &mut self.schedule {
-            run_algebraic(schedule, control, layout, (0.0, h), x, log);
+            run_algebraic(schedule, &mut changes, layout, (0.0, h), x, log);
         }
         if let Some(projection) = &mut self.simplex {
             projection.apply(layout, x);
@@ -102,6 +104,7 @@ impl AfterStep {
         if let Some(gram) = &mut self.gram {
             gram.accumulate(layout, x, 0.0);
         }
+        changes
     }
 
     /// After the step that reached time `t`, in the documented order. `noise` is the step's
@@ -111,9 +114,9 @@ impl AfterStep {
         layout: &Layout,
         (t, h, x): (f64, f64, &mut [f64]),
         noise: &[f64],
-        control: &mut impl LawControl,
         log: Option<&mut Vec<String>>,
-    ) {
+    ) -> LawChanges {
+        let mut changes = LawChanges::default();
         if let Some(parameter_box) = &self.parameter_box {
             parameter_box.apply(x);
         }
@@ -121,18 +124,42 @@ impl AfterStep {
             if let Some(model) = switcher.update(t, layout, x, noise) {
                 switcher.write_weights(layout, x);
                 if *tuning == Tuning::Active {
-                    control.tune_only(model);
+                    changes.tune_only = Some(model);
                 }
             }
         }
         if let Some(schedule) = &mut self.schedule {
-            run_algebraic(schedule, control, layout, (t, h), x, log);
+            run_algebraic(schedule, &mut changes, layout, (t, h), x, log);
         }
         if let Some(projection) = &mut self.simplex {
             projection.apply(layout, x);
         }
         if let Some(gram) = &mut self.gram {
             gram.accumulate(layout, x, t);
+        }
+        changes
+    }
+
+    /// Hands the box clamp over to a caller that clamps all lanes at once (the ensemble
+    /// kernel); it runs first, so the order stays the documented one.
+    pub fn take_parameter_box(&mut self) -> Option<ParameterBox> {
+        self.parameter_box.take()
+    }
+
+    /// The part of the state the operations read and write: all of it with switching, the
+    /// algebraic estimator or the Gram integral, only ᾱ with the simplex alone, nothing
+    /// without operations. (The ensemble kernel unpacks only this range of a lane.)
+    pub fn footprint(&self, layout: &Layout) -> std::ops::Range<usize> {
+        if self.parameter_box.is_some()
+            || self.switching.is_some()
+            || self.schedule.is_some()
+            || self.gram.is_some()
+        {
+            0..layout.dim()
+        } else if self.simplex.is_some() {
+            layout.alpha_bar()
+        } else {
+            0..0
         }
     }
 
@@ -188,7 +215,7 @@ impl SimplexProjection {
 /// state, switches the feedback on, and logs listed instants (when there is a log).
 fn run_algebraic(
     schedule: &mut Schedule,
-    control: &mut impl LawControl,
+    changes: &mut LawChanges,
     layout: &Layout,
     (t, h): (f64, f64),
     x: &mut [f64],
@@ -214,7 +241,7 @@ fn run_algebraic(
             min_singular,
         } => {
             x[layout.alpha_bar()].copy_from_slice(&alpha_bar);
-            control.enable_feedback();
+            changes.enable_feedback = true;
             match (due, log) {
                 (Due::Instant { .. }, Some(log)) => log.push(format!(
                     "t = {t}: alpha estimated algebraically, alpha_bar = {alpha_bar:?} \

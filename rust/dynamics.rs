@@ -30,7 +30,7 @@
 use std::ops::Range;
 
 use crate::actuator::Actuator;
-use crate::after_step::LawControl;
+use crate::after_step::LawChanges;
 use crate::compiled::{Compiled, LawKind};
 use crate::dims::Dims;
 use crate::integrate::{GridTime, System};
@@ -96,8 +96,6 @@ struct Law<T: Lane> {
     feedback: T::Mask,
     /// Whether some lane does not feed back yet (algebraic estimator only).
     any_open_loop: bool,
-    /// Σ α_i e_i for orders above [`STACK_ORDER`], allocated once so the loop never allocates.
-    weighted_error: Vec<T>,
 }
 
 /// The robust form of the first level law and the initial values its leakage pulls to.
@@ -140,8 +138,11 @@ pub struct ClosedLoop<D: Dims, T: Lane = f64> {
     noise: Vec<T>,
     /// Whether the scenario has measurement noise (x_p + ν is then what the controller sees).
     noisy: bool,
-    /// Room for x_p + ν, shape (n,), allocated once.
+    /// Room for x_p + ν, shape (n,), allocated once (for the record, and for orders above
+    /// [`STACK_ORDER`]).
     measured_scratch: Vec<T>,
+    /// Room for Σ α_i e_i, shape (n,), for orders above [`STACK_ORDER`].
+    weighted_scratch: Vec<T>,
 }
 
 /// The plant state as the controller and the identifiers measure it: `x_p + ν` with noise
@@ -196,7 +197,6 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
             alpha_gain: lanes(&|_, c| c.alpha_gain),
             feedback: T::splat_mask(compiled.feedback),
             any_open_loop: !compiled.feedback,
-            weighted_error: vec![T::splat(0.0); n],
         };
         for (l, &(_, compiled)) in runs.iter().enumerate() {
             if let Some(rule) = compiled.switching {
@@ -259,10 +259,12 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
             noise: vec![T::splat(0.0); n],
             noisy: scenario.measurement_noise.is_some(),
             measured_scratch: vec![T::splat(0.0); n],
+            weighted_scratch: vec![T::splat(0.0); n],
         }
     }
 
     /// Sets ν for the coming step (measurement noise; see `noise.rs`).
+    #[inline(always)]
     pub fn set_noise(&mut self, noise: &[T]) {
         self.noise.copy_from_slice(noise);
     }
@@ -272,11 +274,14 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
         &self.noise
     }
 
-    /// The after-step operations' handle on lane `lane` of this vector field.
-    pub fn control(&mut self, lane: usize) -> LaneControl<'_, T> {
-        LaneControl {
-            law: &mut self.law,
-            lane,
+    /// Applies what lane `lane`'s after-step operations asked for.
+    #[inline(always)]
+    pub fn apply_changes(&mut self, lane: usize, changes: LawChanges) {
+        if let Some(model) = changes.tune_only {
+            self.law.tune_only(lane, model);
+        }
+        if changes.enable_feedback {
+            T::set_mask_lane(&mut self.law.feedback, lane, true);
         }
     }
 
@@ -301,27 +306,23 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
         let theta_m = &self.reference.theta_m[..n];
         let zero = T::splat(0.0);
         let (mut tracking, mut parameter, mut theta_p_squared) = (zero, zero, zero);
-        let mut accumulate = |j: usize, theta_hat: T| {
-            let e_c = x_p[j] - x_m[j];
-            let e_theta = theta_hat - theta_p[j];
-            tracking += e_c * e_c;
-            parameter += e_theta * e_theta;
-            theta_p_squared += theta_p[j] * theta_p[j];
-        };
-        match self.law.kind {
-            LawKind::Direct => {
-                let k = &x[2 * n..3 * n];
-                for j in 0..n {
-                    accumulate(j, theta_m[j] - k[j]);
-                }
-            }
+        let thetas_start = (2 + n_models) * n;
+        let alpha_start = thetas_start + n_models * n;
+        let (thetas, alpha_bar, alpha_last) = match self.law.kind {
+            LawKind::Direct => (&x[..0], &x[..0], zero),
             LawKind::Bank => {
-                let thetas_start = (2 + n_models) * n;
-                let thetas = &x[thetas_start..thetas_start + n_models * n];
-                let alpha_start = thetas_start + n_models * n;
                 let alpha_bar = &x[alpha_start..alpha_start + n_models - 1];
-                let alpha_last = T::splat(1.0) - sum(alpha_bar);
-                for j in 0..n {
+                (
+                    &x[thetas_start..thetas_start + n_models * n],
+                    alpha_bar,
+                    T::splat(1.0) - sum(alpha_bar),
+                )
+            }
+        };
+        for j in 0..n {
+            let theta_hat = match self.law.kind {
+                LawKind::Direct => theta_m[j] - x[2 * n + j],
+                LawKind::Bank => {
                     // θ̂_j = Σ_i α_i θ_ij, accumulated from 0 in model order.
                     let mut theta_hat = zero;
                     for i in 0..n_models {
@@ -332,9 +333,14 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
                         };
                         theta_hat += alpha_i * thetas[i * n + j];
                     }
-                    accumulate(j, theta_hat);
+                    theta_hat
                 }
-            }
+            };
+            let e_c = x_p[j] - x_m[j];
+            let e_theta = theta_hat - theta_p[j];
+            tracking += e_c * e_c;
+            parameter += e_theta * e_theta;
+            theta_p_squared += theta_p[j] * theta_p[j];
         }
         (tracking, parameter, theta_p_squared)
     }
@@ -411,22 +417,6 @@ impl<T: Lane> Law<T> {
     }
 }
 
-/// The after-step operations' handle on one lane of a vector field's law.
-pub struct LaneControl<'a, T: Lane> {
-    law: &'a mut Law<T>,
-    lane: usize,
-}
-
-impl<T: Lane> LawControl for LaneControl<'_, T> {
-    fn tune_only(&mut self, model: usize) {
-        self.law.tune_only(self.lane, model);
-    }
-
-    fn enable_feedback(&mut self) {
-        T::set_mask_lane(&mut self.law.feedback, self.lane, true);
-    }
-}
-
 /// What reaches the plant's input besides the commanded u. Built empty (both `None`) when
 /// the sizes say there are no robustness extras, which the sized loops fold to `u` itself.
 #[derive(Debug, Clone, Copy)]
@@ -471,7 +461,7 @@ fn plant_and_reference<T: Lane>(
 struct Parts<'a, D, T: Lane> {
     dims: D,
     reference: &'a Reference<T>,
-    law: &'a mut Law<T>,
+    law: &'a Law<T>,
     robust: &'a RobustLaw<T>,
 }
 
@@ -534,9 +524,10 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
     /// The models, their laws and the α law. Returns the commanded u.
     #[inline(always)]
     fn bank_derivative(
-        &mut self,
+        &self,
         (inputs, drive): (&Inputs<T>, Drive<T>),
         (x, measured): (&[T], &[T]),
+        weighted_error: &mut [T],
         dx: &mut [T],
     ) -> T {
         let n = self.dims.n();
@@ -558,21 +549,14 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
             thetas: dthetas,
             alpha_bar: dalpha_bar,
         } = bank_parts_mut(dx, n, n_models);
-        let law = &mut *self.law;
+        let law = self.law;
         let robust = self.robust;
         let theta_m = &self.reference.theta_m[..n];
         let p_b = &self.reference.p_b[..n];
         let model_gains = &law.model_gains[..n_models];
         let zero = T::splat(0.0);
-        // Σ α_i e_i lives on the stack for the usual orders, so it can stay in registers.
-        let mut on_stack = [zero; STACK_ORDER];
-        let weighted_error = if n <= STACK_ORDER {
-            &mut on_stack[..n]
-        } else {
-            let on_heap = &mut law.weighted_error[..n];
-            on_heap.fill(zero);
-            on_heap
-        };
+        // Σ α_i e_i, zero on entry.
+        let weighted_error = &mut weighted_error[..n];
 
         let alpha_last = T::splat(1.0) - sum(alpha_bar);
         let alpha = |i: usize| {
@@ -672,7 +656,7 @@ impl<D: Dims, T: Lane> System for ClosedLoop<D, T> {
         self.dims.state_dim()
     }
 
-    #[inline]
+    #[inline(always)]
     fn inputs(&mut self, time: GridTime, out: &mut Inputs<T>) {
         for (j, signal) in &mut self.varying_theta_p {
             out.theta_p[*j] = T::splat(signal.value(time.half_steps, time.t));
@@ -696,12 +680,54 @@ impl<D: Dims, T: Lane> System for ClosedLoop<D, T> {
     #[inline(always)]
     fn derivative(&mut self, inputs: &Inputs<T>, x: &[T], dx: &mut [T]) {
         let n = self.dims.n();
-        let measured = measured(
-            &x[..n],
-            &self.noise[..n],
-            self.noisy,
-            &mut self.measured_scratch[..n],
-        );
+        let zero = T::splat(0.0);
+        if n <= STACK_ORDER {
+            // The scratch vectors of the usual orders are locals, so that they stay in
+            // registers (a buffer reached through `self` could alias the derivative).
+            let mut measured = [zero; STACK_ORDER];
+            let mut weighted_error = [zero; STACK_ORDER];
+            self.evaluate(
+                inputs,
+                x,
+                (&mut measured[..n], &mut weighted_error[..n]),
+                dx,
+            );
+        } else {
+            let mut measured = std::mem::take(&mut self.measured_scratch);
+            let mut weighted_error = std::mem::take(&mut self.weighted_scratch);
+            weighted_error.fill(zero);
+            self.evaluate(
+                inputs,
+                x,
+                (&mut measured[..n], &mut weighted_error[..n]),
+                dx,
+            );
+            self.measured_scratch = measured;
+            self.weighted_scratch = weighted_error;
+        }
+    }
+}
+
+impl<D: Dims, T: Lane> ClosedLoop<D, T> {
+    /// The vector field with the scratch vectors `measured` (filled here with x_p + ν, or
+    /// x_p) and `weighted_error` (zero), both of length n.
+    #[inline(always)]
+    fn evaluate(
+        &self,
+        inputs: &Inputs<T>,
+        x: &[T],
+        (measured, weighted_error): (&mut [T], &mut [T]),
+        dx: &mut [T],
+    ) {
+        let n = self.dims.n();
+        if self.noisy {
+            for j in 0..n {
+                measured[j] = x[j] + self.noise[j];
+            }
+        } else {
+            measured[..n].copy_from_slice(&x[..n]);
+        }
+        let measured = &*measured;
         let drive = if self.dims.robust() {
             Drive {
                 actuator_output: self
@@ -721,15 +747,17 @@ impl<D: Dims, T: Lane> System for ClosedLoop<D, T> {
                 input_disturbance: None,
             }
         };
-        let mut parts = Parts {
+        let parts = Parts {
             dims: self.dims,
             reference: &self.reference,
-            law: &mut self.law,
+            law: &self.law,
             robust: &self.robust,
         };
         let u = match parts.law.kind {
             LawKind::Direct => parts.direct_derivative((inputs, drive), (x, measured), dx),
-            LawKind::Bank => parts.bank_derivative((inputs, drive), (x, measured), dx),
+            LawKind::Bank => {
+                parts.bank_derivative((inputs, drive), (x, measured), weighted_error, dx)
+            }
         };
         if self.dims.robust() {
             let extras = &self.extras;

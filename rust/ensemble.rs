@@ -24,12 +24,14 @@ use crate::after_step::AfterStep;
 use crate::compiled::Compiled;
 use crate::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed, FixedRobust};
 use crate::dynamics::ClosedLoop;
+use crate::ensemble_plain;
 use crate::error::Error;
 use crate::integrate::{step, GridTime, System, Workspace};
 pub use crate::lane::LANES;
 use crate::lane::{Lane, LaneMask, Lanes};
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::noise::NoiseSource;
+use crate::robust::ParameterBox;
 use crate::scenario::Prepared;
 
 /// Steps between two looks at the cancellation flag.
@@ -87,6 +89,23 @@ pub fn compatible((a, compiled_a): Run<'_>, (b, compiled_b): Run<'_>) -> bool {
 /// Runs up to [`LANES`] compatible runs together (fewer are padded with copies of the last).
 /// Returns one outcome per given run and the loop's wall time, or `None` if `cancel` was set.
 pub fn run_ensemble(
+    runs: &[Run<'_>],
+    cancel: &AtomicBool,
+    isa: Isa,
+) -> Option<(Vec<LaneOutcome>, f64)> {
+    if runs.is_empty() || runs.len() > LANES {
+        return Some((Vec::new(), 0.0));
+    }
+    if runs.iter().all(|run| ensemble_plain::fits(run.0)) {
+        let lanes: Vec<&Prepared> = runs.iter().map(|run| run.0).collect();
+        return ensemble_plain::run_ensemble(&lanes, cancel, isa);
+    }
+    run_generic(runs, cancel, isa)
+}
+
+/// [`run_ensemble`] on the generic kernel, whatever the runs (also for tests that compare it
+/// with the specialised plain kernel).
+pub fn run_generic(
     runs: &[Run<'_>],
     cancel: &AtomicBool,
     isa: Isa,
@@ -241,10 +260,10 @@ impl LaneNoise {
         }
     }
 
-    /// Draws ν for the coming step into `system` (nothing without noise).
-    fn draw<D: Dims>(&mut self, system: &mut ClosedLoop<D, Lanes>) {
+    /// Draws ν for the coming step; `None` without noise.
+    fn draw(&mut self) -> Option<&[Lanes]> {
         if self.sources.is_empty() {
-            return;
+            return None;
         }
         for (l, (source, row)) in self.sources.iter_mut().zip(&mut self.rows).enumerate() {
             source.sample(row);
@@ -252,7 +271,7 @@ impl LaneNoise {
                 packed.set_lane(l, value);
             }
         }
-        system.set_noise(&self.packed);
+        Some(&self.packed)
     }
 }
 
@@ -279,7 +298,17 @@ fn run_kernel<D: Dims>(
             AfterStep::new(prepared, compiled)
         })
         .collect();
+    // The box clamp runs on all lanes at once; the rest lane by lane, on the part of the
+    // state they touch.
+    let parameter_box = ParameterBox::<Lanes>::for_lanes(
+        |l| run(l).0.scenario.adaptive_law(),
+        runs[0].1.adapted.clone(),
+    );
+    for after_step in &mut after_steps {
+        after_step.take_parameter_box();
+    }
     let pipeline = !after_steps[0].is_empty();
+    let footprint = after_steps[0].footprint(&layout);
     let mut noise = LaneNoise::new(runs, first.n);
     let no_noise = vec![0.0; first.n];
     let mut lane_state = vec![0.0; dim];
@@ -301,16 +330,16 @@ fn run_kernel<D: Dims>(
 
     // The after-step operations of every live lane, on its unpacked state.
     macro_rules! after_step_lanes {
-        ($after:ident, $state:ident, $lane_noise:ident, $control:ident => $body:expr) => {
+        ($after:ident, $state:ident, $lane_noise:ident => $body:expr) => {
             if pipeline {
                 for l in 0..LANES {
                     if !alive.0[l] {
                         continue;
                     }
-                    for (value, component) in lane_state.iter_mut().zip(&x) {
-                        *value = component.0[l];
+                    for c in footprint.clone() {
+                        lane_state[c] = x[c].0[l];
                     }
-                    {
+                    let changes = {
                         let $lane_noise: &[f64] = if noise.sources.is_empty() {
                             &no_noise
                         } else {
@@ -318,11 +347,11 @@ fn run_kernel<D: Dims>(
                         };
                         let $after = &mut after_steps[l];
                         let $state = &mut lane_state[..];
-                        let $control = &mut system.control(l);
-                        $body;
-                    }
-                    for (component, &value) in x.iter_mut().zip(&lane_state) {
-                        component.0[l] = value;
+                        $body
+                    };
+                    system.apply_changes(l, changes);
+                    for c in footprint.clone() {
+                        x[c].0[l] = lane_state[c];
                     }
                 }
             }
@@ -330,18 +359,20 @@ fn run_kernel<D: Dims>(
     }
 
     let started = Instant::now();
-    noise.draw(&mut system);
+    if let Some(packed) = noise.draw() {
+        system.set_noise(packed);
+    }
     system.inputs(GridTime::step_start(0, h), &mut inputs_now);
-    after_step_lanes!(after, state, _lane_noise, control => {
-        after.start(&layout, (h, state), control, None)
-    });
+    after_step_lanes!(after, state, _lane_noise => after.start(&layout, (h, state), None));
     metrics.update_lanes(alive, 0.0, system.squared_errors(&inputs_now, &x));
     for k in 0..first.n_steps {
         if k % CANCEL_CHECK_INTERVAL == 0 && cancel.load(Ordering::Relaxed) {
             return None;
         }
         if k > 0 {
-            noise.draw(&mut system);
+            if let Some(packed) = noise.draw() {
+                system.set_noise(packed);
+            }
         }
         step(
             scenario.method,
@@ -387,8 +418,11 @@ fn run_kernel<D: Dims>(
         }
         std::mem::swap(&mut x, &mut x_next);
         std::mem::swap(&mut inputs_now, &mut inputs_next);
-        after_step_lanes!(after, state, lane_noise, control => {
-            after.apply(&layout, (t_next, h, state), lane_noise, control, None)
+        if let Some(parameter_box) = &parameter_box {
+            parameter_box.apply(&mut x);
+        }
+        after_step_lanes!(after, state, lane_noise => {
+            after.apply(&layout, (t_next, h, state), lane_noise, None)
         });
         metrics.update_lanes(alive, t_next, system.squared_errors(&inputs_now, &x));
         for (steps, &alive) in steps.iter_mut().zip(&alive.0) {

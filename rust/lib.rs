@@ -30,6 +30,7 @@ pub mod constraint;
 pub mod dims;
 pub mod dynamics;
 pub mod ensemble;
+mod ensemble_plain;
 pub mod error;
 pub mod excitation;
 pub mod integrate;

@@ -243,34 +243,63 @@ impl<T: Lane> RobustRate<T> {
 }
 
 /// The hard part of the projection: clamps the adapted parameter vectors into the box after
-/// every step.
+/// every step, for one run (`T = f64`) or lanes of runs (each lane its own box).
 #[derive(Debug, Clone)]
-pub struct ParameterBox {
-    lower: Vec<f64>,
-    upper: Vec<f64>,
+pub struct ParameterBox<T = f64> {
+    lower: Vec<T>,
+    upper: Vec<T>,
     /// The state ranges of the adapted vectors, each of length n.
     ranges: Vec<Range<usize>>,
 }
 
-impl ParameterBox {
+impl ParameterBox<f64> {
     /// The box of `law` over the state `ranges`, or `None` without projection.
     pub fn new(law: &AdaptiveLaw, ranges: Vec<Range<usize>>) -> Option<Self> {
-        match &law.modification {
-            Modification::Projection { lower, upper } if !ranges.is_empty() => Some(ParameterBox {
-                lower: lower.clone(),
-                upper: upper.clone(),
-                ranges,
-            }),
-            _ => None,
+        Self::for_lanes(|_| law, ranges)
+    }
+}
+
+impl<T: Lane> ParameterBox<T> {
+    /// The box of lane `l`'s law `law(l)` over the state `ranges` (shared by the lanes), or
+    /// `None` without projection (lane 0's law decides; every lane's has its form).
+    pub fn for_lanes<'a>(
+        law: impl Fn(usize) -> &'a AdaptiveLaw,
+        ranges: Vec<Range<usize>>,
+    ) -> Option<Self> {
+        let Modification::Projection { lower, .. } = &law(0).modification else {
+            return None;
+        };
+        if ranges.is_empty() {
+            return None;
         }
+        let bound = |j: usize, lower: bool| {
+            T::from_fn(|l| match &law(l).modification {
+                Modification::Projection { lower: low, upper } => {
+                    if lower {
+                        low[j]
+                    } else {
+                        upper[j]
+                    }
+                }
+                _ => 0.0,
+            })
+        };
+        let n = lower.len();
+        Some(ParameterBox {
+            lower: (0..n).map(|j| bound(j, true)).collect(),
+            upper: (0..n).map(|j| bound(j, false)).collect(),
+            ranges,
+        })
     }
 
     /// Clamps every adapted component of `x` into [lower, upper] (NaN is left to the
-    /// divergence check).
-    pub fn apply(&self, x: &mut [f64]) {
+    /// divergence check). Clamping twice is clamping once, so a frozen lane's state (already
+    /// clamped) does not change.
+    #[inline(always)]
+    pub fn apply(&self, x: &mut [T]) {
         for range in &self.ranges {
             for (j, value) in x[range.clone()].iter_mut().enumerate() {
-                *value = value.max(self.lower[j]).min(self.upper[j]);
+                *value = value.clamp_to(self.lower[j], self.upper[j]);
             }
         }
     }

@@ -176,7 +176,8 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
     let started = Instant::now();
     draw_noise(&mut system, &mut sample);
     system.inputs(GridTime::step_start(0, h), &mut inputs_now);
-    after_step.start(&layout, (h, &mut x), &mut system.control(0), Some(&mut log));
+    let changes = after_step.start(&layout, (h, &mut x), Some(&mut log));
+    system.apply_changes(0, changes);
     metrics.update_lanes(true, 0.0, system.squared_errors(&inputs_now, &x));
     system.observe(&inputs_now, &x, &mut observation);
     trace.push(
@@ -224,13 +225,8 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
         std::mem::swap(&mut x, &mut x_next);
         std::mem::swap(&mut inputs_now, &mut inputs_next);
         steps = k + 1;
-        after_step.apply(
-            &layout,
-            (t_next, h, &mut x),
-            &sample,
-            &mut system.control(0),
-            Some(&mut log),
-        );
+        let changes = after_step.apply(&layout, (t_next, h, &mut x), &sample, Some(&mut log));
+        system.apply_changes(0, changes);
         metrics.update_lanes(true, t_next, system.squared_errors(&inputs_now, &x));
         if steps % scenario.record_every == 0 || steps == n_steps {
             system.observe(&inputs_now, &x, &mut observation);
