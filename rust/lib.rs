@@ -21,16 +21,20 @@
 //! ```
 
 pub mod actuator;
+pub mod after_step;
 pub mod algebraic;
 pub mod batch;
 pub mod companion;
+pub mod compiled;
 pub mod constraint;
 pub mod dims;
 pub mod dynamics;
 pub mod ensemble;
+mod ensemble_plain;
 pub mod error;
 pub mod excitation;
 pub mod integrate;
+pub mod lane;
 pub mod layout;
 pub mod metrics;
 pub mod noise;
