@@ -10,14 +10,14 @@
 //! Run with `cargo bench --bench step`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use mmac::batch::{run_batch, Batch, Engine};
-use mmac::dims::Fixed;
-use mmac::dynamics::ClosedLoop;
-use mmac::integrate::{step, GridTime, Method, System, Workspace};
-use mmac::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
-use mmac::scenario::{Actuator, Controller, Estimator, Modification, Scenario, Tuning};
-use mmac::signal::Signal;
-use mmac::simulate::{run_prepared, run_prepared_dynamic};
+use mmac::engine::dims::Fixed;
+use mmac::engine::dynamics::ClosedLoop;
+use mmac::engine::integrate::{step, GridTime, Method, System, Workspace};
+use mmac::engine::simulate::{run_prepared, run_prepared_dynamic};
+use mmac::model::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
+use mmac::model::scenario::{Actuator, Controller, Estimator, Modification, Scenario, Tuning};
+use mmac::model::signal::Signal;
+use mmac::sweep::batch::{run_batch, Batch, Engine};
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 
 const STEPS: usize = 10_000;

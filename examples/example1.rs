@@ -2,7 +2,7 @@
 //! `cargo run --release --example example1 [steps]` (default 30 000 steps = 30 s).
 //! Also handy under `valgrind --tool=callgrind` to count instructions per step.
 
-use mmac::paper::{example1, example1_second_level};
+use mmac::model::paper::{example1, example1_second_level};
 
 fn main() {
     let steps: usize = std::env::args()
@@ -10,7 +10,7 @@ fn main() {
         .map(|s| s.parse().expect("steps must be an integer"))
         .unwrap_or(30_000);
     let scenario = example1(example1_second_level(true), steps as f64 * 1e-3, 10);
-    let run = mmac::simulate::simulate(&scenario).expect("valid scenario");
+    let run = mmac::engine::simulate::simulate(&scenario).expect("valid scenario");
     println!("{}", run.message());
     println!("{:?}", run.metrics);
     println!(

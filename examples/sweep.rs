@@ -6,8 +6,8 @@
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 use std::time::Instant;
 
-use mmac::batch::{run_batch, Batch, Engine};
-use mmac::paper::{example1, example1_second_level};
+use mmac::model::paper::{example1, example1_second_level};
+use mmac::sweep::batch::{run_batch, Batch, Engine};
 
 fn main() {
     let arg = |i: usize, default: usize| {

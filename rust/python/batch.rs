@@ -9,8 +9,10 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use super::{convert, encode, errors};
-use crate::batch::{check_arrays, run_batch, ArrayOverride, Batch, Engine, Field, RunSummary};
-use crate::metrics::Metrics;
+use crate::engine::metrics::Metrics;
+use crate::sweep::batch::{
+    check_arrays, run_batch, ArrayOverride, Batch, Engine, Field, RunSummary,
+};
 
 /// How often the calling thread looks for Ctrl-C and updates the progress callback.
 const POLL_INTERVAL: Duration = Duration::from_millis(100);

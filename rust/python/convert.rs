@@ -9,14 +9,14 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
+use crate::engine::metrics::Metrics;
+use crate::engine::simulate::Simulation;
 use crate::error::{Error, Result};
-use crate::metrics::Metrics;
-use crate::scenario::{
+use crate::model::scenario::{
     Actuator, AdaptiveLaw, Controller, Estimator, MeasurementNoise, Method, Modification, Plant,
     ReferenceModel, Scenario, Tuning,
 };
-use crate::signal::{Primitive, Signal};
-use crate::simulate::Simulation;
+use crate::model::signal::{Primitive, Signal};
 
 /// A value of the specification together with its dotted path, for error messages.
 struct Node<'py> {

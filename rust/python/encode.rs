@@ -5,11 +5,11 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::scenario::{
+use crate::model::scenario::{
     Actuator, AdaptiveLaw, Controller, Estimator, Method, Modification, Plant, ReferenceModel,
     Scenario, Tuning,
 };
-use crate::signal::{Primitive, Signal};
+use crate::model::signal::{Primitive, Signal};
 
 type Dict<'py> = Bound<'py, PyDict>;
 

@@ -11,7 +11,7 @@ use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::simulate::simulate as simulate_core;
+use crate::engine::simulate::simulate as simulate_core;
 
 /// Runs one scenario given as the specification built by `mmac._spec.encode` (`ScenarioSpec`).
 /// Returns a dict of numpy arrays, metrics, statistics and status.
@@ -77,7 +77,7 @@ fn divergence(
             return Err(errors::to_py_err(py, error));
         }
         let bound = prepared.scenario.divergence_bound;
-        let error = crate::simulate::divergence_error(&x, &prepared.layout, bound, t);
+        let error = crate::engine::simulate::divergence_error(&x, &prepared.layout, bound, t);
         let part = match &error {
             crate::Error::Integration { part, .. } => part.clone(),
             _ => String::new(),
@@ -134,7 +134,7 @@ fn evaluate_signal<'py>(
 #[pyfunction]
 #[pyo3(signature = (theta, q=None))]
 fn lyapunov(py: Python<'_>, theta: Vec<f64>, q: Option<Vec<f64>>) -> PyResult<Vec<f64>> {
-    use crate::companion::{companion_matrix, is_hurwitz, solve_lyapunov};
+    use crate::linalg::companion::{companion_matrix, is_hurwitz, solve_lyapunov};
     errors::guard(py, || {
         let n = theta.len();
         let check = || -> crate::Result<nalgebra::DMatrix<f64>> {
@@ -177,7 +177,7 @@ fn lyapunov(py: Python<'_>, theta: Vec<f64>, q: Option<Vec<f64>>) -> PyResult<Ve
 /// Whether the companion matrix with last row `theta` is Hurwitz (Routh test).
 #[pyfunction]
 fn is_hurwitz(theta: Vec<f64>) -> bool {
-    !theta.is_empty() && crate::companion::is_hurwitz(&theta)
+    !theta.is_empty() && crate::linalg::companion::is_hurwitz(&theta)
 }
 
 #[pymodule]
@@ -186,13 +186,13 @@ fn _core(module: &Bound<'_, PyModule>) -> PyResult<()> {
     // The one list of each: the fields a sweep can vary (with one run's shape) and the metrics
     // kept at every step, in the order of the result arrays.
     let fields = PyDict::new(module.py());
-    for (name, field) in crate::batch::Field::ALL {
+    for (name, field) in crate::sweep::batch::Field::ALL {
         fields.set_item(name, field.shape())?;
     }
     module.add("SWEEP_FIELDS", fields)?;
     module.add(
         "METRIC_NAMES",
-        pyo3::types::PyTuple::new(module.py(), crate::metrics::Metrics::NAMES)?,
+        pyo3::types::PyTuple::new(module.py(), crate::engine::metrics::Metrics::NAMES)?,
     )?;
     module.add_function(wrap_pyfunction!(simulate, module)?)?;
     module.add_function(wrap_pyfunction!(validate, module)?)?;

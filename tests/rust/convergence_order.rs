@@ -3,9 +3,9 @@
 //! ẋ_p = (A_p + eₙk₀ᵀ)x_p + eₙr, ẋ_m = A_m x_m + eₙr, and r(t) = sin t is generated exactly by
 //! appending the oscillator (s, c)' = (c, −s) to the state.
 
-use mmac::companion::companion_matrix;
-use mmac::scenario::{AdaptiveLaw, Controller, Method, Plant, ReferenceModel, Scenario};
-use mmac::signal::{Primitive, Signal};
+use mmac::linalg::companion::companion_matrix;
+use mmac::model::scenario::{AdaptiveLaw, Controller, Method, Plant, ReferenceModel, Scenario};
+use mmac::model::signal::{Primitive, Signal};
 use nalgebra::{DMatrix, DVector};
 
 const T_FINAL: f64 = 2.0;
@@ -77,7 +77,7 @@ fn exact_final_state() -> Vec<f64> {
 }
 
 fn final_error(dt: f64, method: Method) -> f64 {
-    let run = mmac::simulate::simulate(&scenario(dt, method)).expect("valid scenario");
+    let run = mmac::engine::simulate::simulate(&scenario(dt, method)).expect("valid scenario");
     assert!(run.success());
     let k = run.trace.len() - 1;
     let numeric: Vec<f64> = run.trace.x_p[3 * k..3 * k + 3]

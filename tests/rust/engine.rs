@@ -4,10 +4,10 @@
 
 use std::path::PathBuf;
 
-use mmac::paper::{example1, example1_second_level, EXAMPLE1_MODELS};
-use mmac::scenario::{Controller, Estimator, Scenario};
-use mmac::signal::{Primitive, Signal};
-use mmac::simulate::{run_prepared, run_prepared_dynamic, simulate, Simulation};
+use mmac::engine::simulate::{run_prepared, run_prepared_dynamic, simulate, Simulation};
+use mmac::model::paper::{example1, example1_second_level, EXAMPLE1_MODELS};
+use mmac::model::scenario::{Controller, Estimator, Scenario};
+use mmac::model::signal::{Primitive, Signal};
 use mmac::Error;
 
 const MODELS: [[f64; 2]; 3] = EXAMPLE1_MODELS;

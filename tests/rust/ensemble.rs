@@ -5,17 +5,17 @@
 
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 
-use mmac::batch::{run_batch, Batch, Engine};
-use mmac::compiled::Compiled;
-use mmac::ensemble::{self, Isa};
-use mmac::integrate::Method;
-use mmac::metrics::Metrics;
-use mmac::paper::{example1, example1_second_level, EXAMPLE1_MODELS};
-use mmac::scenario::{
+use mmac::engine::compiled::Compiled;
+use mmac::engine::integrate::Method;
+use mmac::engine::metrics::Metrics;
+use mmac::engine::simulate::run_prepared;
+use mmac::model::paper::{example1, example1_second_level, EXAMPLE1_MODELS};
+use mmac::model::scenario::{
     Actuator, Controller, Estimator, MeasurementNoise, Modification, Scenario, Tuning,
 };
-use mmac::signal::{Primitive, Signal};
-use mmac::simulate::run_prepared;
+use mmac::model::signal::{Primitive, Signal};
+use mmac::sweep::batch::{run_batch, Batch, Engine};
+use mmac::sweep::ensemble::{self, Isa};
 
 /// Runs per sweep: one full group of 8 and a partial one.
 const RUNS: usize = 11;

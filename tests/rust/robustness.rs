@@ -3,14 +3,14 @@
 //! disturbance against σ-modification, the projection's box, switching to the coinciding
 //! model, and the ensemble kernel taking all of them.
 
-use mmac::dims::Dynamic;
-use mmac::dynamics::ClosedLoop;
-use mmac::ensemble;
-use mmac::integrate::{GridTime, System};
-use mmac::paper::{example1, example1_second_level, EXAMPLE1_MODELS};
-use mmac::scenario::{Actuator, Controller, Modification, Scenario, Tuning};
-use mmac::signal::Signal;
-use mmac::simulate::{run_prepared, run_prepared_dynamic, simulate};
+use mmac::engine::dims::Dynamic;
+use mmac::engine::dynamics::ClosedLoop;
+use mmac::engine::integrate::{GridTime, System};
+use mmac::engine::simulate::{run_prepared, run_prepared_dynamic, simulate};
+use mmac::model::paper::{example1, example1_second_level, EXAMPLE1_MODELS};
+use mmac::model::scenario::{Actuator, Controller, Modification, Scenario, Tuning};
+use mmac::model::signal::Signal;
+use mmac::sweep::ensemble;
 
 fn direct(k0: Vec<f64>, gamma: f64) -> Controller {
     Controller::Direct {

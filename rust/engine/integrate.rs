@@ -9,7 +9,7 @@
 //! carries its index on the half-step grid ([`GridTime`]) so that periodic inputs can be
 //! advanced by recurrence (`signal::GridSignal`).
 
-use crate::lane::Lane;
+use crate::engine::lane::Lane;
 
 /// A stage time: `t` (s) and its index `half_steps` on the grid `t ≈ half_steps · dt/2`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,7 +33,7 @@ impl GridTime {
 pub trait System {
     /// The time-dependent inputs at one instant.
     type Inputs: Clone;
-    /// A state component: `f64` for one run, [`crate::lane::Lanes`] for runs side by side.
+    /// A state component: `f64` for one run, [`crate::engine::lane::Lanes`] for runs side by side.
     type Value: Lane;
     /// Length of the state vector.
     fn dim(&self) -> usize;

@@ -8,7 +8,7 @@
 
 use std::ops::Range;
 
-use crate::scenario::{Controller, Estimator, Prepared, Tuning};
+use crate::model::scenario::{Controller, Estimator, Prepared, Tuning};
 
 /// How u is formed and what is adapted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

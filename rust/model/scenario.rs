@@ -6,16 +6,16 @@
 
 use nalgebra::DMatrix;
 
-pub use crate::actuator::Actuator;
-use crate::companion::{
+pub use crate::engine::actuator::Actuator;
+pub use crate::engine::integrate::Method;
+use crate::engine::layout::{ControllerKind, Layout};
+use crate::error::{require_finite, require_len, Error, Result};
+pub use crate::laws::robust::{AdaptiveLaw, Modification};
+pub use crate::laws::switching::Tuning;
+use crate::linalg::companion::{
     companion_matrix, is_hurwitz, is_positive_definite, is_symmetric, solve_lyapunov,
 };
-use crate::error::{require_finite, require_len, Error, Result};
-pub use crate::integrate::Method;
-use crate::layout::{ControllerKind, Layout};
-pub use crate::robust::{AdaptiveLaw, Modification};
-use crate::signal::Signal;
-pub use crate::switching::Tuning;
+use crate::model::signal::Signal;
 
 /// The plant ẋ_p = A_p(θ_p(t)) x_p + eₙ u in companion form.
 #[derive(Debug, Clone, PartialEq)]

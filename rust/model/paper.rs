@@ -1,10 +1,10 @@
 //! Scenarios of the paper, for Rust users, benches and tests (the Python package has the same
 //! in `mmac.experiments`).
 
-use crate::scenario::{
+use crate::model::scenario::{
     AdaptiveLaw, Controller, Estimator, Method, Plant, ReferenceModel, Scenario,
 };
-use crate::signal::Signal;
+use crate::model::signal::Signal;
 
 /// Example 1: the unstable plant, last row of A_p.
 pub const EXAMPLE1_THETA_P: [f64; 2] = [5.0, 3.0];

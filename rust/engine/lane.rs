@@ -349,7 +349,7 @@ mod tests {
         }
         assert_eq!(
             dot(&[a, b], &[b, a]).lane(3),
-            crate::companion::dot(&[a.lane(3), b.lane(3)], &[b.lane(3), a.lane(3)])
+            crate::linalg::companion::dot(&[a.lane(3), b.lane(3)], &[b.lane(3), a.lane(3)])
         );
     }
 }

@@ -20,19 +20,19 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use crate::after_step::AfterStep;
-use crate::compiled::Compiled;
-use crate::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed, FixedRobust};
-use crate::dynamics::ClosedLoop;
-use crate::ensemble_plain;
+use crate::engine::after_step::AfterStep;
+use crate::engine::compiled::Compiled;
+use crate::engine::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed, FixedRobust};
+use crate::engine::dynamics::ClosedLoop;
+use crate::engine::integrate::{step, GridTime, System, Workspace};
+pub use crate::engine::lane::LANES;
+use crate::engine::lane::{Lane, LaneMask, Lanes};
+use crate::engine::metrics::{Metrics, MetricsAccumulator};
+use crate::engine::noise::NoiseSource;
 use crate::error::Error;
-use crate::integrate::{step, GridTime, System, Workspace};
-pub use crate::lane::LANES;
-use crate::lane::{Lane, LaneMask, Lanes};
-use crate::metrics::{Metrics, MetricsAccumulator};
-use crate::noise::NoiseSource;
-use crate::robust::ParameterBox;
-use crate::scenario::Prepared;
+use crate::laws::robust::ParameterBox;
+use crate::model::scenario::Prepared;
+use crate::sweep::ensemble_plain;
 
 /// Steps between two looks at the cancellation flag.
 const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
@@ -61,7 +61,7 @@ pub fn supports(prepared: &Prepared) -> bool {
 /// actuator; their numbers may differ.
 pub fn compatible((a, compiled_a): Run<'_>, (b, compiled_b): Run<'_>) -> bool {
     let (sa, sb) = (&a.scenario, &b.scenario);
-    let varying = |p: &Prepared| -> Vec<(usize, crate::signal::Signal)> {
+    let varying = |p: &Prepared| -> Vec<(usize, crate::model::signal::Signal)> {
         p.scenario
             .plant
             .theta
@@ -400,7 +400,7 @@ fn run_kernel<D: Dims>(
             if alive.0[l] && (largest.0[l] > bound || not_finite.0[l].is_nan()) {
                 // The same error as the scalar path, from this lane's state.
                 let state: Vec<f64> = x_next.iter().map(|c| c.0[l]).collect();
-                *failure = Some(crate::simulate::divergence_error(
+                *failure = Some(crate::engine::simulate::divergence_error(
                     &state, &layout, bound, t_next,
                 ));
                 alive.0[l] = false;

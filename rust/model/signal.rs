@@ -156,7 +156,7 @@ const REANCHOR_EVERY: u64 = 512;
 /// A signal evaluated on the half-step grid `t_j ≈ j·h/2` of a fixed-step run, in increasing
 /// `j`. Sine and cosine terms advance by rotation — `(sin, cos)(θ + ωh/2)` from
 /// `(sin, cos)(θ)` with four multiplications — instead of calling `sin`, which costs more than
-/// the whole vector field at small sizes; every [`REANCHOR_EVERY`] grid points, and whenever a
+/// the whole vector field at small sizes; every `REANCHOR_EVERY` grid points, and whenever a
 /// point is not the next one or the one after, they are evaluated exactly at the true time.
 /// The values agree with [`Signal::eval`] to about ω·t·1e-16, the rounding error `sin(ωt)`
 /// itself carries (the oscillators are summed before the other terms); other primitives are

@@ -7,14 +7,14 @@
 //! feedback) they return as [`LawChanges`] for the loop to apply: the vector field is never
 //! handed to this (not inlined) code, so the optimiser may keep its numbers in registers.
 
-use crate::algebraic::{self, Due, Estimate, Schedule};
-use crate::compiled::Compiled;
-use crate::constraint::project_onto_simplex;
-use crate::excitation::ExcitationGram;
-use crate::layout::Layout;
-use crate::robust::ParameterBox;
-use crate::scenario::{Prepared, Tuning};
-use crate::switching::Switcher;
+use crate::engine::compiled::Compiled;
+use crate::engine::excitation::ExcitationGram;
+use crate::engine::layout::Layout;
+use crate::laws::algebraic::{self, Due, Estimate, Schedule};
+use crate::laws::constraint::project_onto_simplex;
+use crate::laws::robust::ParameterBox;
+use crate::laws::switching::Switcher;
+use crate::model::scenario::{Prepared, Tuning};
 
 /// What the after-step operations of one step ask of a run's law.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]

@@ -13,13 +13,13 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
-use crate::compiled::Compiled;
-use crate::ensemble::{self, Isa, LANES};
+use crate::engine::compiled::Compiled;
+use crate::engine::metrics::Metrics;
+use crate::engine::simulate::{run_prepared_cancellable, Simulation};
 use crate::error::{require_finite, Error, Result};
-use crate::metrics::Metrics;
-use crate::scenario::{Controller, Prepared, Scenario};
-use crate::signal::Signal;
-use crate::simulate::{run_prepared_cancellable, Simulation};
+use crate::model::scenario::{Controller, Prepared, Scenario};
+use crate::model::signal::Signal;
+use crate::sweep::ensemble::{self, Isa, LANES};
 
 /// A numeric field of a scenario that a sweep may vary from run to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -454,7 +454,7 @@ pub enum Engine {
 ///
 /// Traced runs take the scalar loop; the others go in groups of [`LANES`] consecutive runs,
 /// each group into the ensemble kernel when every run of it fits (see
-/// [`crate::ensemble::supports`]) and `engine` allows, else run by run.
+/// [`crate::sweep::ensemble::supports`]) and `engine` allows, else run by run.
 pub fn run_batch(
     batch: &Batch,
     range: Range<usize>,
@@ -609,8 +609,8 @@ fn run_one(batch: &Batch, run: usize, cancel: &AtomicBool) -> Option<RunSummary>
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::paper::{example1, example1_second_level};
-    use crate::simulate::simulate;
+    use crate::engine::simulate::simulate;
+    use crate::model::paper::{example1, example1_second_level};
 
     /// The metrics bit for bit (NaN equals NaN: "not reached" is NaN).
     fn bits(m: &Metrics) -> [u64; 6] {
@@ -803,7 +803,7 @@ mod tests {
 
     #[test]
     fn the_ensemble_kernel_equals_the_scalar_loop_bit_for_bit() {
-        use crate::signal::Primitive;
+        use crate::model::signal::Primitive;
         let models = vec![vec![-10.0, -10.0], vec![15.0, -10.0], vec![5.0, 15.0]];
         let second_level = |adaptive: Vec<bool>| Controller::SecondLevel {
             models: models.clone(),
@@ -812,7 +812,7 @@ mod tests {
             adaptive_law: Default::default(),
             alpha_gain: 3.0,
             alpha0: None,
-            estimator: crate::scenario::Estimator::Differential,
+            estimator: crate::model::scenario::Estimator::Differential,
             simplex_constraint: false,
         };
         let controllers = [

@@ -52,7 +52,7 @@ pub struct Dynamic {
 
 impl Dynamic {
     /// The sizes of a prepared scenario, extras included.
-    pub fn of(prepared: &crate::scenario::Prepared) -> Self {
+    pub fn of(prepared: &crate::model::scenario::Prepared) -> Self {
         Dynamic {
             n: prepared.n,
             n_models: prepared.layout.n_models(),

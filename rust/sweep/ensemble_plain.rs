@@ -1,7 +1,7 @@
 //! The specialised kernel of plain sweeps: indirect MRAC and second level with the
 //! differential α law, RK4, no extras, no noise, no after-step operations — the runs of a
 //! plain Monte-Carlo sweep. It is a hand-tuned copy of the generic kernel's arithmetic
-//! (`ensemble.rs` over `dynamics.rs` with [`crate::lane::Lanes`]), bit-identical to it and to
+//! (`ensemble.rs` over `dynamics.rs` with [`crate::engine::lane::Lanes`]), bit-identical to it and to
 //! `simulate` (tested), kept because the generic kernel is still about 1.6× slower on these
 //! runs (the cause is not found yet; see docs/architecture.md). Everything else goes through
 //! the generic kernel.
@@ -9,15 +9,15 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use crate::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed};
-use crate::ensemble::{Isa, LaneOutcome};
+use crate::engine::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed};
+use crate::engine::integrate::{GridTime, Method};
+use crate::engine::lane::LANES;
+use crate::engine::layout::{bank_parts, bank_parts_mut, BankParts};
+use crate::engine::metrics::Metrics;
 use crate::error::Error;
-use crate::integrate::{GridTime, Method};
-use crate::lane::LANES;
-use crate::layout::{bank_parts, bank_parts_mut, BankParts};
-use crate::metrics::Metrics;
-use crate::scenario::{Controller, Estimator, Prepared};
-use crate::signal::GridSignal;
+use crate::model::scenario::{Controller, Estimator, Prepared};
+use crate::model::signal::GridSignal;
+use crate::sweep::ensemble::{Isa, LaneOutcome};
 
 /// One value per lane.
 type V = [f64; LANES];
@@ -456,7 +456,7 @@ fn run_kernel<D: Dims>(
             if alive[l] && outside[l] {
                 // The same error as the scalar path, from this lane's state.
                 let lane_state: Vec<f64> = x_next.iter().map(|c| c[l]).collect();
-                failures[l] = Some(crate::simulate::divergence_error(
+                failures[l] = Some(crate::engine::simulate::divergence_error(
                     &lane_state,
                     &first.layout,
                     bound,
@@ -492,7 +492,7 @@ fn run_kernel<D: Dims>(
     Some((outcomes, wall_time))
 }
 
-/// [`crate::metrics::MetricsAccumulator`] for every lane at once, with the same arithmetic:
+/// [`crate::engine::metrics::MetricsAccumulator`] for every lane at once, with the same arithmetic:
 /// "not yet" (`None` there) is NaN here. Lanes that are not alive keep their values.
 struct LaneMetrics {
     parameter_tolerance_squared: V,

@@ -1,6 +1,6 @@
 //! The closed-loop vector field: plant, reference model, controller and, for banks, the N
 //! identification models, their adaptive laws and the differential α law — written once,
-//! generic over the lane type ([`Lane`]: `f64` for one run, [`crate::lane::Lanes`] for the
+//! generic over the lane type ([`Lane`]: `f64` for one run, [`crate::engine::lane::Lanes`] for the
 //! ensemble kernel's runs side by side).
 //!
 //! Equations (docs/conventions.md has the full table):
@@ -29,16 +29,16 @@
 
 use std::ops::Range;
 
-use crate::actuator::Actuator;
-use crate::after_step::LawChanges;
-use crate::compiled::{Compiled, LawKind};
-use crate::dims::Dims;
-use crate::integrate::{GridTime, System};
-use crate::lane::{dot, sum, Lane};
-use crate::layout::{bank_parts, bank_parts_mut, BankParts};
-use crate::robust::RobustRate;
-use crate::scenario::{Prepared, Tuning};
-use crate::signal::GridSignal;
+use crate::engine::actuator::Actuator;
+use crate::engine::after_step::LawChanges;
+use crate::engine::compiled::{Compiled, LawKind};
+use crate::engine::dims::Dims;
+use crate::engine::integrate::{GridTime, System};
+use crate::engine::lane::{dot, sum, Lane};
+use crate::engine::layout::{bank_parts, bank_parts_mut, BankParts};
+use crate::laws::robust::RobustRate;
+use crate::model::scenario::{Prepared, Tuning};
+use crate::model::signal::GridSignal;
 
 /// Orders up to this keep their scratch vectors on the stack.
 const STACK_ORDER: usize = 16;

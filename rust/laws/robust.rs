@@ -20,8 +20,8 @@
 
 use std::ops::Range;
 
+use crate::engine::lane::{dot, Lane};
 use crate::error::{require_finite, require_finite_scalar, Error, Result};
-use crate::lane::{dot, Lane};
 
 /// Which robust modification the first level law uses.
 #[derive(Debug, Clone, PartialEq, Default)]

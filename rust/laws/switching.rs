@@ -13,7 +13,7 @@
 //! `u = (θ_m − θ_active)ᵀ x_p + r` come out of the bank's equations unchanged. With adaptive
 //! models, [`Tuning`] says whether only the active one adapts or all of them do.
 
-use crate::layout::Layout;
+use crate::engine::layout::Layout;
 
 /// Which adaptive models adapt.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -107,7 +107,7 @@ impl Switcher {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::layout::ControllerKind;
+    use crate::engine::layout::ControllerKind;
 
     /// n = 1, N = 2: [x_p | x_m | x_1 x_2 | θ_1 θ_2 | ᾱ | z_1 z_2].
     fn state(x_p: f64, x_models: [f64; 2], integrals: [f64; 2]) -> (Layout, Vec<f64>) {

@@ -8,8 +8,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::layout::Layout;
-use crate::svd::{column_norms, orthogonalise};
+use crate::engine::layout::Layout;
+use crate::linalg::svd::{column_norms, orthogonalise};
 
 /// The result of one attempt at an estimate.
 #[derive(Debug, Clone, PartialEq)]
@@ -211,7 +211,7 @@ impl Schedule {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::layout::ControllerKind;
+    use crate::engine::layout::ControllerKind;
 
     #[test]
     fn recovers_known_weights_and_guards_singular_e() {

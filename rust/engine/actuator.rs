@@ -8,9 +8,9 @@
 //! in the state vector (`layout.rs`). A first-order lag with τ = 0 is no actuator at all: it
 //! adds no state, so the run equals the one without it bit for bit.
 
+use crate::engine::integrate::Method;
+use crate::engine::lane::Lane;
 use crate::error::{require_finite_scalar, Error, Result};
-use crate::integrate::Method;
-use crate::lane::Lane;
 
 /// The actuator between the controller and the plant.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -5,7 +5,7 @@
 //! compared squared as well, `‖θ̂ − θ_p‖² ≤ tol²·max(‖θ_p‖², 1)` and `‖e_c‖² ≤ tol²`, and
 //! `mmac.reference` does the same so both agree on every boundary case.
 
-use crate::lane::Lane;
+use crate::engine::lane::Lane;
 
 /// Scalar summaries of one run. Norms are Euclidean; times in seconds.
 #[derive(Debug, Clone, Copy, PartialEq)]

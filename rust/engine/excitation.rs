@@ -10,8 +10,8 @@
 //! warm start from the previous record's rotations saved only ~20% and was not kept), so long
 //! recorded runs should record every 10th step or less often; sweeps record nothing.
 
-use crate::layout::Layout;
-use crate::svd::{column_norms, min_propagating_nan, orthogonalise};
+use crate::engine::layout::Layout;
+use crate::linalg::svd::{column_norms, min_propagating_nan, orthogonalise};
 
 /// Computes the smallest singular value of E for one bank, reusing its scratch buffer.
 #[derive(Debug, Clone, Default)]
@@ -113,7 +113,7 @@ impl ExcitationGram {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::layout::ControllerKind;
+    use crate::engine::layout::ControllerKind;
     use nalgebra::DMatrix;
 
     #[test]

@@ -4,17 +4,17 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use crate::after_step::AfterStep;
-use crate::compiled::Compiled;
-use crate::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed, FixedRobust};
-use crate::dynamics::{ClosedLoop, Inputs, Observation};
+use crate::engine::after_step::AfterStep;
+use crate::engine::compiled::Compiled;
+use crate::engine::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed, FixedRobust};
+use crate::engine::dynamics::{ClosedLoop, Inputs, Observation};
+use crate::engine::excitation::ExcitationMeter;
+use crate::engine::integrate::{step, GridTime, System, Workspace};
+use crate::engine::layout::{ControllerKind, Layout};
+use crate::engine::metrics::{Metrics, MetricsAccumulator};
+use crate::engine::noise::NoiseSource;
 use crate::error::{Error, Result};
-use crate::excitation::ExcitationMeter;
-use crate::integrate::{step, GridTime, System, Workspace};
-use crate::layout::{ControllerKind, Layout};
-use crate::metrics::{Metrics, MetricsAccumulator};
-use crate::noise::NoiseSource;
-use crate::scenario::{Prepared, Scenario};
+use crate::model::scenario::{Prepared, Scenario};
 
 /// The recorded trajectory, time-first and flattened row-major.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -103,7 +103,7 @@ pub fn run_prepared(prepared: &Prepared) -> Simulation {
 const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
 
 /// [`run_prepared`] that stops (with `failure = Some(Error::Cancelled)`) soon after `cancel`
-/// is set: the flag is read every [`CANCEL_CHECK_INTERVAL`] steps.
+/// is set: the flag is read every `CANCEL_CHECK_INTERVAL` steps.
 pub fn run_prepared_cancellable(prepared: &Prepared, cancel: Option<&AtomicBool>) -> Simulation {
     let n = prepared.n;
     let n_models = prepared.layout.n_models();

@@ -1,0 +1,6 @@
+//! Adaptive laws beyond the plain gradient: robust forms, the algebraic α estimator, the simplex constraint, switching and tuning.
+
+pub mod algebraic;
+pub mod constraint;
+pub mod robust;
+pub mod switching;

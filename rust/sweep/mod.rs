@@ -1,0 +1,5 @@
+//! Many runs: per-run overrides, scheduling over threads, the SIMD ensemble kernel.
+
+pub mod batch;
+pub mod ensemble;
+mod ensemble_plain;
