@@ -15,7 +15,9 @@ use mmac::engine::dynamics::ClosedLoop;
 use mmac::engine::integrate::{step, GridTime, Method, System, Workspace};
 use mmac::engine::simulate::{run_prepared, run_prepared_dynamic};
 use mmac::model::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
-use mmac::model::scenario::{Actuator, Controller, Estimator, Modification, Scenario, Tuning};
+use mmac::model::scenario::{
+    Actuator, Controller, Estimator, Modification, Scenario, SwitchingRule, Tuning,
+};
 use mmac::model::signal::Signal;
 use mmac::sweep::batch::{run_batch, Batch, Engine};
 use std::sync::atomic::{AtomicBool, AtomicUsize};
@@ -130,13 +132,15 @@ fn robust_runs(c: &mut Criterion) {
         adaptive: vec![true; 3],
         gamma: 1.0,
         adaptive_law: Default::default(),
-        c1: 1.0,
-        c2: 1.0,
-        forgetting: 1.0,
-        hysteresis: 1e-4,
-        dwell_time: 0.0,
-        initial_model: 0,
-        tuning: Tuning::Active,
+        rule: SwitchingRule {
+            c1: 1.0,
+            c2: 1.0,
+            forgetting: 1.0,
+            hysteresis: 1e-4,
+            dwell_time: 0.0,
+            initial_model: 0,
+            tuning: Tuning::Active,
+        },
     };
     for (name, scenario) in [
         ("plain", plain),

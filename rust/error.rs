@@ -51,6 +51,18 @@ pub fn require_finite(field: &str, values: &[f64]) -> Result<()> {
     }
 }
 
+/// Fails with a configuration error naming `field` unless `value` is a finite number ≥ 0.
+pub fn require_nonnegative_number(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::config(
+            field,
+            format!("expected a finite number >= 0, got {value}"),
+        ))
+    }
+}
+
 /// Fails with a configuration error naming `field` unless the scalar `value` is finite.
 pub fn require_finite_scalar(field: &str, value: f64) -> Result<()> {
     if value.is_finite() {

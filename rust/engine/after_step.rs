@@ -43,19 +43,9 @@ impl AfterStep {
         let n_models = layout.n_models();
         AfterStep {
             parameter_box: ParameterBox::new(scenario.adaptive_law(), compiled.adapted.clone()),
-            switching: compiled.switching.map(|rule| {
-                (
-                    Switcher::new(
-                        rule.c1,
-                        rule.c2,
-                        rule.hysteresis,
-                        rule.dwell_time,
-                        rule.initial_model,
-                        n_models,
-                    ),
-                    rule.tuning,
-                )
-            }),
+            switching: compiled
+                .switching
+                .map(|rule| (Switcher::new(&rule, n_models), rule.tuning)),
             schedule: compiled.algebraic.as_ref().map(|rule| {
                 Schedule::new(
                     rule.at.clone(),

@@ -8,7 +8,7 @@
 
 use std::ops::Range;
 
-use crate::model::scenario::{Controller, Estimator, Prepared, Tuning};
+use crate::model::scenario::{Controller, Estimator, Prepared, SwitchingRule};
 
 /// How u is formed and what is adapted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -18,19 +18,6 @@ pub enum LawKind {
     /// u = (θ_m − Σα_iθ_i)ᵀx_p + r over a bank of identification models (indirect MRAC is a
     /// bank of one).
     Bank,
-}
-
-/// The switcher's settings (switching and tuning).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SwitchingRule {
-    pub c1: f64,
-    pub c2: f64,
-    pub hysteresis: f64,
-    pub dwell_time: f64,
-    pub initial_model: usize,
-    pub tuning: Tuning,
-    /// λ of the performance-index integrals ż_i = −λ z_i + ‖e_i‖².
-    pub forgetting: f64,
 }
 
 /// The algebraic estimator's settings.
@@ -142,25 +129,11 @@ impl Compiled {
             Controller::Switching {
                 adaptive,
                 gamma,
-                c1,
-                c2,
-                forgetting,
-                hysteresis,
-                dwell_time,
-                initial_model,
-                tuning,
+                rule,
                 ..
             } => {
                 let mut compiled = bank(gains(adaptive, *gamma), adaptive);
-                compiled.switching = Some(SwitchingRule {
-                    c1: *c1,
-                    c2: *c2,
-                    hysteresis: *hysteresis,
-                    dwell_time: *dwell_time,
-                    initial_model: *initial_model,
-                    tuning: *tuning,
-                    forgetting: *forgetting,
-                });
+                compiled.switching = Some(*rule);
                 compiled
             }
         }

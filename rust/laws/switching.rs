@@ -14,6 +14,7 @@
 //! models, [`Tuning`] says whether only the active one adapts or all of them do.
 
 use crate::engine::layout::Layout;
+use crate::error::{require_nonnegative_number, Error, Result};
 
 /// Which adaptive models adapt.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -22,6 +23,56 @@ pub enum Tuning {
     Active,
     /// Every adaptive model adapts all the time (each is an identifier of its own).
     All,
+}
+
+/// The settings of switching and tuning (`controller.c1`, … in the spec).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwitchingRule {
+    /// Weight of the instantaneous error in J_i.
+    pub c1: f64,
+    /// Weight of the error integral in J_i.
+    pub c2: f64,
+    /// λ (1/s) of the integral's exponential forgetting, ż_i = −λ z_i + ‖e_i‖².
+    pub forgetting: f64,
+    /// Margin by which another model's J must be smaller to switch to it.
+    pub hysteresis: f64,
+    /// Least time (s) between two switches.
+    pub dwell_time: f64,
+    /// The model in use at t = 0.
+    pub initial_model: usize,
+    /// Which adaptive models adapt.
+    pub tuning: Tuning,
+}
+
+impl SwitchingRule {
+    /// Checks the rule for a bank of `n_models` models (field paths under `controller.`).
+    pub fn validate(&self, n_models: usize) -> Result<()> {
+        for (field, value) in [
+            ("controller.c1", self.c1),
+            ("controller.c2", self.c2),
+            ("controller.forgetting", self.forgetting),
+            ("controller.hysteresis", self.hysteresis),
+            ("controller.dwell_time", self.dwell_time),
+        ] {
+            require_nonnegative_number(field, value)?;
+        }
+        if self.c1 == 0.0 && self.c2 == 0.0 {
+            return Err(Error::config(
+                "controller.c1",
+                "expected c1 > 0 or c2 > 0 (the index would be zero for every model)",
+            ));
+        }
+        if self.initial_model >= n_models {
+            return Err(Error::config(
+                "controller.initial_model",
+                format!(
+                    "expected an index below N = {n_models}, got {}",
+                    self.initial_model
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The switching logic of one run.
@@ -41,20 +92,13 @@ pub struct Switcher {
 }
 
 impl Switcher {
-    pub fn new(
-        c1: f64,
-        c2: f64,
-        hysteresis: f64,
-        dwell_time: f64,
-        initial: usize,
-        n_models: usize,
-    ) -> Self {
+    pub fn new(rule: &SwitchingRule, n_models: usize) -> Self {
         Switcher {
-            c1,
-            c2,
-            hysteresis,
-            dwell_time,
-            active: initial,
+            c1: rule.c1,
+            c2: rule.c2,
+            hysteresis: rule.hysteresis,
+            dwell_time: rule.dwell_time,
+            active: rule.initial_model,
             last_switch: 0.0,
             switches: 0,
             indices: vec![0.0; n_models],
@@ -107,6 +151,26 @@ impl Switcher {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn switcher(
+        c1: f64,
+        c2: f64,
+        hysteresis: f64,
+        dwell_time: f64,
+        initial_model: usize,
+        n_models: usize,
+    ) -> Switcher {
+        let rule = SwitchingRule {
+            c1,
+            c2,
+            forgetting: 0.0,
+            hysteresis,
+            dwell_time,
+            initial_model,
+            tuning: Tuning::Active,
+        };
+        Switcher::new(&rule, n_models)
+    }
     use crate::engine::layout::ControllerKind;
 
     /// n = 1, N = 2: [x_p | x_m | x_1 x_2 | θ_1 θ_2 | ᾱ | z_1 z_2].
@@ -121,7 +185,7 @@ mod tests {
 
     #[test]
     fn switches_to_the_smaller_index_beyond_the_hysteresis() {
-        let mut switcher = Switcher::new(1.0, 1.0, 0.5, 0.0, 0, 2);
+        let mut switcher = switcher(1.0, 1.0, 0.5, 0.0, 0, 2);
         // J = (1 + 1, 0.09 + 0.2): model 1 is better by more than 0.5.
         let (layout, x) = state(0.0, [1.0, 0.3], [1.0, 0.2]);
         assert_eq!(switcher.update(1.0, &layout, &x, &[0.0]), Some(1));
@@ -134,7 +198,7 @@ mod tests {
 
     #[test]
     fn dwell_time_holds_the_model() {
-        let mut switcher = Switcher::new(0.0, 1.0, 0.0, 1.5, 0, 2);
+        let mut switcher = switcher(0.0, 1.0, 0.0, 1.5, 0, 2);
         let (layout, x) = state(0.0, [0.0, 0.0], [1.0, 0.0]);
         assert_eq!(switcher.update(1.0, &layout, &x, &[0.0]), None);
         assert_eq!(switcher.update(1.5, &layout, &x, &[0.0]), Some(1));
@@ -145,7 +209,7 @@ mod tests {
 
     #[test]
     fn noise_enters_the_errors_and_weights_are_one_hot() {
-        let mut switcher = Switcher::new(1.0, 0.0, 0.0, 0.0, 0, 2);
+        let mut switcher = switcher(1.0, 0.0, 0.0, 0.0, 0, 2);
         // Measured x_p = 0 + 1: e = (0 − 1, 1 − 1) so model 1 wins.
         let (layout, mut x) = state(0.0, [0.0, 1.0], [0.0, 0.0]);
         assert_eq!(switcher.update(0.1, &layout, &x, &[1.0]), Some(1));

@@ -11,7 +11,7 @@ pub use crate::engine::integrate::Method;
 use crate::engine::layout::{ControllerKind, Layout};
 use crate::error::{require_finite, require_len, Error, Result};
 pub use crate::laws::robust::{AdaptiveLaw, Modification};
-pub use crate::laws::switching::Tuning;
+pub use crate::laws::switching::{SwitchingRule, Tuning};
 use crate::linalg::companion::{
     companion_matrix, is_hurwitz, is_positive_definite, is_symmetric, solve_lyapunov,
 };
@@ -107,20 +107,8 @@ pub enum Controller {
         gamma: f64,
         /// The robust form of the adaptive models' law.
         adaptive_law: AdaptiveLaw,
-        /// Weight of the instantaneous error in J_i.
-        c1: f64,
-        /// Weight of the error integral in J_i.
-        c2: f64,
-        /// λ (1/s) of the integral's exponential forgetting.
-        forgetting: f64,
-        /// Margin by which another model's J must be smaller to switch to it.
-        hysteresis: f64,
-        /// Least time (s) between two switches.
-        dwell_time: f64,
-        /// The model in use at t = 0.
-        initial_model: usize,
-        /// Which adaptive models adapt.
-        tuning: Tuning,
+        /// The performance indices, hysteresis, dwell time, initial model and tuning.
+        rule: SwitchingRule,
     },
 }
 
@@ -475,18 +463,14 @@ impl Scenario {
                 let alpha = alpha0.as_deref().unwrap_or(&uniform);
                 x[layout.alpha_bar()].copy_from_slice(&alpha[..n_models - 1]);
             }
-            Controller::Switching {
-                models,
-                initial_model,
-                ..
-            } => {
+            Controller::Switching { models, rule, .. } => {
                 for (i, theta) in models.iter().enumerate() {
                     x[layout.x_model(i)].copy_from_slice(xp0);
                     x[layout.theta_model(i)].copy_from_slice(theta);
                 }
                 // One-hot weights of the initial model (α_N = 1 − Σᾱ covers the last one).
                 for (i, alpha) in x[layout.alpha_bar()].iter_mut().enumerate() {
-                    *alpha = if i == *initial_model { 1.0 } else { 0.0 };
+                    *alpha = if i == rule.initial_model { 1.0 } else { 0.0 };
                 }
             }
         }
@@ -596,37 +580,12 @@ impl Controller {
                 models,
                 adaptive,
                 gamma,
-                c1,
-                c2,
-                forgetting,
-                hysteresis,
-                dwell_time,
-                initial_model,
+                rule,
                 ..
             } => {
                 let n_models = validate_models(models, adaptive, n)?;
                 require_nonnegative("controller.gamma", *gamma)?;
-                for (field, value) in [
-                    ("controller.c1", c1),
-                    ("controller.c2", c2),
-                    ("controller.forgetting", forgetting),
-                    ("controller.hysteresis", hysteresis),
-                    ("controller.dwell_time", dwell_time),
-                ] {
-                    require_nonnegative_number(field, *value)?;
-                }
-                if *c1 == 0.0 && *c2 == 0.0 {
-                    return Err(Error::config(
-                        "controller.c1",
-                        "expected c1 > 0 or c2 > 0 (the index would be zero for every model)",
-                    ));
-                }
-                if *initial_model >= n_models {
-                    return Err(Error::config(
-                        "controller.initial_model",
-                        format!("expected an index below N = {n_models}, got {initial_model}"),
-                    ));
-                }
+                rule.validate(n_models)?;
                 Ok(ControllerKind::Bank { n_models })
             }
         }
@@ -711,17 +670,6 @@ fn require_affinely_independent(models: &[Vec<f64>]) -> Result<()> {
              degenerate one: the weights alpha* of theta_p would not be unique"
         ),
     ))
-}
-
-fn require_nonnegative_number(field: &str, value: f64) -> Result<()> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::config(
-            field,
-            format!("expected a finite number >= 0, got {value}"),
-        ))
-    }
 }
 
 fn require_positive_finite(field: &str, value: f64) -> Result<()> {

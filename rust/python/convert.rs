@@ -14,7 +14,7 @@ use crate::engine::simulate::Simulation;
 use crate::error::{Error, Result};
 use crate::model::scenario::{
     Actuator, AdaptiveLaw, Controller, Estimator, MeasurementNoise, Method, Modification, Plant,
-    ReferenceModel, Scenario, Tuning,
+    ReferenceModel, Scenario, SwitchingRule, Tuning,
 };
 use crate::model::signal::{Primitive, Signal};
 
@@ -352,6 +352,7 @@ fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
             adaptive,
             gamma: node.get("gamma")?.f64()?,
             adaptive_law,
+            rule: SwitchingRule {
             c1: node.get("c1")?.f64()?,
             c2: node.get("c2")?.f64()?,
             forgetting: node.get("forgetting")?.f64()?,
@@ -370,6 +371,7 @@ fn controller_from_node(node: &Node<'_>) -> Result<Controller> {
                         ))
                     }
                 }
+            },
             },
         })
         }

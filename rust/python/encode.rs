@@ -198,26 +198,20 @@ fn controller<'py>(py: Python<'py>, controller: &Controller) -> PyResult<Dict<'p
             models,
             adaptive,
             gamma,
-            c1,
-            c2,
-            forgetting,
-            hysteresis,
-            dwell_time,
-            initial_model,
-            tuning,
+            rule,
             ..
         } => {
             out.set_item("kind", "switching")?;
             out.set_item("models", models)?;
             out.set_item("adaptive", adaptive)?;
             out.set_item("gamma", *gamma)?;
-            out.set_item("c1", *c1)?;
-            out.set_item("c2", *c2)?;
-            out.set_item("forgetting", *forgetting)?;
-            out.set_item("hysteresis", *hysteresis)?;
-            out.set_item("dwell_time", *dwell_time)?;
-            out.set_item("initial_model", *initial_model)?;
-            let tuning = match tuning {
+            out.set_item("c1", rule.c1)?;
+            out.set_item("c2", rule.c2)?;
+            out.set_item("forgetting", rule.forgetting)?;
+            out.set_item("hysteresis", rule.hysteresis)?;
+            out.set_item("dwell_time", rule.dwell_time)?;
+            out.set_item("initial_model", rule.initial_model)?;
+            let tuning = match rule.tuning {
                 Tuning::Active => "active",
                 Tuning::All => "all",
             };

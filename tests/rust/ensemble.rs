@@ -11,7 +11,8 @@ use mmac::engine::metrics::Metrics;
 use mmac::engine::simulate::run_prepared;
 use mmac::model::paper::{example1, example1_second_level, EXAMPLE1_MODELS};
 use mmac::model::scenario::{
-    Actuator, Controller, Estimator, MeasurementNoise, Modification, Scenario, Tuning,
+    Actuator, Controller, Estimator, MeasurementNoise, Modification, Scenario, SwitchingRule,
+    Tuning,
 };
 use mmac::model::signal::{Primitive, Signal};
 use mmac::sweep::batch::{run_batch, Batch, Engine};
@@ -48,13 +49,15 @@ fn switching(tuning: Tuning) -> Controller {
         models: models(),
         adaptive: vec![true, false, true],
         gamma: 1.0,
-        c1: 1.0,
-        c2: 0.5,
-        forgetting: 0.2,
-        hysteresis: 0.01,
-        dwell_time: 0.05,
-        initial_model: 1,
-        tuning,
+        rule: SwitchingRule {
+            c1: 1.0,
+            c2: 0.5,
+            forgetting: 0.2,
+            hysteresis: 0.01,
+            dwell_time: 0.05,
+            initial_model: 1,
+            tuning,
+        },
     }
 }
 

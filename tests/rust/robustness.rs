@@ -8,7 +8,7 @@ use mmac::engine::dynamics::ClosedLoop;
 use mmac::engine::integrate::{GridTime, System};
 use mmac::engine::simulate::{run_prepared, run_prepared_dynamic, simulate};
 use mmac::model::paper::{example1, example1_second_level, EXAMPLE1_MODELS};
-use mmac::model::scenario::{Actuator, Controller, Modification, Scenario, Tuning};
+use mmac::model::scenario::{Actuator, Controller, Modification, Scenario, SwitchingRule, Tuning};
 use mmac::model::signal::Signal;
 use mmac::sweep::ensemble;
 
@@ -27,13 +27,15 @@ fn switching(models: Vec<Vec<f64>>, adaptive: bool) -> Controller {
         adaptive: vec![adaptive; n_models],
         gamma: 1.0,
         adaptive_law: Default::default(),
-        c1: 1.0,
-        c2: 1.0,
-        forgetting: 0.0,
-        hysteresis: 0.0,
-        dwell_time: 0.0,
-        initial_model: 1,
-        tuning: Tuning::Active,
+        rule: SwitchingRule {
+            c1: 1.0,
+            c2: 1.0,
+            forgetting: 0.0,
+            hysteresis: 0.0,
+            dwell_time: 0.0,
+            initial_model: 1,
+            tuning: Tuning::Active,
+        },
     }
 }
 
@@ -136,8 +138,8 @@ fn switching_finds_the_model_that_coincides_with_the_plant() {
 fn tuning_the_active_model_leaves_the_others_alone() {
     let models: Vec<Vec<f64>> = EXAMPLE1_MODELS.iter().map(|m| m.to_vec()).collect();
     let mut controller = switching(models.clone(), true);
-    if let Controller::Switching { dwell_time, .. } = &mut controller {
-        *dwell_time = 100.0; // never switch: model 1 stays in use
+    if let Controller::Switching { rule, .. } = &mut controller {
+        rule.dwell_time = 100.0; // never switch: model 1 stays in use
     }
     let run = simulate(&example1(controller, 2.0, 10)).unwrap();
     let last = &run.trace.theta_models[run.trace.theta_models.len() - 6..];
