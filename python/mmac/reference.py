@@ -85,7 +85,7 @@ def evaluate_signal(signal: Signal, t: Any) -> np.ndarray:
 
 
 class _Layout:
-    """Named slices of the flat state vector, in the order of ``rust/layout.rs``:
+    """Named slices of the flat state vector, in the order of ``rust/engine/layout.rs``:
     ``[x_p | x_m | k]`` or ``[x_p | x_m | x_1..x_N | theta_1..theta_N | alpha_1..alpha_{N-1}]``,
     then the actuator's states and the performance-index integrals, if any."""
 
@@ -245,7 +245,7 @@ class _ClosedLoop:
         self, gain: float, error: np.ndarray, phi: np.ndarray, theta: np.ndarray, theta0: np.ndarray
     ) -> np.ndarray:
         """dtheta/dt of one adapted vector: ``-(gain/m^2) [eps phi + rho (theta - theta0)]``
-        with ``eps = e^T P b``, gated by the dead zone and the projection (rust/robust.rs)."""
+        with ``eps = e^T P b``, gated by the dead zone and the projection (rust/laws/robust.rs)."""
         eps = float(error @ self.p_b)
         m_squared = 1.0 + float(phi @ phi) if self.normalized else 1.0
         modification = self.modification
@@ -313,7 +313,7 @@ class _ClosedLoop:
 
 
 class _Switcher:
-    """Mirror of ``rust/switching.rs``: the model in use, decided after every step."""
+    """Mirror of ``rust/laws/switching.rs``: the model in use, decided after every step."""
 
     def __init__(self, controller: SwitchingTuning) -> None:
         self.controller = controller
@@ -349,7 +349,7 @@ class _Switcher:
 
 
 class _AlgebraicSchedule:
-    """Mirror of ``rust/algebraic.rs``: when to solve ``E alpha_bar = -e_N`` and what to log."""
+    """Mirror of ``rust/laws/algebraic.rs``: when to solve ``E alpha_bar = -e_N`` and what to log."""
 
     def __init__(self, estimator: Algebraic) -> None:
         self.at = list(estimator.at)
@@ -436,7 +436,7 @@ class _AlgebraicSchedule:
 
 def project_onto_simplex(values: np.ndarray) -> np.ndarray:
     """The Euclidean projection onto ``{alpha >= 0, sum(alpha) = 1}`` (sort-based algorithm,
-    as ``rust/constraint.rs``)."""
+    as ``rust/laws/constraint.rs``)."""
     if not np.all(np.isfinite(values)):
         return np.full_like(values, np.nan)  # left to the divergence check, like the core
     ordered = np.sort(values)[::-1]
@@ -452,7 +452,7 @@ def _constrain_alpha(system: _ClosedLoop, x: np.ndarray) -> None:
 
 
 class _ExcitationGram:
-    """Mirror of ``ExcitationGram`` in ``rust/excitation.rs``: the trapezoidal integral of
+    """Mirror of ``ExcitationGram`` in ``rust/engine/excitation.rs``: the trapezoidal integral of
     ``E^T E`` over the step times."""
 
     def __init__(self) -> None:
@@ -474,7 +474,7 @@ class _ExcitationGram:
 
 
 class _Metrics:
-    """Mirror of ``rust/metrics.rs``: trapezoidal ISE, maxima, last exits from the bands; the
+    """Mirror of ``rust/engine/metrics.rs``: trapezoidal ISE, maxima, last exits from the bands; the
     bands are compared on squared norms."""
 
     def __init__(self, parameter_tolerance: float, tracking_tolerance: float) -> None:
@@ -588,7 +588,7 @@ def simulate(scenario: Scenario) -> RunData:
 
     metrics = _Metrics(scenario.parameter_tolerance, scenario.tracking_tolerance)
     started = _time.perf_counter()
-    # nu_k is drawn at the start of step k and held over its stages (as in rust/simulate.rs).
+    # nu_k is drawn at the start of step k and held over its stages (as in rust/engine/simulate.rs).
     noise = scenario.measurement_noise
     stream = None if noise is None else NoiseStream(noise.std_for(scenario.n), noise.seed)
     if stream is not None:

@@ -198,7 +198,10 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
             feedback: T::splat_mask(compiled.feedback),
             any_open_loop: !compiled.feedback,
         };
-        for (l, &(_, compiled)) in runs.iter().enumerate() {
+        // Every lane, padding included (a copy of the last run), so that a padding lane
+        // behaves exactly like the run it copies.
+        for l in 0..T::WIDTH {
+            let (_, compiled) = runs[l.min(runs.len() - 1)];
             if let Some(rule) = compiled.switching {
                 if rule.tuning == Tuning::Active {
                     law.tune_only(l, rule.initial_model);

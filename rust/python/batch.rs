@@ -169,6 +169,9 @@ fn batch_from_spec<'py>(
     traced_runs: usize,
 ) -> PyResult<Batch> {
     let base = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
+    // The base is checked on its own first, so the overrides are written into a well-formed
+    // scenario (a hand-built spec with ragged model rows is refused here, not mid-write).
+    base.prepare().map_err(|e| errors::to_py_err(py, e))?;
     let arrays = override_arrays(overrides)?;
     check_arrays(&base, &arrays, Some(runs)).map_err(|e| errors::to_py_err(py, e))?;
     let fields = arrays

@@ -24,7 +24,7 @@ CONTROLLERS = {
 }
 
 
-def scenario(controller: mmac.controllers.Controller) -> mmac.Scenario:
+def scenario(controller: mmac.model.controllers.Controller) -> mmac.Scenario:
     return mmac.Scenario(
         plant=mmac.Plant(theta=[5.0, 3.0], x0=[1.0, 0.0]),
         reference=mmac.ReferenceModel(theta=[-24.0, -8.0]),

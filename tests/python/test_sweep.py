@@ -432,3 +432,12 @@ def test_the_core_writes_back_the_spec_it_reads() -> None:
         spec = _spec.encode(scenario)
         assert _core.run_spec(spec, {"t_final": np.array([1.0])}, 1, 0) == spec
         assert _spec.rebuild(spec, scenario) is scenario
+
+
+def test_scenario_of_counts_negative_runs_from_the_end(reference: mmac.SweepResult) -> None:
+    last = len(reference) - 1
+    assert reference.scenario_of(-1) == reference.scenario_of(last)
+    assert reference.scenario_of(-len(reference)) == reference.scenario_of(0)
+    for outside in (len(reference), -len(reference) - 1):
+        with pytest.raises(mmac.ConfigurationError, match="expected an index of one of 24 runs"):
+            reference.scenario_of(outside)

@@ -2,7 +2,7 @@
 
 The parameter vector is the **last row** of the companion matrix (docs/conventions.md), so the
 characteristic polynomial of ``companion(theta)`` is ``s^n - theta_n s^(n-1) - ... - theta_1``.
-The Rust core has its own implementation (``rust/companion.rs``); tests compare the two.
+The Rust core has its own implementation (``rust/linalg/companion.rs``); tests compare the two.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ def is_hurwitz(theta: npt.ArrayLike) -> bool:
     """Whether all eigenvalues of ``companion(theta)`` have negative real part.
 
     Decided exactly on the characteristic polynomial ``s^n - theta_n s^(n-1) - ... - theta_1``
-    by the Routh array, the same test as the Rust core (``rust/companion.rs``), so both accept
+    by the Routh array, the same test as the Rust core (``rust/linalg/companion.rs``), so both accept
     the same reference models even at the margin, where eigenvalues computed in floating point
     would be ambiguous.
     """

@@ -4,6 +4,7 @@ field written in, as the core applies it (``Field::apply``). Below both the swee
 
 from __future__ import annotations
 
+import operator
 import warnings
 from typing import Mapping
 
@@ -11,6 +12,7 @@ import numpy as np
 
 from .. import _core, _spec
 from ..errors import HullWarning
+from ..model._validate import fail
 from ..model.scenario import Scenario
 
 __all__ = ["SEED_FIELD", "scenario_for_run"]
@@ -33,6 +35,7 @@ def _scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run:
     overrides = {k: np.ascontiguousarray(v, dtype=float) for k, v in inputs.items() if k != SEED_FIELD}
     seeds = inputs.get(SEED_FIELD)
     runs = len(next(iter(inputs.values())))
+    run = _run_index(run, runs)
     spec = _core.run_spec(
         _spec.encode(scenario),
         overrides,
@@ -41,3 +44,14 @@ def _scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run:
         None if seeds is None else np.ascontiguousarray(seeds, dtype=np.uint64),
     )
     return _spec.rebuild(spec, scenario)
+
+
+def _run_index(run: int, runs: int) -> int:
+    """``run`` as an index into ``runs`` runs; negative counts from the end, as in NumPy."""
+    try:
+        index = operator.index(run)
+    except TypeError:
+        raise fail("run", f"expected an integer, got {type(run).__name__}") from None
+    if not -runs <= index < runs:
+        raise fail("run", f"expected an index of one of {runs} runs, got {index}")
+    return index + runs if index < 0 else index
