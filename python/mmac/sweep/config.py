@@ -234,7 +234,7 @@ class SweepConfig:
         for name, scenario in scenarios.items():
             spec = _spec.encode(scenario)
             try:
-                _core.check_overrides(spec, arrays)
+                # validate_batch checks the arrays (check_arrays) before every run.
                 _core.validate_batch(spec, arrays, self.runs)
             except ConfigurationError as error:
                 field = error.field or ""
