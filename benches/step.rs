@@ -12,12 +12,10 @@
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use mmac::engine::dims::Fixed;
 use mmac::engine::dynamics::ClosedLoop;
-use mmac::engine::integrate::{step, GridTime, Method, System, Workspace};
+use mmac::engine::integrate::{GridTime, Method, Stepper, System};
 use mmac::engine::simulate::{run_prepared, run_prepared_dynamic};
 use mmac::model::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
-use mmac::model::scenario::{
-    Actuator, Controller, Estimator, Modification, Scenario, SwitchingRule, Tuning,
-};
+use mmac::model::scenario::{Actuator, Controller, Modification, Scenario, SwitchingRule, Tuning};
 use mmac::model::signal::Signal;
 use mmac::sweep::batch::{run_batch, Batch, Engine};
 use std::sync::atomic::{AtomicBool, AtomicUsize};
@@ -43,16 +41,9 @@ fn scenario(n: usize, controller: &str) -> Scenario {
     };
     let n_models = models.len();
     let controller = match controller {
-        "adaptive" | "fixed" => Controller::SecondLevel {
-            models,
-            adaptive: vec![controller == "adaptive"; n_models],
-            gamma: 1.0,
-            adaptive_law: Default::default(),
-            alpha_gain: 1.0,
-            alpha0: None,
-            estimator: Estimator::Differential,
-            simplex_constraint: false,
-        },
+        "adaptive" | "fixed" => {
+            Controller::second_level(models, vec![controller == "adaptive"; n_models])
+        }
         _ => Controller::Indirect {
             theta0: vec![0.0; n],
             gamma: 1.0,
@@ -171,23 +162,12 @@ fn right_hand_side_and_step(c: &mut Criterion) {
             )
         })
     });
-    let mut work = Workspace::new(x.len(), &inputs);
-    let mut inputs_next = inputs.clone();
-    let mut x_next = x.clone();
+    let mut stepper = Stepper::new(&mut system, Method::Rk4, 1e-3, x, inputs);
     let mut k = 0u64;
     group.bench_function("rk4_step", |b| {
         b.iter(|| {
-            step(
-                Method::Rk4,
-                &mut system,
-                &mut work,
-                k,
-                1e-3,
-                &inputs,
-                &mut inputs_next,
-                std::hint::black_box(&x),
-                &mut x_next,
-            );
+            // Always from the same state: only the step is timed.
+            stepper.advance(&mut system, std::hint::black_box(k));
             k += 1;
         })
     });

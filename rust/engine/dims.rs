@@ -5,10 +5,22 @@
 //! over n and N and drops the bounds checks. That is worth about 3× per step at the small sizes
 //! of this problem (DESIGN.md §6), at the price of one monomorphised loop per listed size.
 
+use crate::engine::lane::Lane;
+
 /// Plant order n and number of identification models N (0 for direct MRAC).
 pub trait Dims: Copy + Send + Sync + 'static {
+    /// Room for n values, zeroed: `[T; N]` for fixed sizes (no more is cleared than used),
+    /// [`Scratch`] otherwise.
+    type PerOrder<T: Lane>: AsMut<[T]>;
+    /// Room for N values, zeroed, likewise.
+    type PerModel<T: Lane>: AsMut<[T]>;
+
     fn n(&self) -> usize;
     fn n_models(&self) -> usize;
+    /// n zeros, on the stack for fixed sizes and for n ≤ [`STACK_LEN`].
+    fn per_order<T: Lane>(&self) -> Self::PerOrder<T>;
+    /// N zeros, likewise.
+    fn per_model<T: Lane>(&self) -> Self::PerModel<T>;
 
     /// States after the closed loop's own part: actuator and performance indices
     /// (`layout.rs`); always 0 for [`Fixed`].
@@ -63,6 +75,9 @@ impl Dynamic {
 }
 
 impl Dims for Dynamic {
+    type PerOrder<T: Lane> = Scratch<T>;
+    type PerModel<T: Lane> = Scratch<T>;
+
     #[inline(always)]
     fn n(&self) -> usize {
         self.n
@@ -70,6 +85,14 @@ impl Dims for Dynamic {
     #[inline(always)]
     fn n_models(&self) -> usize {
         self.n_models
+    }
+    #[inline(always)]
+    fn per_order<T: Lane>(&self) -> Scratch<T> {
+        Scratch::zeros(self.n)
+    }
+    #[inline(always)]
+    fn per_model<T: Lane>(&self) -> Scratch<T> {
+        Scratch::zeros(self.n_models)
     }
     #[inline(always)]
     fn extra_states(&self) -> usize {
@@ -85,15 +108,33 @@ impl Dims for Dynamic {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Fixed<const N: usize, const M: usize>;
 
+/// The [`Dims`] items of a type whose sizes are its parameters `N` and `M`.
+macro_rules! compile_time_sizes {
+    () => {
+        type PerOrder<T: Lane> = [T; N];
+        type PerModel<T: Lane> = [T; M];
+
+        #[inline(always)]
+        fn n(&self) -> usize {
+            N
+        }
+        #[inline(always)]
+        fn n_models(&self) -> usize {
+            M
+        }
+        #[inline(always)]
+        fn per_order<T: Lane>(&self) -> [T; N] {
+            [T::splat(0.0); N]
+        }
+        #[inline(always)]
+        fn per_model<T: Lane>(&self) -> [T; M] {
+            [T::splat(0.0); M]
+        }
+    };
+}
+
 impl<const N: usize, const M: usize> Dims for Fixed<N, M> {
-    #[inline(always)]
-    fn n(&self) -> usize {
-        N
-    }
-    #[inline(always)]
-    fn n_models(&self) -> usize {
-        M
-    }
+    compile_time_sizes!();
 }
 
 /// Sizes fixed at compile time for a scenario with robustness extras (disturbances, an
@@ -105,14 +146,7 @@ pub struct FixedRobust<const N: usize, const M: usize> {
 }
 
 impl<const N: usize, const M: usize> Dims for FixedRobust<N, M> {
-    #[inline(always)]
-    fn n(&self) -> usize {
-        N
-    }
-    #[inline(always)]
-    fn n_models(&self) -> usize {
-        M
-    }
+    compile_time_sizes!();
     #[inline(always)]
     fn extra_states(&self) -> usize {
         self.extra_states
@@ -123,25 +157,79 @@ impl<const N: usize, const M: usize> Dims for FixedRobust<N, M> {
     }
 }
 
-/// Calls `$callback!` with the (n, N) sizes whose loops are compiled for fixed sizes — first
-/// any `$extra` sizes, then the model banks common in the paper — so that the single-run loop
-/// (`simulate.rs`, which adds direct MRAC's N = 0) and the ensemble kernel (`ensemble.rs`)
-/// specialise the same list.
-macro_rules! with_fixed_bank_sizes {
-    ($callback:ident $(, $extra:tt)*) => {
-        $callback!(
-            $($extra,)*
-            (1, 1),
-            (2, 1),
-            (3, 1),
-            (4, 1),
-            (1, 2),
-            (2, 3),
-            (2, 4),
-            (3, 4),
-            (3, 5),
-            (4, 5)
-        )
-    };
+/// Sizes up to this keep [`Dynamic`]'s scratch vectors on the stack.
+pub const STACK_LEN: usize = 16;
+
+/// A zeroed scratch vector of a length known at run time: on the stack up to [`STACK_LEN`]
+/// (so that the vector field's locals stay out of the allocator), on the heap beyond.
+#[derive(Debug, Clone)]
+pub enum Scratch<T> {
+    Stack([T; STACK_LEN], usize),
+    Heap(Vec<T>),
 }
-pub(crate) use with_fixed_bank_sizes;
+
+impl<T: Lane> Scratch<T> {
+    #[inline(always)]
+    fn zeros(len: usize) -> Self {
+        let zero = T::splat(0.0);
+        if len <= STACK_LEN {
+            Scratch::Stack([zero; STACK_LEN], len)
+        } else {
+            Scratch::Heap(vec![zero; len])
+        }
+    }
+}
+
+impl<T> AsMut<[T]> for Scratch<T> {
+    #[inline(always)]
+    fn as_mut(&mut self) -> &mut [T] {
+        match self {
+            Scratch::Stack(values, len) => &mut values[..*len],
+            Scratch::Heap(values) => values,
+        }
+    }
+}
+
+/// `$body` with `$dims` bound to the sizes of the prepared run `$prepared`: [`Fixed`] (or
+/// [`FixedRobust`], with robustness extras) for the sizes compiled for fixed sizes — direct
+/// MRAC's (n, 0) for n ≤ 4 and the model banks common in the paper — and [`Dynamic`] for any
+/// other. The single-run loop (`simulate.rs`) and the ensemble kernel (`ensemble.rs`) dispatch
+/// through this one list. Robustness extras get loops of their own, so that the plain sized
+/// loops carry none of their code.
+macro_rules! with_dims {
+    ($prepared:expr, $dims:ident => $body:expr) => {
+        $crate::engine::dims::with_dims!(@sizes $prepared, $dims => $body;
+            (1, 0), (2, 0), (3, 0), (4, 0),
+            (1, 1), (2, 1), (3, 1), (4, 1), (1, 2), (2, 3), (2, 4), (3, 4), (3, 5), (4, 5))
+    };
+    (@sizes $prepared:expr, $dims:ident => $body:expr; $(($n:literal, $m:literal)),*) => {{
+        use $crate::engine::dims::{Dynamic, Fixed, FixedRobust};
+        let prepared: &$crate::model::scenario::Prepared = $prepared;
+        let sizes = (prepared.n, prepared.layout.n_models());
+        if prepared.scenario.uses_robustness_extras() {
+            let extra_states = prepared.layout.extra_states();
+            match sizes {
+                $(($n, $m) => {
+                    let $dims = FixedRobust::<$n, $m> { extra_states };
+                    $body
+                })*
+                _ => {
+                    let $dims = Dynamic::of(prepared);
+                    $body
+                }
+            }
+        } else {
+            match sizes {
+                $(($n, $m) => {
+                    let $dims = Fixed::<$n, $m>;
+                    $body
+                })*
+                _ => {
+                    let $dims = Dynamic::of(prepared);
+                    $body
+                }
+            }
+        }
+    }};
+}
+pub(crate) use with_dims;

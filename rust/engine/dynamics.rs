@@ -40,13 +40,6 @@ use crate::laws::robust::RobustRate;
 use crate::model::scenario::{Prepared, Tuning};
 use crate::model::signal::GridSignal;
 
-/// Orders up to this keep their scratch vectors on the stack.
-const STACK_ORDER: usize = 16;
-
-/// Banks up to this size keep each θ_iᵀx_p on the stack (it enters u and the model's own
-/// derivative); larger banks compute it twice (the same value either way).
-const STACK_MODELS: usize = 16;
-
 /// The time-dependent inputs of the vector field at one instant: θ_p(t), r(t) and the
 /// disturbances.
 #[derive(Debug, Clone, PartialEq)]
@@ -138,11 +131,6 @@ pub struct ClosedLoop<D: Dims, T: Lane = f64> {
     noise: Vec<T>,
     /// Whether the scenario has measurement noise (x_p + ν is then what the controller sees).
     noisy: bool,
-    /// Room for x_p + ν, shape (n,), allocated once (for the record, and for orders above
-    /// [`STACK_ORDER`]).
-    measured_scratch: Vec<T>,
-    /// Room for Σ α_i e_i, shape (n,), for orders above [`STACK_ORDER`].
-    weighted_scratch: Vec<T>,
 }
 
 /// The plant state as the controller and the identifiers measure it: `x_p + ν` with noise
@@ -261,8 +249,6 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
             extras,
             noise: vec![T::splat(0.0); n],
             noisy: scenario.measurement_noise.is_some(),
-            measured_scratch: vec![T::splat(0.0); n],
-            weighted_scratch: vec![T::splat(0.0); n],
         }
     }
 
@@ -363,12 +349,8 @@ impl<D: Dims> ClosedLoop<D, f64> {
     pub fn observe(&mut self, inputs: &Inputs, x: &[f64], out: &mut Observation) {
         let n = self.dims.n();
         let n_models = self.dims.n_models();
-        let x_p = measured(
-            &x[..n],
-            &self.noise[..n],
-            self.noisy,
-            &mut self.measured_scratch[..n],
-        );
+        let mut scratch = self.dims.per_order::<f64>();
+        let x_p = measured(&x[..n], &self.noise[..n], self.noisy, scratch.as_mut());
         let theta_m = &self.reference.theta_m[..n];
         let theta_hat = &mut out.theta_hat[..n];
         match self.law.kind {
@@ -572,14 +554,13 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
 
         // u = (θ_m − Σα_iθ_i)ᵀ x_p + r, or u = r before the first algebraic estimate.
         let theta_m_x_p = dot(theta_m, measured);
-        let mut theta_i_x_p = [zero; STACK_MODELS];
-        let cached = n_models <= STACK_MODELS;
+        // θ_iᵀx_p enters u and the model's own derivative: computed once.
+        let mut theta_i_x_p = self.dims.per_model::<T>();
+        let theta_i_x_p = theta_i_x_p.as_mut();
         let mut u_feedback = inputs.r + theta_m_x_p;
         for i in 0..n_models {
             let d = dot(&thetas[i * n..(i + 1) * n], measured);
-            if cached {
-                theta_i_x_p[i] = d;
-            }
+            theta_i_x_p[i] = d;
             u_feedback -= alpha(i) * d;
         }
         let u = if law.any_open_loop {
@@ -602,12 +583,7 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
             let dx_i = &mut dx_models[i * n..(i + 1) * n];
             dx_i[..n - 1].copy_from_slice(&x_i[1..n]);
             let a_part = dot(theta_m, x_i);
-            let b_part = if cached {
-                theta_i_x_p[i]
-            } else {
-                dot(theta_i, measured)
-            };
-            dx_i[n - 1] = a_part + b_part - theta_m_x_p + u;
+            dx_i[n - 1] = a_part + theta_i_x_p[i] - theta_m_x_p + u;
             let alpha_i = alpha(i);
             let mut error_pb = zero;
             let mut error_squared = zero;
@@ -682,32 +658,12 @@ impl<D: Dims, T: Lane> System for ClosedLoop<D, T> {
 
     #[inline(always)]
     fn derivative(&mut self, inputs: &Inputs<T>, x: &[T], dx: &mut [T]) {
-        let n = self.dims.n();
-        let zero = T::splat(0.0);
-        if n <= STACK_ORDER {
-            // The scratch vectors of the usual orders are locals, so that they stay in
-            // registers (a buffer reached through `self` could alias the derivative).
-            let mut measured = [zero; STACK_ORDER];
-            let mut weighted_error = [zero; STACK_ORDER];
-            self.evaluate(
-                inputs,
-                x,
-                (&mut measured[..n], &mut weighted_error[..n]),
-                dx,
-            );
-        } else {
-            let mut measured = std::mem::take(&mut self.measured_scratch);
-            let mut weighted_error = std::mem::take(&mut self.weighted_scratch);
-            weighted_error.fill(zero);
-            self.evaluate(
-                inputs,
-                x,
-                (&mut measured[..n], &mut weighted_error[..n]),
-                dx,
-            );
-            self.measured_scratch = measured;
-            self.weighted_scratch = weighted_error;
-        }
+        // The scratch vectors are locals of exactly n values for fixed sizes, so that they
+        // stay in registers (a buffer reached through `self` could alias the derivative) and
+        // clearing them costs nothing.
+        let mut measured = self.dims.per_order::<T>();
+        let mut weighted_error = self.dims.per_order::<T>();
+        self.evaluate(inputs, x, (measured.as_mut(), weighted_error.as_mut()), dx);
     }
 }
 
@@ -723,14 +679,14 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
         dx: &mut [T],
     ) {
         let n = self.dims.n();
-        if self.noisy {
+        let measured: &[T] = if self.noisy {
             for j in 0..n {
                 measured[j] = x[j] + self.noise[j];
             }
+            measured
         } else {
-            measured[..n].copy_from_slice(&x[..n]);
-        }
-        let measured = &*measured;
+            &x[..n]
+        };
         let drive = if self.dims.robust() {
             Drive {
                 actuator_output: self

@@ -46,7 +46,7 @@ pub trait System {
 
 /// The scratch space of one integrator, allocated once per run.
 #[derive(Debug, Clone)]
-pub struct Workspace<I, T = f64> {
+struct Workspace<I, T = f64> {
     k1: Vec<T>,
     k2: Vec<T>,
     k3: Vec<T>,
@@ -57,7 +57,7 @@ pub struct Workspace<I, T = f64> {
 
 impl<I: Clone, T: Lane> Workspace<I, T> {
     /// Buffers for a state of length `dim`; `inputs` is any input value of the right shape.
-    pub fn new(dim: usize, inputs: &I) -> Self {
+    fn new(dim: usize, inputs: &I) -> Self {
         let zeros = vec![T::splat(0.0); dim];
         Workspace {
             k1: zeros.clone(),
@@ -89,21 +89,80 @@ impl Method {
     }
 }
 
+/// A run between two steps: the state x_k and the inputs at t_k, with room for the next step
+/// and the integrator's scratch, all allocated once.
+///
+/// [`Stepper::advance`] computes x_{k+1} into `x_next` and leaves `x` intact, so a caller that
+/// finds `x_next` diverged still has the last good state; [`Stepper::accept`] makes the step's
+/// state and inputs the current ones.
+pub struct Stepper<S: System> {
+    method: Method,
+    dt: f64,
+    /// x_k.
+    pub x: Vec<S::Value>,
+    /// x_{k+1} after [`Stepper::advance`].
+    pub x_next: Vec<S::Value>,
+    /// The inputs at t_k.
+    pub inputs: S::Inputs,
+    inputs_next: S::Inputs,
+    work: Workspace<S::Inputs, S::Value>,
+}
+
+impl<S: System> Stepper<S> {
+    /// A run of `system` from `x0` at t = 0 with step `dt`; `inputs` is any input buffer of
+    /// the right shape, filled here with the inputs at t = 0.
+    pub fn new(
+        system: &mut S,
+        method: Method,
+        dt: f64,
+        x0: Vec<S::Value>,
+        inputs: S::Inputs,
+    ) -> Self {
+        let mut inputs = inputs;
+        system.inputs(GridTime::step_start(0, dt), &mut inputs);
+        Stepper {
+            method,
+            dt,
+            x_next: x0.clone(),
+            work: Workspace::new(system.dim(), &inputs),
+            inputs_next: inputs.clone(),
+            inputs,
+            x: x0,
+        }
+    }
+
+    /// Step number `k`, from `t_k = k·dt` to `t_{k+1}`: x_{k+1} into `x_next`, the inputs at
+    /// `t_{k+1}` kept for [`Stepper::accept`].
+    #[inline(always)]
+    pub fn advance(&mut self, system: &mut S, k: u64) {
+        step(
+            self.method,
+            system,
+            &mut self.work,
+            (k, self.dt),
+            (&self.inputs, &mut self.inputs_next),
+            (&self.x, &mut self.x_next),
+        );
+    }
+
+    /// The step's state and inputs become the current ones.
+    #[inline(always)]
+    pub fn accept(&mut self) {
+        std::mem::swap(&mut self.x, &mut self.x_next);
+        std::mem::swap(&mut self.inputs, &mut self.inputs_next);
+    }
+}
+
 /// Step number `k` of `method`, from `t_k = k·dt` to `t_{k+1}`, with inputs `inputs_now` (at
-/// `t_k`). Writes the inputs at `t_{k+1}` into `inputs_next` and the new state into `x_next`,
-/// leaving `x` intact, so a caller that finds `x_next` diverged still has the last good state.
-#[allow(clippy::too_many_arguments)]
+/// `t_k`). Writes the inputs at `t_{k+1}` into `inputs_next` and the new state into `x_next`.
 #[inline(always)]
-pub fn step<S: System>(
+fn step<S: System>(
     method: Method,
     system: &mut S,
     work: &mut Workspace<S::Inputs, S::Value>,
-    k: u64,
-    dt: f64,
-    inputs_now: &S::Inputs,
-    inputs_next: &mut S::Inputs,
-    x: &[S::Value],
-    x_next: &mut [S::Value],
+    (k, dt): (u64, f64),
+    (inputs_now, inputs_next): (&S::Inputs, &mut S::Inputs),
+    (x, x_next): (&[S::Value], &mut [S::Value]),
 ) {
     let dim = system.dim();
     let (x, x_next) = (&x[..dim], &mut x_next[..dim]);
@@ -114,8 +173,9 @@ pub fn step<S: System>(
     match method {
         Method::Euler => {
             system.inputs(end, inputs_next);
-            for j in 0..dim {
-                x_next[j] = x[j] + work.k1[j] * h;
+            let (x, k1) = (S::Value::flat(x), S::Value::flat(&work.k1[..dim]));
+            for (j, next) in S::Value::flat_mut(x_next).iter_mut().enumerate() {
+                *next = x[j] + k1[j] * h;
             }
         }
         Method::Rk4 => {
@@ -142,25 +202,25 @@ pub fn step<S: System>(
             axpy_into(&mut work.stage[..dim], x, h, &work.k3[..dim]);
             system.derivative(inputs_next, &work.stage[..dim], &mut work.k4[..dim]);
             let sixth = h / 6.0;
-            let (k1, k2, k3, k4) = (
-                &work.k1[..dim],
-                &work.k2[..dim],
-                &work.k3[..dim],
-                &work.k4[..dim],
+            let flat = S::Value::flat;
+            let (x, k1, k2, k3, k4) = (
+                flat(x),
+                flat(&work.k1[..dim]),
+                flat(&work.k2[..dim]),
+                flat(&work.k3[..dim]),
+                flat(&work.k4[..dim]),
             );
-            // Every component is computed into a value and stored whole: a store between the
-            // loads of one component would keep the lanes from vectorising.
-            for j in 0..dim {
-                x_next[j] = x[j] + (k1[j] + k2[j] * 2.0 + k3[j] * 2.0 + k4[j]) * sixth;
+            for (j, next) in S::Value::flat_mut(x_next).iter_mut().enumerate() {
+                *next = x[j] + (k1[j] + k2[j] * 2.0 + k3[j] * 2.0 + k4[j]) * sixth;
             }
         }
     }
 }
 
-/// `out = x + a·y`.
+/// `out = x + a·y`, number by number (see [`Lane::flat`]).
 #[inline(always)]
 fn axpy_into<T: Lane>(out: &mut [T], x: &[T], a: f64, y: &[T]) {
-    for ((o, &xi), &yi) in out.iter_mut().zip(x).zip(y) {
+    for ((o, &xi), &yi) in T::flat_mut(out).iter_mut().zip(T::flat(x)).zip(T::flat(y)) {
         *o = xi + yi * a;
     }
 }
@@ -203,27 +263,12 @@ mod tests {
         h: f64,
         x0: f64,
     ) -> f64 {
-        let mut work = Workspace::new(1, &0.0);
-        let (mut x, mut x_next) = ([x0], [0.0]);
-        let mut now = 0.0;
-        system.inputs(GridTime::step_start(0, h), &mut now);
-        let mut next = 0.0;
+        let mut stepper = Stepper::new(system, method, h, vec![x0], 0.0);
         for k in 0..steps {
-            step(
-                method,
-                system,
-                &mut work,
-                k,
-                h,
-                &now,
-                &mut next,
-                &x,
-                &mut x_next,
-            );
-            std::mem::swap(&mut now, &mut next);
-            std::mem::swap(&mut x, &mut x_next);
+            stepper.advance(system, k);
+            stepper.accept();
         }
-        x[0]
+        stepper.x[0]
     }
 
     /// Records the grid indices it is asked for.

@@ -77,6 +77,16 @@ pub trait Lane:
     /// `f64::max(self, other).min(upper)` per lane, the box clamp (NaN stays NaN's problem:
     /// the divergence check).
     fn clamp_to(self, lower: Self, upper: Self) -> Self;
+    /// The numbers of `values`, component by component and lane by lane within a component
+    /// (`WIDTH · values.len()` of them).
+    ///
+    /// Loops that treat every number of a state alike (the integrators' updates) run over
+    /// this flat view: over `[Lanes]` the optimiser would otherwise vectorise across the
+    /// components — gathering lane l of eight components into one register — instead of
+    /// across the lanes of one component.
+    fn flat(values: &[Self]) -> &[f64];
+    /// [`Lane::flat`], writable.
+    fn flat_mut(values: &mut [Self]) -> &mut [f64];
 }
 
 impl Lane for f64 {
@@ -142,6 +152,14 @@ impl Lane for f64 {
     #[inline(always)]
     fn clamp_to(self, lower: Self, upper: Self) -> Self {
         self.max(lower).min(upper)
+    }
+    #[inline(always)]
+    fn flat(values: &[Self]) -> &[f64] {
+        values
+    }
+    #[inline(always)]
+    fn flat_mut(values: &mut [Self]) -> &mut [f64] {
+        values
     }
 }
 
@@ -305,6 +323,19 @@ impl Lane for Lanes {
     #[inline(always)]
     fn clamp_to(self, lower: Self, upper: Self) -> Self {
         Lanes(per_lane!(0.0, l => self.0[l].max(lower.0[l]).min(upper.0[l])))
+    }
+    #[inline(always)]
+    fn flat(values: &[Self]) -> &[f64] {
+        // SAFETY: `Lanes` is `repr(transparent)` over `[f64; LANES]`, so `values` is
+        // `LANES · len` contiguous, initialised, aligned f64s, borrowed for the same lifetime.
+        unsafe { std::slice::from_raw_parts(values.as_ptr().cast::<f64>(), values.len() * LANES) }
+    }
+    #[inline(always)]
+    fn flat_mut(values: &mut [Self]) -> &mut [f64] {
+        // SAFETY: as in `flat`; the exclusive borrow of `values` is handed on whole.
+        unsafe {
+            std::slice::from_raw_parts_mut(values.as_mut_ptr().cast::<f64>(), values.len() * LANES)
+        }
     }
 }
 

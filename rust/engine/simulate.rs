@@ -6,10 +6,10 @@ use std::time::Instant;
 
 use crate::engine::after_step::AfterStep;
 use crate::engine::compiled::Compiled;
-use crate::engine::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed, FixedRobust};
+use crate::engine::dims::{with_dims, Dims, Dynamic};
 use crate::engine::dynamics::{ClosedLoop, Inputs, Observation};
 use crate::engine::excitation::ExcitationMeter;
-use crate::engine::integrate::{step, GridTime, System, Workspace};
+use crate::engine::integrate::{Stepper, System};
 use crate::engine::layout::{ControllerKind, Layout};
 use crate::engine::metrics::{Metrics, MetricsAccumulator};
 use crate::engine::noise::NoiseSource;
@@ -105,31 +105,7 @@ const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
 /// [`run_prepared`] that stops (with `failure = Some(Error::Cancelled)`) soon after `cancel`
 /// is set: the flag is read every `CANCEL_CHECK_INTERVAL` steps.
 pub fn run_prepared_cancellable(prepared: &Prepared, cancel: Option<&AtomicBool>) -> Simulation {
-    let n = prepared.n;
-    let n_models = prepared.layout.n_models();
-    if prepared.scenario.uses_robustness_extras() {
-        // Disturbances, actuators, robust laws and switching have sized loops of their own, so
-        // that the plain sized loops carry none of their code.
-        let extra_states = prepared.layout.extra_states();
-        macro_rules! dispatch_robust {
-            ($(($n:literal, $m:literal)),*) => {
-                match (n, n_models) {
-                    $(($n, $m) => run_with(prepared, FixedRobust::<$n, $m> { extra_states }, cancel),)*
-                    _ => run_with(prepared, Dynamic::of(prepared), cancel),
-                }
-            };
-        }
-        return with_fixed_bank_sizes!(dispatch_robust, (1, 0), (2, 0), (3, 0), (4, 0));
-    }
-    macro_rules! dispatch {
-        ($(($n:literal, $m:literal)),*) => {
-            match (n, n_models) {
-                $(($n, $m) => run_with(prepared, Fixed::<$n, $m>, cancel),)*
-                _ => run_with(prepared, Dynamic::of(prepared), cancel),
-            }
-        };
-    }
-    with_fixed_bank_sizes!(dispatch, (1, 0), (2, 0), (3, 0), (4, 0))
+    with_dims!(prepared, dims => run_with(prepared, dims, cancel))
 }
 
 /// Runs with the generic sizes [`Dynamic`] only (for tests that compare both paths).
@@ -147,12 +123,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
     let n_steps = prepared.n_steps;
     let evaluations_per_step = scenario.method.evaluations_per_step();
 
-    let mut x = prepared.x0.clone();
-    let mut x_next = x.clone();
-    let mut inputs_now = system.new_inputs();
-    let mut inputs_next = system.new_inputs();
     let mut observation = system.new_observation();
-    let mut work = Workspace::new(system.dim(), &inputs_now);
     let mut metrics =
         MetricsAccumulator::new(scenario.parameter_tolerance, scenario.tracking_tolerance);
     let mut log = Vec::new();
@@ -175,15 +146,16 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
 
     let started = Instant::now();
     draw_noise(&mut system, &mut sample);
-    system.inputs(GridTime::step_start(0, h), &mut inputs_now);
-    let changes = after_step.start(&layout, (h, &mut x), Some(&mut log));
+    let inputs = system.new_inputs();
+    let mut run = Stepper::new(&mut system, scenario.method, h, prepared.x0.clone(), inputs);
+    let changes = after_step.start(&layout, (h, &mut run.x), Some(&mut log));
     system.apply_changes(0, changes);
-    metrics.update_lanes(true, 0.0, system.squared_errors(&inputs_now, &x));
-    system.observe(&inputs_now, &x, &mut observation);
+    metrics.update_lanes(true, 0.0, system.squared_errors(&run.inputs, &run.x));
+    system.observe(&run.inputs, &run.x, &mut observation);
     trace.push(
         &layout,
-        (0.0, &x),
-        &inputs_now,
+        (0.0, &run.x),
+        &run.inputs,
         &observation,
         &mut meter,
         after_step.active_model(),
@@ -201,39 +173,28 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
         if k > 0 {
             draw_noise(&mut system, &mut sample);
         }
-        step(
-            scenario.method,
-            &mut system,
-            &mut work,
-            k as u64,
-            h,
-            &inputs_now,
-            &mut inputs_next,
-            &x,
-            &mut x_next,
-        );
-        let dim = system.dim();
-        if any_outside(&x_next[..dim], scenario.divergence_bound) {
+        run.advance(&mut system, k as u64);
+        let next = &run.x_next[..system.dim()];
+        if any_outside(next, scenario.divergence_bound) {
             failure = Some(divergence_error(
-                &x_next[..dim],
+                next,
                 &layout,
                 scenario.divergence_bound,
                 t_next,
             ));
             break;
         }
-        std::mem::swap(&mut x, &mut x_next);
-        std::mem::swap(&mut inputs_now, &mut inputs_next);
+        run.accept();
         steps = k + 1;
-        let changes = after_step.apply(&layout, (t_next, h, &mut x), &sample, Some(&mut log));
+        let changes = after_step.apply(&layout, (t_next, h, &mut run.x), &sample, Some(&mut log));
         system.apply_changes(0, changes);
-        metrics.update_lanes(true, t_next, system.squared_errors(&inputs_now, &x));
+        metrics.update_lanes(true, t_next, system.squared_errors(&run.inputs, &run.x));
         if steps % scenario.record_every == 0 || steps == n_steps {
-            system.observe(&inputs_now, &x, &mut observation);
+            system.observe(&run.inputs, &run.x, &mut observation);
             trace.push(
                 &layout,
-                (t_next, &x),
-                &inputs_now,
+                (t_next, &run.x),
+                &run.inputs,
                 &observation,
                 &mut meter,
                 after_step.active_model(),
@@ -244,11 +205,11 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
     let last_time = steps as f64 * h;
     if failure.is_some() && trace.time.last() != Some(&last_time) {
         // The last finite state belongs to the partial result even off the record grid.
-        system.observe(&inputs_now, &x, &mut observation);
+        system.observe(&run.inputs, &run.x, &mut observation);
         trace.push(
             &layout,
-            (last_time, &x),
-            &inputs_now,
+            (last_time, &run.x),
+            &run.inputs,
             &observation,
             &mut meter,
             after_step.active_model(),

@@ -22,9 +22,9 @@ use std::time::Instant;
 
 use crate::engine::after_step::AfterStep;
 use crate::engine::compiled::Compiled;
-use crate::engine::dims::{with_fixed_bank_sizes, Dims, Dynamic, Fixed, FixedRobust};
+use crate::engine::dims::{with_dims, Dims};
 use crate::engine::dynamics::ClosedLoop;
-use crate::engine::integrate::{step, GridTime, System, Workspace};
+use crate::engine::integrate::Stepper;
 pub use crate::engine::lane::LANES;
 use crate::engine::lane::{Lane, LaneMask, Lanes};
 use crate::engine::metrics::{Metrics, MetricsAccumulator};
@@ -32,7 +32,6 @@ use crate::engine::noise::NoiseSource;
 use crate::error::Error;
 use crate::laws::robust::ParameterBox;
 use crate::model::scenario::Prepared;
-use crate::sweep::ensemble_plain;
 
 /// Steps between two looks at the cancellation flag.
 const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
@@ -96,47 +95,7 @@ pub fn run_ensemble(
     if runs.is_empty() || runs.len() > LANES {
         return Some((Vec::new(), 0.0));
     }
-    if runs.iter().all(|run| ensemble_plain::fits(run.0)) {
-        let lanes: Vec<&Prepared> = runs.iter().map(|run| run.0).collect();
-        return ensemble_plain::run_ensemble(&lanes, cancel, isa);
-    }
-    run_generic(runs, cancel, isa)
-}
-
-/// [`run_ensemble`] on the generic kernel, whatever the runs (also for tests that compare it
-/// with the specialised plain kernel).
-pub fn run_generic(
-    runs: &[Run<'_>],
-    cancel: &AtomicBool,
-    isa: Isa,
-) -> Option<(Vec<LaneOutcome>, f64)> {
-    if runs.is_empty() || runs.len() > LANES {
-        return Some((Vec::new(), 0.0));
-    }
-    let first = runs[0].0;
-    let n = first.n;
-    let n_models = first.layout.n_models();
-    if first.scenario.uses_robustness_extras() {
-        let extra_states = first.layout.extra_states();
-        macro_rules! dispatch_robust {
-            ($(($n:literal, $m:literal)),*) => {
-                match (n, n_models) {
-                    $(($n, $m) => run_dispatched(FixedRobust::<$n, $m> { extra_states }, runs, cancel, isa),)*
-                    _ => run_dispatched(Dynamic::of(first), runs, cancel, isa),
-                }
-            };
-        }
-        return with_fixed_bank_sizes!(dispatch_robust, (1, 0), (2, 0), (3, 0), (4, 0));
-    }
-    macro_rules! dispatch {
-        ($(($n:literal, $m:literal)),*) => {
-            match (n, n_models) {
-                $(($n, $m) => run_dispatched(Fixed::<$n, $m>, runs, cancel, isa),)*
-                _ => run_dispatched(Dynamic::of(first), runs, cancel, isa),
-            }
-        };
-    }
-    with_fixed_bank_sizes!(dispatch, (1, 0), (2, 0), (3, 0), (4, 0))
+    with_dims!(runs[0].0, dims => run_dispatched(dims, runs, cancel, isa))
 }
 
 /// An instruction set the kernel is built for.
@@ -212,25 +171,23 @@ fn run_dispatched<D: Dims>(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn run_avx512<D: Dims>(
-    dims: D,
-    runs: &[Run<'_>],
-    cancel: &AtomicBool,
-) -> Option<(Vec<LaneOutcome>, f64)> {
-    run_kernel(dims, runs, cancel)
+/// The kernel compiled with the instruction set `$feature` enabled (callers check that the CPU
+/// has it).
+macro_rules! kernel_for {
+    ($name:ident, $feature:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feature)]
+        unsafe fn $name<D: Dims>(
+            dims: D,
+            runs: &[Run<'_>],
+            cancel: &AtomicBool,
+        ) -> Option<(Vec<LaneOutcome>, f64)> {
+            run_kernel(dims, runs, cancel)
+        }
+    };
 }
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn run_avx2<D: Dims>(
-    dims: D,
-    runs: &[Run<'_>],
-    cancel: &AtomicBool,
-) -> Option<(Vec<LaneOutcome>, f64)> {
-    run_kernel(dims, runs, cancel)
-}
+kernel_for!(run_avx512, "avx512f");
+kernel_for!(run_avx2, "avx2");
 
 /// The lanes' measurement noise: one generator per lane (each run its own seed), drawn into
 /// per-lane rows (the after-step switcher reads its lane's) and packed into lanes.
@@ -313,13 +270,11 @@ fn run_kernel<D: Dims>(
     let no_noise = vec![0.0; first.n];
     let mut lane_state = vec![0.0; dim];
 
-    let mut x: Vec<Lanes> = (0..dim)
+    let x0: Vec<Lanes> = (0..dim)
         .map(|c| Lanes::from_fn(|l| run(l).0.x0[c]))
         .collect();
-    let mut x_next = x.clone();
-    let mut inputs_now = system.new_inputs();
-    let mut inputs_next = inputs_now.clone();
-    let mut work = Workspace::new(dim, &inputs_now);
+    let inputs = system.new_inputs();
+    let mut stepper = Stepper::new(&mut system, scenario.method, h, x0, inputs);
     let mut metrics = MetricsAccumulator::<Lanes>::with_tolerances(
         Lanes::from_fn(|l| run(l).0.scenario.parameter_tolerance),
         Lanes::from_fn(|l| run(l).0.scenario.tracking_tolerance),
@@ -337,7 +292,7 @@ fn run_kernel<D: Dims>(
                         continue;
                     }
                     for c in footprint.clone() {
-                        lane_state[c] = x[c].0[l];
+                        lane_state[c] = stepper.x[c].0[l];
                     }
                     let changes = {
                         let $lane_noise: &[f64] = if noise.sources.is_empty() {
@@ -351,7 +306,7 @@ fn run_kernel<D: Dims>(
                     };
                     system.apply_changes(l, changes);
                     for c in footprint.clone() {
-                        x[c].0[l] = lane_state[c];
+                        stepper.x[c].0[l] = lane_state[c];
                     }
                 }
             }
@@ -362,9 +317,12 @@ fn run_kernel<D: Dims>(
     if let Some(packed) = noise.draw() {
         system.set_noise(packed);
     }
-    system.inputs(GridTime::step_start(0, h), &mut inputs_now);
     after_step_lanes!(after, state, _lane_noise => after.start(&layout, (h, state), None));
-    metrics.update_lanes(alive, 0.0, system.squared_errors(&inputs_now, &x));
+    metrics.update_lanes(
+        alive,
+        0.0,
+        system.squared_errors(&stepper.inputs, &stepper.x),
+    );
     for k in 0..first.n_steps {
         if k % CANCEL_CHECK_INTERVAL == 0 && cancel.load(Ordering::Relaxed) {
             return None;
@@ -374,22 +332,12 @@ fn run_kernel<D: Dims>(
                 system.set_noise(packed);
             }
         }
-        step(
-            scenario.method,
-            &mut system,
-            &mut work,
-            k as u64,
-            h,
-            &inputs_now,
-            &mut inputs_next,
-            &x,
-            &mut x_next,
-        );
+        stepper.advance(&mut system, k as u64);
         // Per lane, the largest |component| (NaN never wins the comparison) and a NaN detector
         // (v·0 is NaN for NaN and ±inf): three vector operations per component instead of
         // per-lane boolean logic.
         let (mut largest, mut not_finite) = (Lanes::splat(0.0), Lanes::splat(0.0));
-        for v in &x_next[..dim] {
+        for v in &stepper.x_next[..dim] {
             let magnitude = v.abs();
             largest = magnitude.max_by_compare(largest);
             not_finite += *v * 0.0;
@@ -399,7 +347,7 @@ fn run_kernel<D: Dims>(
         for (l, failure) in failures.iter_mut().enumerate() {
             if alive.0[l] && (largest.0[l] > bound || not_finite.0[l].is_nan()) {
                 // The same error as the scalar path, from this lane's state.
-                let state: Vec<f64> = x_next.iter().map(|c| c.0[l]).collect();
+                let state: Vec<f64> = stepper.x_next.iter().map(|c| c.0[l]).collect();
                 *failure = Some(crate::engine::simulate::divergence_error(
                     &state, &layout, bound, t_next,
                 ));
@@ -412,19 +360,23 @@ fn run_kernel<D: Dims>(
                 break;
             }
             // A dead lane keeps its last good state (benign numbers for the others' sake).
-            for (next, now) in x_next.iter_mut().zip(&x) {
+            let Stepper { x, x_next, .. } = &mut stepper;
+            for (next, now) in x_next.iter_mut().zip(x.iter()) {
                 *next = Lanes::select(alive, *next, *now);
             }
         }
-        std::mem::swap(&mut x, &mut x_next);
-        std::mem::swap(&mut inputs_now, &mut inputs_next);
+        stepper.accept();
         if let Some(parameter_box) = &parameter_box {
-            parameter_box.apply(&mut x);
+            parameter_box.apply(&mut stepper.x);
         }
         after_step_lanes!(after, state, lane_noise => {
             after.apply(&layout, (t_next, h, state), lane_noise, None)
         });
-        metrics.update_lanes(alive, t_next, system.squared_errors(&inputs_now, &x));
+        metrics.update_lanes(
+            alive,
+            t_next,
+            system.squared_errors(&stepper.inputs, &stepper.x),
+        );
         for (steps, &alive) in steps.iter_mut().zip(&alive.0) {
             if alive {
                 *steps = k + 1;

@@ -2,4 +2,3 @@
 
 pub mod batch;
 pub mod ensemble;
-mod ensemble_plain;

@@ -284,24 +284,11 @@ fn every_feature_runs_in_the_ensemble_kernel_bit_for_bit_on_every_isa() {
                     .iter()
                     .all(|&run| ensemble::supports(run.0) && ensemble::compatible(group[0], run)));
             }
-            // The generic kernel, and the dispatching entry (the specialised kernel for plain
-            // sweeps).
             let mut outcomes = Vec::new();
-            let mut dispatched = Vec::new();
             for group in runs.chunks(ensemble::LANES) {
-                let (lanes, _) = ensemble::run_generic(group, &cancel, isa).expect("not cancelled");
-                outcomes.extend(lanes);
                 let (lanes, _) =
                     ensemble::run_ensemble(group, &cancel, isa).expect("not cancelled");
-                dispatched.extend(lanes);
-            }
-            for (run, (a, b)) in outcomes.iter().zip(&dispatched).enumerate() {
-                assert_eq!(
-                    bits(&a.metrics),
-                    bits(&b.metrics),
-                    "{name}, {isa:?}, run {run}"
-                );
-                assert_eq!(a.steps, b.steps);
+                outcomes.extend(lanes);
             }
             for (run, (outcome, scalar)) in outcomes.iter().zip(&alone).enumerate() {
                 let at = format!("{name}, {isa:?}, run {run}");
