@@ -21,13 +21,13 @@ Usage: ``python benches/python/compare.py [--runs 200] [--repeats 5] [--json out
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from typing import Any, Callable, Dict, List
 
 import numpy as np
 
 import mmac
+from _output import write_json
 from mmac import sampling
 
 SIZES = ((2, 3), (3, 4), (4, 5), (6, 10))
@@ -135,10 +135,7 @@ def main() -> None:
             f"{row['scipy_rk45'] / row['rust_single']:>13.0f}x"
             f"{row['numpy'] / row['rust_sweep_2_threads']:>14.0f}x"
         )
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as out:
-            json.dump({"unit": "ns per run-step", "repeats": args.repeats, "rows": rows}, out, indent=2)
-        print(f"wrote {args.json}")
+    write_json(args.json, rows, args.repeats)
 
 
 if __name__ == "__main__":

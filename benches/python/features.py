@@ -12,13 +12,13 @@ Usage: ``python benches/python/features.py [--runs 512] [--repeats 5] [--json ou
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from typing import Any, Dict, List, Tuple
 
 import numpy as np
 
 import mmac
+from _output import write_json
 from mmac import sampling
 from mmac.experiments.example1 import EXAMPLE1_MODELS, example1
 
@@ -107,10 +107,7 @@ def main() -> None:
     print(f"{'feature':<22}{'ns':>8}{'/ plain':>9}")
     for name, _ in cases:
         print(f"{name:<22}{best[name]:>8.1f}{best[name] / best['plain']:>8.2f}x")
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as out:
-            json.dump({"unit": "ns per run-step", "repeats": args.repeats, "rows": best}, out, indent=2)
-        print(f"wrote {args.json}")
+    write_json(args.json, best, args.repeats)
 
 
 if __name__ == "__main__":

@@ -157,24 +157,25 @@ class AlgebraicSpec(TypedDict):
     pair_spacing: Optional[float]
 
 
-class SecondLevelSpec(TypedDict):
-    kind: Literal["second_level"]
+class BankSpec(TypedDict):
+    """What every controller with a bank of identification models has."""
+
     models: List[List[float]]  # (N, n)
     adaptive: List[bool]  # (N,)
     gamma: float
     adaptive_law: AdaptiveLawSpec
+
+
+class SecondLevelSpec(BankSpec):
+    kind: Literal["second_level"]
     alpha_gain: float
     alpha0: Optional[List[float]]  # (N,); None is uniform
     estimator: Union[DifferentialSpec, AlgebraicSpec]
     simplex_constraint: bool
 
 
-class SwitchingSpec(TypedDict):
+class SwitchingSpec(BankSpec):
     kind: Literal["switching"]
-    models: List[List[float]]  # (N, n)
-    adaptive: List[bool]  # (N,)
-    gamma: float
-    adaptive_law: AdaptiveLawSpec
     c1: float
     c2: float
     forgetting: float

@@ -29,6 +29,26 @@ pub struct AlgebraicRule {
     pub pair_spacing: Option<f64>,
 }
 
+impl AlgebraicRule {
+    /// The settings of an algebraic estimator (`None` for the differential law).
+    pub fn of(estimator: &Estimator) -> Option<Self> {
+        match estimator {
+            Estimator::Differential => None,
+            Estimator::Algebraic {
+                at,
+                every_step,
+                min_singular,
+                pair_spacing,
+            } => Some(AlgebraicRule {
+                at: at.clone(),
+                every_step: *every_step,
+                min_singular: *min_singular,
+                pair_spacing: *pair_spacing,
+            }),
+        }
+    }
+}
+
 /// One run's law and after-step operations, read once from the validated scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Compiled {
@@ -107,22 +127,11 @@ impl Compiled {
             } => {
                 let mut compiled = bank(gains(adaptive, *gamma), adaptive);
                 compiled.simplex = *simplex_constraint;
-                match estimator {
-                    Estimator::Differential => compiled.alpha_gain = *alpha_gain,
-                    Estimator::Algebraic {
-                        at,
-                        every_step,
-                        min_singular,
-                        pair_spacing,
-                    } => {
-                        compiled.feedback = false;
-                        compiled.algebraic = Some(AlgebraicRule {
-                            at: at.clone(),
-                            every_step: *every_step,
-                            min_singular: *min_singular,
-                            pair_spacing: *pair_spacing,
-                        });
-                    }
+                compiled.algebraic = AlgebraicRule::of(estimator);
+                match compiled.algebraic {
+                    None => compiled.alpha_gain = *alpha_gain,
+                    // u = r until the first estimate.
+                    Some(_) => compiled.feedback = false,
                 }
                 compiled
             }

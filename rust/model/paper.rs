@@ -1,9 +1,7 @@
 //! Scenarios of the paper, for Rust users, benches and tests (the Python package has the same
 //! in `mmac.experiments`).
 
-use crate::model::scenario::{
-    AdaptiveLaw, Controller, Estimator, Method, Plant, ReferenceModel, Scenario,
-};
+use crate::model::scenario::{Controller, Plant, ReferenceModel, Scenario};
 use crate::model::signal::Signal;
 
 /// Example 1: the unstable plant, last row of A_p.
@@ -20,45 +18,30 @@ pub fn example1_reference_input() -> Signal {
 
 /// Second level adaptation over Example 1's models, fixed or adaptive, γ = γ_α = 1.
 pub fn example1_second_level(adaptive: bool) -> Controller {
-    Controller::SecondLevel {
-        models: EXAMPLE1_MODELS.iter().map(|m| m.to_vec()).collect(),
-        adaptive: vec![adaptive; EXAMPLE1_MODELS.len()],
-        gamma: 1.0,
-        adaptive_law: AdaptiveLaw::default(),
-        alpha_gain: 1.0,
-        alpha0: None,
-        estimator: Estimator::Differential,
-        simplex_constraint: false,
-    }
+    Controller::second_level(
+        EXAMPLE1_MODELS.iter().map(|m| m.to_vec()).collect(),
+        vec![adaptive; EXAMPLE1_MODELS.len()],
+    )
 }
 
 /// Example 1 with `controller`: x_p(0) = (1, 0), Q = I, RK4 with dt = 1e-3 over `t_final`
 /// seconds, recording every `record_every` steps, default bands and divergence bound.
 pub fn example1(controller: Controller, t_final: f64, record_every: usize) -> Scenario {
+    let plant = Plant::new(
+        EXAMPLE1_THETA_P
+            .iter()
+            .map(|&c| Signal::constant(c))
+            .collect(),
+        vec![1.0, 0.0],
+    );
+    let reference = ReferenceModel {
+        theta: EXAMPLE1_THETA_M.to_vec(),
+        q: None,
+        x0: None,
+    };
+    let input = example1_reference_input();
     Scenario {
-        plant: Plant::new(
-            EXAMPLE1_THETA_P
-                .iter()
-                .map(|&c| Signal::constant(c))
-                .collect(),
-            vec![1.0, 0.0],
-        ),
-        reference: ReferenceModel {
-            theta: EXAMPLE1_THETA_M.to_vec(),
-            q: None,
-            x0: None,
-        },
-        controller,
-        reference_input: example1_reference_input(),
-        t_final,
-        dt: 1e-3,
         record_every,
-        method: Method::Rk4,
-        parameter_tolerance: 0.02,
-        tracking_tolerance: 1e-2,
-        divergence_bound: 1e8,
-        accumulate_excitation: false,
-        record_excitation: true,
-        measurement_noise: None,
+        ..Scenario::new(plant, reference, controller, input, t_final)
     }
 }

@@ -113,6 +113,21 @@ pub enum Controller {
 }
 
 impl Controller {
+    /// Second level adaptation with the differential α law over `models` (adaptive where
+    /// `adaptive` says), γ = γ_α = 1, the plain gradient law, uniform α(0), no constraint.
+    pub fn second_level(models: Vec<Vec<f64>>, adaptive: Vec<bool>) -> Self {
+        Controller::SecondLevel {
+            models,
+            adaptive,
+            gamma: 1.0,
+            adaptive_law: AdaptiveLaw::default(),
+            alpha_gain: 1.0,
+            alpha0: None,
+            estimator: Estimator::Differential,
+            simplex_constraint: false,
+        }
+    }
+
     /// The robust form of the controller's first level law (plain gradient by default).
     pub fn adaptive_law(&self) -> &AdaptiveLaw {
         match self {
@@ -236,6 +251,35 @@ const STEP_COUNT_TOLERANCE: f64 = 1e-6;
 pub const MAX_RECORDED_VALUES: usize = 250_000_000;
 
 impl Scenario {
+    /// A scenario with the Python `Scenario`'s defaults for everything but its parts: dt =
+    /// 1e-3, every step recorded, RK4, tolerances 0.02 (relative, parameters) and 1e-2
+    /// (tracking), divergence bound 1e8, E's singular value recorded, no Gram integral, no
+    /// measurement noise.
+    pub fn new(
+        plant: Plant,
+        reference: ReferenceModel,
+        controller: Controller,
+        reference_input: Signal,
+        t_final: f64,
+    ) -> Self {
+        Scenario {
+            plant,
+            reference,
+            controller,
+            reference_input,
+            t_final,
+            dt: 1e-3,
+            record_every: 1,
+            method: Method::Rk4,
+            parameter_tolerance: 0.02,
+            tracking_tolerance: 1e-2,
+            divergence_bound: 1e8,
+            accumulate_excitation: false,
+            record_excitation: true,
+            measurement_noise: None,
+        }
+    }
+
     /// Validates every field and precomputes P and the initial state.
     pub fn prepare(&self) -> Result<Prepared> {
         // The parameter vector defines the order; everything else is checked against it.

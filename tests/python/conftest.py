@@ -52,14 +52,8 @@ ARRAY_FIELDS = (
     "e_matrix_min_singular",
 )
 
-METRIC_FIELDS = (
-    "ise",
-    "max_tracking_error",
-    "final_tracking_error",
-    "final_parameter_error",
-    "parameter_convergence_time",
-    "tracking_convergence_time",
-)
+# The metrics' names as the core lists them (test_results checks them against mmac.Metrics).
+METRIC_FIELDS = tuple(mmac._core.METRIC_NAMES)
 
 
 def example1_reference_input() -> sig.Signal:

@@ -133,14 +133,9 @@ def test_same_scenario_twice_gives_identical_results(helpers, backend):
 
 def test_metrics_to_dict(second_level_result):
     d = second_level_result.metrics.to_dict()
-    assert set(d) == {
-        "ise",
-        "max_tracking_error",
-        "final_tracking_error",
-        "final_parameter_error",
-        "parameter_convergence_time",
-        "tracking_convergence_time",
-    }
+    # The dict's keys, the public dataclass's fields and the core's metric names are one list.
+    assert list(d) == [field.name for field in dataclasses.fields(mmac.Metrics)]
+    assert list(d) == list(mmac._core.METRIC_NAMES)
     assert all(isinstance(v, float) for v in d.values())
     assert d["final_tracking_error"] == pytest.approx(
         np.linalg.norm(second_level_result.tracking_error[-1]), rel=1e-12

@@ -15,38 +15,32 @@ const K0: [f64; 3] = [-1.0, -2.0, -1.5];
 const X0: [f64; 3] = [1.0, -0.5, 0.25];
 
 fn scenario(dt: f64, method: Method) -> Scenario {
+    let plant = Plant::new(
+        THETA_P.iter().map(|&c| Signal::constant(c)).collect(),
+        X0.to_vec(),
+    );
+    let reference = ReferenceModel {
+        theta: THETA_M.to_vec(),
+        q: None,
+        x0: Some(vec![0.0; 3]),
+    };
+    let controller = Controller::Direct {
+        k0: K0.to_vec(),
+        gamma: 0.0,
+        adaptive_law: AdaptiveLaw::default(),
+    };
+    let sine = Signal::term(
+        1.0,
+        Primitive::Sine {
+            omega: 1.0,
+            phase: 0.0,
+        },
+    );
     Scenario {
-        plant: Plant::new(
-            THETA_P.iter().map(|&c| Signal::constant(c)).collect(),
-            X0.to_vec(),
-        ),
-        reference: ReferenceModel {
-            theta: THETA_M.to_vec(),
-            q: None,
-            x0: Some(vec![0.0; 3]),
-        },
-        controller: Controller::Direct {
-            k0: K0.to_vec(),
-            gamma: 0.0,
-            adaptive_law: AdaptiveLaw::default(),
-        },
-        reference_input: Signal::term(
-            1.0,
-            Primitive::Sine {
-                omega: 1.0,
-                phase: 0.0,
-            },
-        ),
-        t_final: T_FINAL,
         dt,
-        record_every: 1_000_000,
         method,
-        parameter_tolerance: 0.02,
-        tracking_tolerance: 1e-2,
-        divergence_bound: 1e8,
-        accumulate_excitation: false,
-        record_excitation: true,
-        measurement_noise: None,
+        record_every: 1_000_000,
+        ..Scenario::new(plant, reference, controller, sine, T_FINAL)
     }
 }
 

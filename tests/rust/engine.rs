@@ -309,16 +309,7 @@ fn bad_input_names_the_field() {
     s.record_every = 1_000_000;
     assert!(s.prepare().is_ok());
     let mut s = good.clone();
-    s.controller = Controller::SecondLevel {
-        models: vec![vec![0.0, 0.0]],
-        adaptive: vec![true],
-        gamma: 1.0,
-        adaptive_law: Default::default(),
-        alpha_gain: 1.0,
-        alpha0: None,
-        estimator: Estimator::Differential,
-        simplex_constraint: false,
-    };
+    s.controller = Controller::second_level(vec![vec![0.0, 0.0]], vec![true]);
     assert_eq!(config_field(&s), "controller.models");
     let mut s = good.clone();
     s.controller = Controller::Indirect {

@@ -738,11 +738,5 @@ def figure7(runs: PaperRuns) -> FigureReport:
 
 #: The figures in order: name -> function of the runs.
 FIGURES: Dict[str, Callable[[PaperRuns], FigureReport]] = {
-    "figure1": figure1,
-    "figure2": figure2,
-    "figure3": figure3,
-    "figure4": figure4,
-    "figure5": figure5,
-    "figure6": figure6,
-    "figure7": figure7,
+    figure.__name__: figure for figure in (figure1, figure2, figure3, figure4, figure5, figure6, figure7)
 }

@@ -232,26 +232,19 @@ def _output_error(result: Result) -> np.ndarray:
     return np.asarray(result.tracking_error[:, 0], dtype=float)
 
 
+def _output_errors(report: FigureReport, title: str) -> Figure:
+    """The output error y_p - y_m of both methods."""
+    return _two_methods(report, title, r"$e_{c,1} = y_p - y_m$", _output_error, symmetric=True)
+
+
 def figure5(report: FigureReport) -> Figure:
     """Experiment 1: output error y_p - y_m, (a) single model, (b) multiple models."""
-    return _two_methods(
-        report,
-        "Figure 5 — Experiment 1 (sinusoidal parameters): output tracking error",
-        r"$e_{c,1} = y_p - y_m$",
-        _output_error,
-        symmetric=True,
-    )
+    return _output_errors(report, "Figure 5 — Experiment 1 (sinusoidal parameters): output tracking error")
 
 
 def figure6(report: FigureReport) -> Figure:
     """Experiment 2: output error y_p - y_m, (a) single model, (b) multiple models."""
-    return _two_methods(
-        report,
-        "Figure 6 — Experiment 2 (parameters jumping): output tracking error",
-        r"$e_{c,1} = y_p - y_m$",
-        _output_error,
-        symmetric=True,
-    )
+    return _output_errors(report, "Figure 6 — Experiment 2 (parameters jumping): output tracking error")
 
 
 def figure7(report: FigureReport) -> Figure:
@@ -269,13 +262,7 @@ def figure7(report: FigureReport) -> Figure:
 
 #: The figure drawer of each paper figure, by name.
 PAPER_FIGURES: Dict[str, Callable[[FigureReport], Figure]] = {
-    "figure1": figure1,
-    "figure2": figure2,
-    "figure3": figure3,
-    "figure4": figure4,
-    "figure5": figure5,
-    "figure6": figure6,
-    "figure7": figure7,
+    figure.__name__: figure for figure in (figure1, figure2, figure3, figure4, figure5, figure6, figure7)
 }
 
 

@@ -64,17 +64,10 @@ import numpy as np
 
 from .. import _core, _spec, placement, sampling, signals
 from ..errors import ConfigurationError, HullWarning
+from ..model import robust
 from ..model._validate import renamed
 from ..model.controllers import Controller, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from ..model.noise import GaussianNoise
-from ..model.robust import (
-    DeadZone,
-    EModification,
-    FirstOrderLag,
-    Projection,
-    SecondOrderLag,
-    SigmaModification,
-)
 from ..model.scenario import Plant, ReferenceModel, Scenario
 
 __all__ = ["SweepConfig", "load", "loads"]
@@ -500,7 +493,7 @@ def _plant_extras(table: Dict[str, Any]) -> Dict[str, Any]:
         numbers = {k: _number(v, f"{where}.{k}") for k, v in actuator.items() if k != "kind"}
         try:
             extras["actuator"] = (
-                FirstOrderLag(**numbers) if kind == "first_order" else SecondOrderLag(**numbers)
+                robust.FirstOrderLag(**numbers) if kind == "first_order" else robust.SecondOrderLag(**numbers)
             )
         except TypeError as error:
             raise ConfigurationError(f"{where}: {error}", field=where) from None
@@ -521,7 +514,12 @@ def _modification(value: Any, path: str) -> Any:
     kind = _string(_require(table, "kind", path), f"{path}.kind", _MODIFICATION_KEYS)
     _only(table, _MODIFICATION_KEYS[kind], path)
     options = {k: v for k, v in table.items() if k != "kind"}
-    make = {"sigma": SigmaModification, "e": EModification, "projection": Projection, "dead_zone": DeadZone}
+    make = {
+        "sigma": robust.SigmaModification,
+        "e": robust.EModification,
+        "projection": robust.Projection,
+        "dead_zone": robust.DeadZone,
+    }
     try:
         return make[kind](**options)
     except TypeError as error:
