@@ -512,7 +512,7 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
         &self,
         (inputs, drive): (&Inputs<T>, Drive<T>),
         (x, measured): (&[T], &[T]),
-        weighted_error: &mut [T],
+        (weighted_error, theta_i_x_p): (&mut [T], &mut [T]),
         dx: &mut [T],
     ) -> T {
         let n = self.dims.n();
@@ -555,8 +555,7 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
         // u = (θ_m − Σα_iθ_i)ᵀ x_p + r, or u = r before the first algebraic estimate.
         let theta_m_x_p = dot(theta_m, measured);
         // θ_iᵀx_p enters u and the model's own derivative: computed once.
-        let mut theta_i_x_p = self.dims.per_model::<T>();
-        let theta_i_x_p = theta_i_x_p.as_mut();
+        let theta_i_x_p = &mut theta_i_x_p[..n_models];
         let mut u_feedback = inputs.r + theta_m_x_p;
         for i in 0..n_models {
             let d = dot(&thetas[i * n..(i + 1) * n], measured);
@@ -586,12 +585,17 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
             dx_i[n - 1] = a_part + theta_i_x_p[i] - theta_m_x_p + u;
             let alpha_i = alpha(i);
             let mut error_pb = zero;
-            let mut error_squared = zero;
             for j in 0..n {
                 let e_ij = x_i[j] - measured[j];
                 error_pb += e_ij * p_b[j];
                 weighted_error[j] += alpha_i * e_ij;
-                if error_norm {
+            }
+            // ‖e_i‖² only for the dead zone, in a loop of its own: a test inside the loop above
+            // costs every law when the sizes are known only at run time.
+            let mut error_squared = zero;
+            if error_norm {
+                for j in 0..n {
+                    let e_ij = x_i[j] - measured[j];
                     error_squared += e_ij * e_ij;
                 }
             }
@@ -663,19 +667,25 @@ impl<D: Dims, T: Lane> System for ClosedLoop<D, T> {
         // clearing them costs nothing.
         let mut measured = self.dims.per_order::<T>();
         let mut weighted_error = self.dims.per_order::<T>();
-        self.evaluate(inputs, x, (measured.as_mut(), weighted_error.as_mut()), dx);
+        let mut theta_i_x_p = self.dims.per_model::<T>();
+        let scratch = (
+            measured.as_mut(),
+            weighted_error.as_mut(),
+            theta_i_x_p.as_mut(),
+        );
+        self.evaluate(inputs, x, scratch, dx);
     }
 }
 
 impl<D: Dims, T: Lane> ClosedLoop<D, T> {
-    /// The vector field with the scratch vectors `measured` (filled here with x_p + ν, or
-    /// x_p) and `weighted_error` (zero), both of length n.
+    /// The vector field with the scratch vectors `measured` (filled here with x_p + ν when
+    /// there is noise) and `weighted_error` (zero), both of length n, and `theta_i_x_p` (N).
     #[inline(always)]
     fn evaluate(
         &self,
         inputs: &Inputs<T>,
         x: &[T],
-        (measured, weighted_error): (&mut [T], &mut [T]),
+        (measured, weighted_error, theta_i_x_p): (&mut [T], &mut [T], &mut [T]),
         dx: &mut [T],
     ) {
         let n = self.dims.n();
@@ -715,7 +725,8 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
         let u = match parts.law.kind {
             LawKind::Direct => parts.direct_derivative((inputs, drive), (x, measured), dx),
             LawKind::Bank => {
-                parts.bank_derivative((inputs, drive), (x, measured), weighted_error, dx)
+                let scratch = (weighted_error, theta_i_x_p);
+                parts.bank_derivative((inputs, drive), (x, measured), scratch, dx)
             }
         };
         if self.dims.robust() {

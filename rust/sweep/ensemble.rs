@@ -281,7 +281,10 @@ fn run_kernel<D: Dims>(
     );
     let mut alive = LaneMask([true; LANES]);
     let mut failures: Vec<Option<Error>> = vec![None; LANES];
-    let mut steps = [0usize; LANES];
+    // Steps reached: all of them, or the steps before the one a lane diverged in.
+    let mut steps = [first.n_steps; LANES];
+    let mut some_dead = false;
+    let bound_lanes = Lanes::splat(bound);
 
     // The after-step operations of every live lane, on its unpacked state.
     macro_rules! after_step_lanes {
@@ -343,22 +346,25 @@ fn run_kernel<D: Dims>(
             not_finite += *v * 0.0;
         }
         let t_next = (k + 1) as f64 * h;
-        let mut any_dead = false;
-        for (l, failure) in failures.iter_mut().enumerate() {
-            if alive.0[l] && (largest.0[l] > bound || not_finite.0[l].is_nan()) {
+        // NaN never equals itself: `not_finite <= not_finite` fails exactly where a component
+        // was NaN or ±inf.
+        let dying = alive & (largest.gt(bound_lanes) | !not_finite.le(not_finite));
+        if dying.0.iter().any(|&d| d) {
+            for l in (0..LANES).filter(|&l| dying.0[l]) {
                 // The same error as the scalar path, from this lane's state.
                 let state: Vec<f64> = stepper.x_next.iter().map(|c| c.0[l]).collect();
-                *failure = Some(crate::engine::simulate::divergence_error(
+                failures[l] = Some(crate::engine::simulate::divergence_error(
                     &state, &layout, bound, t_next,
                 ));
                 alive.0[l] = false;
+                steps[l] = k;
             }
-            any_dead |= !alive.0[l];
-        }
-        if any_dead {
             if !alive.0.iter().any(|&a| a) {
                 break;
             }
+            some_dead = true;
+        }
+        if some_dead {
             // A dead lane keeps its last good state (benign numbers for the others' sake).
             let Stepper { x, x_next, .. } = &mut stepper;
             for (next, now) in x_next.iter_mut().zip(x.iter()) {
@@ -377,11 +383,6 @@ fn run_kernel<D: Dims>(
             t_next,
             system.squared_errors(&stepper.inputs, &stepper.x),
         );
-        for (steps, &alive) in steps.iter_mut().zip(&alive.0) {
-            if alive {
-                *steps = k + 1;
-            }
-        }
     }
     let wall_time = started.elapsed().as_secs_f64();
     let outcomes = (0..runs.len())
