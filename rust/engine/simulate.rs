@@ -148,18 +148,24 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
     draw_noise(&mut system, &mut sample);
     let inputs = system.new_inputs();
     let mut run = Stepper::new(&mut system, scenario.method, h, prepared.x0.clone(), inputs);
+    // θ̂, α and u of the current state and its row of the record at time `$t`.
+    macro_rules! record {
+        ($t:expr) => {{
+            system.observe(&run.inputs, &run.x, &mut observation);
+            trace.push(
+                &layout,
+                ($t, &run.x),
+                &run.inputs,
+                &observation,
+                &mut meter,
+                after_step.active_model(),
+            );
+        }};
+    }
     let changes = after_step.start(&layout, (h, &mut run.x), Some(&mut log));
     system.apply_changes(0, changes);
     metrics.update_lanes(true, 0.0, system.squared_errors(&run.inputs, &run.x));
-    system.observe(&run.inputs, &run.x, &mut observation);
-    trace.push(
-        &layout,
-        (0.0, &run.x),
-        &run.inputs,
-        &observation,
-        &mut meter,
-        after_step.active_model(),
-    );
+    record!(0.0);
 
     let mut failure = None;
     let mut steps = 0;
@@ -190,30 +196,14 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
         system.apply_changes(0, changes);
         metrics.update_lanes(true, t_next, system.squared_errors(&run.inputs, &run.x));
         if steps % scenario.record_every == 0 || steps == n_steps {
-            system.observe(&run.inputs, &run.x, &mut observation);
-            trace.push(
-                &layout,
-                (t_next, &run.x),
-                &run.inputs,
-                &observation,
-                &mut meter,
-                after_step.active_model(),
-            );
+            record!(t_next);
         }
     }
     after_step.summary(&mut log);
     let last_time = steps as f64 * h;
     if failure.is_some() && trace.time.last() != Some(&last_time) {
         // The last finite state belongs to the partial result even off the record grid.
-        system.observe(&run.inputs, &run.x, &mut observation);
-        trace.push(
-            &layout,
-            (last_time, &run.x),
-            &run.inputs,
-            &observation,
-            &mut meter,
-            after_step.active_model(),
-        );
+        record!(last_time);
     }
     let wall_time = started.elapsed().as_secs_f64();
     Simulation {
