@@ -13,6 +13,7 @@ import numpy as np
 from . import __version__
 from .errors import MmacError
 from .experiments import example1, example1_controllers
+from .experiments.calibration import HOLDS_SOMEWHERE
 from .experiments.paper import PaperSettings
 from .result import Result
 from .simulation import simulate
@@ -78,11 +79,15 @@ def reproduce(args: argparse.Namespace) -> int:
         format=args.format,
         settings=settings,
         progress=None if args.quiet else sys.stderr,
+        quick=args.quick,
     )
     summary = done.report["summary"]
     verdicts = []
     if summary["claims"]:
         verdicts.append(f"{summary['holding']} of {summary['claims']} claims of the paper hold here")
+        somewhere = summary["verdicts"][HOLDS_SOMEWHERE]
+        if "calibration" in done.report and somewhere:
+            verdicts.append(f"{somewhere} more under some of the choices the paper leaves open")
     if "sensitivity" in done.report:
         table = done.report["sensitivity"]
         verdicts.append(f"the conclusions hold in {table['holds']} of {table['cases']} sensitivity cases")
@@ -135,6 +140,11 @@ def _add_reproduce(commands: Any) -> None:
     )
     parser.add_argument("--backend", choices=("rust", "numpy"), default="rust")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="a smaller calibration of the open choices (256 settings, not 4096)",
+    )
     parser.set_defaults(handler=reproduce)
 
 

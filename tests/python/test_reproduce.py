@@ -36,7 +36,7 @@ import pytest
 
 import mmac
 from mmac import cli
-from mmac.experiments import paper, reporting, sensitivity
+from mmac.experiments import calibration, paper, reporting, sensitivity
 from mmac.experiments._common import markdown_table
 from mmac.plotting import FIRST_LEVEL_COLOR, SECOND_LEVEL_COLOR
 from mmac.plotting import paper as paper_plots
@@ -64,11 +64,13 @@ def quantity(report: Dict[str, Any], figure: str, name: str) -> Any:
     return matches[0]
 
 
-def test_writes_eight_figures_and_both_reports(full: Any) -> None:
+def test_writes_every_figure_and_both_reports(full: Any) -> None:
     names = sorted(p.name for p in full.out.iterdir())
-    expected = [f"figure{k}.png" for k in range(1, 8)] + ["robustness.png", "report.json", "report.md"]
+    extras = ["robustness.png", "calibration_example1.png", "report.json", "report.md"]
+    expected = [f"figure{k}.png" for k in range(1, 8)] + extras
     assert names == sorted(expected)
     assert (full.out / "robustness.png").read_bytes().startswith(PNG_SIGNATURE)
+    assert (full.out / "calibration_example1.png").read_bytes().startswith(PNG_SIGNATURE)
     for k in range(1, 8):
         data = (full.out / f"figure{k}.png").read_bytes()
         assert data.startswith(PNG_SIGNATURE) and len(data) > 20_000
@@ -389,3 +391,45 @@ def test_settings_are_validated_with_the_field_named() -> None:
 def test_markdown_table_escapes_pipes() -> None:
     table = markdown_table([{"a|b": "|x|", "c": 1}])
     assert table.splitlines() == ["| a\\|b | c |", "|---|---|", "| \\|x\\| | 1 |"]
+
+
+def test_report_json_gives_every_paper_claim_a_three_way_verdict(report: Dict[str, Any]) -> None:
+    claims = [c for f in report["figures"].values() for c in f["claims"] if c["kind"] == "paper"]
+    assert all(c["verdict"] in calibration.VERDICTS for c in claims)
+    tally = report["summary"]["verdicts"]
+    assert sum(tally.values()) == report["summary"]["claims"] == len(claims)
+    calibrated = {
+        c["statement"]: c
+        for c in report["figures"]["figure2"]["claims"] + report["figures"]["figure3"]["claims"]
+    }
+    space = report["calibration"]["example1"]
+    assert space["space_size"] == 4096 and space["file"] == "calibration_example1.png"
+    for entry in space["claims"]:
+        claim = calibrated[entry["statement"]]
+        assert claim["share"] == entry["share"] and claim["space_size"] == 4096
+        assert claim["verdict"] == calibration.verdict(claim["holds"], claim["share"])
+    # The two convergence times fail at our defaults but hold somewhere in the space.
+    timing = [c for c in calibrated.values() if "about" in c["statement"]]
+    assert len(timing) == 2 and all(c["verdict"] == calibration.HOLDS_SOMEWHERE for c in timing)
+    assert all(c["reproducing"] is not None and 0.0 < c["share"] < 0.5 for c in timing)
+    # Uncalibrated claims are judged at the defaults alone.
+    figure5 = report["figures"]["figure5"]["claims"][0]
+    assert figure5["space_size"] == 1 and figure5["share"] is None and figure5["verdict"] == calibration.HOLDS
+
+
+def test_report_md_has_the_calibration_section(full: Any) -> None:
+    text = (full.out / "report.md").read_text(encoding="utf-8")
+    section = text.split("## Calibration — Example 1")[1].split("\n## ")[0]
+    assert "4096 settings" in section and "alpha_gain" in section and "calibration_example1.png" in section
+    assert "holds under some open choices" in text.split("## ")[0]  # the tally in the summary
+
+
+def test_quick_calibration_alone(tmp_path: Any) -> None:
+    done = reproduce(tmp_path, only=["calibration"], quick=True, progress=None)
+    assert done.report["calibration"]["example1"]["space_size"] == 256
+    assert done.report["summary"]["claims"] == 0 and done.figures == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "calibration_example1.png",
+        "report.json",
+        "report.md",
+    ]

@@ -66,6 +66,13 @@ class Claim:
     holds: bool
     evidence: str
     kind: str = "paper"
+    #: The three-way verdict over the space of open choices searched
+    #: (:mod:`mmac.experiments.calibration`); for a claim no calibration covers, the space is
+    #: the defaults alone (``space_size`` 1, ``share`` None).
+    verdict: Optional[str] = None
+    share: Optional[float] = None
+    space_size: Optional[int] = None
+    reproducing: Optional[Dict[str, float]] = None
 
     def to_dict(self) -> Dict[str, Any]:
         return asdict(self)

@@ -13,6 +13,7 @@ import json
 from typing import Any, Dict, List, Optional, Sequence
 
 from ..experiments._common import markdown_table
+from ..experiments.calibration import VERDICTS, Calibration
 from ..experiments.paper import FIRST, INPUT_FORMULAS, SECOND, PaperSettings
 from ..experiments.reporting import ABOUT_RULE, FigureReport
 from .report_robustness import robustness_markdown
@@ -49,6 +50,7 @@ def report_data(
     settings: PaperSettings,
     meta: Dict[str, Any],
     robustness: Optional[Dict[str, Any]] = None,
+    calibrations: Sequence[Calibration] = (),
 ) -> Dict[str, Any]:
     """The report as plain data (what ``report.json`` holds).
 
@@ -65,6 +67,9 @@ def report_data(
     robustness : dict, optional
         :func:`~mmac.report_robustness.robustness_data`'s result, if the experiments ran (its
         figure's file is ``files["robustness"]``).
+    calibrations : sequence of Calibration
+        The calibrations that ran (each one's figure is ``files["calibration_<experiment>"]``);
+        ``calibration.<experiment>`` in the report.
     """
     claims = [claim for figure in figures for claim in figure.claims]
     paper = [c for c in claims if c.kind == "paper"]
@@ -79,8 +84,14 @@ def report_data(
             "holding": sum(c.holds for c in paper),
             "checks": len(ours),
             "checks_holding": sum(c.holds for c in ours),
+            "verdicts": {v: sum(c.verdict == v for c in paper) for v in VERDICTS},
         },
     }
+    if calibrations:
+        data["calibration"] = {
+            cal.experiment.name: {**cal.to_dict(), "file": files.get(f"calibration_{cal.experiment.name}")}
+            for cal in calibrations
+        }
     if sensitivity is not None:
         data["sensitivity"] = dict(sensitivity)
     if robustness is not None:
@@ -131,7 +142,84 @@ def _figure_section(figure: FigureReport, file: Optional[str]) -> List[str]:
     for claim in figure.claims:
         verdict = "**Holds here.**" if claim.holds else "**Does not hold here.**"
         who = "*The paper*" if claim.kind == "paper" else "*Our check*"
-        lines += [f"{who}: {claim.statement} {verdict} Measured: {claim.evidence}", ""]
+        lines += [f"{who}: {claim.statement} {verdict} Measured: {claim.evidence}{_over_space(claim)}", ""]
+    return lines
+
+
+def _over_space(claim: Any) -> str:
+    """The verdict over the open choices, for a figure's claim sentence."""
+    if claim.verdict is None or claim.share is None:
+        return ""
+    return (
+        f" Over the open choices: **{claim.verdict}** (in {100 * claim.share:.1f} % of "
+        f"{claim.space_size} settings; see the calibration section)."
+    )
+
+
+def _setting_text(setting: Optional[Dict[str, float]]) -> str:
+    if setting is None:
+        return "none in the space"
+    return ", ".join(f"{name} = {value:.3g}" for name, value in setting.items())
+
+
+def calibration_markdown(entry: Dict[str, Any]) -> List[str]:
+    """The calibration section of one experiment (``report.json``'s ``calibration.<name>``)."""
+    space = [
+        {
+            "choice": c["name"],
+            "what": c["description"],
+            "default": _number(c["default"]),
+            "space": "{" + ", ".join(_number(v) for v in c["values"]) + "}"
+            if "values" in c
+            else f"[{_number(c['low'])}, {_number(c['high'])}]" + (" (log)" if c["scale"] == "log" else ""),
+            "why": c["why"],
+        }
+        for c in entry["space"]
+    ]
+    claims = [
+        {
+            "claim": c["statement"],
+            "verdict": c["verdict"],
+            "share of the space": f"{100 * c['share']:.1f} %",
+            "what matters (eta^2)": ", ".join(
+                f"{r['choice']} {r['eta_squared']:.2f}" for r in c["ranking"][:3]
+            ),
+            "where it holds (10-90 %)": "; ".join(
+                f"{name} in [{_number(b['low'])}, {_number(b['high'])}]"
+                for name, b in c["region"].items()
+                if b is not None
+            )
+            or "nowhere",
+        }
+        for c in entry["claims"]
+    ]
+    together = entry["all_claims"]
+    lines = [
+        f"## Calibration — {entry['title']}",
+        "",
+        f"The paper does not give these settings. {entry['space_size']} settings drawn over the space "
+        "below (row 0: our defaults) were each run with both methods; a claim's share is the fraction "
+        "of them where it holds, its verdict *holds* needs our defaults and more than half of the "
+        "space, *does not hold under any* means no setting searched. eta^2 is the share of the "
+        "variance of the claim's measured quantity explained by one choice (8 quantile bins).",
+        "",
+        markdown_table(space),
+        "",
+        markdown_table(claims),
+        "",
+        f"All {len(entry['claims'])} claims hold at once in {together['count']} of {together['space_size']} "
+        f"settings ({100 * together['share']:.1f} %); the nearest to our defaults: "
+        f"{_setting_text(together['reproducing'])}.",
+        "",
+    ]
+    for c in entry["claims"]:
+        if not c["holds_at_default"]:
+            lines += [
+                f"*{c['statement']}* Nearest setting where it holds: {_setting_text(c['reproducing'])}.",
+                "",
+            ]
+    if entry.get("file"):
+        lines += [f"![calibration of {entry['title']}]({entry['file']})", ""]
     return lines
 
 
@@ -166,6 +254,10 @@ def _summary_lines(data: Dict[str, Any]) -> List[str]:
         lines.append(
             f"**{summary['holding']} of the {summary['claims']} claims of the paper checked hold here**"
         )
+    verdicts = summary.get("verdicts", {})
+    if summary["claims"] and verdicts.get(VERDICTS[1], 0) + verdicts.get(VERDICTS[2], 0) > 0:
+        tally = "; ".join(f"{verdicts.get(v, 0)} {v}" for v in VERDICTS)
+        lines.append(f"Over the space of choices the paper leaves open: {tally}.")
     if summary["checks"]:
         lines.append(
             f"{summary['checks_holding']} of our {summary['checks']} own checks and observations hold."
@@ -199,6 +291,7 @@ def render_markdown(data: Dict[str, Any], figures: Sequence[FigureReport], setti
             "claim": claim.statement,
             "whose": "paper" if claim.kind == "paper" else "ours",
             "holds": "yes" if claim.holds else "no",
+            "over the open choices": claim.verdict or "",
         }
         for figure in figures
         for claim in figure.claims
@@ -209,6 +302,8 @@ def render_markdown(data: Dict[str, Any], figures: Sequence[FigureReport], setti
     files = {name: entry.get("file") for name, entry in data["figures"].items()}
     for figure in figures:
         lines += _figure_section(figure, files.get(figure.name))
+    for entry in data.get("calibration", {}).values():
+        lines += calibration_markdown(entry)
     if "sensitivity" in data:
         sensitivity = data["sensitivity"]
         lines += [

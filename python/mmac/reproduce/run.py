@@ -17,6 +17,7 @@ from typing import IO, Any, Dict, List, Optional, Sequence
 
 from .._core import __version__
 from ..errors import ConfigurationError
+from ..experiments.calibration import Calibration, calibrate, example1_experiment, judge_claims
 from ..experiments.paper import FIGURES, PaperRuns, PaperSettings
 from ..experiments.reporting import FigureReport
 from ..experiments.robustness import run_robustness_experiments
@@ -26,9 +27,15 @@ from .report_robustness import robustness_data
 
 __all__ = ["FORMATS", "STEPS", "Reproduction", "reproduce"]
 
-#: What ``--only`` accepts, in the order they run: the seven figures, the sensitivity table and
-#: the robustness experiments (with their figure).
-STEPS: Sequence[str] = (*FIGURES, "sensitivity", "robustness")
+#: What ``--only`` accepts, in the order they run: the seven figures, the calibration of the
+#: open choices, the sensitivity table and the robustness experiments (with their figure).
+STEPS: Sequence[str] = (*FIGURES, "calibration", "sensitivity", "robustness")
+#: Calibration sizes (groups of scenarios x settings per group, map grid points per axis):
+#: 4096 settings in about 8 s on 2 cores, and a quarter-size look with ``quick``.
+CALIBRATION_SIZES: Dict[bool, Dict[str, int]] = {
+    False: {"groups": 32, "per_group": 128, "grid": 16},
+    True: {"groups": 8, "per_group": 32, "grid": 8},
+}
 #: Image formats of the figures.
 FORMATS: Sequence[str] = ("png", "pdf", "svg")
 #: Resolution of raster figures: 9-inch figures come out about 1000 pixels wide, readable at
@@ -50,6 +57,8 @@ class Reproduction:
         The contents of ``report.json``.
     figures : list of FigureReport
         The measured figures (with their runs in ``.data``).
+    calibrations : list of Calibration
+        The calibrations of the open choices, one per experiment.
     wall_time : float
         Seconds from start to the last file written.
     """
@@ -58,6 +67,7 @@ class Reproduction:
     files: List[pathlib.Path] = field(default_factory=list)
     report: Dict[str, Any] = field(default_factory=dict)
     figures: List[FigureReport] = field(default_factory=list)
+    calibrations: List[Calibration] = field(default_factory=list)
     wall_time: float = 0.0
 
 
@@ -118,6 +128,7 @@ def reproduce(
     format: str = "png",
     settings: Optional[PaperSettings] = None,
     progress: Optional[IO[str]] = sys.stderr,
+    quick: bool = False,
 ) -> Reproduction:
     """Runs the paper's experiments and writes one image per figure, ``report.md`` and
     ``report.json`` into ``out``.
@@ -127,14 +138,17 @@ def reproduce(
     out : str or path
         Output folder, created if missing.
     only : sequence of str, optional
-        A subset of :data:`STEPS` (``"figure1"`` ... ``"figure7"``, ``"sensitivity"``,
-        ``"robustness"``); all if omitted. The report then covers only these.
+        A subset of :data:`STEPS` (``"figure1"`` ... ``"figure7"``, ``"calibration"``,
+        ``"sensitivity"``, ``"robustness"``); all if omitted. The report then covers only these.
+        Without ``"calibration"`` every claim is judged at the defaults alone.
     format : {"png", "pdf", "svg"}
         Image format of the figures.
     settings : PaperSettings, optional
         Gains, input, square-wave period, run lengths, backend.
     progress : text stream or None
         Where the progress lines go (standard error by default; None for silence).
+    quick : bool
+        A smaller calibration (:data:`CALIBRATION_SIZES`): 256 settings instead of 4096.
 
     Raises
     ------
@@ -152,6 +166,7 @@ def reproduce(
         )
     settings = settings if settings is not None else PaperSettings()
     runs = PaperRuns(settings)
+    from ..plotting.calibration import plot_calibration
     from ..plotting.paper import draw_paper_figure
     from ..plotting.robustness import plot_robustness
     from ..plotting.style import require_matplotlib
@@ -167,6 +182,14 @@ def reproduce(
     table = None
     robustness = None
     for name in steps:
+        if name == "calibration":
+            bar.begin("calibration: which open choices give the paper's numbers")
+            experiment = example1_experiment(settings.example1_t_final, settings.example1_gain)
+            calibration = calibrate(experiment, **CALIBRATION_SIZES[quick])
+            done.calibrations.append(calibration)
+            drawings[f"calibration_{experiment.name}"] = plot_calibration(calibration)
+            bar.end()
+            continue
         if name == "sensitivity":
             bar.begin("sensitivity table: other gains and inputs")
             table = sensitivity(settings)
@@ -189,6 +212,7 @@ def reproduce(
         drawings[name] = draw_paper_figure(figure)
         done.figures.append(figure)
         bar.end()
+    judge_claims(done.figures, done.calibrations)
     bar.begin("writing the figures, report.md and report.json")
     images = {name: f"{name}.{format}" for name in drawings}
     meta = {
@@ -198,7 +222,7 @@ def reproduce(
         "steps": steps,
         "wall_time_s": round(time.perf_counter() - started, 2),
     }
-    done.report = report_data(done.figures, images, table, settings, meta, robustness)
+    done.report = report_data(done.figures, images, table, settings, meta, robustness, done.calibrations)
     texts = {
         "report.json": render_json(done.report),
         "report.md": render_markdown(done.report, done.figures, settings),
