@@ -11,7 +11,7 @@ import pytest
 
 import mmac
 from mmac.experiments import calibration as cal
-from mmac.experiments import paper
+from mmac.experiments import open_choices, paper
 from mmac.experiments.example1 import EXAMPLE1_MODELS, example1, example1_reference_input
 
 
@@ -90,7 +90,7 @@ def test_a_planted_reproducing_setting_is_found_among_real_runs() -> None:
         example1(mmac.SecondLevel(models=EXAMPLE1_MODELS, adaptive=True, alpha_gain=3.0), t_final=t_final)
     ).metrics.parameter_convergence_time
     assert np.isfinite(planted)
-    full = cal.example1_experiment(t_final)
+    full = open_choices.example1_experiment(t_final)
     space = (cal.OpenChoice("alpha_gain", "gamma_alpha", 1.0, 1.0, 3.0, "test", values=(1.0, 2.0, 3.0)),)
     claim = cal.CalibratedClaim(
         "figure2",
@@ -111,15 +111,15 @@ def test_a_planted_reproducing_setting_is_found_among_real_runs() -> None:
 
 
 def test_the_defaults_are_inside_every_declared_space() -> None:
-    for experiment in (cal.example1_experiment(), cal.example1_experiment(30.0, gain=10.0)):
+    for experiment in (open_choices.example1_experiment(), open_choices.example1_experiment(30.0, gain=10.0)):
         assert all(c.contains(c.default) for c in experiment.choices)
-    widened = cal.example1_experiment(30.0, gain=10.0)
+    widened = open_choices.example1_experiment(30.0, gain=10.0)
     assert widened.choice("gamma").high == 10.0 and widened.choice("alpha_gain").default == 10.0
 
 
 def test_the_default_row_measures_what_the_figures_do() -> None:
     """Row 0 of the calibration is the figures' Example 1, bit for bit."""
-    experiment = cal.example1_experiment()
+    experiment = open_choices.example1_experiment()
     columns = experiment.evaluate({c.name: np.array([c.default]) for c in experiment.choices})
     pair = paper.example1_pair(paper.PaperSettings(), example1_reference_input())
     second, first = pair["second level"].metrics, pair["first level"].metrics
@@ -131,3 +131,28 @@ def test_the_default_row_measures_what_the_figures_do() -> None:
 def test_open_choice_refuses_a_bad_log_range() -> None:
     with pytest.raises(ValueError, match="x"):
         cal.OpenChoice("x", "x", 1.0, 0.0, 2.0, "test", log=True)
+
+
+def test_the_time_varying_experiments_calibrate_their_ordering() -> None:
+    """Experiment 2 on a small space: the default row measures the figure's ordering (the RMS
+    over the run from the ISE, over the last half from a second sweep to T/2), and the square
+    wave's period is one of the paper's two readings."""
+    experiment = open_choices.varying_experiment(2)
+    assert experiment.choice("square_period").values == (20.0, 40.0)
+    done = cal.calibrate(experiment, groups=2, per_group=8, grid=3)
+    columns = done.columns
+    # A large alpha gain on a large initial error diverges at dt = 1e-3: counted, and NaN.
+    failed = columns[cal.FAILED]
+    assert not failed[0] and np.array_equal(np.isnan(columns["rms_single"]), failed)
+    assert done.to_dict()["failed_share"] == failed.mean()
+    pair = paper.experiment_pair(2, paper.PaperSettings(), example1_reference_input())
+    single, multiple = pair["first level"], pair["second level"]
+    assert columns["rms_single"][0] == np.sqrt(single.metrics.ise / 125.0)
+    assert columns["rms_multiple"][0] == np.sqrt(multiple.metrics.ise / 125.0)
+    assert columns["rms_multiple_last_half"][0] < columns["rms_single_last_half"][0]
+    (claim,) = done.claims
+    assert claim["statement"] == paper.Statements.MULTIPLE_TRACK_BETTER and claim["holds_at_default"]
+    (entry,) = done.maps
+    assert entry["z"].shape == (3, 3) and entry["tolerance"] == 0.0
+    with pytest.raises(ValueError, match="number"):
+        open_choices.varying_experiment(3)

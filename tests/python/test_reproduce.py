@@ -66,11 +66,13 @@ def quantity(report: Dict[str, Any], figure: str, name: str) -> Any:
 
 def test_writes_every_figure_and_both_reports(full: Any) -> None:
     names = sorted(p.name for p in full.out.iterdir())
-    extras = ["robustness.png", "calibration_example1.png", "report.json", "report.md"]
+    calibrations = [f"calibration_{name}.png" for name in ("example1", "experiment1", "experiment2")]
+    extras = ["robustness.png", *calibrations, "report.json", "report.md"]
     expected = [f"figure{k}.png" for k in range(1, 8)] + extras
     assert names == sorted(expected)
     assert (full.out / "robustness.png").read_bytes().startswith(PNG_SIGNATURE)
-    assert (full.out / "calibration_example1.png").read_bytes().startswith(PNG_SIGNATURE)
+    for name in calibrations:
+        assert (full.out / name).read_bytes().startswith(PNG_SIGNATURE)
     for k in range(1, 8):
         data = (full.out / f"figure{k}.png").read_bytes()
         assert data.startswith(PNG_SIGNATURE) and len(data) > 20_000
@@ -140,6 +142,21 @@ def test_figure1_algebraic_estimate_is_alpha_star(report: Dict[str, Any]) -> Non
         np.testing.assert_allclose(estimate, alpha_star, atol=1e-9)
 
 
+def test_figure2_the_adaptive_models_have_barely_moved_when_second_level_converges(
+    report: Dict[str, Any], full: Any
+) -> None:
+    progress = quantity(
+        report,
+        "figure2",
+        "share of the way to theta_p the three adaptive models have come when second level converges",
+    )
+    assert len(progress) == 3 and all(0.0 < p < 0.05 for p in progress)
+    # The figure draws them: three more lines per component panel than before.
+    (figure,) = [f for f in full.figures if f.name == "figure2"]
+    second = figure.data["pair"]["second level"]
+    assert second.theta_models is not None and second.theta_models.shape[1:] == (3, 2)
+
+
 def test_figure2_second_level_converges_and_first_level_barely_starts(report: Dict[str, Any]) -> None:
     second = quantity(report, "figure2", "parameter convergence time, second level")
     assert second is not None and second < 25.0
@@ -190,15 +207,19 @@ def test_qualitative_claims_hold_and_timing_claims_follow_the_rule(report: Dict[
         "Second level adaptation converges in about 16 s.": 16.0,
         "The tracking error of second level adaptation converges in about 3 s.": 3.0,
     }
+    orders = paper.Statements.ORDERS_OF_MAGNITUDE
     for statement, claim in claims.items():
-        if statement not in timing:
+        if statement not in timing and statement != orders:
             assert claim["holds"], statement
+    # The rates differ by one order of magnitude and more, not by two.
+    ratio = quantity(report, "figure2", "ratio of the average convergence rates, second / first level")
+    assert 10.0 < ratio < paper.ORDERS and not claims[orders]["holds"]
     # 20.5 s is 28 % over 16 s; 4.35 s (10 % of peak) and 13.7 s (0.01 band) are far from 3 s.
     assert not claims["Second level adaptation converges in about 16 s."]["holds"]
     assert not claims["The tracking error of second level adaptation converges in about 3 s."]["holds"]
     second = quantity(report, "figure2", "parameter convergence time, second level")
     assert reporting.about(second, 16.0) is False and 16.0 * 1.25 < second < 25.0
-    assert report["summary"]["holding"] == report["summary"]["claims"] - len(timing)
+    assert report["summary"]["holding"] == report["summary"]["claims"] - len(timing) - 1
     assert report["summary"]["checks_holding"] == report["summary"]["checks"]
     assert all(row["conclusion_holds"] is True for row in report["sensitivity"]["rows"])
 
@@ -408,13 +429,20 @@ def test_report_json_gives_every_paper_claim_a_three_way_verdict(report: Dict[st
         claim = calibrated[entry["statement"]]
         assert claim["share"] == entry["share"] and claim["space_size"] == 4096
         assert claim["verdict"] == calibration.verdict(claim["holds"], claim["share"])
-    # The two convergence times fail at our defaults but hold somewhere in the space.
-    timing = [c for c in calibrated.values() if "about" in c["statement"]]
-    assert len(timing) == 2 and all(c["verdict"] == calibration.HOLDS_SOMEWHERE for c in timing)
-    assert all(c["reproducing"] is not None and 0.0 < c["share"] < 0.5 for c in timing)
+    # The two convergence times and the two orders of magnitude fail at our defaults but hold
+    # somewhere in the space.
+    failing = [c for c in calibrated.values() if "about" in c["statement"] or "orders" in c["statement"]]
+    assert len(failing) == 3 and all(c["verdict"] == calibration.HOLDS_SOMEWHERE for c in failing)
+    assert all(c["reproducing"] is not None and 0.0 < c["share"] < 0.5 for c in failing)
+    # The orderings of Figures 5 and 6 hold at our defaults and in most of their spaces.
+    for name, experiment in (("figure5", "experiment1"), ("figure6", "experiment2")):
+        (claim,) = report["figures"][name]["claims"]
+        assert claim["verdict"] == calibration.HOLDS and claim["space_size"] == 512
+        assert claim["share"] == report["calibration"][experiment]["claims"][0]["share"] > 0.5
     # Uncalibrated claims are judged at the defaults alone.
-    figure5 = report["figures"]["figure5"]["claims"][0]
-    assert figure5["space_size"] == 1 and figure5["share"] is None and figure5["verdict"] == calibration.HOLDS
+    for name in ("figure1", "figure7"):
+        claim = report["figures"][name]["claims"][0]
+        assert claim["space_size"] == 1 and claim["share"] is None and claim["verdict"] == calibration.HOLDS
 
 
 def test_report_md_has_the_calibration_section(full: Any) -> None:
@@ -426,10 +454,7 @@ def test_report_md_has_the_calibration_section(full: Any) -> None:
 
 def test_quick_calibration_alone(tmp_path: Any) -> None:
     done = reproduce(tmp_path, only=["calibration"], quick=True, progress=None)
-    assert done.report["calibration"]["example1"]["space_size"] == 256
+    assert [entry["space_size"] for entry in done.report["calibration"].values()] == [256, 64, 64]
     assert done.report["summary"]["claims"] == 0 and done.figures == []
-    assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "calibration_example1.png",
-        "report.json",
-        "report.md",
-    ]
+    names = ["calibration_example1.png", "calibration_experiment1.png", "calibration_experiment2.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [*names, "report.json", "report.md"]

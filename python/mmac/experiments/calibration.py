@@ -31,16 +31,12 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..model.controllers import IndirectMRAC, SecondLevel
-from ..model.scenario import ReferenceModel, Scenario
-from ..model.signals import sine
-from ..sweep import sweep
-from .example1 import EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P, example1, example1_models_centroid
 from .reporting import ABOUT_TOLERANCE, FigureReport
 
 __all__ = [
     "HOLDS",
     "HOLDS_SOMEWHERE",
+    "FAILED",
     "HOLDS_NOWHERE",
     "VERDICTS",
     "Calibration",
@@ -49,7 +45,6 @@ __all__ = [
     "OpenChoice",
     "calibrate",
     "correlation_ratio",
-    "example1_experiment",
     "judge_claims",
     "verdict",
 ]
@@ -169,8 +164,11 @@ class OpenChoice:
         return data
 
 
-#: Measured columns -> a boolean (holds) or a float (the claim's quantity) per setting.
+#: Measured columns, each of shape (R,): an experiment's quantities, and :data:`FAILED`.
 Columns = Dict[str, np.ndarray]
+#: The column that says (bool) where a run of the setting failed (diverged); such a setting's
+#: quantities are NaN, so no claim holds there.
+FAILED = "failed"
 
 
 @dataclass(frozen=True)
@@ -191,7 +189,11 @@ class CalibratedClaim:
         Columns -> float array, shape (R,): the quantity judged (NaN where not reached or the
         run failed).
     paper_value : float, optional
-        The paper's number, for a quantitative claim (drawn as a contour).
+        The paper's number, for a quantitative claim, or the boundary of an ordering (a ratio
+        of 1): drawn as a contour on the claim's map.
+    tolerance : float
+        The relative band drawn around ``paper_value`` (dashed): "about" claims' 25 %, 0 for
+        an ordering.
     not_reached : float, optional
         What a NaN of ``measure`` counts as in the ranking (the run length, for times: "never"
         is late, not missing); None leaves those settings out.
@@ -204,6 +206,7 @@ class CalibratedClaim:
     measure: Callable[[Columns], np.ndarray]
     paper_value: Optional[float] = None
     not_reached: Optional[float] = None
+    tolerance: float = ABOUT_TOLERANCE
 
 
 @dataclass(frozen=True)
@@ -212,6 +215,8 @@ class Experiment:
 
     ``evaluate(settings)`` runs the experiment for R settings (a dict from choice name to an
     array of shape (R,); a missing choice takes its default) and returns the measured columns.
+    ``sizes`` and ``quick_sizes`` are :func:`calibrate`'s (groups, per_group, grid) by
+    default and with ``quick``: what a few seconds of runs afford for this experiment.
     """
 
     name: str
@@ -219,6 +224,8 @@ class Experiment:
     choices: Tuple[OpenChoice, ...]
     claims: Tuple[CalibratedClaim, ...]
     evaluate: Callable[[Mapping[str, np.ndarray]], Columns]
+    sizes: Tuple[int, int, int] = (32, 128, 16)
+    quick_sizes: Tuple[int, int, int] = (8, 32, 8)
 
     def defaults(self) -> Dict[str, float]:
         return {c.name: c.default for c in self.choices}
@@ -257,10 +264,12 @@ class Calibration:
     columns : dict of str to ndarray, shape (R,)
         The measured columns.
     claims : list of dict
-        Per claim: ``figure``, ``statement``, ``verdict``, ``holds_at_default``, ``share``,
-        ``space_size``, ``ranking`` (choice, eta_squared; most influential first), ``region``
-        (choice -> low, high among the settings where it holds, or None), ``reproducing`` (the
-        holding setting nearest the defaults, or None), and ``measured_at_default``.
+        Per claim: ``figure``, ``statement``, ``quantity``, ``paper_value``, ``verdict``,
+        ``holds_at_default``, ``measured_at_default``, ``share``, ``share_of_completed``
+        (among the settings whose runs did not diverge), ``space_size``, ``ranking`` (choice,
+        eta_squared; most influential first), ``region`` (choice -> low, high among the
+        settings where it holds, or None) and ``reproducing`` (the holding setting nearest
+        the defaults, or None).
     all_claims : dict
         The same for all claims at once: ``share``, ``count``, ``reproducing``.
     maps : list of dict
@@ -283,6 +292,7 @@ class Calibration:
             "title": self.experiment.title,
             "space": [c.to_dict() for c in self.experiment.choices],
             "space_size": len(self.settings[self.experiment.choices[0].name]),
+            "failed_share": float(np.mean(self.columns[FAILED])) if FAILED in self.columns else 0.0,
             "claims": self.claims,
             "all_claims": self.all_claims,
             "maps": [
@@ -370,20 +380,28 @@ def _map_settings(
 def calibrate(
     experiment: Experiment,
     *,
-    groups: int = 32,
-    per_group: int = 128,
-    grid: int = 16,
+    quick: bool = False,
+    groups: Optional[int] = None,
+    per_group: Optional[int] = None,
+    grid: Optional[int] = None,
     seed: int = 0,
 ) -> Calibration:
     """Samples ``experiment``'s space (``groups`` x ``per_group`` settings, row 0 the
-    defaults), judges every claim on every setting, ranks the choices, and maps each
-    quantitative claim over its two most influential choices on a ``grid`` x ``grid`` grid.
+    defaults; the experiment's ``sizes``, or ``quick_sizes`` with ``quick``, where not given),
+    judges every claim on every setting, ranks the choices, and maps each claim with a
+    ``paper_value`` over its two most influential continuous choices on a ``grid`` x ``grid``
+    grid.
 
     Raises
     ------
     ValueError
         If a size is not a positive integer, or if the defaults are outside the space.
     """
+    default_sizes = experiment.quick_sizes if quick else experiment.sizes
+    groups, per_group, grid = (
+        given if given is not None else fallback
+        for given, fallback in zip((groups, per_group, grid), default_sizes)
+    )
     for name, value in (("groups", groups), ("per_group", per_group), ("grid", grid)):
         if not (isinstance(value, int) and value >= 1):
             raise ValueError(f"{name}: expected a positive integer, got {value!r}")
@@ -395,6 +413,7 @@ def calibrate(
     done = Calibration(experiment, settings, columns)
     size = groups * per_group
     every = np.ones(size, dtype=bool)
+    completed = ~np.asarray(columns.get(FAILED, np.zeros(size, dtype=bool)), dtype=bool)
     for claim in experiment.claims:
         holds = np.asarray(claim.holds(columns), dtype=bool)
         measured = np.asarray(claim.measure(columns), dtype=float)
@@ -416,6 +435,7 @@ def calibrate(
                 "holds_at_default": bool(holds[0]),
                 "measured_at_default": _finite(measured[0]),
                 "share": share,
+                "share_of_completed": float(holds[completed].mean()) if completed.any() else 0.0,
                 "space_size": size,
                 "ranking": ranked,
                 "region": _region(experiment, settings, holds, [r["choice"] for r in ranked[:2]]),
@@ -466,253 +486,9 @@ def _draw_maps(done: Calibration, points: int) -> None:
                 "z": np.asarray(claim.measure(part), dtype=float).reshape(ys.size, xs.size),
                 "default": [x.default, y.default],
                 "log": [x.log, y.log],
+                "tolerance": claim.tolerance,
             }
         )
-
-
-# --------------------------------------------------------------------------- Example 1
-
-_EXAMPLE1_CHOICES = (
-    OpenChoice(
-        "x1_0",
-        "x_p1(0), the plant's first initial state",
-        1.0,
-        -2.0,
-        2.0,
-        "the paper gives no initial state; ours, [1, 0], is unit-sized: any state up to twice that",
-    ),
-    OpenChoice(
-        "x2_0",
-        "x_p2(0), the plant's second initial state",
-        0.0,
-        -2.0,
-        2.0,
-        "as x_p1(0)",
-    ),
-    OpenChoice(
-        "xm_from_plant",
-        "x_m(0) = x_p(0) (1) or x_m(0) = 0 (0)",
-        1.0,
-        0.0,
-        1.0,
-        "the two usual starts of a reference model",
-        values=(0.0, 1.0),
-    ),
-    OpenChoice(
-        "gamma",
-        "gamma, the first level gain (both methods)",
-        1.0,
-        0.5,
-        2.0,
-        "the paper gives no gains; ours (1) within a factor of 2, where first level stays slow",
-        log=True,
-    ),
-    OpenChoice(
-        "alpha_gain",
-        "gamma_alpha, the gain of the alpha law",
-        1.0,
-        0.5,
-        5.0,
-        "the alpha law is linear and takes larger gains than the first level law: half to 5x ours",
-        log=True,
-    ),
-    OpenChoice(
-        "amplitude1",
-        "a_1 of r = a_1 sin(w_1 t) + a_2 sin(w_2 t)",
-        10.0,
-        5.0,
-        15.0,
-        "the paper gives no input; ours (10 sin t + 5 sin 3t) with each amplitude within +-50 % or more",
-        group=True,
-    ),
-    OpenChoice(
-        "omega1",
-        "w_1, rad/s",
-        1.0,
-        0.5,
-        2.0,
-        "a slow sinusoid: ours (1 rad/s) from half to twice",
-        group=True,
-    ),
-    OpenChoice(
-        "amplitude2",
-        "a_2",
-        5.0,
-        0.0,
-        10.0,
-        "a second sinusoid from none (a single sinusoid) to the size of ours' first",
-        group=True,
-    ),
-    OpenChoice(
-        "omega2",
-        "w_2, rad/s",
-        3.0,
-        2.0,
-        5.0,
-        "a faster second sinusoid, within the reference model's bandwidth (|poles| = 4.9)",
-        group=True,
-    ),
-    OpenChoice(
-        "q22",
-        "Q = diag(1, q_22) of A_m^T P + P A_m = -Q",
-        1.0,
-        0.2,
-        5.0,
-        "Q = I is the textbook choice; its scale is the gain's, so only the ratio is open",
-        log=True,
-        group=True,
-    ),
-    OpenChoice(
-        "parameter_band",
-        "the parameter band, fraction of |theta_p|",
-        0.02,
-        0.01,
-        0.05,
-        "'converged' is read off a plot: 1 % to 5 % of |theta_p|",
-    ),
-    OpenChoice(
-        "tracking_band",
-        "the tracking band, fraction of the peak |e_c|",
-        0.1,
-        0.05,
-        0.2,
-        "likewise for the tracking error, relative to its peak as one reads a plot",
-    ),
-)
-
-_INITIAL_ERROR = float(np.linalg.norm(np.subtract(example1_models_centroid(), EXAMPLE1_THETA_P)))
-
-
-def _example1_group(key: Sequence[float], t_final: float) -> Tuple[Scenario, Scenario]:
-    a1, w1, a2, w2, q22 = key
-    reference = ReferenceModel(theta=list(EXAMPLE1_THETA_M), q=[[1.0, 0.0], [0.0, q22]])
-    r = sine(a1, w1) + sine(a2, w2)
-    second = SecondLevel(models=EXAMPLE1_MODELS, adaptive=True)
-    first = IndirectMRAC(theta0=example1_models_centroid())
-    return tuple(  # type: ignore[return-value]
-        example1(c, t_final=t_final).replace(reference=reference, reference_input=r) for c in (second, first)
-    )
-
-
-def _example1_evaluate(t_final: float) -> Callable[[Mapping[str, np.ndarray]], Columns]:
-    group_names = ("amplitude1", "omega1", "amplitude2", "omega2", "q22")
-
-    def evaluate(given: Mapping[str, np.ndarray]) -> Columns:
-        size = len(next(iter(given.values())))
-        s = {
-            c.name: np.asarray(given.get(c.name, np.full(size, c.default)), dtype=float)
-            for c in _EXAMPLE1_CHOICES
-        }
-        names = ("t_second", "t_first", "removed_first", "t_track_second", "rms_second", "rms_first", "ok")
-        out = {name: np.full(size, np.nan) for name in names}
-        keys = np.stack([s[name] for name in group_names], axis=1)
-        unique, inverse = np.unique(keys, axis=0, return_inverse=True)
-        for g, key in enumerate(unique):
-            rows = np.flatnonzero(inverse.ravel() == g)
-            second, first = _example1_group(key, t_final)
-            x0 = np.stack([s["x1_0"][rows], s["x2_0"][rows]], axis=1)
-            common = {
-                "plant.x0": x0,
-                "reference.x0": x0 * s["xm_from_plant"][rows, None],
-                "controller.gamma": s["gamma"][rows],
-                "parameter_tolerance": s["parameter_band"][rows],
-            }
-            one = sweep(first, overrides=common, progress=False)
-            two = sweep(
-                second, overrides={**common, "controller.alpha_gain": s["alpha_gain"][rows]}, progress=False
-            )
-            ok = one.success & two.success
-            # The tracking band is relative to each run's own peak: a second pass with it.
-            peak = np.where(ok, two.max_tracking_error, 1.0)
-            band = {"tracking_tolerance": s["tracking_band"][rows] * peak}
-            tracked = sweep(
-                second,
-                overrides={**common, "controller.alpha_gain": s["alpha_gain"][rows], **band},
-                progress=False,
-            )
-            ok &= tracked.success
-            out["ok"][rows] = ok
-            out["t_second"][rows] = two.parameter_convergence_time
-            out["t_first"][rows] = one.parameter_convergence_time
-            out["removed_first"][rows] = 1.0 - one.final_parameter_error / _INITIAL_ERROR
-            out["t_track_second"][rows] = tracked.tracking_convergence_time
-            out["rms_second"][rows] = np.sqrt(two.ise / t_final)
-            out["rms_first"][rows] = np.sqrt(one.ise / t_final)
-        failed = out["ok"] != 1.0
-        for name in names[:-1]:
-            out[name][failed] = np.nan
-        return out
-
-    return evaluate
-
-
-def _about(value: np.ndarray, paper: float) -> np.ndarray:
-    near: np.ndarray = np.isfinite(value) & (np.abs(value - paper) <= ABOUT_TOLERANCE * paper)
-    return near
-
-
-def _first_barely_commenced(c: Columns) -> np.ndarray:
-    reached = np.isfinite(c["t_second"])
-    sooner = ~np.isfinite(c["t_first"]) | (c["t_second"] < c["t_first"])
-    return reached & sooner & (c["removed_first"] < 0.5)
-
-
-def example1_experiment(t_final: float = 30.0, gain: float = 1.0) -> Experiment:
-    """Example 1 (Figures 2 and 3) with its twelve open choices and four claims; ``gain`` is
-    the default of gamma and gamma_alpha (:class:`~mmac.experiments.paper.PaperSettings`'
-    ``example1_gain``), their ranges widened to hold it.
-
-    The claims are those of :func:`mmac.experiments.paper.figure2` and ``figure3``, judged
-    per setting from the core's every-step metrics: convergence into the parameter band for
-    good (``parameter_convergence_time``), into the tracking band for good, the share of the
-    initial parameter error first level removes, and the RMS tracking error from the ISE."""
-    claims = (
-        CalibratedClaim(
-            "figure2",
-            "Second level adaptation converges while first level has barely commenced.",
-            "share of first level's initial parameter error removed",
-            _first_barely_commenced,
-            lambda c: c["removed_first"],
-        ),
-        CalibratedClaim(
-            "figure2",
-            "Second level adaptation converges in about 16 s.",
-            "second level's parameter convergence time (s)",
-            lambda c: _about(c["t_second"], 16.0),
-            lambda c: c["t_second"],
-            16.0,
-            t_final,
-        ),
-        CalibratedClaim(
-            "figure3",
-            "The tracking error of second level adaptation converges in about 3 s.",
-            "second level's tracking convergence time (s)",
-            lambda c: _about(c["t_track_second"], 3.0),
-            lambda c: c["t_track_second"],
-            3.0,
-            t_final,
-        ),
-        CalibratedClaim(
-            "figure3",
-            "Second level adaptation tracks better than first level.",
-            "RMS |e_c|, second level / first level",
-            lambda c: np.isfinite(c["rms_second"]) & (c["rms_second"] < c["rms_first"]),
-            lambda c: c["rms_second"] / c["rms_first"],
-        ),
-    )
-    choices = tuple(
-        replace(c, default=gain, low=min(c.low, gain), high=max(c.high, gain))
-        if c.name in ("gamma", "alpha_gain")
-        else c
-        for c in _EXAMPLE1_CHOICES
-    )
-    return Experiment(
-        "example1",
-        "Example 1 (Figures 2 and 3)",
-        choices,
-        claims,
-        _example1_evaluate(t_final),
-    )
 
 
 # --------------------------------------------------------------------------- verdicts of the figures

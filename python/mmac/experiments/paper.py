@@ -71,9 +71,12 @@ __all__ = [
     "SECOND",
     "PaperRuns",
     "PaperSettings",
+    "Statements",
     "example1_pair",
     "experiment_pair",
     "experiment_theta",
+    "models_progress",
+    "rate_ratios",
 ]
 
 #: Single model (first level) and multiple models (second level), the keys of every run pair.
@@ -87,6 +90,28 @@ _MIN_HOLD = 1.0
 
 #: What one cached set of runs is (a dict of results and data).
 _Run = TypeVar("_Run")
+
+
+class Statements:
+    """The paper's claims as the report words them, written once: the figures state them and
+    :mod:`mmac.experiments.open_choices` calibrates them, matched by these strings."""
+
+    SECOND_CONVERGES_FIRST_BARELY = (
+        "Second level adaptation converges while first level has barely commenced."
+    )
+    CONVERGES_IN_16_S = "Second level adaptation converges in about 16 s."
+    TRACKING_CONVERGES_IN_3_S = "The tracking error of second level adaptation converges in about 3 s."
+    SECOND_TRACKS_BETTER = "Second level adaptation tracks better than first level."
+    MODELS_BARELY_COMMENCED = (
+        "When second level has converged, its three adaptive models (each a first level estimator) "
+        "have barely commenced."
+    )
+    ORDERS_OF_MAGNITUDE = "Second level adaptation converges orders of magnitude faster than first level."
+    MULTIPLE_TRACK_BETTER = (
+        "Multiple models (second level) track the time-varying plant with a smaller output error "
+        "than a single adaptive model."
+    )
+
 
 #: The reference inputs of the sensitivity table, by name; "two sines" is the default.
 REFERENCE_INPUTS: Dict[str, Signal] = {
@@ -383,8 +408,42 @@ def _example1_parameters(s: PaperSettings) -> Tuple[str, Dict[str, Any]]:
     return text, parameters
 
 
+#: "Barely commenced": less than this share of the initial parameter error removed.
+BARELY = 0.5
+#: "Orders of magnitude": a ratio of at least 100 (two orders; one order is 10).
+ORDERS = 100.0
+
+
+def rate_ratios(initial: float, final_second: Any, final_first: Any) -> np.ndarray:
+    """The ratio of the two methods' average exponential convergence rates over a run,
+    ln(e(0) / e_second(T)) / ln(e(0) / e_first(T)) for the parameter error e, elementwise over
+    arrays of final errors; NaN (not comparable) where first level's error did not decrease or
+    a final error is not finite."""
+    second = np.asarray(final_second, dtype=float)
+    first = np.asarray(final_first, dtype=float)
+    comparable = np.isfinite(second) & np.isfinite(first) & (first < initial)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.log(initial / second) / np.log(initial / first)
+    result: np.ndarray = np.where(comparable, ratio, np.nan)
+    return result
+
+
+def models_progress(result: Result, at: float) -> List[float]:
+    """For each model of a bank run: the share of its initial distance to theta_p that it has
+    covered by time ``at`` (the first recorded time at or after it), 1 - |theta_i(at) -
+    theta_p(at)| / |theta_i(0) - theta_p(0)|."""
+    models = result.theta_models
+    if models is None:
+        raise ValueError("result: expected a run with a bank of models (theta_models), got none")
+    k = min(int(np.searchsorted(result.time, at)), len(result.time) - 1)
+    start = np.linalg.norm(models[0] - result.theta_p[0], axis=1)
+    then = np.linalg.norm(models[k] - result.theta_p[k], axis=1)
+    return [float(v) for v in 1.0 - then / start]
+
+
 def figure2(runs: PaperRuns) -> FigureReport:
-    """Figure 2: Example 1's parameter estimates, first level vs second level."""
+    """Figure 2: Example 1's parameter estimates, first level vs second level, and the three
+    adaptive models of second level."""
     pair = runs.example1()
     s = runs.settings
     first, second = pair[FIRST], pair[SECOND]
@@ -392,6 +451,10 @@ def figure2(runs: PaperRuns) -> FigureReport:
     removed = 1.0 - first.metrics.final_parameter_error / initial
     t_second = finite_or_none(second.metrics.parameter_convergence_time)
     t_first = finite_or_none(first.metrics.parameter_convergence_time)
+    progress = models_progress(second, t_second if t_second is not None else s.example1_t_final)
+    rates = finite_or_none(
+        float(rate_ratios(initial, second.metrics.final_parameter_error, first.metrics.final_parameter_error))
+    )
     quantities = [
         Quantity("parameter convergence time, second level", "s", "about 16", t_second),
         Quantity("parameter convergence time, first level", "s", 'not reached ("barely commenced")', t_first),
@@ -413,20 +476,51 @@ def figure2(runs: PaperRuns) -> FigureReport:
             "not stated",
             finite_or_none(first.metrics.final_parameter_error),
         ),
+        Quantity(
+            "share of the way to theta_p the three adaptive models have come when second level converges",
+            "",
+            '"barely commenced"',
+            progress,
+        ),
+        Quantity(
+            "ratio of the average convergence rates, second / first level",
+            "",
+            '"orders of magnitude"',
+            rates,
+        ),
     ]
     claims = [
         Claim(
-            "Second level adaptation converges while first level has barely commenced.",
-            t_second is not None and less(t_second, t_first) and removed < 0.5,
+            Statements.SECOND_CONVERGES_FIRST_BARELY,
+            t_second is not None and less(t_second, t_first) and removed < BARELY,
             f"second level enters the 2 % band for good at {seconds(t_second)}; first level "
             f"{'never does' if t_first is None else 'does at ' + seconds(t_first)} within "
             f"{s.example1_t_final:g} s and removes {100 * removed:.1f} % of its initial error.",
         ),
         Claim(
-            "Second level adaptation converges in about 16 s.",
+            Statements.CONVERGES_IN_16_S,
             about(t_second, 16.0),
             f"{seconds(t_second)} ({ABOUT_RULE}). The paper gives neither its input nor its gains; "
             "the time moves with the gain (see the sensitivity table).",
+        ),
+        Claim(
+            Statements.MODELS_BARELY_COMMENCED,
+            t_second is not None and max(progress) < BARELY,
+            f"at {seconds(t_second)} the three models have come "
+            + ", ".join(f"{100 * p:.1f} %" for p in progress)
+            + f" of the way from their start to theta_p (we count 'barely' as under {100 * BARELY:.0f} %, "
+            "as for first level's single model).",
+        ),
+        Claim(
+            Statements.ORDERS_OF_MAGNITUDE,
+            rates is not None and rates >= ORDERS,
+            "the average exponential rate of the parameter error over the run, ln(e(0) / e(T)) / T, is "
+            + (
+                "not comparable (first level's error did not decrease)"
+                if rates is None
+                else f"{rates:.3g} times larger with second level (10^{math.log10(rates):.2f})"
+            )
+            + f"; 'orders of magnitude' needs at least {ORDERS:g} (one order is 10).",
         ),
     ]
     text, parameters = _example1_parameters(s)
@@ -469,14 +563,14 @@ def figure3(runs: PaperRuns) -> FigureReport:
     t_rel, t_abs = settle[SECOND]["relative"], settle[SECOND]["absolute"]
     claims = [
         Claim(
-            "The tracking error of second level adaptation converges in about 3 s.",
+            Statements.TRACKING_CONVERGES_IN_3_S,
             about(t_rel, 3.0) or about(t_abs, 3.0),
             f"second level's |e_c| stays below 10 % of its peak from {seconds(t_rel)} and below 0.01 "
             f"from {seconds(t_abs)} ({ABOUT_RULE}; the paper does not state its band). A settling time "
             f"counts only if the error then stays in the band for {_MIN_HOLD:g} s or more.",
         ),
         Claim(
-            "Second level adaptation tracks better than first level.",
+            Statements.SECOND_TRACKS_BETTER,
             less(tracking[SECOND]["rms"], tracking[FIRST]["rms"]),
             f"RMS |e_c| {_g(tracking[SECOND]['rms'])} (second level) vs {_g(tracking[FIRST]['rms'])} "
             f"(first level); over the last half {_g(tracking[SECOND]['rms_last_half'])} vs "
@@ -608,8 +702,7 @@ def _tracking_figure(runs: PaperRuns, number: int, name: str) -> FigureReport:
     quantities.append(Quantity("RMS ratio single / multiple", "", "> 1 (figure)", run_ratio))
     claims = [
         Claim(
-            "Multiple models (second level) track the time-varying plant with a smaller output error "
-            "than a single adaptive model.",
+            Statements.MULTIPLE_TRACK_BETTER,
             less(tracking[SECOND]["rms"], tracking[FIRST]["rms"])
             and less(tracking[SECOND]["rms_last_half"], tracking[FIRST]["rms_last_half"]),
             f"RMS |e_c| {_g(tracking[SECOND]['rms'])} vs {_g(tracking[FIRST]['rms'])} over the run "

@@ -12,7 +12,6 @@ from typing import TYPE_CHECKING, Any, Dict
 import numpy as np
 
 from ..experiments.calibration import Calibration
-from ..experiments.reporting import ABOUT_TOLERANCE
 from .style import require_matplotlib
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -29,9 +28,10 @@ def _panel(ax: Axes, fig: Figure, entry: Dict[str, Any], calibration: Calibratio
     xs, ys, z = entry["x_values"], entry["y_values"], np.ma.masked_invalid(entry["z"])
     mesh = ax.pcolormesh(xs, ys, z, shading="nearest", cmap="viridis")
     fig.colorbar(mesh, ax=ax, label=entry["quantity"])
-    paper = entry["paper_value"]
+    paper, tolerance = entry["paper_value"], entry["tolerance"]
+    drawn = False
     if z.count() > 0 and len(xs) > 1 and len(ys) > 1:
-        levels = [(1.0 - ABOUT_TOLERANCE) * paper, paper, (1.0 + ABOUT_TOLERANCE) * paper]
+        levels = sorted({(1.0 - tolerance) * paper, paper, (1.0 + tolerance) * paper})
         inside = [v for v in levels if float(z.min()) < v < float(z.max())]
         if inside:
             lines = ax.contour(
@@ -44,6 +44,7 @@ def _panel(ax: Axes, fig: Figure, entry: Dict[str, Any], calibration: Calibratio
                 linewidths=1.5,
             )
             ax.clabel(lines, fmt="%.3g", fontsize=8)
+            drawn = True
     ax.plot(
         *entry["default"],
         marker="*",
@@ -60,10 +61,22 @@ def _panel(ax: Axes, fig: Figure, entry: Dict[str, Any], calibration: Calibratio
             getattr(ax, f"{axis}axis").set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
             getattr(ax, f"{axis}axis").set_major_formatter(ScalarFormatter())
             getattr(ax, f"{axis}axis").set_minor_formatter(NullFormatter())
-    ax.set_title(
-        f"{entry['statement']}\npaper: {paper:g} (solid), ±{100 * ABOUT_TOLERANCE:.0f} % (dashed)", fontsize=9
+    what = (
+        f"paper: {paper:g} (solid), ±{100 * tolerance:.0f} % (dashed)"
+        if tolerance
+        else f"boundary: {paper:g}"
     )
+    if not drawn:
+        what += " — not crossed on this map"
+    ax.set_title(f"{_wrapped(entry['statement'])}\n{what}", fontsize=9)
+
     ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+
+
+def _wrapped(text: str, width: int = 60) -> str:
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, width))
 
 
 def plot_calibration(calibration: Calibration) -> Figure:

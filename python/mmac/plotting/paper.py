@@ -26,6 +26,8 @@ __all__ = ["PAPER_FIGURES", "draw_paper_figure"]
 
 #: Dark grey of true values (theta_p) and of the hull of the models.
 _TRUE_COLOR = "#333333"
+#: The adaptive models of second level in Figure 2: a light tint of the second level colour.
+_MODEL_COLOR = "#8FB8DE"
 #: Size of a one-panel and a two-panel figure (inches); at 110 dpi about 1000 px wide.
 _WIDE = (9.0, 4.2)
 _TALL = (9.0, 6.0)
@@ -75,6 +77,11 @@ def figure2(report: FigureReport) -> Figure:
         for method, result in pair.items():
             ax.plot(result.time, result.theta_hat[:, j], color=_COLORS[method], lw=1.6, label=_LABELS[method])
         some = pair["second level"]
+        # The paper's figure also shows the adaptive models: they have barely moved by then.
+        models = some.theta_models if some.theta_models is not None else np.empty((0, 0, 0))
+        for i in range(models.shape[1]):
+            label = "second level's adaptive models" if i == 0 else None
+            ax.plot(some.time, models[:, i, j], color=_MODEL_COLOR, lw=0.9, alpha=0.8, label=label)
         ax.plot(some.time, some.theta_p[:, j], "--", color=_TRUE_COLOR, lw=1.2, label=r"true $\theta_p$")
         _mark_convergence(ax, pair)
         _finish(ax, rf"$\hat\theta_{{{j + 1}}}$", legend=(j == 0))

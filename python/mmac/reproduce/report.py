@@ -180,7 +180,8 @@ def calibration_markdown(entry: Dict[str, Any]) -> List[str]:
         {
             "claim": c["statement"],
             "verdict": c["verdict"],
-            "share of the space": f"{100 * c['share']:.1f} %",
+            "share of the space (of the runs that completed)": f"{100 * c['share']:.1f} % "
+            f"({100 * c['share_of_completed']:.1f} %)",
             "what matters (eta^2)": ", ".join(
                 f"{r['choice']} {r['eta_squared']:.2f}" for r in c["ranking"][:3]
             ),
@@ -207,6 +208,7 @@ def calibration_markdown(entry: Dict[str, Any]) -> List[str]:
         "",
         markdown_table(claims),
         "",
+        f"A run diverged in {100 * entry['failed_share']:.1f} % of the settings (there no claim holds). "
         f"All {len(entry['claims'])} claims hold at once in {together['count']} of {together['space_size']} "
         f"settings ({100 * together['share']:.1f} %); the nearest to our defaults: "
         f"{_setting_text(together['reproducing'])}.",

@@ -17,7 +17,8 @@ from typing import IO, Any, Dict, List, Optional, Sequence
 
 from .._core import __version__
 from ..errors import ConfigurationError
-from ..experiments.calibration import Calibration, calibrate, example1_experiment, judge_claims
+from ..experiments.calibration import Calibration, calibrate, judge_claims
+from ..experiments.open_choices import experiments_for
 from ..experiments.paper import FIGURES, PaperRuns, PaperSettings
 from ..experiments.reporting import FigureReport
 from ..experiments.robustness import run_robustness_experiments
@@ -30,12 +31,6 @@ __all__ = ["FORMATS", "STEPS", "Reproduction", "reproduce"]
 #: What ``--only`` accepts, in the order they run: the seven figures, the calibration of the
 #: open choices, the sensitivity table and the robustness experiments (with their figure).
 STEPS: Sequence[str] = (*FIGURES, "calibration", "sensitivity", "robustness")
-#: Calibration sizes (groups of scenarios x settings per group, map grid points per axis):
-#: 4096 settings in about 8 s on 2 cores, and a quarter-size look with ``quick``.
-CALIBRATION_SIZES: Dict[bool, Dict[str, int]] = {
-    False: {"groups": 32, "per_group": 128, "grid": 16},
-    True: {"groups": 8, "per_group": 32, "grid": 8},
-}
 #: Image formats of the figures.
 FORMATS: Sequence[str] = ("png", "pdf", "svg")
 #: Resolution of raster figures: 9-inch figures come out about 1000 pixels wide, readable at
@@ -148,7 +143,8 @@ def reproduce(
     progress : text stream or None
         Where the progress lines go (standard error by default; None for silence).
     quick : bool
-        A smaller calibration (:data:`CALIBRATION_SIZES`): 256 settings instead of 4096.
+        A smaller calibration (each experiment's ``quick_sizes``): 256 settings of Example 1
+        instead of 4096, 64 of each time-varying experiment instead of 512.
 
     Raises
     ------
@@ -175,7 +171,9 @@ def reproduce(
 
     folder = _prepare_folder(out)
     done = Reproduction(out=folder)
-    bar = _Progress(len(steps) + 1, progress)
+    calibrated = experiments_for(settings) if "calibration" in steps else []
+    # One progress line per step, each calibrated experiment its own (and one for writing).
+    bar = _Progress(len(steps) + max(len(calibrated) - 1, 0) + 1, progress)
     # Everything is measured and drawn before the first file is written, so a failure leaves
     # no half-written folder behind.
     drawings: Dict[str, Any] = {}
@@ -183,12 +181,12 @@ def reproduce(
     robustness = None
     for name in steps:
         if name == "calibration":
-            bar.begin("calibration: which open choices give the paper's numbers")
-            experiment = example1_experiment(settings.example1_t_final, settings.example1_gain)
-            calibration = calibrate(experiment, **CALIBRATION_SIZES[quick])
-            done.calibrations.append(calibration)
-            drawings[f"calibration_{experiment.name}"] = plot_calibration(calibration)
-            bar.end()
+            for experiment in calibrated:
+                bar.begin(f"calibration of {experiment.title}: which open choices give the paper's claims")
+                calibration = calibrate(experiment, quick=quick)
+                done.calibrations.append(calibration)
+                drawings[f"calibration_{experiment.name}"] = plot_calibration(calibration)
+                bar.end()
             continue
         if name == "sensitivity":
             bar.begin("sensitivity table: other gains and inputs")
