@@ -418,7 +418,8 @@ def test_report_json_gives_every_paper_claim_a_three_way_verdict(report: Dict[st
     claims = [c for f in report["figures"].values() for c in f["claims"] if c["kind"] == "paper"]
     assert all(c["verdict"] in calibration.VERDICTS for c in claims)
     tally = report["summary"]["verdicts"]
-    assert sum(tally.values()) == report["summary"]["claims"] == len(claims)
+    assert report["summary"]["claims"] == len(claims)
+    assert sum(tally.values()) == len(claims) + report["summary"]["claims_elsewhere"]
     calibrated = {
         c["statement"]: c
         for c in report["figures"]["figure2"]["claims"] + report["figures"]["figure3"]["claims"]
@@ -458,3 +459,18 @@ def test_quick_calibration_alone(tmp_path: Any) -> None:
     assert done.report["summary"]["claims"] == 0 and done.figures == []
     names = ["calibration_example1.png", "calibration_experiment1.png", "calibration_experiment2.png"]
     assert sorted(p.name for p in tmp_path.iterdir()) == [*names, "report.json", "report.md"]
+
+
+def test_the_noise_claim_is_a_test_over_seeds_and_counts_in_the_tally(report: Dict[str, Any]) -> None:
+    (noise,) = [o for o in report["robustness"]["observations"] if o["statement"].startswith("Noise enters")]
+    assert "sign-flip test" in noise["evidence"] and noise["verdict"] == calibration.HOLDS
+    rows = report["robustness"]["noise"]["rows"]
+    second = [r for r in rows if r["method"] == "second level, fixed models" and r["noise_std"] > 0]
+    assert all(r["alpha_test"]["samples"] == report["robustness"]["noise"]["seeds"] for r in second)
+    assert noise["holds"] == all(r["alpha_test"]["p_value"] > 0.05 / len(second) for r in second)
+    # First level's noise-induced error is a bias: the same test rejects a zero mean.
+    first = [r for r in rows if r["method"] == "first level (gamma 100)" and r["noise_std"] > 0]
+    assert all(r["theta_hat_test"]["p_value"] < 1e-3 for r in first)
+    summary = report["summary"]
+    assert summary["claims_elsewhere"] == 1
+    assert sum(summary["verdicts"].values()) == summary["claims"] + summary["claims_elsewhere"]

@@ -23,6 +23,7 @@ from ..simulation import simulate
 from ..sweep.runner import simulate_many
 from .example1 import EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P, example1, example1_models_centroid
 from .reporting import finite_or_none, norms, settle_time
+from .statistics import zero_mean_test
 from .time_varying import (
     SQUARE_PERIOD,
     square_wave_theta,
@@ -139,13 +140,23 @@ def _noise_row(name: str, level: float, runs: List[Result], clean: Result, since
         noise_bias=float(np.linalg.norm(estimate.mean(axis=0))),
         noise_rms=float(np.sqrt(np.mean(np.sum(estimate**2, axis=1)))),
     )
+    if len(finished) >= 2:
+        row["theta_hat_test"] = zero_mean_test([_window_mean(r, clean, "theta_hat", mask) for r in finished])
     if clean.alpha is not None and clean.alpha.shape[1] > 1:
         weights = induced("alpha")
         row.update(
             alpha_bias=float(np.abs(weights.mean(axis=0)).max()),
             alpha_rms=float(np.sqrt(np.mean(weights**2))),
         )
+        if len(finished) >= 2:
+            row["alpha_test"] = zero_mean_test([_window_mean(r, clean, "alpha", mask) for r in finished])
     return row
+
+
+def _window_mean(run: Result, clean: Result, field: str, mask: np.ndarray) -> np.ndarray:
+    """One seed's sample: the mean over the window of ``field`` minus the noise-free run's."""
+    mean: np.ndarray = (getattr(run, field)[mask] - getattr(clean, field)[mask]).mean(axis=0)
+    return mean
 
 
 def _windowed_rms(result: Result, values: np.ndarray, since: float) -> float:

@@ -84,9 +84,13 @@ def report_data(
             "holding": sum(c.holds for c in paper),
             "checks": len(ours),
             "checks_holding": sum(c.holds for c in ours),
-            "verdicts": {v: sum(c.verdict == v for c in paper) for v in VERDICTS},
         },
     }
+    # The tally of verdicts counts the paper's claims the robustness section judges too.
+    elsewhere = [o for o in (robustness or {}).get("observations", []) if "verdict" in o]
+    verdicts = [c.verdict for c in paper] + [o["verdict"] for o in elsewhere]
+    data["summary"]["verdicts"] = {v: verdicts.count(v) for v in VERDICTS}
+    data["summary"]["claims_elsewhere"] = len(elsewhere)
     if calibrations:
         data["calibration"] = {
             cal.experiment.name: {**cal.to_dict(), "file": files.get(f"calibration_{cal.experiment.name}")}
@@ -259,7 +263,9 @@ def _summary_lines(data: Dict[str, Any]) -> List[str]:
     verdicts = summary.get("verdicts", {})
     if summary["claims"] and verdicts.get(VERDICTS[1], 0) + verdicts.get(VERDICTS[2], 0) > 0:
         tally = "; ".join(f"{verdicts.get(v, 0)} {v}" for v in VERDICTS)
-        lines.append(f"Over the space of choices the paper leaves open: {tally}.")
+        also = summary.get("claims_elsewhere", 0)
+        counted = f" (with the robustness section's {also})" if also else ""
+        lines.append(f"Over the space of choices the paper leaves open{counted}: {tally}.")
     if summary["checks"]:
         lines.append(
             f"{summary['checks_holding']} of our {summary['checks']} own checks and observations hold."

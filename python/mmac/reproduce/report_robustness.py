@@ -10,12 +10,13 @@ from __future__ import annotations
 from typing import Any, Dict, List, Optional
 
 from ..experiments._common import markdown_table
+from ..experiments.calibration import verdict
 
-__all__ = ["ALPHA_BIAS_RULE", "robustness_data", "robustness_markdown"]
+__all__ = ["ZERO_MEAN_LEVEL", "robustness_data", "robustness_markdown"]
 
-#: When we call the weight error "zero-mean": its mean over the window and the seeds is at most
-#: this fraction of its RMS, at every noise level.
-ALPHA_BIAS_RULE = 0.25
+#: The weight error noise causes counts as zero-mean when no noise level rejects a zero mean at
+#: this significance (Bonferroni-corrected over the levels); one sample per seed.
+ZERO_MEAN_LEVEL = 0.05
 
 
 def _g(value: Optional[float], unit: str = "") -> str:
@@ -32,21 +33,38 @@ def _without_runs(part: Dict[str, Any]) -> Dict[str, Any]:
     return {key: value for key, value in part.items() if key not in ("runs", "free_runs")}
 
 
+def _interval(test: Dict[str, Any], level: float) -> str:
+    """The bootstrap 95 % intervals of the mean weight error, for the evidence."""
+    bounds = ", ".join(f"[{lo:.2g}, {hi:.2g}]" for lo, hi in zip(test["ci_low"], test["ci_high"]))
+    return f"the 95 % intervals of the mean of each weight at std {level:g}: {bounds}."
+
+
+def _weak_evidence(tests: Dict[float, Dict[str, Any]]) -> str:
+    """A remark on levels that reject a zero mean before the correction for several levels."""
+    weak = [level for level, t in tests.items() if t["p_value"] <= ZERO_MEAN_LEVEL]
+    if not weak:
+        return ""
+    return (
+        f" Uncorrected, std {', '.join(f'{level:g}' for level in weak)} has p <= {ZERO_MEAN_LEVEL:g}: "
+        "weak evidence of a small bias at the strongest noise."
+    )
+
+
 def _noise_observations(noise: Dict[str, Any]) -> List[Dict[str, Any]]:
     rows = noise["rows"]
     noisy = [level for level in noise["levels"] if level > 0]
     top = max(noisy)
     second = "second level, fixed models"
-    ratios = {}
+    tests = {}
     for level in noisy:
         row = _row(rows, method=second, noise_std=level)
-        if row.get("alpha_rms"):  # absent when every run failed
-            ratios[level] = row["alpha_bias"] / row["alpha_rms"]
+        if "alpha_test" in row:  # absent when too few runs finished
+            tests[level] = row["alpha_test"]
     fast = next(
         r["method"] for r in rows if r["method"].startswith("first level") and "(gamma 1)" not in r["method"]
     )
     first_top, second_top = _row(rows, method=fast, noise_std=top), _row(rows, method=second, noise_std=top)
-    if not (ratios and first_top.get("noise_rms") and second_top.get("noise_rms")):
+    if not (tests and first_top.get("noise_rms") and second_top.get("noise_rms")):
         return [
             {
                 "kind": "ours",
@@ -59,11 +77,17 @@ def _noise_observations(noise: Dict[str, Any]) -> List[Dict[str, Any]]:
         {
             "kind": "paper",
             "statement": "Noise enters only e_N, so the weight error it causes is zero-mean.",
-            "holds": all(ratio <= ALPHA_BIAS_RULE for ratio in ratios.values()),
-            "evidence": "second level with fixed models, |mean| / RMS of alpha - alpha_clean over the last "
-            f"{noise['window']:g} s of {noise['seeds']} seeds: "
-            + ", ".join(f"{ratio:.2f} at std {level:g}" for level, ratio in ratios.items())
-            + f" (zero-mean: <= {ALPHA_BIAS_RULE:g}).",
+            "holds": all(t["p_value"] > ZERO_MEAN_LEVEL / len(tests) for t in tests.values()),
+            "evidence": "second level with fixed models; one sample per seed, the mean of alpha - "
+            f"alpha_clean over the last {noise['window']:g} s; a sign-flip test of a zero mean over the "
+            f"{noise['seeds']} seeds gives p = "
+            + ", ".join(f"{t['p_value']:.2g} at std {level:g}" for level, t in tests.items())
+            + f" (zero-mean unless p <= {ZERO_MEAN_LEVEL:g} / {len(tests)} at some level); "
+            + _interval(tests[top] if top in tests else next(iter(tests.values())), top)
+            + _weak_evidence(tests)
+            + " First level's estimate error, by the same test: p = "
+            + _g(first_top.get("theta_hat_test", {}).get("p_value"))
+            + " at the same level.",
         },
         {
             "kind": "ours",
@@ -162,6 +186,10 @@ def robustness_data(data: Dict[str, Any]) -> Dict[str, Any]:
         *_lag_observations(data["lag"]),
         *_switching_observations(data["switching"]),
     ]
+    for item in out["observations"]:
+        # The paper's claims here are judged under our set-up alone (no space of open choices).
+        if item["kind"] == "paper" and item["holds"] is not None:
+            item.update(verdict=verdict(item["holds"], float(item["holds"])), space_size=1)
     return out
 
 
