@@ -111,8 +111,14 @@ def test_a_planted_reproducing_setting_is_found_among_real_runs() -> None:
 
 
 def test_the_defaults_are_inside_every_declared_space() -> None:
-    for experiment in (open_choices.example1_experiment(), open_choices.example1_experiment(30.0, gain=10.0)):
-        assert all(c.contains(c.default) for c in experiment.choices)
+    unusual = paper.PaperSettings(example1_gain=10.0, varying_gain=5000.0, square_period=25.0)
+    for settings in (paper.PaperSettings(), unusual):
+        for experiment in open_choices.experiments_for(settings):
+            assert all(c.contains(c.default) for c in experiment.choices), experiment.name
+            assert all(c.why for c in experiment.choices), experiment.name
+    (jumps,) = [e for e in open_choices.experiments_for(unusual) if e.name == "jumps"]
+    assert jumps.choice("square_period").values == (20.0, 25.0, 40.0)
+    assert jumps.choice("gamma").high == 5000.0
     widened = open_choices.example1_experiment(30.0, gain=10.0)
     assert widened.choice("gamma").high == 10.0 and widened.choice("alpha_gain").default == 10.0
 
@@ -156,3 +162,19 @@ def test_the_time_varying_experiments_calibrate_their_ordering() -> None:
     assert entry["z"].shape == (3, 3) and entry["tolerance"] == 0.0
     with pytest.raises(ValueError, match="number"):
         open_choices.varying_experiment(3)
+
+
+def test_the_fixed_adaptive_claims_over_the_gains() -> None:
+    """The collapse of adaptive models depends on their gain: at gamma = 100 the adaptive models
+    end far closer together than the fixed ones, at our gamma = 5 they do not."""
+    from mmac.experiments import fixed_adaptive
+
+    experiment = fixed_adaptive.fixed_adaptive_experiment(t_final=60.0)
+    columns = experiment.evaluate({"gamma": np.array([5.0, 100.0]), "alpha_gain": np.array([200.0, 200.0])})
+    ratio = columns["spread_adaptive_varying"] / columns["spread_fixed_varying"]
+    assert ratio[0] > fixed_adaptive.COLLAPSED > ratio[1]
+    assert not columns[cal.FAILED].any()
+    figure = fixed_adaptive.fixed_adaptive_figure()
+    smoother, varying = figure.claims
+    assert smoother.statement == fixed_adaptive.SMOOTHER and smoother.holds
+    assert varying.statement == fixed_adaptive.VARYING_BETTER and not varying.holds

@@ -36,7 +36,7 @@ import pytest
 
 import mmac
 from mmac import cli
-from mmac.experiments import calibration, paper, reporting, sensitivity
+from mmac.experiments import calibration, fixed_adaptive, paper, reporting, sensitivity
 from mmac.experiments._common import markdown_table
 from mmac.plotting import FIRST_LEVEL_COLOR, SECOND_LEVEL_COLOR
 from mmac.plotting import paper as paper_plots
@@ -66,8 +66,11 @@ def quantity(report: Dict[str, Any], figure: str, name: str) -> Any:
 
 def test_writes_every_figure_and_both_reports(full: Any) -> None:
     names = sorted(p.name for p in full.out.iterdir())
-    calibrations = [f"calibration_{name}.png" for name in ("example1", "experiment1", "experiment2")]
-    extras = ["robustness.png", *calibrations, "report.json", "report.md"]
+    calibrations = [
+        f"calibration_{name}.png"
+        for name in ("example1", "experiment1", "experiment2", "jumps", "fixed_adaptive")
+    ]
+    extras = ["robustness.png", "fixed_adaptive.png", *calibrations, "report.json", "report.md"]
     expected = [f"figure{k}.png" for k in range(1, 8)] + extras
     assert names == sorted(expected)
     assert (full.out / "robustness.png").read_bytes().startswith(PNG_SIGNATURE)
@@ -82,7 +85,7 @@ def test_writes_every_figure_and_both_reports(full: Any) -> None:
 def test_report_json_holds_every_figure_with_its_file_settings_and_sensitivity(
     report: Dict[str, Any],
 ) -> None:
-    assert list(report["figures"]) == [f"figure{k}" for k in range(1, 8)]
+    assert list(report["figures"]) == [*(f"figure{k}" for k in range(1, 8)), "fixed_adaptive"]
     for name, entry in report["figures"].items():
         assert entry["file"] == f"{name}.png"
         assert entry["scenario"] and entry["quantities"] and entry["claims"]
@@ -93,7 +96,7 @@ def test_report_json_holds_every_figure_with_its_file_settings_and_sensitivity(
     assert report["mmac_version"] == mmac.__version__
     claims = [c for e in report["figures"].values() for c in e["claims"]]
     assert report["summary"]["claims"] == sum(c["kind"] == "paper" for c in claims)
-    assert report["summary"]["checks"] == sum(c["kind"] == "ours" for c in claims) == 2
+    assert report["summary"]["checks"] == sum(c["kind"] == "ours" for c in claims) == 3
     assert report["sensitivity"]["cases"] == len(report["sensitivity"]["rows"]) >= 15
     robustness = report["robustness"]
     assert robustness["file"] == "robustness.png"
@@ -209,7 +212,7 @@ def test_qualitative_claims_hold_and_timing_claims_follow_the_rule(report: Dict[
     }
     orders = paper.Statements.ORDERS_OF_MAGNITUDE
     for statement, claim in claims.items():
-        if statement not in timing and statement != orders:
+        if statement not in timing and statement not in (orders, fixed_adaptive.VARYING_BETTER):
             assert claim["holds"], statement
     # The rates differ by one order of magnitude and more, not by two.
     ratio = quantity(report, "figure2", "ratio of the average convergence rates, second / first level")
@@ -219,7 +222,9 @@ def test_qualitative_claims_hold_and_timing_claims_follow_the_rule(report: Dict[
     assert not claims["The tracking error of second level adaptation converges in about 3 s."]["holds"]
     second = quantity(report, "figure2", "parameter convergence time, second level")
     assert reporting.about(second, 16.0) is False and 16.0 * 1.25 < second < 25.0
-    assert report["summary"]["holding"] == report["summary"]["claims"] - len(timing) - 1
+    # And the collapse of adaptive models does not happen at our gains (see the calibration).
+    assert not claims[fixed_adaptive.VARYING_BETTER]["holds"] and claims[fixed_adaptive.SMOOTHER]["holds"]
+    assert report["summary"]["holding"] == report["summary"]["claims"] - len(timing) - 2
     assert report["summary"]["checks_holding"] == report["summary"]["checks"]
     assert all(row["conclusion_holds"] is True for row in report["sensitivity"]["rows"])
 
@@ -430,7 +435,13 @@ def test_report_json_gives_every_paper_claim_a_three_way_verdict(report: Dict[st
         claim = calibrated[entry["statement"]]
         assert claim["share"] == entry["share"] and claim["space_size"] == 4096
         assert claim["verdict"] == calibration.verdict(claim["holds"], claim["share"])
+    # The collapse of adaptive models holds only with large gains of the adaptive models.
+    (smoother, collapse) = report["calibration"]["fixed_adaptive"]["claims"]
+    assert smoother["verdict"] == calibration.HOLDS
+    assert collapse["verdict"] == calibration.HOLDS_SOMEWHERE and collapse["ranking"][0]["choice"] == "gamma"
+    assert collapse["region"]["gamma"]["low"] > 5.0
     # The two convergence times and the two orders of magnitude fail at our defaults but hold
+
     # somewhere in the space.
     failing = [c for c in calibrated.values() if "about" in c["statement"] or "orders" in c["statement"]]
     assert len(failing) == 3 and all(c["verdict"] == calibration.HOLDS_SOMEWHERE for c in failing)
@@ -441,9 +452,10 @@ def test_report_json_gives_every_paper_claim_a_three_way_verdict(report: Dict[st
         assert claim["verdict"] == calibration.HOLDS and claim["space_size"] == 512
         assert claim["share"] == report["calibration"][experiment]["claims"][0]["share"] > 0.5
     # Uncalibrated claims are judged at the defaults alone.
-    for name in ("figure1", "figure7"):
-        claim = report["figures"][name]["claims"][0]
-        assert claim["space_size"] == 1 and claim["share"] is None and claim["verdict"] == calibration.HOLDS
+    (jumps,) = report["figures"]["figure7"]["claims"]
+    assert jumps["verdict"] == calibration.HOLDS and jumps["space_size"] == 32 and jumps["share"] > 0.5
+    claim = report["figures"]["figure1"]["claims"][0]
+    assert claim["space_size"] == 1 and claim["share"] is None and claim["verdict"] == calibration.HOLDS
 
 
 def test_report_md_has_the_calibration_section(full: Any) -> None:
@@ -455,10 +467,13 @@ def test_report_md_has_the_calibration_section(full: Any) -> None:
 
 def test_quick_calibration_alone(tmp_path: Any) -> None:
     done = reproduce(tmp_path, only=["calibration"], quick=True, progress=None)
-    assert [entry["space_size"] for entry in done.report["calibration"].values()] == [256, 64, 64]
+    assert [entry["space_size"] for entry in done.report["calibration"].values()] == [256, 64, 64, 8, 8]
     assert done.report["summary"]["claims"] == 0 and done.figures == []
-    names = ["calibration_example1.png", "calibration_experiment1.png", "calibration_experiment2.png"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == [*names, "report.json", "report.md"]
+    names = [
+        f"calibration_{name}.png"
+        for name in ("example1", "experiment1", "experiment2", "jumps", "fixed_adaptive")
+    ]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*names, "report.json", "report.md"])
 
 
 def test_the_noise_claim_is_a_test_over_seeds_and_counts_in_the_tally(report: Dict[str, Any]) -> None:

@@ -9,6 +9,9 @@ our default inside), an ``evaluate`` that runs both methods for many settings wi
   tracking better), twelve choices.
 * :func:`varying_experiment`: Figures 5 and 6 (multiple models track the time-varying plant
   better), Experiment 1 or 2, eleven or twelve choices.
+* :func:`jumps_experiment`: Figure 7 (multiple models follow the jumps), three choices.
+* :func:`~mmac.experiments.fixed_adaptive.fixed_adaptive_experiment`: the fixed-versus-adaptive
+  statements, two choices.
 
 Measured from the core's every-step metrics: convergence times into a band for good, the ISE
 (an RMS over the run is sqrt(ISE / T); over the last half from a second sweep to T/2, the
@@ -17,6 +20,7 @@ same trajectory up to there), final errors.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Callable, Dict, Iterator, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
@@ -26,13 +30,25 @@ from ..model.scenario import ReferenceModel, Scenario
 from ..model.signals import Signal, sine
 from ..sweep import sweep
 from ..sweep.result import SweepResult
+from ..sweep.runner import simulate_many
 from .calibration import FAILED, CalibratedClaim, Columns, Experiment, OpenChoice
 from .example1 import EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P, example1, example1_models_centroid
-from .paper import DT, ORDERS, PaperSettings, Statements, experiment_theta, rate_ratios
-from .reporting import ABOUT_TOLERANCE
+from .fixed_adaptive import fixed_adaptive_experiment
+from .paper import (
+    DT,
+    FIRST,
+    ORDERS,
+    SECOND,
+    PaperSettings,
+    Statements,
+    experiment_theta,
+    rate_ratios,
+    recovery,
+)
+from .reporting import ABOUT_TOLERANCE, parameter_summary
 from .time_varying import VARYING_X0, time_varying_scenario, varying_models
 
-__all__ = ["example1_experiment", "experiments_for", "varying_experiment"]
+__all__ = ["example1_experiment", "experiments_for", "jumps_experiment", "varying_experiment"]
 
 #: The run that failed (diverged) in any pass of a setting: every column NaN.
 _OK = "ok"
@@ -273,6 +289,22 @@ def _example1_evaluate(
     return evaluate
 
 
+def _about_claim(
+    figure: str, statement: str, band: str, column: str, paper: float, t_final: float
+) -> CalibratedClaim:
+    """'Second level converges (into the ``band``) in about ``paper`` s', judged on ``column``;
+    a time not reached counts as the run length in the ranking."""
+    return CalibratedClaim(
+        figure,
+        statement,
+        f"second level's {band} convergence time (s)",
+        lambda c: _about(c[column], paper),
+        lambda c: c[column],
+        paper,
+        t_final,
+    )
+
+
 def _first_barely_commenced(c: Columns) -> np.ndarray:
     reached = np.isfinite(c["t_second"])
     sooner = ~np.isfinite(c["t_first"]) | (c["t_second"] < c["t_first"])
@@ -299,15 +331,7 @@ def example1_experiment(t_final: float = 30.0, gain: float = 1.0) -> Experiment:
             _first_barely_commenced,
             lambda c: c["removed_first"],
         ),
-        CalibratedClaim(
-            "figure2",
-            Statements.CONVERGES_IN_16_S,
-            "second level's parameter convergence time (s)",
-            lambda c: _about(c["t_second"], 16.0),
-            lambda c: c["t_second"],
-            16.0,
-            t_final,
-        ),
+        _about_claim("figure2", Statements.CONVERGES_IN_16_S, "parameter", "t_second", 16.0, t_final),
         CalibratedClaim(
             "figure2",
             Statements.ORDERS_OF_MAGNITUDE,
@@ -317,14 +341,8 @@ def example1_experiment(t_final: float = 30.0, gain: float = 1.0) -> Experiment:
             ORDERS,
             tolerance=0.0,
         ),
-        CalibratedClaim(
-            "figure3",
-            Statements.TRACKING_CONVERGES_IN_3_S,
-            "second level's tracking convergence time (s)",
-            lambda c: _about(c["t_track_second"], 3.0),
-            lambda c: c["t_track_second"],
-            3.0,
-            t_final,
+        _about_claim(
+            "figure3", Statements.TRACKING_CONVERGES_IN_3_S, "tracking", "t_track_second", 3.0, t_final
         ),
         CalibratedClaim(
             "figure3",
@@ -406,6 +424,22 @@ def _varying_evaluate(
     return evaluate
 
 
+def _ordering_claim(
+    figure: str, statement: str, error: str, holds: Callable[[Columns], np.ndarray]
+) -> CalibratedClaim:
+    """'Multiple models do better than a single one', mapped as the ratio of the ``error``
+    (columns rms_single / rms_multiple) with its boundary at 1."""
+    return CalibratedClaim(
+        figure,
+        statement,
+        f"{error}, single model / multiple models",
+        holds,
+        lambda c: c["rms_single"] / c["rms_multiple"],
+        1.0,
+        tolerance=0.0,
+    )
+
+
 def _tracks_better(c: Columns) -> np.ndarray:
     holds: np.ndarray = (
         np.isfinite(c["rms_multiple"])
@@ -425,15 +459,7 @@ def varying_experiment(number: int, settings: Optional[PaperSettings] = None) ->
     settings = settings if settings is not None else PaperSettings()
     choices = _varying_choices(number, settings.varying_gain, settings.square_period)
     figure = "figure5" if number == 1 else "figure6"
-    claim = CalibratedClaim(
-        figure,
-        Statements.MULTIPLE_TRACK_BETTER,
-        "RMS |e_c|, single model / multiple models",
-        _tracks_better,
-        lambda c: c["rms_single"] / c["rms_multiple"],
-        1.0,
-        tolerance=0.0,
-    )
+    claim = _ordering_claim(figure, Statements.MULTIPLE_TRACK_BETTER, "RMS |e_c|", _tracks_better)
     return Experiment(
         f"experiment{number}",
         f"Experiment {number} ({'Figure 5' if number == 1 else 'Figure 6'})",
@@ -446,9 +472,93 @@ def varying_experiment(number: int, settings: Optional[PaperSettings] = None) ->
 
 
 def experiments_for(settings: PaperSettings) -> List[Experiment]:
-    """The calibrated experiments under ``settings``' defaults: Example 1, Experiments 1 and 2."""
+    """The calibrated experiments under ``settings``' defaults: Example 1, Experiments 1 and 2,
+    Experiment 2's jumps, and the fixed-versus-adaptive comparison."""
     return [
         example1_experiment(settings.example1_t_final, settings.example1_gain),
         varying_experiment(1, settings),
         varying_experiment(2, settings),
+        jumps_experiment(settings),
+        fixed_adaptive_experiment(),
     ]
+
+
+# --------------------------------------------------------------------------- Figure 7: the jumps
+
+
+def _jumps_evaluate(settings: PaperSettings) -> Callable[[Mapping[str, np.ndarray]], Columns]:
+    models = varying_models()
+
+    def evaluate(given: Mapping[str, np.ndarray]) -> Columns:
+        size = len(next(iter(given.values())))
+        value = {
+            name: np.asarray(given.get(name, np.full(size, default)), dtype=float)
+            for name, default in (
+                ("gamma", settings.varying_gain),
+                ("alpha_gain", settings.varying_gain),
+                ("square_period", settings.square_period),
+            )
+        }
+        scenarios = []
+        for k in range(size):
+            theta = experiment_theta(2, float(value["square_period"][k]))
+            for controller in (
+                IndirectMRAC(theta0=[float(v) for v in models.mean(axis=0)], gamma=float(value["gamma"][k])),
+                SecondLevel(models=models, adaptive=False, alpha_gain=float(value["alpha_gain"][k])),
+            ):
+                scenarios.append(
+                    time_varying_scenario(
+                        theta, controller, t_final=settings.varying_t_final, record_every=20
+                    )
+                )
+        results = simulate_many(scenarios)
+        out: Columns = {name: np.full(size, np.nan) for name in _JUMP_COLUMNS}
+        out[FAILED] = np.zeros(size, dtype=bool)
+        for k in range(size):
+            pair = {FIRST: results[2 * k], SECOND: results[2 * k + 1]}
+            if not all(r.success for r in pair.values()):
+                out[FAILED][k] = True
+                continue
+            summary = parameter_summary(pair)
+            coping = {m: recovery(r, float(value["square_period"][k])) for m, r in pair.items()}
+            out["rms_single"][k] = summary[FIRST]["rms"]
+            out["rms_multiple"][k] = summary[SECOND]["rms"]
+            out["recovered_single"][k] = coping[FIRST]["recovered"]
+            out["recovered_multiple"][k] = coping[SECOND]["recovered"]
+        return out
+
+    return evaluate
+
+
+_JUMP_COLUMNS = ("rms_single", "rms_multiple", "recovered_single", "recovered_multiple")
+
+
+def _follows_jumps(c: Columns) -> np.ndarray:
+    holds: np.ndarray = (c["rms_multiple"] < c["rms_single"]) & (
+        c["recovered_multiple"] > c["recovered_single"]
+    )
+    return holds
+
+
+def jumps_experiment(settings: Optional[PaperSettings] = None) -> Experiment:
+    """Figure 7's claim (multiple models follow the jumps of theta_p, a single model does not)
+    over the two gains and the square wave's period: the RMS parameter error over the run and
+    the jumps recovered from (within 10 % of the jump before the next), from whole runs
+    (simulate_many: a sweep keeps no trajectories)."""
+    settings = settings if settings is not None else PaperSettings()
+    # Whole runs one by one: no choice needs a scenario group of its own here.
+    choices = tuple(
+        replace(c, group=False)
+        for c in _varying_choices(2, settings.varying_gain, settings.square_period)
+        if c.name in ("gamma", "alpha_gain", "square_period")
+    )
+    claim = _ordering_claim("figure7", Statements.FOLLOWS_JUMPS, "RMS parameter error", _follows_jumps)
+    return Experiment(
+        "jumps",
+        "Experiment 2's jumps (Figure 7)",
+        choices,
+        (claim,),
+        _jumps_evaluate(settings),
+        sizes=(1, 32, 5),
+        quick_sizes=(1, 8, 3),
+    )

@@ -29,6 +29,7 @@ from ..model.controllers import Controller, IndirectMRAC, SecondLevel
 from ..model.signals import Signal, sine, square
 from ..result import Result
 from ..simulation import BACKENDS, simulate
+from .conditioning import PAPER_ALPHA1, PAPER_E_INVERSE, conditioning_search, integration_drift
 from .design import ALGEBRAIC_MODELS, ALGEBRAIC_THETA_M, ALGEBRAIC_THETA_P, algebraic_estimation
 from .example1 import (
     EXAMPLE1_MODELS,
@@ -107,6 +108,7 @@ class Statements:
         "have barely commenced."
     )
     ORDERS_OF_MAGNITUDE = "Second level adaptation converges orders of magnitude faster than first level."
+    FOLLOWS_JUMPS = "Multiple models follow the jumps of the parameters; a single model does not."
     MULTIPLE_TRACK_BETTER = (
         "Multiple models (second level) track the time-varying plant with a smaller output error "
         "than a single adaptive model."
@@ -335,6 +337,47 @@ def figure1(runs: PaperRuns) -> FigureReport:
     ]
     worst = max(float(np.abs(estimate - alpha_star).max()) for estimate in estimates.values())
     peaks = [row["peak abs(e_c1) after the switch"] for row in rows]
+    search = conditioning_search()
+    consistent = [row for row in search["instants"] if row["timing_drift"] is not None]
+    example = consistent[0]["example"] if consistent else None
+    shared = integration_drift() + (integration_drift(example) if example is not None else [])
+    paper_drift = PAPER_ALPHA1[1] - PAPER_ALPHA1[0]
+    quantities += [
+        Quantity(
+            f"|entries| of E^-1 at {row['t']:g} s",
+            "",
+            f"{PAPER_E_INVERSE[0]:g} to {PAPER_E_INVERSE[1]:g} (instant not stated)",
+            row["e_inverse_entries"],
+        )
+        for row in search["ours"]
+    ]
+    quantities += [
+        Quantity(
+            f"models' largest |theta_i - theta_p| for the paper's E^-1 at {row['t']:g} s (5/50/95 %)",
+            "",
+            "not stated",
+            row["spread"],
+        )
+        for row in consistent
+    ]
+    quantities += [
+        Quantity(
+            "drift of alpha_1 from 0.5 to 1.5 s, e_N one step after E, placements as above "
+            f"at {row['t']:g} s (5/50/95 %)",
+            "",
+            f"{paper_drift:.4f} ({PAPER_ALPHA1[0]} to {PAPER_ALPHA1[1]})",
+            row["timing_drift"],
+        )
+        for row in consistent
+    ]
+    quantities.append(
+        Quantity(
+            "largest |alpha-hat - alpha*| with a shared integrator (RK4 and Euler, dt up to 0.01 s)",
+            "",
+            "not stated",
+            max(row["max_alpha_error"] for row in shared),
+        )
+    )
     claims = [
         Claim(
             "One algebraic estimate gives the weights alpha exactly (noise-free, fixed models).",
@@ -349,6 +392,15 @@ def figure1(runs: PaperRuns) -> FigureReport:
             "peak |e_c1| after the switch: " + ", ".join(f"{p:.3g}" for p in peaks) + ".",
             kind="ours",
         ),
+        Claim(
+            "The paper's E^-1 and drifting alpha fit models close to theta_p and e_N sampled one step "
+            "after E; a shared integrator would give no drift.",
+            bool(consistent)
+            and any(r["timing_drift"][0] <= paper_drift <= r["timing_drift"][2] for r in consistent)
+            and max(row["max_alpha_error"] for row in shared) < 1e-9,
+            _conditioning_evidence(search, consistent, shared, paper_drift),
+            kind="ours",
+        ),
     ]
     scenario = (
         f"Plant theta_p = {list(ALGEBRAIC_THETA_P)} (open-loop unstable), x_p(0) = [1, 0]; "
@@ -360,6 +412,7 @@ def figure1(runs: PaperRuns) -> FigureReport:
         f"u = (theta_m - theta-hat)^T x_p + r. r(t) = {s.input_formula}. "
         + _integration(s, 10, s.algebraic_t_final)
     )
+    data = {**data, "conditioning": search}
     return FigureReport(
         "figure1",
         "Figure 1 — algebraic estimation of alpha, control switched on at the estimate",
@@ -376,6 +429,29 @@ def figure1(runs: PaperRuns) -> FigureReport:
         quantities,
         claims,
         data,
+    )
+
+
+def _conditioning_evidence(
+    search: Dict[str, Any], consistent: List[Dict[str, Any]], shared: List[Dict[str, Any]], drift: float
+) -> str:
+    if not consistent:
+        return f"none of {search['samples']} model shapes gives the paper's ratio of E^-1's entries."
+    ours = max(row["e_inverse_entries"][1] for row in search["ours"])
+    our_spread = float(np.linalg.norm(np.subtract(ALGEBRAIC_MODELS, ALGEBRAIC_THETA_P), axis=1).max())
+    share = 100 * consistent[0]["share"]
+    spreads = ", ".join(f"{r['spread'][1]:.2g} ({r['t']:g} s)" for r in consistent)
+    drifts = ", ".join(f"[{r['timing_drift'][0]:.2g}, {r['timing_drift'][2]:.2g}]" for r in consistent)
+    return (
+        f"our E^-1 has entries up to {ours:.3g}, the paper's up to {PAPER_E_INVERSE[1]:g}. E = Phi(t) D is "
+        "linear in the models' differences D; of "
+        f"{search['samples']} random shapes of D, {share:.1f} % give the paper's ratio "
+        f"of largest to smallest entry at 0.5 s, and scaled to its largest entry they put the models within "
+        f"a median {spreads} of theta_p (ours: {our_spread:.2g}). With e_N sampled one step (1 ms) after "
+        "E, such "
+        f"placements drift alpha_1 from 0.5 to 1.5 s by {drifts} (5-95 %), the paper's {drift:.4f} "
+        "inside; with one integrator for plant and models the estimate is exact to "
+        f"{max(r['max_alpha_error'] for r in shared):.1g}, also for a consistent placement."
     )
 
 
@@ -808,7 +884,7 @@ def figure7(runs: PaperRuns) -> FigureReport:
             )
     claims = [
         Claim(
-            "Multiple models follow the jumps of the parameters; a single model does not.",
+            Statements.FOLLOWS_JUMPS,
             less(summary[SECOND]["rms"], summary[FIRST]["rms"])
             and coping[SECOND]["recovered"] > coping[FIRST]["recovered"],
             f"RMS parameter error {_g(summary[SECOND]['rms'])} (multiple) vs {_g(summary[FIRST]['rms'])} "

@@ -10,6 +10,7 @@ import numpy as np
 from .style import BANK_COLORS, COMPONENT_COLORS, SECOND_LEVEL_COLOR, new_figure
 
 if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
 __all__ = ["plot_algebraic_estimation", "plot_fixed_adaptive_hybrid", "plot_number_and_placement"]
@@ -19,6 +20,13 @@ def plot_algebraic_estimation(data: Dict[str, Any]) -> Figure:
     """The first state's tracking error for each estimation instant, on one axis (the
     paper's figure of the algebraic simulation); dotted lines mark the instants."""
     fig, (ax,) = new_figure(1, (9.0, 3.6))
+    draw_algebraic_estimation(ax, data)
+    ax.set_title(r"Algebraic estimation: control switched on at the estimate of $\alpha$ (u = r before)")
+    return fig
+
+
+def draw_algebraic_estimation(ax: Axes, data: Dict[str, Any]) -> None:
+    """:func:`plot_algebraic_estimation`'s curves on ``ax``."""
     for k, (instant, result) in enumerate(data["results"].items()):
         color = COMPONENT_COLORS[k % len(COMPONENT_COLORS)]
         ax.plot(
@@ -32,10 +40,8 @@ def plot_algebraic_estimation(data: Dict[str, Any]) -> Figure:
     ax.plot([], [], color="#555555", linestyle=":", linewidth=1.0, label="estimate and switch-on instant")
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("first state error $e_{c,1} = x_{p,1} - x_{m,1}$")
-    ax.set_title(r"Algebraic estimation: control switched on at the estimate of $\alpha$ (u = r before)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best")
-    return fig
 
 
 def plot_number_and_placement(data: Dict[str, Any]) -> Figure:

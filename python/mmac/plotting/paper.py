@@ -12,7 +12,8 @@ from typing import TYPE_CHECKING, Any, Callable, Dict, List, Tuple
 
 import numpy as np
 
-from .design import plot_algebraic_estimation
+from ..experiments.conditioning import PAPER_E_INVERSE
+from .design import draw_algebraic_estimation
 from .style import COMPONENT_COLORS, FIRST_LEVEL_COLOR, SECOND_LEVEL_COLOR, require_matplotlib
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -60,11 +61,39 @@ def _norm(values: np.ndarray) -> np.ndarray:
 
 
 def figure1(report: FigureReport) -> Figure:
-    """The first state's error for the three estimation instants on one axis."""
-    fig = plot_algebraic_estimation(report.data)
-    fig.set_size_inches(*_WIDE)
-    ax = fig.axes[0]
-    ax.set_title(r"Figure 1 — algebraic estimation: $\alpha$ estimated once, control switched on then")
+    """(a) The first state's error for the three estimation instants; (b) sigma_min(E(t)) of
+    the run with the latest estimate (the longest open loop), against what the paper's E^-1
+    implies."""
+    fig, (errors, conditioning) = _figure(2, _TALL)
+    draw_algebraic_estimation(errors, report.data)
+    errors.set_xlabel("")
+    _panel_title(
+        errors, "a", r"Figure 1 — algebraic estimation: $\alpha$ estimated once, control switched on then"
+    )
+    results = report.data["results"]
+    latest = results[max(results)]
+    if latest.e_matrix_min_singular is not None:
+        conditioning.semilogy(
+            latest.time[1:],
+            latest.e_matrix_min_singular[1:],
+            color=SECOND_LEVEL_COLOR,
+            label=r"$\sigma_{min}(E(t))$, our models",
+        )
+    # sigma_min(E) = 1 / ||E^-1||_2 <= 1 / (largest entry of E^-1).
+    bound = 1.0 / PAPER_E_INVERSE[1]
+    conditioning.axhline(
+        bound,
+        color=_TRUE_COLOR,
+        ls="--",
+        lw=1.2,
+        label=rf"the paper's $E^{{-1}}$ (entries up to {PAPER_E_INVERSE[1]:g}): "
+        rf"$\sigma_{{min}} \leq$ {bound:.1e}",
+    )
+    for instant in results:
+        conditioning.axvline(instant, color="#555555", ls=":", lw=1.0)
+    _panel_title(conditioning, "b", "conditioning of the algebraic estimate")
+    _finish(conditioning, r"$\sigma_{min}(E)$")
+    conditioning.set_xlabel("time t (s)")
     return fig
 
 

@@ -18,6 +18,7 @@ from typing import IO, Any, Dict, List, Optional, Sequence
 from .._core import __version__
 from ..errors import ConfigurationError
 from ..experiments.calibration import Calibration, calibrate, judge_claims
+from ..experiments.fixed_adaptive import fixed_adaptive_figure
 from ..experiments.open_choices import experiments_for
 from ..experiments.paper import FIGURES, PaperRuns, PaperSettings
 from ..experiments.reporting import FigureReport
@@ -28,9 +29,10 @@ from .report_robustness import robustness_data
 
 __all__ = ["FORMATS", "STEPS", "Reproduction", "reproduce"]
 
-#: What ``--only`` accepts, in the order they run: the seven figures, the calibration of the
-#: open choices, the sensitivity table and the robustness experiments (with their figure).
-STEPS: Sequence[str] = (*FIGURES, "calibration", "sensitivity", "robustness")
+#: What ``--only`` accepts, in the order they run: the seven figures, the fixed-versus-adaptive
+#: comparison, the calibration of the open choices, the sensitivity table and the robustness
+#: experiments (each with its figure).
+STEPS: Sequence[str] = (*FIGURES, "fixed_adaptive", "calibration", "sensitivity", "robustness")
 #: Image formats of the figures.
 FORMATS: Sequence[str] = ("png", "pdf", "svg")
 #: Resolution of raster figures: 9-inch figures come out about 1000 pixels wide, readable at
@@ -133,8 +135,9 @@ def reproduce(
     out : str or path
         Output folder, created if missing.
     only : sequence of str, optional
-        A subset of :data:`STEPS` (``"figure1"`` ... ``"figure7"``, ``"calibration"``,
-        ``"sensitivity"``, ``"robustness"``); all if omitted. The report then covers only these.
+        A subset of :data:`STEPS` (``"figure1"`` ... ``"figure7"``, ``"fixed_adaptive"``,
+        ``"calibration"``, ``"sensitivity"``, ``"robustness"``); all if omitted. The report then
+        covers only these.
         Without ``"calibration"`` every claim is judged at the defaults alone.
     format : {"png", "pdf", "svg"}
         Image format of the figures.
@@ -163,6 +166,7 @@ def reproduce(
     settings = settings if settings is not None else PaperSettings()
     runs = PaperRuns(settings)
     from ..plotting.calibration import plot_calibration
+    from ..plotting.design import plot_fixed_adaptive_hybrid
     from ..plotting.paper import draw_paper_figure
     from ..plotting.robustness import plot_robustness
     from ..plotting.style import require_matplotlib
@@ -180,6 +184,13 @@ def reproduce(
     table = None
     robustness = None
     for name in steps:
+        if name == "fixed_adaptive":
+            bar.begin("fixed and adaptive models: the paper's question (iv)")
+            figure = fixed_adaptive_figure()
+            drawings[name] = plot_fixed_adaptive_hybrid(figure.data)
+            done.figures.append(figure)
+            bar.end()
+            continue
         if name == "calibration":
             for experiment in calibrated:
                 bar.begin(f"calibration of {experiment.title}: which open choices give the paper's claims")
