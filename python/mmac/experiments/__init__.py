@@ -7,7 +7,10 @@ modified with ``scenario.replace``.
 Modules: :mod:`.example1` (Example 1), :mod:`.time_varying` (the third order time-varying
 plant), :mod:`.design` (the design questions of issue 3), :mod:`.paper` (the paper's figures
 and claims, run by ``mmac reproduce``), :mod:`.robustness` (noise, disturbance pulse,
-actuator lag, switching and tuning; also run by ``mmac reproduce``).
+actuator lag, switching and tuning; also run by ``mmac reproduce``), :mod:`.fixed_adaptive`
+(the paper's fixed-versus-adaptive claims), :mod:`.conditioning` (what Figure 1's E^-1 and
+drift say), :mod:`.open_choices` and :mod:`.calibration` (which of the settings the paper
+leaves open give its claims), :mod:`.statistics` (tests over noise seeds).
 """
 
 from ._common import markdown_table
