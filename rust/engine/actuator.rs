@@ -24,22 +24,6 @@ pub enum Actuator {
     },
 }
 
-/// |R(z)| of the fixed-step method's amplification factor at z = hλ (a complex number as
-/// `(re, im)`): the numerical mode is stable when it is at most 1. RK4: R(z) = 1 + z + z²/2 +
-/// z³/6 + z⁴/24; Euler: R(z) = 1 + z.
-fn amplification(method: Method, (re, im): (f64, f64)) -> f64 {
-    let coefficients: &[f64] = match method {
-        Method::Rk4 => &[1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0],
-        Method::Euler => &[1.0, 1.0],
-    };
-    // Horner's rule in complex arithmetic.
-    let (mut a, mut b) = (0.0, 0.0);
-    for &c in coefficients {
-        (a, b) = (a * re - b * im + c, a * im + b * re);
-    }
-    a.hypot(b)
-}
-
 impl Actuator {
     /// States the actuator adds (0 for a first-order lag of zero time constant).
     pub fn states(&self) -> usize {
@@ -113,7 +97,7 @@ impl Actuator {
         // The step must integrate the actuator's own modes stably: otherwise the integration,
         // not the loop, would be what goes unstable.
         for (re, im) in self.modes() {
-            let factor = amplification(method, (re * dt, im * dt));
+            let factor = method.amplification((re * dt, im * dt));
             // NaN (a mode beyond f64's range) is refused too.
             if factor.is_nan() || factor > 1.0 {
                 return Err(Error::config(
@@ -161,13 +145,13 @@ mod tests {
     #[test]
     fn amplification_matches_the_stability_regions() {
         // RK4 reaches about -2.785 on the real axis and ±2.828i on the imaginary one.
-        assert!(amplification(Method::Rk4, (-2.78, 0.0)) < 1.0);
-        assert!(amplification(Method::Rk4, (-2.79, 0.0)) > 1.0);
-        assert!(amplification(Method::Rk4, (-1e-3, 2.8)) < 1.0);
-        assert!(amplification(Method::Rk4, (0.0, 2.9)) > 1.0);
+        assert!(Method::Rk4.amplification((-2.78, 0.0)) < 1.0);
+        assert!(Method::Rk4.amplification((-2.79, 0.0)) > 1.0);
+        assert!(Method::Rk4.amplification((-1e-3, 2.8)) < 1.0);
+        assert!(Method::Rk4.amplification((0.0, 2.9)) > 1.0);
         // Euler: the unit disc around -1, so a lightly damped mode needs ωh <= 2ζ.
-        assert_eq!(amplification(Method::Euler, (-1.0, 0.0)), 0.0);
-        assert!(amplification(Method::Euler, (-0.1, 1.0)) > 1.0);
+        assert_eq!(Method::Euler.amplification((-1.0, 0.0)), 0.0);
+        assert!(Method::Euler.amplification((-0.1, 1.0)) > 1.0);
         let underdamped = Actuator::SecondOrder {
             natural_frequency: 1000.0,
             damping: 0.1,

@@ -87,6 +87,22 @@ impl Method {
             Method::Euler => 1,
         }
     }
+
+    /// |R(z)| of the method's amplification factor at z = hλ (a complex number as `(re, im)`):
+    /// a linear mode λ is integrated stably when it is at most 1. RK4: R(z) = 1 + z + z²/2 +
+    /// z³/6 + z⁴/24; Euler: R(z) = 1 + z.
+    pub fn amplification(self, (re, im): (f64, f64)) -> f64 {
+        let coefficients: &[f64] = match self {
+            Method::Rk4 => &[1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0],
+            Method::Euler => &[1.0, 1.0],
+        };
+        // Horner's rule in complex arithmetic.
+        let (mut a, mut b) = (0.0, 0.0);
+        for &c in coefficients {
+            (a, b) = (a * re - b * im + c, a * im + b * re);
+        }
+        a.hypot(b)
+    }
 }
 
 /// A run between two steps: the state x_k and the inputs at t_k, with room for the next step

@@ -246,6 +246,10 @@ pub struct Prepared {
 /// The largest relative gap between `t_final / dt` and a whole number of steps that we accept.
 const STEP_COUNT_TOLERANCE: f64 = 1e-6;
 
+/// The largest entry of the reference model's Lyapunov solution P accepted: beyond it the
+/// adaptive laws' products P b e overflow within a few steps.
+pub const MAX_LYAPUNOV: f64 = 1e100;
+
 /// The most values a trace may hold (2 GB of f64): a larger record is refused up front rather
 /// than failing to allocate mid-run, which would abort the process.
 pub const MAX_RECORDED_VALUES: usize = 250_000_000;
@@ -298,6 +302,7 @@ impl Scenario {
         let p = self.reference.validated_p(n)?;
         self.reference_input.validate("reference_input")?;
         self.validate_timing()?;
+        self.reference.validate_step(self.dt, self.method)?;
         require_positive_finite("parameter_tolerance", self.parameter_tolerance)?;
         require_positive_finite("tracking_tolerance", self.tracking_tolerance)?;
         require_positive_finite("divergence_bound", self.divergence_bound)?;
@@ -570,7 +575,43 @@ impl ReferenceModel {
                 q
             }
         };
-        solve_lyapunov(&companion_matrix(&self.theta), &q)
+        let p = solve_lyapunov(&companion_matrix(&self.theta), &q)?;
+        // f64::max skips NaN, so a NaN entry is looked for on its own.
+        let largest = p.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        if p.iter().any(|v| v.is_nan()) || largest > MAX_LYAPUNOV {
+            return Err(Error::config(
+                "reference.theta",
+                format!(
+                    "expected a reference model whose Lyapunov solution P is at most \
+                     {MAX_LYAPUNOV:e}, got max |P| = {largest:e} for theta = {:?} (a pole too \
+                     close to the imaginary axis: the adaptive laws' P b e would overflow)",
+                    self.theta
+                ),
+            ));
+        }
+        Ok(p)
+    }
+
+    /// Checks that the fixed step integrates A_m's own modes stably: the reference model and
+    /// every identification model run with A_m, so a mode the step amplifies would make the
+    /// integration, not the loop, diverge (the actuator gets the same check).
+    fn validate_step(&self, dt: f64, method: Method) -> Result<()> {
+        let modes = companion_matrix(&self.theta).complex_eigenvalues();
+        for mode in modes.iter() {
+            let factor = method.amplification((mode.re * dt, mode.im * dt));
+            if factor.is_nan() || factor > 1.0 {
+                return Err(Error::config(
+                    "reference.theta",
+                    format!(
+                        "the fixed step dt = {dt} integrates the reference model's mode \
+                         {:.4e}{:+.4e}i (1/s) unstably (amplification {factor:.4} per step > 1); \
+                         use a smaller dt or slower reference poles",
+                        mode.re, mode.im
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 }
 

@@ -41,10 +41,45 @@ def _shape(value: Any) -> str:
         return "an irregular shape"
 
 
+#: Values a number is never read from, though float() or NumPy would: text ("2.5" is not a
+#: number in a configuration), complex numbers (their imaginary part would be dropped).
+_NOT_NUMBERS = (str, bytes, complex, np.complexfloating, np.str_, np.bytes_)
+
+
+def _refuse_non_number(value: Any, field: str) -> None:
+    if isinstance(value, (bool, np.bool_)) or isinstance(value, _NOT_NUMBERS):
+        raise fail(field, f"expected a number, got {type(value).__name__} {value!r}")
+
+
+def float_array(value: Any, field: str, expected: str) -> np.ndarray:
+    """``value`` as a float array, refusing what NumPy would silently convert or reorder:
+    text, complex numbers, None (NaN to NumPy), sets, dicts and one-shot iterators (their order
+    is not the user's)."""
+    if isinstance(value, (str, bytes, set, frozenset, dict)) or (
+        hasattr(value, "__next__") and not isinstance(value, np.ndarray)
+    ):
+        raise fail(field, f"expected {expected}, got {type(value).__name__}")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        raise fail(field, f"expected {expected}, got an irregular shape") from None
+    if raw.dtype.kind in "USc":
+        raise fail(
+            field, f"expected {expected}, got {'complex numbers' if raw.dtype.kind == 'c' else 'text'}"
+        )
+    if raw.dtype.kind == "O":
+        for v in raw.ravel():
+            if v is None or isinstance(v, _NOT_NUMBERS):
+                raise fail(field, f"expected {expected}, got {type(v).__name__} {v!r:.40}")
+    try:
+        return raw.astype(float)
+    except (TypeError, ValueError):
+        raise fail(field, f"expected {expected}, got shape {_shape(value)}") from None
+
+
 def scalar(value: Any, field: str) -> float:
     """A finite float."""
-    if isinstance(value, (bool, np.bool_)):
-        raise fail(field, f"expected a number, got {value!r}")
+    _refuse_non_number(value, field)
     try:
         number = float(value)
     except (TypeError, ValueError):
@@ -57,8 +92,7 @@ def scalar(value: Any, field: str) -> float:
 def number(value: Any, field: str) -> float:
     """A float, finite or not: the core checks its range (and finiteness) with the field's
     limits, so that every path into it gives the same message."""
-    if isinstance(value, (bool, np.bool_)):
-        raise fail(field, f"expected a number, got {value!r}")
+    _refuse_non_number(value, field)
     try:
         return float(value)
     except (TypeError, ValueError):
@@ -67,10 +101,7 @@ def number(value: Any, field: str) -> float:
 
 def vector(value: Any, field: str, length: Optional[int] = None) -> Vector:
     """A tuple of finite floats of shape (length,) (any length >= 1 if None)."""
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise fail(field, f"expected a 1-d array of numbers, got shape {_shape(value)}") from None
+    array = float_array(value, field, "a 1-d array of numbers")
     expected = f"({length},)" if length is not None else "(n,) with n >= 1"
     if array.ndim != 1 or array.size == 0 or (length is not None and array.size != length):
         raise fail(field, f"expected shape {expected}, got shape {array.shape}")
@@ -82,10 +113,7 @@ def vector(value: Any, field: str, length: Optional[int] = None) -> Vector:
 
 def matrix(value: Any, field: str, rows: Optional[int], columns: Optional[int]) -> Matrix:
     """A tuple of tuples of finite floats of shape (rows, columns); None means any (>= 1)."""
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise fail(field, f"expected a 2-d array of numbers, got shape {_shape(value)}") from None
+    array = float_array(value, field, "a 2-d array of numbers")
     expected = f"({rows if rows is not None else 'N'}, {columns if columns is not None else 'n'})"
     if (
         array.ndim != 2
@@ -104,10 +132,7 @@ def matrix(value: Any, field: str, rows: Optional[int], columns: Optional[int]) 
 def numbers(value: Any, field: str) -> Vector:
     """A tuple of floats, shape (k,) for any k: the spec's conversion of a vector whose length
     and values the core checks."""
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise fail(field, f"expected a 1-d array of numbers, got shape {_shape(value)}") from None
+    array = float_array(value, field, "a 1-d array of numbers")
     if array.ndim != 1:
         raise fail(field, f"expected shape (n,), got shape {array.shape}")
     return tuple(float(v) for v in array)
@@ -116,19 +141,29 @@ def numbers(value: Any, field: str) -> Vector:
 def number_rows(value: Any, field: str) -> Matrix:
     """A tuple of tuples of floats, shape (rows, columns) with both >= 1: the spec's conversion
     of a matrix whose shape against n and values the core checks."""
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise fail(field, f"expected a 2-d array of numbers, got shape {_shape(value)}") from None
+    array = float_array(value, field, "a 2-d array of numbers")
     if array.ndim != 2 or array.size == 0:
         raise fail(field, f"expected a 2-d array, got shape {array.shape}")
     return tuple(tuple(float(v) for v in row) for row in array)
 
 
-def integer(value: Any, field: str, minimum: int) -> int:
-    """An int >= minimum (bools and non-integral floats are rejected)."""
+def integer(value: Any, field: str, minimum: int, maximum: Optional[int] = None) -> int:
+    """An int >= minimum (and <= maximum if given); bools and non-integral floats are rejected."""
+    bounds = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise fail(field, f"expected an integer >= {minimum}, got {value!r}")
-    if value < minimum:
-        raise fail(field, f"expected an integer >= {minimum}, got {value}")
+        raise fail(field, f"expected an integer {bounds}, got {value!r}")
+    if value < minimum or (maximum is not None and value > maximum):
+        raise fail(field, f"expected an integer {bounds}, got {value}")
     return int(value)
+
+
+def sequence(value: Any, field: str, expected: str) -> Tuple[Any, ...]:
+    """The items of a list, tuple or 1-d array, in order; refuses text, scalars, 0-d arrays,
+    sets, dicts and one-shot iterators (whose order is not the user's)."""
+    if isinstance(value, np.ndarray):
+        if value.ndim != 1:
+            raise fail(field, f"expected {expected}, got an array of shape {value.shape}")
+        return tuple(value)
+    if isinstance(value, (list, tuple)):
+        return tuple(value)
+    raise fail(field, f"expected {expected}, got {type(value).__name__} {value!r:.60}")

@@ -24,7 +24,7 @@ from typing import Any, List, Sequence, Tuple, Union
 
 import numpy as np
 
-from ._validate import fail
+from ._validate import fail, float_array
 
 __all__ = ["GaussianNoise", "NoiseStream", "derive_seed"]
 
@@ -72,9 +72,12 @@ class GaussianNoise:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        values = np.atleast_1d(np.asarray(self.std, dtype=float)) if _numeric(self.std) else None
-        if values is None or values.ndim != 1 or values.size == 0:
-            raise fail("measurement_noise.std", f"expected a number or a vector of numbers, got {self.std!r}")
+        expected = "a number or a vector of numbers"
+        if isinstance(self.std, (bool, np.bool_)):
+            raise fail("measurement_noise.std", f"expected {expected}, got {self.std!r}")
+        values = np.atleast_1d(float_array(self.std, "measurement_noise.std", expected))
+        if values.ndim != 1 or values.size == 0:
+            raise fail("measurement_noise.std", f"expected {expected}, got shape {np.shape(self.std)}")
         scalar = np.ndim(self.std) == 0
         object.__setattr__(self, "std", float(values[0]) if scalar else tuple(float(v) for v in values))
         object.__setattr__(self, "seed", _seed(self.seed, "measurement_noise.seed"))
@@ -84,14 +87,6 @@ class GaussianNoise:
         if isinstance(self.std, float):
             return [self.std] * n
         return list(self.std)
-
-
-def _numeric(value: Any) -> bool:
-    try:
-        np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return False
-    return not isinstance(value, (str, bool))
 
 
 class NoiseStream:

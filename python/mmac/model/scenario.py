@@ -16,7 +16,7 @@ import numpy.typing as npt
 
 from .. import _core, _spec
 from ..errors import HullWarning
-from ._validate import fail, integer, number, number_rows, numbers
+from ._validate import fail, integer, number, number_rows, numbers, sequence
 from .controllers import CONTROLLERS, Controller, SecondLevel
 from .linalg import companion, solve_lyapunov
 from .noise import GaussianNoise
@@ -52,9 +52,8 @@ class Plant:
     actuator: Optional[Actuator] = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.theta, (Signal, str, float, int)) or not hasattr(self.theta, "__iter__"):
-            raise fail("plant.theta", f"expected a sequence of n numbers or signals, got {self.theta!r}")
-        theta = tuple(as_signal(c, f"plant.theta[{i}]") for i, c in enumerate(self.theta))
+        items = sequence(self.theta, "plant.theta", "a sequence of n numbers or signals")
+        theta = tuple(as_signal(c, f"plant.theta[{i}]") for i, c in enumerate(items))
         object.__setattr__(self, "theta", theta)
         object.__setattr__(self, "x0", numbers(self.x0, "plant.x0"))
         if self.input_disturbance is not None:
@@ -62,12 +61,9 @@ class Plant:
                 self, "input_disturbance", as_signal(self.input_disturbance, "plant.input_disturbance")
             )
         if self.state_disturbance is not None:
-            disturbance = self.state_disturbance
-            if isinstance(disturbance, (Signal, str, float, int)) or not hasattr(disturbance, "__iter__"):
-                raise fail(
-                    "plant.state_disturbance",
-                    f"expected a sequence of n numbers or signals, got {disturbance!r}",
-                )
+            disturbance = sequence(
+                self.state_disturbance, "plant.state_disturbance", "a sequence of n numbers or signals"
+            )
             signals = tuple(as_signal(d, f"plant.state_disturbance[{j}]") for j, d in enumerate(disturbance))
             object.__setattr__(self, "state_disturbance", signals)
         if self.actuator is not None and not isinstance(self.actuator, (FirstOrderLag, SecondOrderLag)):

@@ -24,7 +24,7 @@ from typing import Any, Sequence, Tuple, Union
 import numpy as np
 
 from .. import _core
-from ._validate import fail, number, numbers, scalar
+from ._validate import fail, float_array, number, numbers, scalar, sequence
 
 __all__ = [
     "Signal",
@@ -160,7 +160,8 @@ class Signal:
     def __post_init__(self) -> None:
         object.__setattr__(self, "offset", number(self.offset, "signal.offset"))
         terms = []
-        for k, term in enumerate(self.terms):
+        given = sequence(self.terms, "signal.terms", "a sequence of (coefficient, primitive) pairs")
+        for k, term in enumerate(given):
             try:
                 coefficient, primitive = term
             except (TypeError, ValueError):
@@ -183,7 +184,14 @@ class Signal:
 
     def __add__(self, other: Union[Signal, float]) -> Signal:
         other = as_signal(other, "signal")
-        return Signal(self.offset + other.offset, self.terms + other.terms)
+        # Both parts are valid signals: only the new offset can leave the core's range, so
+        # only it is checked (re-validating every term made k additions cost O(k^2) checks).
+        offset = self.offset + other.offset
+        _core.validate_signal({"offset": offset, "terms": []}, "signal")
+        combined = object.__new__(Signal)
+        object.__setattr__(combined, "offset", offset)
+        object.__setattr__(combined, "terms", self.terms + other.terms)
+        return combined
 
     def __radd__(self, other: float) -> Signal:
         return as_signal(other, "signal") + self
@@ -206,7 +214,7 @@ class Signal:
     __rmul__ = __mul__
 
     def __call__(self, t: Union[float, Sequence[float], np.ndarray]) -> Any:
-        times = np.asarray(t, dtype=float)
+        times = float_array(t, "t", "a time or an array of times (s)")
         from .._spec import encode_signal
 
         values = _core.evaluate_signal(encode_signal(self), np.ascontiguousarray(times.ravel()))

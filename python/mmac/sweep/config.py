@@ -69,6 +69,7 @@ from ..model._validate import renamed
 from ..model.controllers import Controller, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from ..model.noise import GaussianNoise
 from ..model.scenario import Plant, ReferenceModel, Scenario
+from .budget import BYTES_PER_RUN, require_within_budget
 
 __all__ = ["SweepConfig", "load", "loads"]
 
@@ -251,6 +252,11 @@ class SweepConfig:
                 f"sweep.runs: expected at most {MAX_RUNS:.0e} runs in one configuration, got {runs}",
                 field="sweep.runs",
             )
+        tables = self.data.get("methods")
+        methods = max(len(tables), 1) if isinstance(tables, dict) else 1
+        require_within_budget(
+            float(runs) * methods * BYTES_PER_RUN, f"{methods} methods x {runs} runs", "sweep.runs"
+        )
         return runs
 
     @property
@@ -303,13 +309,14 @@ class SweepConfig:
         _only(plant_table, _PLANT_KEYS, "scenario.plant")
         reference_table = _table(_require(table, "reference", "scenario"), "scenario.reference")
         _only(reference_table, {"theta", "q", "x0"}, "scenario.reference")
+        # Missing keys are named with their full path already: looked up outside the try.
+        theta, x0 = (_require(plant_table, key, "scenario.plant") for key in ("theta", "x0"))
+        reference_theta = _require(reference_table, "theta", "scenario.reference")
         try:
-            plant = Plant(
-                theta=_require(plant_table, "theta", "scenario.plant"),
-                x0=_require(plant_table, "x0", "scenario.plant"),
-                **_plant_extras(plant_table),
+            plant = Plant(theta=theta, x0=x0, **_plant_extras(plant_table))
+            reference = ReferenceModel(
+                theta=reference_theta, **{k: v for k, v in reference_table.items() if k != "theta"}
             )
-            reference = ReferenceModel(**reference_table)
         except ConfigurationError as error:
             raise _prefixed(error, "scenario") from None
         r = _reference_input(table.get("reference_input", []), "scenario.reference_input")
@@ -393,6 +400,12 @@ class SweepConfig:
                         f"{path}.sampler: random_hull draws controller.models only", field=f"{path}.sampler"
                     )
                 n_models = _integer(_require(spec, "n_models", path), f"{path}.n_models", 2)
+                # Drawn here, before any run: the hulls alone must fit (and the runs' results).
+                require_within_budget(
+                    16.0 * runs * n_models * max(len(plant.get("theta", [])), 1),
+                    f"random hulls of {n_models} models for {runs} runs",
+                    f"{path}.n_models",
+                )
                 spread = _number(spec.get("spread", 1.0), f"{path}.spread")
                 if not spread >= 0.0:
                     raise ConfigurationError(
@@ -503,8 +516,9 @@ def _plant_extras(table: Dict[str, Any]) -> Dict[str, Any]:
 def _noise(value: Any, path: str) -> GaussianNoise:
     table = _table(value, path)
     _only(table, {"std", "seed"}, path)
+    std, seed = (_require(table, key, path) for key in ("std", "seed"))
     try:
-        return GaussianNoise(_require(table, "std", path), seed=_require(table, "seed", path))
+        return GaussianNoise(std, seed=seed)
     except ConfigurationError as error:
         raise _prefixed(error, path, replacing="measurement_noise") from None
 

@@ -31,12 +31,13 @@ import numpy as np
 from .. import _core, _spec
 from .._spec import ScenarioSpec
 from ..errors import ConfigurationError
-from ..model._validate import fail, integer, renamed
+from ..model._validate import fail, float_array, integer, renamed
 from ..model.controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from ..model.noise import derive_seed
 from ..model.scenario import Scenario
 from ..result import Result
 from ..simulation import simulate
+from .budget import BYTES_PER_RUN, record_bytes, require_within_budget
 from .result import METRIC_NAMES, Comparison, SweepResult
 from .runs import SEED_FIELD, scenario_for_run
 
@@ -81,10 +82,7 @@ def _collect_overrides(
 
 
 def _float_array(values: Any, field: str) -> np.ndarray:
-    try:
-        return np.ascontiguousarray(values, dtype=float)
-    except (TypeError, ValueError):
-        raise fail(field, f"expected an array of numbers, got {type(values).__name__}") from None
+    return np.ascontiguousarray(float_array(values, field, "an array of numbers"))
 
 
 def _run_seeds(seeds: Any, runs: int) -> Optional[np.ndarray]:
@@ -98,18 +96,41 @@ def _run_seeds(seeds: Any, runs: int) -> Optional[np.ndarray]:
 
         base = _seed(seeds, "seeds")
         return np.array([derive_seed(base, i) for i in range(runs)], dtype=np.uint64)
-    values = list(seeds) if hasattr(seeds, "__iter__") else None
-    if values is None or len(values) != runs:
+    values = list(seeds) if isinstance(seeds, (list, tuple, np.ndarray)) else None
+    if values is None or len(values) != runs or runs == 0:
         raise fail("seeds", f"expected one integer or {runs} integers (one per run), got {seeds!r}")
     from ..model.noise import _seed
 
     return np.array([_seed(v, f"seeds[{i}]") for i, v in enumerate(values)], dtype=np.uint64)
 
 
+def _check_memory(
+    scenario: Scenario, arrays: Mapping[str, np.ndarray], runs: int, traced: int, field: str
+) -> None:
+    """Refuses, before anything runs, a sweep whose results would exceed the memory budget."""
+    longest = float(np.max(arrays["t_final"])) if "t_final" in arrays else scenario.t_final
+    models = arrays.get("controller.models")
+    n_models = (
+        models.shape[1] if models is not None else len(getattr(scenario.controller, "models", ()) or ())
+    )
+    record = record_bytes(scenario.n, n_models, longest / scenario.dt, scenario.record_every)
+    results = runs * BYTES_PER_RUN + sum(a.nbytes for a in arrays.values())
+    require_within_budget(
+        results + traced * record,
+        f"a sweep of {runs} runs" + (f" with {traced} traced" if traced else ""),
+        "traces" if traced * record > results else field,
+    )
+
+
+#: Thread counts are capped here (the core caps them again to what it can use): 2**64 would not
+#: fit the core's integers.
+MAX_THREADS = 4096
+
+
 def _threads(threads: Optional[int]) -> int:
     if threads is None:
         return 0
-    return integer(threads, "threads", 1)
+    return min(integer(threads, "threads", 1), MAX_THREADS)
 
 
 @dataclass(frozen=True)
@@ -254,19 +275,36 @@ def sweep(
     """
     if not isinstance(scenario, Scenario):
         raise fail("scenario", f"expected mmac.Scenario, got {type(scenario).__name__}")
-    if engine not in ENGINES:
-        raise fail("engine", f"expected one of {', '.join(ENGINES)}, got {engine!r}")
+    if not isinstance(engine, str) or engine not in ENGINES:
+        raise fail("engine", f"expected one of {', '.join(ENGINES)}, got {engine!r:.60}")
+    if label is not None and not isinstance(label, str):
+        raise fail("label", f"expected a string or None, got {type(label).__name__}")
     if seeds is not None and scenario.measurement_noise is None:
         raise fail("seeds", "the scenario has no measurement noise, so there is nothing to seed")
     seed_list = seeds is not None and not isinstance(seeds, (int, np.integer))
+    one_dimensional = isinstance(seeds, (list, tuple)) or (isinstance(seeds, np.ndarray) and seeds.ndim == 1)
+    if seed_list and (not one_dimensional or len(seeds) == 0):
+        raise fail("seeds", f"expected one integer or a non-empty sequence of integers, got {seeds!r:.60}")
+    if executor is not None and not callable(getattr(executor, "submit", None)):
+        raise fail(
+            "executor", f"expected a concurrent.futures.Executor (with submit), got {type(executor).__name__}"
+        )
     spec = _spec.encode(scenario)
     arrays: Dict[str, np.ndarray]
     if theta_p is None and not overrides and seed_list:
-        arrays, runs = {}, len(list(seeds))  # only the noise varies
+        arrays, runs = {}, len(seeds)  # only the noise varies
     else:
         arrays, runs = _collect_overrides(spec, theta_p, overrides)
     run_seeds = _run_seeds(seeds, runs)
-    traced = integer(traces, "traces", 0)
+    # More traces than runs keeps every run's (the core's integers need not hold the excess).
+    traced = min(integer(traces, "traces", 0), runs)
+    _check_memory(
+        scenario,
+        arrays,
+        runs,
+        traced,
+        "theta_p" if theta_p is not None else "overrides" if arrays else "seeds",
+    )
     thread_count = _threads(threads)
     size = runs if chunk_size is None and executor is None else None
     if chunk_size is not None:

@@ -30,6 +30,14 @@ def _box(lower: npt.ArrayLike, upper: npt.ArrayLike) -> Tuple[np.ndarray, np.nda
     if np.any(low > high):
         i = int(np.argmax(low > high))
         raise fail(f"upper[{i}]", f"expected upper >= lower, got {high[i]} < {low[i]}")
+    with np.errstate(over="ignore"):
+        wide = ~np.isfinite(high - low)
+    if np.any(wide):
+        i = int(np.argmax(wide))
+        raise fail(
+            f"upper[{i}]",
+            f"expected a box whose width upper - lower is a finite number, got [{low[i]}, {high[i]}]",
+        )
     return low, high
 
 
