@@ -193,3 +193,29 @@ def test_reference_models_the_step_cannot_carry_are_refused() -> None:
         "reference.theta",
         "unstably",
     )
+
+
+def test_a_degenerate_bank_is_refused_on_every_path() -> None:
+    """Class 6: the constructor, a sweep override and a TOML 'values' sampler give one message."""
+    degenerate = [[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]
+    good = [[-10.0, -10.0], [15.0, -10.0], [5.0, 15.0]]
+    words = "affinely independent fixed models (a simplex in R^2), got a degenerate one"
+    _refused(lambda: _scenario(controller=mmac.SecondLevel(degenerate)), "controller.models", words)
+    base = _scenario(controller=mmac.SecondLevel(good), t_final=0.01)
+    _refused(
+        lambda: mmac.sweep(base, overrides={"controller.models": [good, degenerate]}, progress=False),
+        "runs[1].controller.models",
+        words,
+    )
+
+    def values(data: Dict[str, Any]) -> None:
+        data["sweep"]["runs"] = 2
+        del data["methods"]["first level"]
+        data["methods"]["second level"]["adaptive"] = False
+        data["vary"] = {"controller.models": {"sampler": "values", "values": [good, degenerate]}}
+
+    _refused(
+        lambda: SweepConfig.from_dict(_config(values)),
+        'methods."second level".runs[1].controller.models',
+        words,
+    )
