@@ -32,6 +32,15 @@ def simulate(scenario: Scenario, *, backend: str = "rust", raise_on_failure: boo
     Returns
     -------
     Result
+
+    Raises
+    ------
+    ConfigurationError
+        For a bad scenario or backend, naming the field.
+    IntegrationError
+        If the run diverges and ``raise_on_failure``.
+    KeyboardInterrupt
+        On Ctrl-C: the Rust core stops a long run within about 0.1 s.
     """
     if not isinstance(scenario, Scenario):
         raise ConfigurationError(

@@ -1,21 +1,17 @@
 //! The sweep binding: one call runs a chunk of runs on rayon threads, with the interpreter lock
 //! released, while the calling thread reports progress and watches for Ctrl-C.
 
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::time::{Duration, Instant};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use super::{convert, encode, errors};
+use super::{convert, encode, errors, watch};
 use crate::engine::metrics::Metrics;
 use crate::sweep::batch::{
     check_arrays, run_batch, ArrayOverride, Batch, Engine, Field, RunSummary,
 };
-
-/// How often the calling thread looks for Ctrl-C and updates the progress callback.
-const POLL_INTERVAL: Duration = Duration::from_millis(100);
 
 /// Runs `runs` runs of the scenario `spec`, run `i` with row `i` of every array in
 /// `overrides` (dotted field -> float array of shape (runs, ...)), on `threads` threads (0: one
@@ -181,9 +177,8 @@ fn batch_from_spec<'py>(
     Batch::new(base, fields, runs, first_run, traced_runs).map_err(|e| errors::to_py_err(py, e))
 }
 
-/// Runs the whole batch on a scoped worker thread; this thread polls for signals and calls
-/// `progress`. On Ctrl-C (or an exception in `progress`) it cancels the workers, waits for
-/// them and returns the Python error.
+/// Runs the whole batch on a watched worker thread (Ctrl-C cancels it, see `watch.rs`),
+/// calling `progress(done)` at every poll and once at the end.
 fn run_watched(
     py: Python<'_>,
     batch: &Batch,
@@ -191,49 +186,19 @@ fn run_watched(
     engine: Engine,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Vec<RunSummary>> {
-    let cancel = AtomicBool::new(false);
     let done = AtomicUsize::new(0);
-    let finished = AtomicBool::new(false);
-    std::thread::scope(|scope| {
-        let worker = scope.spawn(|| {
-            let outcome = errors::catch_panic(|| {
-                run_batch(batch, 0..batch.runs(), threads, engine, &cancel, &done)
-            });
-            finished.store(true, Ordering::Release);
-            outcome
-        });
-        let mut interrupted = None;
-        while !finished.load(Ordering::Acquire) {
-            py.detach(|| {
-                let until = Instant::now() + POLL_INTERVAL;
-                while !finished.load(Ordering::Acquire) && Instant::now() < until {
-                    std::thread::sleep(Duration::from_millis(2));
-                }
-            });
-            let polled = py.check_signals().and_then(|()| match progress {
-                Some(callback) => callback.call1((done.load(Ordering::Relaxed),)).map(drop),
-                None => Ok(()),
-            });
-            if let Err(error) = polled {
-                cancel.store(true, Ordering::Relaxed);
-                interrupted = Some(error);
-                break;
-            }
-        }
-        // The workers stop within a few ms of `cancel`; wait without the lock.
-        let outcome = py.detach(|| worker.join());
-        if let Some(error) = interrupted {
-            return Err(error);
-        }
-        let outcome = outcome
-            .map_err(|_| errors::internal_error(py, "sweep worker thread panicked"))?
-            .map_err(|message| errors::internal_error(py, &message))?;
-        let summaries = outcome.map_err(|e| errors::to_py_err(py, e))?;
-        if let Some(callback) = progress {
-            callback.call1((done.load(Ordering::Relaxed),))?;
-        }
-        Ok(summaries)
-    })
+    let report = || match progress {
+        Some(callback) => callback.call1((done.load(Ordering::Relaxed),)).map(drop),
+        None => Ok(()),
+    };
+    let outcome = watch::watched(
+        py,
+        |cancel| run_batch(batch, 0..batch.runs(), threads, engine, cancel, &done),
+        report,
+    )?;
+    let summaries = outcome.map_err(|e| errors::to_py_err(py, e))?;
+    report()?;
+    Ok(summaries)
 }
 
 /// Per-run summaries as arrays (runs,) plus the traced runs' result dicts.

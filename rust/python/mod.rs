@@ -6,12 +6,17 @@ mod batch;
 mod convert;
 mod encode;
 mod errors;
+mod watch;
 
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::engine::simulate::simulate as simulate_core;
+use crate::engine::simulate::run_prepared_cancellable;
+
+/// Runs with more steps than this are watched for Ctrl-C: at 0.1-1 µs per step, shorter ones
+/// end within about 0.05 s anyway.
+const WATCHED_STEPS: usize = 1 << 16;
 
 /// Runs one scenario given as the specification built by `mmac._spec.encode` (`ScenarioSpec`).
 /// Returns a dict of numpy arrays, metrics, statistics and status.
@@ -19,11 +24,21 @@ use crate::engine::simulate::simulate as simulate_core;
 fn simulate<'py>(py: Python<'py>, spec: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
     errors::guard(py, || {
         let scenario = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
-        // Everything the loop needs is owned by `scenario`; no Python object crosses.
-        let outcome = py.detach(move || errors::catch_panic(|| simulate_core(&scenario)));
-        let simulation = outcome
-            .map_err(|message| errors::internal_error(py, &message))?
-            .map_err(|e| errors::to_py_err(py, e))?;
+        let prepared = scenario.prepare().map_err(|e| errors::to_py_err(py, e))?;
+        // Everything the loop needs is owned by `prepared`; no Python object crosses. A long
+        // run is watched: Ctrl-C stops it within a few ms and raises KeyboardInterrupt
+        // (`watch.rs`); a short one (well under a poll interval) runs here, without the
+        // thread it would cost.
+        let simulation = if prepared.n_steps <= WATCHED_STEPS {
+            py.detach(|| errors::catch_panic(|| run_prepared_cancellable(&prepared, None)))
+                .map_err(|message| errors::internal_error(py, &message))?
+        } else {
+            watch::watched(
+                py,
+                |cancel| run_prepared_cancellable(&prepared, Some(cancel)),
+                || Ok(()),
+            )?
+        };
         convert::simulation_to_dict(py, simulation)
     })
 }

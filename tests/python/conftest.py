@@ -372,3 +372,34 @@ def helpers():
         ARRAY_FIELDS=ARRAY_FIELDS,
         METRIC_FIELDS=METRIC_FIELDS,
     )
+
+
+def _interrupted(code: str, timeout: float = 60.0) -> tuple[float, int, str]:
+    """Runs ``code`` (which prints "started" when its long call begins) in a child Python,
+    sends it SIGINT one second later, and returns (seconds from the signal to its exit, its
+    exit code, its standard error). POSIX only."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    child = subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    assert child.stdout is not None and child.stdout.readline().strip() == "started"
+    time.sleep(1.0)  # well inside the long call
+    child.send_signal(signal.SIGINT)
+    sent = time.perf_counter()
+    _, stderr = child.communicate(timeout=timeout)
+    return time.perf_counter() - sent, child.returncode, stderr
+
+
+@pytest.fixture
+def interrupted() -> Any:
+    """:func:`_interrupted`: run code in a child, Ctrl-C it, time its exit."""
+    return _interrupted

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import pathlib
+import sys
 import time
 from typing import Any, Callable, Dict
 
@@ -219,3 +220,28 @@ def test_a_degenerate_bank_is_refused_on_every_path() -> None:
         'methods."second level".runs[1].controller.models',
         words,
     )
+
+
+LONG_RUN = """
+import mmac
+scenario = mmac.Scenario(
+    plant=mmac.Plant(theta=[5.0, 3.0], x0=[1.0, 0.0]),
+    reference=mmac.ReferenceModel(theta=[-24.0, -8.0]),
+    controller=mmac.IndirectMRAC(theta0=[3.0, -1.0]),
+    t_final=1e5,  # 1e8 steps: minutes
+    record_every=10**6,
+)
+print("started", flush=True)
+mmac.simulate(scenario)
+print("finished", flush=True)
+"""
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process is POSIX")
+def test_ctrl_c_stops_a_long_simulate(interrupted: Any) -> None:
+    """Class 3: a 1e8-step simulate used to ignore SIGINT; now it stops with KeyboardInterrupt."""
+    elapsed, returncode, stderr = interrupted(LONG_RUN)
+    # A generous bound (the design is a stop within 0.1 s) that still tells a working Ctrl-C
+    # from an ignored one: the run would take minutes.
+    assert elapsed < 20.0, elapsed
+    assert returncode != 0 and "KeyboardInterrupt" in stderr

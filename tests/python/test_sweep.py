@@ -4,12 +4,8 @@ faults local, stops on Ctrl-C, and refuses bad input naming the field."""
 from __future__ import annotations
 
 import concurrent.futures
-import os
-import signal
-import subprocess
 import sys
 import textwrap
-import time
 from typing import Any, Dict, List
 
 import numpy as np
@@ -251,24 +247,12 @@ LONG_SWEEP = textwrap.dedent(
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process is POSIX")
-def test_ctrl_c_stops_a_long_sweep_long_before_it_would_end() -> None:
-    child = subprocess.Popen(
-        [sys.executable, "-c", LONG_SWEEP],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
-    assert child.stdout is not None and child.stdout.readline().strip() == "started"
-    time.sleep(1.0)  # well inside the sweep (100000 runs of 30 s take minutes)
-    child.send_signal(signal.SIGINT)
-    sent = time.perf_counter()
-    _, stderr = child.communicate(timeout=30)
-    elapsed = time.perf_counter() - sent
+def test_ctrl_c_stops_a_long_sweep_long_before_it_would_end(interrupted: Any) -> None:
+    elapsed, returncode, stderr = interrupted(LONG_SWEEP)
     # The sweep would take minutes; a generous bound (a stop within a second is the design,
     # measured in benches, not here) still tells a working Ctrl-C from one that is ignored.
     assert elapsed < 20.0, elapsed
-    assert child.returncode != 0
+    assert returncode != 0
     assert "KeyboardInterrupt" in stderr
 
 
