@@ -390,6 +390,10 @@ def _interrupted(code: str, timeout: float = 60.0) -> tuple[float, int, str]:
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        # A test runner started in the background (`cmd &` in a script) ignores SIGINT, and a
+        # child inherits that: Python then installs no KeyboardInterrupt handler at all. The
+        # child gets the default disposition back, as a terminal's foreground job has it.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     assert child.stdout is not None and child.stdout.readline().strip() == "started"
     time.sleep(1.0)  # well inside the long call
