@@ -245,3 +245,19 @@ def test_ctrl_c_stops_a_long_simulate(interrupted: Any) -> None:
     # from an ignored one: the run would take minutes.
     assert elapsed < 20.0, elapsed
     assert returncode != 0 and "KeyboardInterrupt" in stderr
+
+
+REPRODUCE = """
+import sys, tempfile
+from mmac.cli import main
+out = tempfile.mkdtemp()
+print("started", flush=True)
+sys.exit(main(["reproduce", "--out", out, "--quiet"]))
+"""
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process is POSIX")
+def test_ctrl_c_stops_mmac_reproduce_with_exit_code_130(interrupted: Any) -> None:
+    elapsed, returncode, _ = interrupted(REPRODUCE)
+    assert returncode == 130
+    assert elapsed < 20.0, elapsed  # the whole run takes about 35 s; generous
