@@ -47,6 +47,7 @@ __all__ = [
     "correlation_ratio",
     "judge_claims",
     "verdict",
+    "with_defaults",
 ]
 
 #: The three verdicts: under the defaults and in most of the space; somewhere in the space but
@@ -232,6 +233,13 @@ class Experiment:
 
     def choice(self, name: str) -> OpenChoice:
         return next(c for c in self.choices if c.name == name)
+
+
+def with_defaults(given: Mapping[str, np.ndarray], choices: Sequence[OpenChoice]) -> Dict[str, np.ndarray]:
+    """Every choice's values as floats, shape (R,): the given ones, the defaults for the others
+    (what an ``evaluate`` receives may name only some choices)."""
+    size = len(next(iter(given.values())))
+    return {c.name: np.asarray(given.get(c.name, np.full(size, c.default)), dtype=float) for c in choices}
 
 
 def correlation_ratio(x: np.ndarray, y: np.ndarray, bins: int = _BINS) -> float:

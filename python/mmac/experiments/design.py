@@ -15,12 +15,14 @@ import numpy as np
 from .. import placement
 from ..model.controllers import Algebraic, SecondLevel
 from ..model.scenario import Plant, ReferenceModel, Scenario
+from ..result import Result
 from ..simulation import simulate
 from ._common import markdown_table, rounded
 from .example1 import example1, example1_reference_input
 from .time_varying import time_varying_scenario, varying_models, varying_plant_theta
 
 __all__ = [
+    "bank_measures",
     "ALGEBRAIC_MODELS",
     "ALGEBRAIC_THETA_M",
     "ALGEBRAIC_THETA_P",
@@ -135,6 +137,23 @@ def number_and_placement(
     return {"rows": rows, "times": times, "plants": plants}
 
 
+def bank_measures(result: Result, since: float) -> Dict[str, float]:
+    """What the fixed/adaptive comparison measures of a bank run (NaN for a failed run): the
+    parameter convergence time (s), the total variation of theta_hat (the sum of |increments|
+    over the record: a roughness measure), the RMS |theta_hat - theta_p| from ``since`` (s) on,
+    and the final spread of the models (the largest distance from their mean)."""
+    if not result.success or result.theta_models is None:
+        return {"time": np.nan, "variation": np.nan, "rms_second_half": np.nan, "spread": np.nan}
+    error = np.linalg.norm(result.parameter_error[result.time >= since], axis=1)
+    final = result.theta_models[-1]
+    return {
+        "time": float(result.metrics.parameter_convergence_time),
+        "variation": float(np.abs(np.diff(result.theta_hat, axis=0)).sum()),
+        "rms_second_half": float(np.sqrt(np.mean(error**2))),
+        "spread": float(np.linalg.norm(final - final.mean(axis=0), axis=1).max()),
+    }
+
+
 def fixed_adaptive_hybrid(t_final: float = 60.0, backend: str = "rust") -> Dict[str, Any]:
     """Question (iv): fixed, adaptive and hybrid banks of four models (a simplex around the
     variation of theta_p) on the third-order plant, constant (theta_p = [3, 4, 3]) and
@@ -163,25 +182,17 @@ def fixed_adaptive_hybrid(t_final: float = 60.0, backend: str = "rust") -> Dict[
         for bank_name, controller in banks.items():
             scenario = time_varying_scenario(theta, controller, t_final=t_final, record_every=20)
             result = simulate(scenario, backend=backend)
-            second_half = result.time >= 0.5 * t_final
-            parameter_error = np.linalg.norm(result.parameter_error, axis=1)
+            measured = bank_measures(result, 0.5 * t_final)
             tracking_error = np.linalg.norm(result.tracking_error, axis=1)
-            assert result.theta_models is not None  # a bank always records its models
-            final_models = result.theta_models[-1]
-            spread = np.linalg.norm(final_models - final_models.mean(axis=0), axis=1).max()
             rows.append(
                 {
                     "plant": plant_name,
                     "bank": bank_name,
-                    "parameter convergence (s)": round(result.metrics.parameter_convergence_time, 2),
-                    "RMS norm(theta_hat - theta_p), 2nd half": float(
-                        f"{np.sqrt(np.mean(parameter_error[second_half] ** 2)):.3g}"
-                    ),
+                    "parameter convergence (s)": round(measured["time"], 2),
+                    "RMS norm(theta_hat - theta_p), 2nd half": float(f"{measured['rms_second_half']:.3g}"),
                     "RMS norm(e_c)": float(f"{np.sqrt(np.mean(tracking_error**2)):.3g}"),
-                    "total variation of theta_hat": round(
-                        float(np.abs(np.diff(result.theta_hat, axis=0)).sum()), 2
-                    ),
-                    "final spread of the models": round(float(spread), 3),
+                    "total variation of theta_hat": round(measured["variation"], 2),
+                    "final spread of the models": round(measured["spread"], 3),
                 }
             )
             results[(plant_name, bank_name)] = result

@@ -9,9 +9,7 @@ theta_p, constant and time-varying theta_p, 60 s); :func:`fixed_adaptive_experim
 the same claims over the two gains the paper does not give (simulate_many: the measures need
 the trajectories, which a sweep does not keep).
 
-Measures per run: the parameter convergence time, the total variation of theta_hat (sum of
-|increments| over the record: a roughness measure), the RMS parameter error over the second
-half, and the spread of the models at the end (the largest distance from their mean).
+Measures per run: :func:`~mmac.experiments.design.bank_measures`.
 """
 
 from __future__ import annotations
@@ -21,17 +19,15 @@ from typing import Any, Dict, List, Mapping, Tuple
 import numpy as np
 
 from ..model.controllers import SecondLevel
-from ..result import Result
 from ..sweep.runner import simulate_many
-from .calibration import FAILED, CalibratedClaim, Columns, Experiment, OpenChoice
-from .design import fixed_adaptive_hybrid
+from .calibration import FAILED, CalibratedClaim, Columns, Experiment, OpenChoice, with_defaults
+from .design import bank_measures, fixed_adaptive_hybrid
 from .reporting import ABOUT_TOLERANCE, Claim, FigureReport, Quantity, finite_or_none
 from .time_varying import time_varying_scenario, varying_models, varying_plant_theta
 
 __all__ = [
     "SMOOTHER",
     "VARYING_BETTER",
-    "bank_measures",
     "fixed_adaptive_experiment",
     "fixed_adaptive_figure",
 ]
@@ -44,21 +40,6 @@ VARYING_BETTER = (
 #: "Collapsed": the adaptive models' final spread is at most this fraction of the fixed ones'.
 COLLAPSED = 0.5
 _PLANTS: Dict[str, Any] = {"constant": [3.0, 4.0, 3.0], "time-varying": varying_plant_theta()}
-
-
-def bank_measures(result: Result) -> Dict[str, float]:
-    """The four measures of a bank run (NaN if the run failed)."""
-    if not result.success or result.theta_models is None:
-        return {"time": np.nan, "variation": np.nan, "rms_second_half": np.nan, "spread": np.nan}
-    half = result.time >= 0.5 * float(result.time[-1])
-    error = np.linalg.norm(result.parameter_error[half], axis=1)
-    final = result.theta_models[-1]
-    return {
-        "time": float(result.metrics.parameter_convergence_time),
-        "variation": float(np.abs(np.diff(result.theta_hat, axis=0)).sum()),
-        "rms_second_half": float(np.sqrt(np.mean(error**2))),
-        "spread": float(np.linalg.norm(final - final.mean(axis=0), axis=1).max()),
-    }
 
 
 def _comparable(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -100,7 +81,7 @@ def fixed_adaptive_figure(t_final: float = 60.0) -> FigureReport:
     both plants, and the paper's two claims judged under our gains (gamma = 5, alpha_gain =
     200)."""
     data = fixed_adaptive_hybrid(t_final=t_final)
-    measured = {key: bank_measures(result) for key, result in data["results"].items()}
+    measured = {key: bank_measures(result, 0.5 * t_final) for key, result in data["results"].items()}
     c = {k: np.array([v]) for k, v in _columns(measured).items()}
     quantities: List[Quantity] = []
     for (plant, bank), values in measured.items():
@@ -184,9 +165,9 @@ def fixed_adaptive_experiment(t_final: float = 60.0) -> Experiment:
     models = varying_models()
 
     def evaluate(given: Mapping[str, np.ndarray]) -> Columns:
-        size = len(next(iter(given.values())))
-        gamma = np.asarray(given.get("gamma", np.full(size, 5.0)), dtype=float)
-        alpha_gain = np.asarray(given.get("alpha_gain", np.full(size, 200.0)), dtype=float)
+        value = with_defaults(given, choices)
+        gamma, alpha_gain = value["gamma"], value["alpha_gain"]
+        size = len(gamma)
         keys = [(plant, bank) for plant in _PLANTS for bank in ("fixed", "adaptive")]
         scenarios = [
             time_varying_scenario(
@@ -200,7 +181,9 @@ def fixed_adaptive_experiment(t_final: float = 60.0) -> Experiment:
         ]
         results = simulate_many(scenarios)
         rows = [
-            _columns({key: bank_measures(r) for key, r in zip(keys, results[i * 4 : i * 4 + 4])})
+            _columns(
+                {key: bank_measures(r, 0.5 * t_final) for key, r in zip(keys, results[i * 4 : i * 4 + 4])}
+            )
             for i in range(size)
         ]
         out: Columns = {name: np.array([row[name] for row in rows]) for name in rows[0]}

@@ -31,7 +31,7 @@ from ..model.signals import Signal, sine
 from ..sweep import sweep
 from ..sweep.result import SweepResult
 from ..sweep.runner import simulate_many
-from .calibration import FAILED, CalibratedClaim, Columns, Experiment, OpenChoice
+from .calibration import FAILED, CalibratedClaim, Columns, Experiment, OpenChoice, with_defaults
 from .example1 import EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P, example1, example1_models_centroid
 from .fixed_adaptive import fixed_adaptive_experiment
 from .paper import (
@@ -137,12 +137,6 @@ def _reference_input(key: Mapping[str, float]) -> Signal:
     return sine(key["amplitude1"], key["omega1"]) + sine(key["amplitude2"], key["omega2"])
 
 
-def _columns(given: Mapping[str, np.ndarray], choices: Sequence[OpenChoice]) -> Dict[str, np.ndarray]:
-    """Every choice's values, shape (R,): the given ones, the defaults for the others."""
-    size = len(next(iter(given.values())))
-    return {c.name: np.asarray(given.get(c.name, np.full(size, c.default)), dtype=float) for c in choices}
-
-
 def _groups(
     s: Mapping[str, np.ndarray], choices: Sequence[OpenChoice]
 ) -> Iterator[Tuple[Dict[str, float], np.ndarray]]:
@@ -245,7 +239,7 @@ def _example1_evaluate(
     choices: Sequence[OpenChoice], t_final: float
 ) -> Callable[[Mapping[str, np.ndarray]], Columns]:
     def evaluate(given: Mapping[str, np.ndarray]) -> Columns:
-        s = _columns(given, choices)
+        s = with_defaults(given, choices)
         size = len(s["gamma"])
         names = (
             "t_second",
@@ -395,7 +389,7 @@ def _varying_evaluate(
     models = varying_models()
 
     def evaluate(given: Mapping[str, np.ndarray]) -> Columns:
-        s = _columns(given, choices)
+        s = with_defaults(given, choices)
         size = len(s["gamma"])
         names = ("rms_single", "rms_multiple", "rms_single_last_half", "rms_multiple_last_half", _OK)
         out = {name: np.full(size, np.nan) for name in names}
@@ -486,19 +480,14 @@ def experiments_for(settings: PaperSettings) -> List[Experiment]:
 # --------------------------------------------------------------------------- Figure 7: the jumps
 
 
-def _jumps_evaluate(settings: PaperSettings) -> Callable[[Mapping[str, np.ndarray]], Columns]:
+def _jumps_evaluate(
+    choices: Sequence[OpenChoice], settings: PaperSettings
+) -> Callable[[Mapping[str, np.ndarray]], Columns]:
     models = varying_models()
 
     def evaluate(given: Mapping[str, np.ndarray]) -> Columns:
-        size = len(next(iter(given.values())))
-        value = {
-            name: np.asarray(given.get(name, np.full(size, default)), dtype=float)
-            for name, default in (
-                ("gamma", settings.varying_gain),
-                ("alpha_gain", settings.varying_gain),
-                ("square_period", settings.square_period),
-            )
-        }
+        value = with_defaults(given, choices)
+        size = len(value["gamma"])
         scenarios = []
         for k in range(size):
             theta = experiment_theta(2, float(value["square_period"][k]))
@@ -558,7 +547,7 @@ def jumps_experiment(settings: Optional[PaperSettings] = None) -> Experiment:
         "Experiment 2's jumps (Figure 7)",
         choices,
         (claim,),
-        _jumps_evaluate(settings),
+        _jumps_evaluate(choices, settings),
         sizes=(1, 32, 5),
         quick_sizes=(1, 8, 3),
     )

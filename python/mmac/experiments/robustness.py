@@ -132,31 +132,32 @@ def _noise_row(name: str, level: float, runs: List[Result], clean: Result, since
         return row
     mask = _window_mask(clean, since)
 
-    def induced(field: str) -> np.ndarray:
-        return np.concatenate([getattr(r, field)[mask] - getattr(clean, field)[mask] for r in finished])
+    def induced(field: str) -> List[np.ndarray]:
+        """Per seed, ``field`` minus the noise-free run's over the window."""
+        return [getattr(r, field)[mask] - getattr(clean, field)[mask] for r in finished]
 
-    estimate = induced("theta_hat")
+    def zero_mean(per_seed: List[np.ndarray]) -> Dict[str, Any]:
+        """The test over seeds: one sample per seed, its mean over the window."""
+        return zero_mean_test([d.mean(axis=0) for d in per_seed])
+
+    per_seed = induced("theta_hat")
+    estimate = np.concatenate(per_seed)
     row.update(
         noise_bias=float(np.linalg.norm(estimate.mean(axis=0))),
         noise_rms=float(np.sqrt(np.mean(np.sum(estimate**2, axis=1)))),
     )
     if len(finished) >= 2:
-        row["theta_hat_test"] = zero_mean_test([_window_mean(r, clean, "theta_hat", mask) for r in finished])
+        row["theta_hat_test"] = zero_mean(per_seed)
     if clean.alpha is not None and clean.alpha.shape[1] > 1:
-        weights = induced("alpha")
+        per_seed = induced("alpha")
+        weights = np.concatenate(per_seed)
         row.update(
             alpha_bias=float(np.abs(weights.mean(axis=0)).max()),
             alpha_rms=float(np.sqrt(np.mean(weights**2))),
         )
         if len(finished) >= 2:
-            row["alpha_test"] = zero_mean_test([_window_mean(r, clean, "alpha", mask) for r in finished])
+            row["alpha_test"] = zero_mean(per_seed)
     return row
-
-
-def _window_mean(run: Result, clean: Result, field: str, mask: np.ndarray) -> np.ndarray:
-    """One seed's sample: the mean over the window of ``field`` minus the noise-free run's."""
-    mean: np.ndarray = (getattr(run, field)[mask] - getattr(clean, field)[mask]).mean(axis=0)
-    return mean
 
 
 def _windowed_rms(result: Result, values: np.ndarray, since: float) -> float:
