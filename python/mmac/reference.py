@@ -55,9 +55,11 @@ Inputs = Tuple[np.ndarray, float, float, np.ndarray]
 
 def _evaluate_primitive(primitive: Primitive, t: np.ndarray) -> np.ndarray:
     if isinstance(primitive, Sine):
-        return np.sin(primitive.omega * t + primitive.phase)
+        sine: np.ndarray = np.sin(primitive.omega * t + primitive.phase)
+        return sine
     if isinstance(primitive, Cosine):
-        return np.cos(primitive.omega * t + primitive.phase)
+        cosine: np.ndarray = np.cos(primitive.omega * t + primitive.phase)
+        return cosine
     if isinstance(primitive, Square):
         cycles = t / primitive.period + primitive.phase / (2.0 * math.pi)
         return np.where(cycles - np.floor(cycles) < 0.5, 1.0, -1.0)
@@ -178,7 +180,8 @@ class _ClosedLoop:
 
     def measured(self, x: np.ndarray) -> np.ndarray:
         """The plant state as the controller measures it, x_p + nu, shape (n,)."""
-        return x[self.layout.x_p] + self.noise
+        measured: np.ndarray = x[self.layout.x_p] + self.noise
+        return measured
 
     def initial_state(self) -> np.ndarray:
         s, L = self.scenario, self.layout

@@ -148,7 +148,8 @@ class OpenChoice:
                 math.log(self.high) - math.log(self.low)
             )
             return scaled
-        return (value - self.low) / (self.high - self.low)
+        position: np.ndarray = (value - self.low) / (self.high - self.low)
+        return position
 
     def to_dict(self) -> Dict[str, Any]:
         data: Dict[str, Any] = {

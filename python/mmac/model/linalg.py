@@ -72,4 +72,5 @@ def solve_lyapunov(a: np.ndarray, q: Optional[np.ndarray] = None) -> np.ndarray:
     # vec(A^T P + P A) = (I kron A^T + A^T kron I) vec(P) with column-major vec.
     operator = np.kron(identity, a.T) + np.kron(a.T, identity)
     p = np.linalg.solve(operator, -q.reshape(-1, order="F")).reshape(n, n, order="F")
-    return 0.5 * (p + p.T)
+    symmetric: np.ndarray = 0.5 * (p + p.T)
+    return symmetric

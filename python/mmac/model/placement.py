@@ -213,4 +213,5 @@ def random_hull(
     weights /= weights.sum()
     offsets = rng.normal(0.0, spread, (n_models, center.size))
     offsets[-1] = -(weights[:-1] @ offsets[:-1]) / weights[-1]
-    return center + offsets
+    models: np.ndarray = center + offsets
+    return models
