@@ -25,6 +25,11 @@ pub enum Error {
     /// The run was stopped from outside (a sweep interrupted by Ctrl-C) at step time `time`.
     #[error("run cancelled at t = {time}")]
     Cancelled { time: f64 },
+
+    /// An allocation the core asked for up front (a run's whole record) was refused by the
+    /// system: `what` names it, `bytes` is its size. Python sees a `MemoryError`.
+    #[error("not enough memory for {what} ({bytes} bytes)")]
+    OutOfMemory { what: String, bytes: usize },
 }
 
 impl Error {

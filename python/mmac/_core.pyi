@@ -34,9 +34,10 @@ __all__ = [
     "validate_signal",
 ]
 
-def simulate(spec: ScenarioSpec) -> RunData:
+def simulate(spec: ScenarioSpec, poll: Optional[Callable[[], Any]] = None) -> RunData:
     """Runs one scenario given as ``mmac._spec.encode(scenario)``; returns arrays, metrics,
-    stats, status."""
+    stats, status. ``poll()`` is called about every 0.1 s of a long run; an exception from it
+    stops the run and is raised. MemoryError if the system refuses the run's record."""
 
 def validate(spec: ScenarioSpec) -> None:
     """Validates a scenario specification (every field); raises ConfigurationError naming it."""

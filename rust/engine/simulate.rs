@@ -74,6 +74,15 @@ pub struct Simulation {
 }
 
 impl Simulation {
+    /// `Err(Error::OutOfMemory)` if the run could not start for want of memory for its
+    /// record (it is then no result at all), else the simulation.
+    pub fn refused_memory(self) -> Result<Self> {
+        match self.failure {
+            Some(error @ Error::OutOfMemory { .. }) => Err(error),
+            _ => Ok(self),
+        }
+    }
+
     pub fn success(&self) -> bool {
         self.failure.is_none()
     }
@@ -91,7 +100,7 @@ impl Simulation {
 /// an `Ok` simulation with `failure` set.
 pub fn simulate(scenario: &Scenario) -> Result<Simulation> {
     let prepared = scenario.prepare()?;
-    Ok(run_prepared(&prepared))
+    run_prepared(&prepared).refused_memory()
 }
 
 /// Runs a prepared scenario, choosing a loop compiled for its sizes where one exists.
@@ -127,7 +136,26 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
     let mut metrics =
         MetricsAccumulator::new(scenario.parameter_tolerance, scenario.tracking_tolerance);
     let mut log = Vec::new();
-    let mut trace = Trace::with_capacity(&layout, scenario.max_records());
+    let mut trace = match Trace::with_capacity(&layout, scenario.max_records()) {
+        Ok(trace) => trace,
+        Err(refused) => {
+            return Simulation {
+                n: layout.n,
+                n_models: layout.n_models(),
+                trace: Trace::default(),
+                metrics: metrics.finish(false),
+                stats: Stats {
+                    steps: 0,
+                    rhs_evaluations: 0,
+                    wall_time: 0.0,
+                },
+                failure: Some(refused),
+                log,
+                excitation_gram: None,
+                switches: None,
+            }
+        }
+    };
     let mut meter = scenario.record_excitation.then(ExcitationMeter::default);
 
     // ν_k is drawn at the start of step k and held over its stages; the initial observation
@@ -224,9 +252,11 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
 }
 
 impl Trace {
-    /// An empty trace with room for `records` recorded times, if that much memory is there
-    /// (otherwise it grows as it goes).
-    fn with_capacity(layout: &Layout, records: usize) -> Self {
+    /// An empty trace with room for `records` recorded times, or `Error::OutOfMemory` if the
+    /// system refuses that much: the record is the one allocation of a run that grows with
+    /// its length, so it is asked for whole, before the loop, where a refusal can become a
+    /// Python `MemoryError` instead of an abort half-way through.
+    fn with_capacity(layout: &Layout, records: usize) -> Result<Self> {
         let n = layout.n;
         let n_models = layout.n_models();
         let gains = if matches!(layout.kind, ControllerKind::Direct) {
@@ -236,7 +266,15 @@ impl Trace {
         };
         let mut trace = Trace::default();
         let switching = usize::from(layout.index_states > 0);
-        let _ = trace.active_model.try_reserve_exact(records * switching);
+        let refused = |bytes: usize| Error::OutOfMemory {
+            what: format!("the record of {records} times"),
+            bytes,
+        };
+        let count = records.saturating_mul(switching);
+        trace
+            .active_model
+            .try_reserve_exact(count)
+            .map_err(|_| refused(count.saturating_mul(8)))?;
         let reservations: [(&mut Vec<f64>, usize); 10] = [
             (&mut trace.time, 1),
             (&mut trace.x_p, n),
@@ -249,11 +287,15 @@ impl Trace {
             (&mut trace.k, gains),
             (&mut trace.e_matrix_min_singular, usize::from(n_models >= 2)),
         ];
+        let total = records
+            .saturating_mul(layout.record_width())
+            .saturating_mul(8);
         for (values, width) in reservations {
-            // A failed reservation is not an error: the vector grows when values arrive.
-            let _ = values.try_reserve_exact(records * width);
+            values
+                .try_reserve_exact(records.saturating_mul(width))
+                .map_err(|_| refused(total))?;
         }
-        trace
+        Ok(trace)
     }
 
     /// Number of recorded times K.

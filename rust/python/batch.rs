@@ -232,7 +232,7 @@ fn summaries_to_dict(py: Python<'_>, summaries: Vec<RunSummary>) -> PyResult<Bou
     let traces = PyList::empty(py);
     for summary in summaries {
         if let Some(simulation) = summary.simulation {
-            traces.append(convert::simulation_to_dict(py, simulation)?)?;
+            traces.append(convert::simulation_to_dict(py, *simulation)?)?;
         }
     }
     out.set_item("traces", traces)?;

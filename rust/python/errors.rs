@@ -51,6 +51,7 @@ pub fn to_py_err(py: Python<'_>, error: Error) -> PyErr {
         // Only a sweep cancels runs, and it raises KeyboardInterrupt itself; should a
         // cancelled run ever surface here, it is an mmac error, not the user's.
         Error::Cancelled { .. } => python_error(py, "MmacError", &message, &[]),
+        Error::OutOfMemory { .. } => pyo3::exceptions::PyMemoryError::new_err(message),
     }
 }
 

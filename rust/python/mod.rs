@@ -20,13 +20,23 @@ const WATCHED_STEPS: usize = 1 << 16;
 
 /// Runs one scenario given as the specification built by `mmac._spec.encode` (`ScenarioSpec`).
 /// Returns a dict of numpy arrays, metrics, statistics and status.
+///
+/// `poll`, if given, is called without arguments about every 0.1 s of a long run (from
+/// whichever thread runs it); an exception it raises stops the run within a few ms and is
+/// raised here. It is how a run on a worker thread, which never sees Ctrl-C, is stopped.
+/// Raises `MemoryError` if the system refuses the run's record.
 #[pyfunction]
-fn simulate<'py>(py: Python<'py>, spec: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+#[pyo3(signature = (spec, poll=None))]
+fn simulate<'py>(
+    py: Python<'py>,
+    spec: &Bound<'py, PyAny>,
+    poll: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
     errors::guard(py, || {
         let scenario = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
         let prepared = scenario.prepare().map_err(|e| errors::to_py_err(py, e))?;
         // Everything the loop needs is owned by `prepared`; no Python object crosses. A long
-        // run is watched: Ctrl-C stops it within a few ms and raises KeyboardInterrupt
+        // run is watched: Ctrl-C (or `poll`) stops it within a few ms and raises
         // (`watch.rs`); a short one (well under a poll interval) runs here, without the
         // thread it would cost.
         let simulation = if prepared.n_steps <= WATCHED_STEPS {
@@ -36,9 +46,15 @@ fn simulate<'py>(py: Python<'py>, spec: &Bound<'py, PyAny>) -> PyResult<Bound<'p
             watch::watched(
                 py,
                 |cancel| run_prepared_cancellable(&prepared, Some(cancel)),
-                || Ok(()),
+                || match &poll {
+                    Some(callback) => callback.call0().map(drop),
+                    None => Ok(()),
+                },
             )?
         };
+        let simulation = simulation
+            .refused_memory()
+            .map_err(|e| errors::to_py_err(py, e))?;
         convert::simulation_to_dict(py, simulation)
     })
 }

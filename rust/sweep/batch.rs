@@ -10,6 +10,7 @@
 
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::OnceLock;
 
 use rayon::prelude::*;
 
@@ -304,8 +305,10 @@ pub struct RunSummary {
     pub steps: usize,
     /// Wall time of the run's loop (s).
     pub wall_time: f64,
-    /// The whole simulation, for the first `traced_runs` runs only.
-    pub simulation: Option<Simulation>,
+    /// The whole simulation, for the first `traced_runs` runs only. Boxed: a `Simulation` is
+    /// about 500 bytes even with an empty trace, and a sweep keeps one summary per run (twice
+    /// at its peak), so inline it would be most of a sweep's memory.
+    pub simulation: Option<Box<Simulation>>,
     /// Whether the run went through the SIMD ensemble kernel (else the scalar loop).
     pub ensemble: bool,
 }
@@ -485,6 +488,12 @@ pub fn run_batch(
         .num_threads(threads)
         .build()
         .map_err(|e| Error::config("threads", e.to_string()))?;
+    // A run that cannot get memory for its record stops the whole batch with that error.
+    let fatal = OnceLock::new();
+    let stop = Stop {
+        cancel,
+        fatal: &fatal,
+    };
     let outcomes: Vec<Option<Vec<RunSummary>>> = pool.install(|| {
         groups
             .into_par_iter()
@@ -492,12 +501,15 @@ pub fn run_batch(
                 if cancel.load(Ordering::Relaxed) {
                     return None;
                 }
-                let summaries = run_group(batch, group.clone(), engine, cancel);
+                let summaries = run_group(batch, group.clone(), engine, &stop);
                 done.fetch_add(group.len(), Ordering::Relaxed);
                 summaries
             })
             .collect()
     });
+    if let Some(error) = fatal.into_inner() {
+        return Err(error);
+    }
     if cancel.load(Ordering::Relaxed) {
         return Err(Error::Cancelled { time: f64::NAN });
     }
@@ -531,8 +543,9 @@ fn run_group(
     batch: &Batch,
     group: Range<usize>,
     engine: Engine,
-    cancel: &AtomicBool,
+    stop: &Stop<'_>,
 ) -> Option<Vec<RunSummary>> {
+    let cancel = stop.cancel;
     if engine == Engine::Auto && group.len() > 1 {
         // `validate` has prepared these scenarios once already, so this cannot fail.
         let prepared: Vec<Prepared> = group
@@ -563,7 +576,7 @@ fn run_group(
             );
         }
     }
-    group.map(|run| run_one(batch, run, cancel)).collect()
+    group.map(|run| run_one(batch, run, stop)).collect()
 }
 
 /// A run's summary from its metrics and failure (`wall_time`: of its loop, or of its group's).
@@ -572,7 +585,7 @@ fn summary(
     failure: Option<Error>,
     steps: usize,
     wall_time: f64,
-    simulation: Option<Simulation>,
+    simulation: Option<Box<Simulation>>,
 ) -> RunSummary {
     let failure_time = match &failure {
         Some(Error::Integration { time, .. }) => *time,
@@ -589,11 +602,26 @@ fn summary(
     }
 }
 
-/// One run on the scalar loop; `None` if it was cancelled.
-fn run_one(batch: &Batch, run: usize, cancel: &AtomicBool) -> Option<RunSummary> {
+/// How the threads of a batch stop together: the cancellation flag, and the error (out of
+/// memory) that stopped them, if it was not a cancellation.
+struct Stop<'a> {
+    cancel: &'a AtomicBool,
+    fatal: &'a OnceLock<Error>,
+}
+
+/// One run on the scalar loop; `None` if it was cancelled or refused memory (which then
+/// stops the batch).
+fn run_one(batch: &Batch, run: usize, stop: &Stop<'_>) -> Option<RunSummary> {
     // `validate` has prepared this scenario once already, so this cannot fail.
     let prepared = batch.scenario(run).prepare().ok()?;
-    let simulation = run_prepared_cancellable(&prepared, Some(cancel));
+    let simulation = match run_prepared_cancellable(&prepared, Some(stop.cancel)).refused_memory() {
+        Ok(simulation) => simulation,
+        Err(error) => {
+            let _ = stop.fatal.set(error);
+            stop.cancel.store(true, Ordering::Relaxed);
+            return None;
+        }
+    };
     if matches!(simulation.failure, Some(Error::Cancelled { .. })) {
         return None;
     }
@@ -602,7 +630,7 @@ fn run_one(batch: &Batch, run: usize, cancel: &AtomicBool) -> Option<RunSummary>
         simulation.failure.clone(),
         simulation.stats.steps,
         simulation.stats.wall_time,
-        batch.is_traced(run).then_some(simulation),
+        batch.is_traced(run).then(|| Box::new(simulation)),
     ))
 }
 
