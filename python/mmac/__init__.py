@@ -36,6 +36,7 @@ from .result import Metrics, Result, Stats
 from .simulation import simulate
 from .sweep.result import Comparison, SweepResult
 from .sweep.runner import compare, simulate_many, sweep
+from .sweep.store import StoredSweep, open_store
 
 # ``excitation`` runs a pilot simulation, so it lives with the engine front end
 # (mmac.simulation) and the geometry of mmac.placement imports no simulation; the name stays
@@ -68,6 +69,8 @@ __all__ = [
     "sweep",
     "compare",
     "SweepResult",
+    "StoredSweep",
+    "open_store",
     "Comparison",
     "Result",
     "Metrics",

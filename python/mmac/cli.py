@@ -161,6 +161,7 @@ def sweep(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         table_format=args.format,
         progress=not args.quiet,
+        store=args.store,
     )
     comparison = done["comparison"]
     print(
@@ -168,11 +169,13 @@ def sweep(args: argparse.Namespace) -> int:
         f"wrote {len(done['files'])} files to {args.out}"
     )
     for name, result in comparison.results.items():
-        times = result.parameter_convergence_time
+        times = result.metrics["parameter_convergence_time"]
         reached = times[np.isfinite(times)]
         median = f"{float(np.median(reached)):.3g} s" if reached.size else "never"
+        resumed = getattr(result, "resumed_chunks", 0)
+        note = f" ({resumed} chunks resumed from the store)" if resumed else ""
         print(
-            f"  {name}: {result.wall_time:.2f} s, {100 * reached.size / len(result):.1f} % converged, "
+            f"  {name}: {result.wall_time:.2f} s{note}, {100 * reached.size / len(result):.1f} % converged, "
             f"median parameter convergence time {median}, {int((~result.success).sum())} failed"
         )
     return 0
@@ -198,6 +201,12 @@ def _add_sweep(commands: Any) -> None:
     )
     parser.add_argument(
         "--format", choices=list(TABLE_FORMATS), default="csv", help="table format (default csv)"
+    )
+    parser.add_argument(
+        "--store",
+        default=None,
+        help="folder to keep the runs in as they finish (Parquet, one file per chunk): bounded "
+        "memory, and the same command resumes an interrupted sweep; replaces runs.csv",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(handler=sweep)

@@ -3,6 +3,8 @@ measures how strongly a pilot run excites the second level."""
 
 from __future__ import annotations
 
+from typing import Any, Callable, Optional
+
 import numpy as np
 
 from .errors import ConfigurationError, IntegrationError
@@ -41,7 +43,22 @@ def simulate(scenario: Scenario, *, backend: str = "rust", raise_on_failure: boo
         If the run diverges and ``raise_on_failure``.
     KeyboardInterrupt
         On Ctrl-C: the Rust core stops a long run within about 0.1 s.
+    MemoryError
+        If the system refuses the memory of the run's record (see ``docs/limits.md``).
     """
+    return run(scenario, backend=backend, raise_on_failure=raise_on_failure)
+
+
+def run(
+    scenario: Scenario,
+    *,
+    backend: str = "rust",
+    raise_on_failure: bool = True,
+    poll: Optional[Callable[[], Any]] = None,
+) -> Result:
+    """:func:`simulate` with ``poll``: called about every 0.1 s of a long Rust run, from the
+    thread that runs it; an exception from it stops the run and propagates (how
+    :func:`mmac.simulate_many` stops its worker threads, which never see Ctrl-C)."""
     if not isinstance(scenario, Scenario):
         raise ConfigurationError(
             f"scenario: expected mmac.Scenario, got {type(scenario).__name__}", field="scenario"
@@ -49,7 +66,7 @@ def simulate(scenario: Scenario, *, backend: str = "rust", raise_on_failure: boo
     if backend == "rust":
         from . import _core, _spec
 
-        data = _core.simulate(_spec.encode(scenario))
+        data = _core.simulate(_spec.encode(scenario), poll)
     elif backend == "numpy":
         from . import reference
 

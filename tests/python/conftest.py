@@ -407,3 +407,22 @@ def _interrupted(code: str, timeout: float = 60.0) -> tuple[float, int, str]:
 def interrupted() -> Any:
     """:func:`_interrupted`: run code in a child, Ctrl-C it, time its exit."""
     return _interrupted
+
+
+@pytest.fixture
+def dask_client() -> Any:
+    """A Dask client of a real local cluster: two worker processes of one thread each on
+    loopback (skipped without distributed)."""
+    distributed = pytest.importorskip("distributed")
+    with (
+        distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=50,
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        yield client

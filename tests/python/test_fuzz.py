@@ -15,7 +15,7 @@ from typing import Any, Callable, Dict, List
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import mmac
@@ -151,7 +151,17 @@ def test_a_bad_value_in_any_scenario_field(field: str, value: Any) -> None:
     _judge("scenario fields", run)
 
 
-SWEEP_ARGUMENTS = ("theta_p", "seeds", "threads", "chunk_size", "traces", "label", "engine", "executor")
+SWEEP_ARGUMENTS = (
+    "theta_p",
+    "seeds",
+    "threads",
+    "chunk_size",
+    "traces",
+    "label",
+    "engine",
+    "executor",
+    "store",
+)
 
 
 @FUZZ
@@ -159,6 +169,8 @@ SWEEP_ARGUMENTS = ("theta_p", "seeds", "threads", "chunk_size", "traces", "label
 def test_a_bad_sweep_argument(argument: str, value: Any) -> None:
     noisy = argument == "seeds"
     scenario = mmac.Scenario(**_base(measurement_noise=mmac.GaussianNoise(0.01, seed=1) if noisy else None))
+    # Any text is a valid folder name: a store given as text would be written, not refused.
+    assume(argument != "store" or not isinstance(value, str))
     options: Dict[str, Any] = {"progress": False}
     if argument != "theta_p" and not noisy:
         options["theta_p"] = [[5.0, 3.0], [4.0, 2.0]]

@@ -137,6 +137,7 @@ def test_memory_is_estimated_before_it_is_allocated(monkeypatch: pytest.MonkeyPa
     started = time.perf_counter()
     _refused(lambda: SweepConfig.from_dict(hulls), 'vary."controller.models".n_models', "memory budget")
     assert time.perf_counter() - started < 30.0  # refused up front, not after allocating (generous)
+    monkeypatch.setenv(budget.ENV, "4G")  # 10**7 runs of 2 methods need about 8.4 GiB
     _refused(
         lambda: SweepConfig.from_dict(_config(lambda d: d["sweep"].__setitem__("runs", 10**7))),
         "sweep.runs",
@@ -261,3 +262,112 @@ def test_ctrl_c_stops_mmac_reproduce_with_exit_code_130(interrupted: Any) -> Non
     elapsed, returncode, _ = interrupted(REPRODUCE)
     assert returncode == 130
     assert elapsed < 20.0, elapsed  # the whole run takes about 35 s; generous
+
+
+MMAC_SWEEP = """
+import pathlib, sys, tempfile
+from mmac.cli import main
+folder = pathlib.Path(tempfile.mkdtemp())
+text = pathlib.Path(EXAMPLE).read_text().replace("runs = 1000", "runs = 200000")
+(folder / "big.toml").write_text(text)  # two methods, 200 000 plants each: minutes
+print("started", flush=True)
+sys.exit(main(["sweep", str(folder / "big.toml"), "--out", str(folder / "out"), "--quiet"]))
+"""
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process is POSIX")
+def test_ctrl_c_stops_mmac_sweep_with_exit_code_130(interrupted: Any) -> None:
+    elapsed, returncode, _ = interrupted(MMAC_SWEEP.replace("EXAMPLE", repr(str(EXAMPLE))))
+    assert returncode == 130
+    assert elapsed < 20.0, elapsed
+
+
+def _child(code: str, env: Dict[str, str], timeout: float = 300.0) -> str:
+    """Runs ``code`` in a fresh Python with ``env`` added; returns its standard output, failing
+    the test with its standard error if it did not exit cleanly."""
+    import os
+    import subprocess
+
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env={**os.environ, **env},
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    return done.stdout
+
+
+#: Sets a hard address-space limit of the child's current size plus ``HEADROOM`` MiB.
+LIMITED = """
+import os, resource
+size = next(int(line.split()[1]) * 1024 for line in open("/proc/self/status") if line.startswith("VmSize"))
+limit = size + int(os.environ["HEADROOM"]) * 2**20
+resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+"""
+
+RECORD_TOO_BIG = """
+import mmac
+from mmac.experiments import example1, example1_controllers
+scenario = example1(example1_controllers()["second level, adaptive models"], t_final=1e4, record_every=1)
+try:
+    mmac.simulate(scenario)  # a record of 1e7 times x 22 values: 1.8 GB
+except MemoryError as error:
+    print("MemoryError:", error)
+small = mmac.simulate(example1(example1_controllers()["second level, adaptive models"], t_final=1.0))
+print("then", small.success)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc, sets RLIMIT_AS")
+def test_a_refused_allocation_in_the_core_is_a_memory_error_not_an_abort() -> None:
+    """Class 2: under a hard memory limit the core used to abort ("memory allocation of ...
+    failed", signal 6); the record it cannot get is now a MemoryError, and the process goes on."""
+    out = _child(LIMITED + RECORD_TOO_BIG, {"HEADROOM": "768"})
+    assert "MemoryError: not enough memory for the record of 10000002 times" in out, out
+    assert "then True" in out
+
+
+SWEEP_TOO_BIG = """
+import mmac, numpy as np
+from mmac.experiments import example1, example1_controllers
+base = example1(example1_controllers()["second level, adaptive models"], t_final=0.01)
+try:
+    mmac.sweep(base, theta_p=np.tile([5.0, 3.0], (5_000_000, 1)), progress=False)
+except mmac.ConfigurationError as error:
+    print("refused:", error.field, error)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc, sets RLIMIT_AS")
+def test_a_sweep_under_a_hard_memory_limit_ends_in_a_clean_error() -> None:
+    """The default budget is at most half the process's address-space limit, so a sweep that
+    cannot fit is refused before it allocates, naming the field."""
+    out = _child(LIMITED + SWEEP_TOO_BIG, {"HEADROOM": "1024"})
+    assert "refused: theta_p" in out and "over the memory budget" in out, out
+
+
+# The peak resident size of this process image (VmHWM: unlike ru_maxrss, not inherited from
+# the parent that forked it).
+PEAK = """
+import numpy as np, mmac
+from mmac.experiments import example1, example1_controllers
+from mmac.sweep import budget
+def peak():
+    return next(int(line.split()[1]) * 1024 for line in open("/proc/self/status") if line.startswith("VmHWM"))
+base = example1(example1_controllers()["second level, adaptive models"], t_final=0.01)
+plants = np.tile([5.0, 3.0], (RUNS, 1))
+mmac.sweep(base, theta_p=plants[:1000], progress=False)  # warm: threads, imports
+before = peak()
+result = mmac.sweep(base, theta_p=plants, progress=False)
+print(peak() - before, RUNS * budget.BYTES_PER_RUN + plants.nbytes)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_the_memory_estimate_of_a_sweep_bounds_its_measured_peak() -> None:
+    """What :mod:`mmac.sweep.budget` estimates for a sweep is above what it really takes at its
+    peak, and not so far above that the budget refuses sweeps that would fit."""
+    measured, estimate = map(int, _child(PEAK.replace("RUNS", "300_000"), {}).split())
+    assert measured <= estimate <= 2.5 * measured, (measured, estimate)

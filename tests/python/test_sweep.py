@@ -102,23 +102,10 @@ def test_results_through_an_executor_equal_the_local_run(
 
 
 def test_results_through_a_dask_cluster_equal_the_local_run(
-    base: mmac.Scenario, plants: np.ndarray, reference: mmac.SweepResult
+    base: mmac.Scenario, plants: np.ndarray, reference: mmac.SweepResult, dask_client: Any
 ) -> None:
-    distributed = pytest.importorskip("distributed")
-    with (
-        distributed.LocalCluster(
-            n_workers=2,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            silence_logs=40,
-        ) as cluster,
-        distributed.Client(cluster) as client,
-    ):
-        result = mmac.sweep(
-            base, theta_p=plants, executor=client.get_executor(), chunk_size=5, progress=False
-        )
+    executor = dask_client.get_executor()
+    result = mmac.sweep(base, theta_p=plants, executor=executor, chunk_size=5, progress=False)
     assert_same_sweep(reference, result)
 
 
@@ -254,6 +241,62 @@ def test_ctrl_c_stops_a_long_sweep_long_before_it_would_end(interrupted: Any) ->
     assert elapsed < 20.0, elapsed
     assert returncode != 0
     assert "KeyboardInterrupt" in stderr
+
+
+POOL_SWEEP = textwrap.dedent(
+    """
+    import concurrent.futures, sys, time, mmac, numpy as np
+    from mmac.experiments import example1, example1_controllers
+    base = example1(example1_controllers()["second level, adaptive models"], t_final=30.0)
+    pool = getattr(concurrent.futures, sys.argv[1])(2)
+    list(pool.map(time.sleep, [0.3, 0.3]))  # both workers up before the sweep starts
+    print("started", flush=True)
+    try:
+        # Chunks of 20 000 runs: half a minute each on one core.
+        mmac.sweep(base, theta_p=np.tile([5.0, 3.0], (100000, 1)), executor=pool, chunk_size=20000,
+                   progress=False)
+    except KeyboardInterrupt:
+        started = time.perf_counter()
+        pool.shutdown(wait=True)  # waits for any worker still computing
+        print(f"shutdown took {time.perf_counter() - started:.2f} s", file=sys.stderr)
+        raise
+    """
+)
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process is POSIX")
+@pytest.mark.parametrize("pool", ["ThreadPoolExecutor", "ProcessPoolExecutor"])
+def test_ctrl_c_stops_a_sweep_on_a_pool_and_every_chunk_in_flight(interrupted: Any, pool: str) -> None:
+    """Class 3: with a pool the sweep used to wait for the chunks in flight (2.5-7 s, here it
+    would be half a minute). Now the chunks not started are cancelled and the running ones
+    see the cancellation: the pool shuts down at once, so no worker is left computing. Only
+    the parent gets SIGINT, as from kill, so the workers stop through the cancellation."""
+    elapsed, returncode, stderr = interrupted(POOL_SWEEP.replace("sys.argv[1]", repr(pool)))
+    assert returncode != 0 and "KeyboardInterrupt" in stderr, stderr[-2000:]
+    shutdown = float(stderr.split("shutdown took ")[1].split()[0])
+    assert shutdown < 3.0, stderr[-2000:]
+    assert elapsed < 15.0, elapsed
+
+
+MANY_RUNS = textwrap.dedent(
+    """
+    import mmac
+    from mmac.experiments import example1, example1_controllers
+    # 1e9 steps each: many minutes.
+    long = example1(example1_controllers()["first level (indirect)"], t_final=1e6, record_every=10**7)
+    print("started", flush=True)
+    mmac.simulate_many([long, long, long], threads=2)
+    """
+)
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process is POSIX")
+def test_ctrl_c_stops_simulate_many_and_its_worker_threads(interrupted: Any) -> None:
+    """simulate_many's runs are on worker threads, which never see SIGINT; they stop through
+    their poll, and the call returns (its pool joins its threads) with KeyboardInterrupt."""
+    elapsed, returncode, stderr = interrupted(MANY_RUNS)
+    assert returncode != 0 and "KeyboardInterrupt" in stderr, stderr[-2000:]
+    assert elapsed < 15.0, elapsed
 
 
 SIMD_CASES: Dict[str, Any] = {

@@ -12,7 +12,7 @@ from .style import COMPONENT_COLORS, EXTRA_RUN_COLORS, method_color, require_mat
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-    from ..sweep.result import SweepResult
+    from ..sweep.result import AnySweep
 
 __all__ = ["plot_sweeps"]
 
@@ -28,7 +28,7 @@ _METRICS: Dict[str, Any] = {
 _DEFAULT = ("parameter_convergence_time", "tracking_convergence_time", "final_parameter_error", "ise")
 
 
-def _colours(results: Mapping[str, SweepResult]) -> List[str]:
+def _colours(results: Mapping[str, AnySweep]) -> List[str]:
     """Each sweep's method colour; a second sweep of the same method takes another colour."""
     taken: List[str] = []
     for result in results.values():
@@ -41,7 +41,7 @@ def _colours(results: Mapping[str, SweepResult]) -> List[str]:
 
 
 def plot_sweeps(
-    results: Mapping[str, SweepResult], metrics: Optional[Sequence[str]] = None, figsize: Any = None
+    results: Mapping[str, AnySweep], metrics: Optional[Sequence[str]] = None, figsize: Any = None
 ) -> Figure:
     """Empirical CDFs of sweep metrics, one panel per metric, every sweep on each panel.
 
@@ -51,7 +51,7 @@ def plot_sweeps(
 
     Parameters
     ----------
-    results : mapping of str to SweepResult
+    results : mapping of str to SweepResult or StoredSweep
         Label -> sweep, in drawing order.
     metrics : sequence of str, optional
         Names from :data:`mmac.sweep_result.METRIC_NAMES` (default: the two convergence times,

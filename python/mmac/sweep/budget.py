@@ -1,15 +1,18 @@
 """How much memory one call may allocate: estimated before anything is allocated, refused past
 a budget with a clear error instead of an abort (or the kernel's OOM killer) half-way through.
 
-The budget is :data:`DEFAULT_BUDGET` bytes unless the environment variable
-``MMAC_MEMORY_BUDGET`` says otherwise (bytes, or with a suffix K, M, G or T: ``16G``). The
+The budget is the environment variable ``MMAC_MEMORY_BUDGET`` if it is set (bytes, or with a
+suffix K, M, G or T: ``16G``); otherwise :data:`DEFAULT_BUDGET` bytes, or half of what the
+process may use if that is less: half the machine's physical memory, half its address-space or
+data limit (``ulimit -v`` / ``-d``, ``resource.setrlimit``) when one is set. The
 estimates are deliberately simple upper bounds of what the call keeps: a sweep keeps about
-:data:`BYTES_PER_RUN` per run (metrics, status, message, step count; measured on a 400 000-run
+:data:`BYTES_PER_RUN` per run (metrics, status, message, step count; measured on a 300 000-run
 sweep) plus its inputs, and each traced run its whole record.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import re
 
@@ -18,6 +21,7 @@ from ..model._validate import fail
 __all__ = [
     "BYTES_PER_RUN",
     "DEFAULT_BUDGET",
+    "available_memory",
     "ENV",
     "memory_budget",
     "record_bytes",
@@ -28,14 +32,16 @@ __all__ = [
 DEFAULT_BUDGET = 8 * 2**30
 #: The environment variable that overrides it.
 ENV = "MMAC_MEMORY_BUDGET"
-#: What a sweep keeps per run besides its inputs and traces (measured: 1.03-1.18 KB).
-BYTES_PER_RUN = 1200
+#: What a sweep keeps per run at its peak besides its inputs and traces (measured: 0.36 KB
+#: on 300 000 runs; 1.15 KB before the core boxed the per-run summary's optional trace).
+BYTES_PER_RUN = 450
 
 _SUFFIX = {"": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}
 
 
 def memory_budget() -> float:
-    """The budget in bytes: ``MMAC_MEMORY_BUDGET`` if set, else :data:`DEFAULT_BUDGET`.
+    """The budget in bytes: ``MMAC_MEMORY_BUDGET`` if set, else the smaller of
+    :data:`DEFAULT_BUDGET` and half of :func:`available_memory`.
 
     Raises
     ------
@@ -44,7 +50,7 @@ def memory_budget() -> float:
     """
     text = os.environ.get(ENV, "").strip()
     if not text:
-        return float(DEFAULT_BUDGET)
+        return min(float(DEFAULT_BUDGET), 0.5 * available_memory())
     match = re.fullmatch(r"([0-9.eE+]+)\s*([KMGT]?)i?B?", text.upper())
     value = None
     if match:
@@ -55,6 +61,28 @@ def memory_budget() -> float:
     if value is None or not value > 0.0 or value == float("inf"):
         raise fail(ENV, f"expected a positive number of bytes (or with K, M, G, T), got {text!r}")
     return value
+
+
+def available_memory() -> float:
+    """What this process may allocate at most (bytes): the smaller of the physical memory and
+    the soft address-space and data limits; infinity where none of them can be read."""
+    limits = [math.inf]
+    try:
+        limits.append(float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")))
+    except (AttributeError, ValueError, OSError):  # not POSIX
+        pass
+    try:
+        import resource
+    except ImportError:  # Windows
+        return min(limits)
+    for name in ("RLIMIT_AS", "RLIMIT_DATA"):
+        kind = getattr(resource, name, None)
+        if kind is None:
+            continue
+        soft, _ = resource.getrlimit(kind)
+        if soft != resource.RLIM_INFINITY and soft > 0:
+            limits.append(float(soft))
+    return min(limits)
 
 
 def _size(nbytes: float) -> str:

@@ -9,6 +9,7 @@ import pathlib
 from typing import Any, Dict, List, Optional
 
 from ..errors import ConfigurationError
+from ..model._validate import fail
 from .config import SweepConfig
 from .result import Comparison
 from .runner import compare
@@ -69,6 +70,20 @@ def summary_markdown(comparison: Comparison) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _write_table(comparison: Comparison, folder: pathlib.Path, table_format: str) -> pathlib.Path:
+    """``runs.csv`` or ``runs.parquet`` in ``folder``: every method's runs in one table."""
+    table = comparison.to_pandas()
+    path = folder / f"runs.{table_format}"
+    if table_format == "csv":
+        table.to_csv(path)
+        return path
+    try:
+        table.to_parquet(path)
+    except ImportError:
+        raise fail("format", "parquet needs pyarrow: pip install pyarrow") from None
+    return path
+
+
 def _nan_to_none(value: Any) -> Any:
     if isinstance(value, float) and math.isnan(value):
         return None
@@ -85,10 +100,17 @@ def run_config(
     scheduler: Optional[str] = None,
     table_format: str = "csv",
     progress: bool = True,
+    store: Any = None,
 ) -> Dict[str, Any]:
     """Runs ``config`` and writes into the folder ``out``: ``runs.csv`` (or ``runs.parquet``:
     one row per method and run, the varied inputs and the metrics), ``summary.md`` and
     ``summary.json`` (quantiles per method and metric), ``distributions.png``.
+
+    With ``store`` (a folder), every method's runs go to disk chunk by chunk as they finish
+    (see :func:`mmac.sweep`'s ``store``): memory stays bounded, the same command resumes an
+    interrupted sweep, and the store, one Parquet table per method, replaces ``runs.csv``
+    (the summary and the plot read it a column at a time). The configuration's traces are
+    not kept then.
 
     Parameters
     ----------
@@ -97,6 +119,7 @@ def run_config(
     scheduler : str, optional
         Address of a Dask scheduler; the chunks of runs go to its workers.
     table_format : {"csv", "parquet"}
+    store : str or os.PathLike, optional
 
     Returns
     -------
@@ -121,26 +144,15 @@ def run_config(
             overrides=config.overrides(),
             executor=executor,
             threads=workers,
-            traces=config.traces,
+            traces=0 if store is not None else config.traces,
             seeds=config.noise_seed,
             progress=progress,
+            store=store,
         )
     finally:
         if client is not None:
             client.close()
-    table = comparison.to_pandas()
-    files = []
-    table_path = folder / f"runs.{table_format}"
-    if table_format == "csv":
-        table.to_csv(table_path)
-    else:
-        try:
-            table.to_parquet(table_path)
-        except ImportError:
-            raise ConfigurationError(
-                "format: parquet needs pyarrow: pip install pyarrow", field="format"
-            ) from None
-    files.append(table_path)
+    files = [pathlib.Path(store)] if store is not None else [_write_table(comparison, folder, table_format)]
     (folder / "summary.md").write_text(summary_markdown(comparison), encoding="utf-8")
     (folder / "summary.json").write_text(
         json.dumps(_nan_to_none(comparison.summary()), indent=2, allow_nan=False) + "\n", encoding="utf-8"

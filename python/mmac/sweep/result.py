@@ -3,7 +3,7 @@ sweeps over the same variations)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -16,8 +16,17 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from ..model.scenario import Scenario
     from ..result import Result
+    from .store import StoredSweep
 
-__all__ = ["METRIC_NAMES", "Comparison", "SweepResult"]
+__all__ = [
+    "METRIC_NAMES",
+    "AnySweep",
+    "Comparison",
+    "SweepResult",
+    "input_column_names",
+    "input_columns",
+    "summarize",
+]
 
 #: The per-run metrics of a sweep, computed at every step: the core's list, which the fields
 #: of :class:`mmac.Metrics` follow.
@@ -25,6 +34,43 @@ METRIC_NAMES: Tuple[str, ...] = tuple(_core.METRIC_NAMES)
 
 #: Quantiles of :meth:`SweepResult.summary`.
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+
+
+def input_column_names(name: str, shape: Tuple[int, ...]) -> List[str]:
+    """The table columns of a varied input of per-run shape ``shape``: its name for one
+    number per run, else one column per entry (``plant.theta[0]``, ``controller.models[1][0]``)."""
+    if not shape:
+        return [name]
+    return [name + "".join(f"[{i}]" for i in index) for index in np.ndindex(*shape)]
+
+
+def input_columns(inputs: Mapping[str, np.ndarray], runs: int) -> Dict[str, np.ndarray]:
+    """The varied inputs (shape (R, ...) each) as table columns of shape (R,)."""
+    columns: Dict[str, np.ndarray] = {}
+    for name, values in inputs.items():
+        flat = values.reshape(runs, -1)
+        for k, column in enumerate(input_column_names(name, values.shape[1:])):
+            columns[column] = flat[:, k]
+    return columns
+
+
+def summarize(
+    completed: Mapping[str, np.ndarray], success: np.ndarray, quantiles: Sequence[float] = QUANTILES
+) -> Dict[str, Dict[str, float]]:
+    """The summary of :meth:`SweepResult.summary` from the completed metrics (NaN for failed
+    runs; a mapping that may read each metric when asked) and the success flags (R,)."""
+    runs = int(success.size)
+    out: Dict[str, Dict[str, float]] = {}
+    for name in completed:
+        values = completed[name]
+        finite = values[np.isfinite(values)]
+        row = {"reached": finite.size / max(runs, 1)}
+        row["mean"] = float(finite.mean()) if finite.size else float("nan")
+        for q in quantiles:
+            row[f"q{100 * q:g}"] = float(np.quantile(finite, q)) if finite.size else float("nan")
+        out[name] = row
+    out["success"] = {"fraction": float(success.mean()) if runs else float("nan")}
+    return out
 
 
 class SweepResult:
@@ -99,24 +145,12 @@ class SweepResult:
         """The scenario of run ``run`` (the base with its row of the varied fields)."""
         return scenario_for_run(self.scenario, self.inputs, run)
 
-    def _input_columns(self) -> Dict[str, np.ndarray]:
-        columns: Dict[str, np.ndarray] = {}
-        for name, values in self.inputs.items():
-            flat = values.reshape(len(self), -1)
-            if values.ndim == 1:
-                columns[name] = values
-                continue
-            for index in np.ndindex(*values.shape[1:]):
-                position = "".join(f"[{i}]" for i in index)
-                columns[f"{name}{position}"] = flat[:, np.ravel_multi_index(index, values.shape[1:])]
-        return columns
-
     def to_pandas(self) -> pd.DataFrame:
         """One row per run (index ``run``): the varied inputs (``plant.theta[0]``, ...), the
         metrics, ``success``, ``message``, ``failure_time``, ``steps``, ``wall_time``."""
         import pandas as pd
 
-        columns: Dict[str, Any] = self._input_columns()
+        columns: Dict[str, Any] = input_columns(self.inputs, len(self))
         columns.update(self.metrics)
         columns.update(
             success=self.success,
@@ -138,16 +172,7 @@ class SweepResult:
         convergence times), ``mean`` and the ``quantiles`` of the finite values (keys
         ``q5``, ``q25``, ``q50``, ...; NaN if no run has a finite value); plus ``success``:
         ``{"fraction": ...}`` of runs that completed."""
-        out: Dict[str, Dict[str, float]] = {}
-        for name, values in self.completed_metrics().items():
-            finite = values[np.isfinite(values)]
-            row = {"reached": finite.size / max(len(self), 1)}
-            row["mean"] = float(finite.mean()) if finite.size else float("nan")
-            for q in quantiles:
-                row[f"q{100 * q:g}"] = float(np.quantile(finite, q)) if finite.size else float("nan")
-            out[name] = row
-        out["success"] = {"fraction": float(self.success.mean()) if len(self) else float("nan")}
-        return out
+        return summarize(self.completed_metrics(), self.success, quantiles)
 
     def plot(self, metrics: Optional[Sequence[str]] = None, figsize: Any = None) -> Figure:
         """The distribution (empirical CDF) of each metric; see
@@ -163,11 +188,17 @@ class SweepResult:
         )
 
 
-class Comparison:
-    """Several sweeps over the same variations, by name (from :func:`mmac.compare`)."""
+#: A sweep's results in memory or on disk (``store=``): both answer ``summary``, ``plot``,
+#: ``to_pandas``, ``completed_metrics`` and ``len``.
+AnySweep = Union["SweepResult", "StoredSweep"]
 
-    def __init__(self, results: Mapping[str, SweepResult]) -> None:
-        self.results: Dict[str, SweepResult] = dict(results)
+
+class Comparison:
+    """Several sweeps over the same variations, by name (from :func:`mmac.compare`); with
+    ``store=`` its results are :class:`~mmac.sweep.store.StoredSweep` objects, read lazily."""
+
+    def __init__(self, results: Mapping[str, AnySweep]) -> None:
+        self.results: Dict[str, AnySweep] = dict(results)
 
     def to_pandas(self) -> pd.DataFrame:
         """One table: every run of every method, with a ``method`` column."""

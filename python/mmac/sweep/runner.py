@@ -20,11 +20,14 @@ thread count, the chunk size or the executor.
 from __future__ import annotations
 
 import concurrent.futures
+import json
 import math
 import os
+import pathlib
+import re
 import time
-from dataclasses import dataclass
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+from dataclasses import dataclass, replace
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union, overload
 
 import numpy as np
 
@@ -36,10 +39,12 @@ from ..model.controllers import DirectMRAC, IndirectMRAC, SecondLevel, Switching
 from ..model.noise import derive_seed
 from ..model.scenario import Scenario
 from ..result import Result
-from ..simulation import simulate
+from ..simulation import run
 from .budget import BYTES_PER_RUN, record_bytes, require_within_budget
+from .cancel import Cancellation, stop
 from .result import METRIC_NAMES, Comparison, SweepResult
 from .runs import SEED_FIELD, scenario_for_run
+from .store import Manifest, StoredSweep, SweepStore, sweep_key
 
 __all__ = ["SWEEP_FIELDS", "compare", "scenario_for_run", "simulate_many", "sweep"]
 
@@ -47,11 +52,18 @@ __all__ = ["SWEEP_FIELDS", "compare", "scenario_for_run", "simulate_many", "swee
 #: as the core defines them.
 SWEEP_FIELDS: Dict[str, str] = dict(_core.SWEEP_FIELDS)
 
+#: What ``store=`` takes: a folder path.
+StorePath = Union[str, "os.PathLike[str]"]
+
 #: How a sweep integrates its runs (see :func:`sweep`).
 ENGINES = ("auto", "scalar")
 
 #: A sweep shows a progress bar only once it has run this long (s).
 PROGRESS_DELAY = 1.0
+
+#: Runs per chunk of a stored sweep unless ``chunk_size`` says otherwise: about 20 MB of
+#: results in memory at a time, and a few seconds of work lost to an interruption.
+STORE_CHUNK_RUNS = 16384
 
 
 def _collect_overrides(
@@ -147,6 +159,8 @@ class _Chunk:
     traced_runs: int
     threads: int
     engine: str
+    #: Set when the sweep is interrupted, so that a chunk already running on a worker stops.
+    cancellation: Optional[Cancellation] = None
 
     def run(self, progress: Optional[Callable[[int], None]] = None) -> Dict[str, Any]:
         from .. import _core
@@ -191,8 +205,9 @@ def _chunks(
 
 
 def _run_chunk(chunk: _Chunk) -> Dict[str, Any]:
-    """What an executor's worker runs (a module-level function, so that it pickles)."""
-    return chunk.run()
+    """What an executor's worker runs (a module-level function, so that it pickles); the
+    chunk's cancellation is its progress callback, so an interrupted sweep stops it."""
+    return chunk.run(chunk.cancellation)
 
 
 class _Progress:
@@ -200,18 +215,57 @@ class _Progress:
 
     def __init__(self, total: int, enabled: bool, label: str) -> None:
         self.bar: Any = None
+        #: Runs done so far (shown or not).
+        self.count = 0
         if enabled:
             from tqdm.auto import tqdm
 
             self.bar = tqdm(total=total, delay=PROGRESS_DELAY, unit="run", desc=label, leave=False)
 
     def update_to(self, done: int) -> None:
+        self.count = done
         if self.bar is not None:
             self.bar.update(done - self.bar.n)
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+@overload
+def sweep(
+    scenario: Scenario,
+    *,
+    theta_p: Any = None,
+    seeds: Any = None,
+    overrides: Optional[Mapping[str, Any]] = None,
+    executor: Optional[concurrent.futures.Executor] = None,
+    progress: bool = True,
+    threads: Optional[int] = None,
+    chunk_size: Optional[int] = None,
+    traces: int = 0,
+    label: Optional[str] = None,
+    engine: str = "auto",
+    store: None = None,
+) -> SweepResult: ...
+
+
+@overload
+def sweep(
+    scenario: Scenario,
+    *,
+    theta_p: Any = None,
+    seeds: Any = None,
+    overrides: Optional[Mapping[str, Any]] = None,
+    executor: Optional[concurrent.futures.Executor] = None,
+    progress: bool = True,
+    threads: Optional[int] = None,
+    chunk_size: Optional[int] = None,
+    traces: int = 0,
+    label: Optional[str] = None,
+    engine: str = "auto",
+    store: StorePath,
+) -> StoredSweep: ...
 
 
 def sweep(
@@ -227,7 +281,8 @@ def sweep(
     traces: int = 0,
     label: Optional[str] = None,
     engine: str = "auto",
-) -> SweepResult:
+    store: Optional[StorePath] = None,
+) -> Union[SweepResult, StoredSweep]:
     """Runs ``scenario`` once per row of the varied fields.
 
     Parameters
@@ -264,6 +319,18 @@ def sweep(
         best of AVX-512, AVX2 and baseline x86-64 for this CPU, chosen at run time) and the
         others one by one; ``"scalar"`` runs every run on its own. Both give the same numbers
         bit for bit.
+    store : str or os.PathLike, optional
+        A folder to keep the sweep in as it runs (needs pyarrow): every finished chunk
+        (``chunk_size`` runs, default :data:`STORE_CHUNK_RUNS`) is written as a Parquet file
+        at once, so memory stays bounded whatever the run count and an interruption loses
+        only the chunks in flight. The same call again resumes: it computes only the chunks
+        not stored. A folder holding a different sweep (another scenario, inputs, seeds or
+        mmac version) is refused. Returns a :class:`~mmac.sweep.store.StoredSweep`, read
+        lazily; see :mod:`mmac.sweep.store`.
+
+    Returns
+    -------
+    SweepResult, or StoredSweep with ``store``
 
     Raises
     ------
@@ -271,7 +338,10 @@ def sweep(
         For a bad scenario, field, shape or value, naming it (``overrides["controller.gamma"]``,
         or ``runs[17].controller.gamma`` when the Rust validation of run 17 refuses it).
     KeyboardInterrupt
-        On Ctrl-C, within about a second; no thread is left running.
+        On Ctrl-C, within about a second: chunks not started are cancelled, and those
+        running on an executor's workers (threads, processes, Dask workers on this machine)
+        are stopped through a cancellation flag before it propagates; no thread is left
+        running.
     """
     if not isinstance(scenario, Scenario):
         raise fail("scenario", f"expected mmac.Scenario, got {type(scenario).__name__}")
@@ -298,35 +368,81 @@ def sweep(
     run_seeds = _run_seeds(seeds, runs)
     # More traces than runs keeps every run's (the core's integers need not hold the excess).
     traced = min(integer(traces, "traces", 0), runs)
+    if store is not None and traced:
+        raise fail(
+            "traces",
+            "a stored sweep keeps no traces; give traces to its load(traces=...), which runs them again",
+        )
+    thread_count = _threads(threads)
+    size = integer(chunk_size, "chunk_size", 1) if chunk_size is not None else None
+    workers = _workers_of(executor) if executor is not None else 1
+    if size is None and executor is not None:
+        size = max(1, math.ceil(runs / (4 * workers)))
+    if size is None:
+        size = runs
+    if store is not None:
+        size = size if chunk_size is not None else min(size, STORE_CHUNK_RUNS)
+    window = 2 * workers if executor is not None else 1
+    # What the call holds at once: every run's results, or with a store the chunks in flight.
+    held = runs if store is None else min(runs, size * window)
     _check_memory(
         scenario,
         arrays,
-        runs,
+        held,
         traced,
         "theta_p" if theta_p is not None else "overrides" if arrays else "seeds",
     )
-    thread_count = _threads(threads)
-    size = runs if chunk_size is None and executor is None else None
-    if chunk_size is not None:
-        size = integer(chunk_size, "chunk_size", 1)
-    if executor is not None or (size is not None and size < runs):
+    if executor is not None or size < runs:
         # One call validates a whole local sweep before it runs; chunks validate only their
         # own runs, so the core checks every run here first: a bad row fails at once.
         _core.validate_batch(spec, arrays, runs)
-    bar = _Progress(runs, progress, label or _default_label(scenario))
+    name = label or _default_label(scenario)
+    stored: Optional[SweepStore] = None
+    if store is not None:
+        manifest = Manifest(
+            key=sweep_key(spec, arrays, run_seeds),
+            version=_core.__version__,
+            runs=runs,
+            chunk_size=size,
+            label=name,
+            inputs={field: tuple(values.shape[1:]) for field, values in arrays.items()},
+            seeded=run_seeds is not None,
+        )
+        stored = SweepStore.open_or_create(store, manifest, chunk_given=chunk_size is not None)
+        size = stored.manifest.chunk_size
+    chunks = _chunks(
+        spec, arrays, run_seeds, runs, size, traced, thread_count or (1 if executor else 0), engine
+    )
+    parts: Dict[int, Dict[str, Any]] = {}
+    resumed = 0
+    if stored is None:
+
+        def keep(chunk: _Chunk, part: Dict[str, Any]) -> None:
+            parts[chunk.first_run] = part
+
+    else:
+        missing = set(stored.missing())
+        resumed = len(chunks) - len(missing)
+        chunks = [chunk for chunk in chunks if chunk.first_run in missing]
+        writer = stored
+
+        def keep(chunk: _Chunk, part: Dict[str, Any]) -> None:
+            writer.write(chunk.first_run, part, arrays, run_seeds)
+
+    bar = _Progress(runs, progress, name)
+    bar.update_to(runs - sum(chunk.runs for chunk in chunks))
     started = time.perf_counter()
     try:
         if executor is None:
-            chunks = _chunks(spec, arrays, run_seeds, runs, size or runs, traced, thread_count, engine)
-            parts = _run_local(chunks, bar)
+            _run_local(chunks, bar, keep)
         else:
-            size = size or max(1, math.ceil(runs / (4 * _workers_of(executor))))
-            chunks = _chunks(spec, arrays, run_seeds, runs, size, traced, thread_count or 1, engine)
-            parts = _run_on(executor, chunks, bar)
+            _run_on(executor, chunks, bar, keep, window)
     finally:
         bar.close()
     wall_time = time.perf_counter() - started
-    merged = _merge(parts)
+    if stored is not None:
+        return StoredSweep(stored.root, stored.manifest, scenario, len(chunks), resumed, wall_time)
+    merged = _merge([parts[first] for first in sorted(parts)])
     inputs: Dict[str, np.ndarray] = dict(arrays)
     if run_seeds is not None:
         inputs[SEED_FIELD] = run_seeds
@@ -340,7 +456,7 @@ def sweep(
         data=merged,
         traces=trace_results,
         wall_time=wall_time,
-        label=label or _default_label(scenario),
+        label=name,
     )
 
 
@@ -364,34 +480,48 @@ def _default_label(scenario: Scenario) -> str:
     return type(controller).__name__
 
 
-def _run_local(chunks: Sequence[_Chunk], bar: _Progress) -> List[Dict[str, Any]]:
-    """The chunks one after the other in this process, each on all its threads."""
-    parts = []
+def _run_local(
+    chunks: Sequence[_Chunk], bar: _Progress, keep: Callable[[_Chunk, Dict[str, Any]], None]
+) -> None:
+    """The chunks one after the other in this process, each on all its threads; Ctrl-C
+    reaches the core directly (this is the main thread)."""
     for chunk in chunks:
 
-        def report(done: int, start: int = chunk.first_run) -> None:
+        def report(done: int, start: int = bar.count) -> None:
             bar.update_to(start + done)
 
-        parts.append(chunk.run(report))
-    return parts
+        keep(chunk, chunk.run(report))
 
 
 def _run_on(
-    executor: concurrent.futures.Executor, chunks: Sequence[_Chunk], bar: _Progress
-) -> List[Dict[str, Any]]:
-    """The chunks on an executor's workers, in order; cancelled if anything goes wrong here."""
-    futures = [executor.submit(_run_chunk, chunk) for chunk in chunks]
-    done = 0
+    executor: concurrent.futures.Executor,
+    chunks: Sequence[_Chunk],
+    bar: _Progress,
+    keep: Callable[[_Chunk, Dict[str, Any]], None],
+    window: int,
+) -> None:
+    """The chunks on an executor's workers, at most ``window`` submitted at a time (so that
+    finished results do not pile up and an interrupt has little to cancel), each kept as it
+    completes. On any exception here (Ctrl-C included) the chunks not started are cancelled
+    and those running are stopped through their cancellation before it propagates."""
+    cancellation = Cancellation()
+    queue = [replace(chunk, cancellation=cancellation) for chunk in reversed(chunks)]
+    running: Dict[concurrent.futures.Future[Dict[str, Any]], _Chunk] = {}
+    done = bar.count
     try:
-        for future in concurrent.futures.as_completed(futures):
-            part = future.result()
-            done += len(part["success"])
-            bar.update_to(done)
+        while queue or running:
+            while queue and len(running) < window:
+                chunk = queue.pop()
+                running[executor.submit(_run_chunk, chunk)] = chunk
+            finished, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
+            for future in finished:
+                chunk = running.pop(future)
+                keep(chunk, future.result())
+                done += chunk.runs
+                bar.update_to(done)
     except BaseException:
-        for future in futures:
-            future.cancel()
+        stop(running, cancellation)
         raise
-    return [future.result() for future in futures]
 
 
 def _workers_of(executor: concurrent.futures.Executor) -> int:
@@ -450,11 +580,53 @@ def compare(
             spec = _spec.encode(scenario)
             arrays, runs = _collect_overrides(spec, theta_p, overrides)
             _core.validate_batch(spec, arrays, runs)
+    folders = _method_stores(options.pop("store", None), [str(name) for name in scenarios])
     results = {
-        str(name): sweep(scenario, theta_p=theta_p, overrides=overrides, label=str(name), **options)
-        for name, scenario in scenarios.items()
+        str(name): sweep(
+            scenario, theta_p=theta_p, overrides=overrides, label=str(name), store=folder, **options
+        )
+        for (name, scenario), folder in zip(scenarios.items(), folders)
     }
     return Comparison(results)
+
+
+#: The file of a comparison's store folder that lists its methods' stores.
+COMPARISON_INDEX = "comparison.json"
+
+
+def _method_stores(store: Optional[StorePath], names: Sequence[str]) -> List[Optional[pathlib.Path]]:
+    """The store folder of each method of a comparison stored at ``store``: one sub-folder per
+    method, listed in ``comparison.json``; a folder listing other methods is refused."""
+    if store is None:
+        return [None] * len(names)
+    if isinstance(store, (bytes, bool)) or not isinstance(store, (str, os.PathLike)):
+        raise fail("store", f"expected a folder path, got {type(store).__name__}")
+    root = pathlib.Path(store)
+    folders = {
+        name: f"{i:02d}-{re.sub(r'[^A-Za-z0-9._-]+', '-', name).strip('-')}" for i, name in enumerate(names)
+    }
+    index = root / COMPARISON_INDEX
+    try:
+        if index.exists():
+            listed = json.loads(index.read_text(encoding="utf-8"))
+            if listed != folders:
+                raise fail(
+                    "store",
+                    f"{str(root)!r} holds a comparison of other methods ({', '.join(listed)}); "
+                    "give another folder or delete it",
+                )
+        else:
+            if root.exists() and (not root.is_dir() or any(root.iterdir())):
+                raise fail("store", f"{str(root)!r} exists and is not an mmac comparison store")
+            root.mkdir(parents=True, exist_ok=True)
+            index.write_text(json.dumps(folders, indent=2) + "\n", encoding="utf-8")
+    except OSError as error:
+        raise fail("store", f"cannot write to {str(root)!r}: {error.strerror or error}") from None
+    except ValueError as error:
+        if isinstance(error, ConfigurationError):
+            raise
+        raise fail("store", f"{str(index)!r} is not a readable comparison index: {error}") from None
+    return [root / folders[name] for name in names]
 
 
 def simulate_many(
@@ -485,18 +657,22 @@ def simulate_many(
             raise fail(f"scenarios[{i}]", f"expected mmac.Scenario, got {type(scenario).__name__}")
     workers = integer(threads, "threads", 1) if threads is not None else (os.cpu_count() or 1)
     bar = _Progress(len(items), progress, "simulate_many")
-    run: Callable[[Scenario], Result] = lambda s: simulate(s, raise_on_failure=raise_on_failure)  # noqa: E731
+    # The worker threads never see Ctrl-C; the cancellation (their runs' poll) stops them.
+    cancellation = Cancellation()
+
+    def one(scenario: Scenario) -> Result:
+        return run(scenario, raise_on_failure=raise_on_failure, poll=cancellation)
+
     results: List[Optional[Result]] = [None] * len(items)
     try:
         with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(run, s): i for i, s in enumerate(items)}
+            futures = {pool.submit(one, s): i for i, s in enumerate(items)}
             try:
                 for count, future in enumerate(concurrent.futures.as_completed(futures), start=1):
                     results[futures[future]] = future.result()
                     bar.update_to(count)
             except BaseException:
-                for future in futures:
-                    future.cancel()
+                stop(futures, cancellation)
                 raise
     finally:
         bar.close()
