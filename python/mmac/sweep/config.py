@@ -51,14 +51,11 @@ sweep gives (``vary."plant.theta": expected shape (runs, 2), ...``,
 
 from __future__ import annotations
 
-import json
-import math
 import pathlib
-import re
 import sys
 import warnings
 from dataclasses import dataclass
-from typing import Any, Dict, List, Mapping, Tuple
+from typing import Any, Dict, List, Mapping
 
 import numpy as np
 
@@ -422,8 +419,11 @@ class SweepConfig:
 
     # -- TOML ---------------------------------------------------------------------------
     def to_toml(self) -> str:
-        """The configuration as TOML text (:func:`loads` of it gives an equal config)."""
-        return _to_toml(self.data)
+        """The configuration as TOML text (:func:`loads` of it gives an equal config), written
+        by tomli-w."""
+        import tomli_w
+
+        return tomli_w.dumps(_plain(self.data))
 
 
 def _draw(draw: Any, lower: List[float], upper: List[float], runs: int, rng_seed: List[int]) -> np.ndarray:
@@ -596,44 +596,17 @@ def load(path: Any) -> SweepConfig:
 # ----------------------------------------------------------------------------- TOML writer
 
 
-def _toml_key(key: str) -> str:
-    # Bare keys are ASCII letters, digits, "_" and "-"; anything else is a quoted key.
-    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _toml_string(key)
-
-
-def _toml_string(text: str) -> str:
-    # A JSON string (pure ASCII, other characters as \u escapes) is a valid TOML basic string.
-    return json.dumps(text)
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            raise ValueError("TOML has no place for NaN in a config")
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"  # TOML 1.0's infinities
-        return repr(value)
-    if isinstance(value, str):
-        return _toml_string(value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+def _plain(value: Any) -> Any:
+    """``value`` in the types tomli-w writes: NumPy scalars and tuples as Python numbers and
+    lists (a NumPy float's repr is not TOML)."""
     if isinstance(value, Mapping):
-        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
-    raise TypeError(f"cannot write {type(value).__name__} to TOML")
-
-
-def _to_toml(data: Mapping[str, Any], prefix: Tuple[str, ...] = ()) -> str:
-    plain = {k: v for k, v in data.items() if not isinstance(v, Mapping)}
-    tables = {k: v for k, v in data.items() if isinstance(v, Mapping)}
-    lines = []
-    if plain and prefix:
-        lines.append("[" + ".".join(_toml_key(p) for p in prefix) + "]")
-    lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in plain.items()]
-    text = "\n".join(lines) + ("\n\n" if lines else "")
-    for key, table in tables.items():
-        text += _to_toml(table, (*prefix, key))
-    return text
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value)
+    return value
