@@ -47,6 +47,14 @@ class Metrics:
     def to_dict(self) -> Dict[str, float]:
         return asdict(self)
 
+    def __repr__(self) -> str:
+        return "Metrics(" + ", ".join(f"{k}={v:.4g}" for k, v in self.to_dict().items()) + ")"
+
+    def _repr_html_(self) -> str:
+        from .display import metrics_html
+
+        return metrics_html(self)
+
 
 @dataclass(frozen=True)
 class Stats:
@@ -170,6 +178,22 @@ class Result:
             columns["active_model"] = self.active_model
         return pd.DataFrame(columns, index=pd.Index(self.time, name="time"))
 
+    def to_xarray(self) -> Any:
+        """This run as an xarray ``Dataset``: dimensions time, state, parameter, model; the
+        metrics, status and backend as attributes; units as variable attributes. It
+        round-trips through netCDF. Needs xarray."""
+        from .interop.labelled import result_dataset
+
+        return result_dataset(self)
+
+    def to_control(self) -> Any:
+        """This run as a python-control ``TimeResponseData`` (outputs ``x_p[i]``, ``x_m[i]``,
+        input ``u``), for python-control's plots and analysis; see
+        :func:`mmac.interop.to_control`."""
+        from .interop.pycontrol import to_control
+
+        return to_control(self)
+
     def plot(self, axes: Any = None, figsize: Any = None, label: Optional[str] = None) -> Figure:
         """States, tracking error, parameter estimates and (for banks) weights over time.
 
@@ -190,6 +214,11 @@ class Result:
         from .plotting import plot_result
 
         return plot_result(self, axes=axes, figsize=figsize, label=label)
+
+    def _repr_html_(self) -> str:
+        from .display import result_html
+
+        return result_html(self)
 
     def __repr__(self) -> str:
         return (

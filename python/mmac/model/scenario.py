@@ -96,6 +96,17 @@ class Plant:
         """States the actuator adds (0 without one, or with a zero lag)."""
         return 0 if self.actuator is None else self.actuator.states
 
+    @classmethod
+    def from_control(cls, sys: Any, x0: Any = None, **options: Any) -> Plant:
+        """The plant of a controllable SISO python-control ``StateSpace`` or
+        ``TransferFunction``: its companion form (``x_p = T x``), with ``x0`` given in the
+        system's own coordinates (default zero) and mapped by T. ``options`` as for ``Plant``.
+        :func:`mmac.interop.companion_form` gives T and the output map, to read recorded
+        states back in the system's coordinates. Needs python-control."""
+        from ..interop.pycontrol import companion_form
+
+        return companion_form(sys).plant(x0, **options)
+
 
 @dataclass(frozen=True)
 class ReferenceModel:
@@ -141,6 +152,23 @@ class ReferenceModel:
         """P solving ``A_m^T P + P A_m = -Q``, shape (n, n)."""
         q = None if self.q is None else np.array(self.q)
         return solve_lyapunov(self.a, q)
+
+    @classmethod
+    def from_poles(cls, poles: Any, q: Any = None, x0: Any = None) -> ReferenceModel:
+        """The reference model with these poles (complex ones in conjugate pairs), e.g.
+        ``from_poles([-4, -6])`` is s^2 + 10 s + 24, theta = [-24, -10]."""
+        from ..interop.pycontrol import poles_to_theta
+
+        return cls(theta=poles_to_theta(poles).tolist(), q=q, x0=x0)
+
+    @classmethod
+    def from_control(cls, sys: Any, q: Any = None) -> ReferenceModel:
+        """The reference model with the poles of a SISO python-control system (the reference
+        input enters through e_n with unit gain, so only the denominator is used). Needs
+        python-control."""
+        from ..interop.pycontrol import reference_from_control
+
+        return reference_from_control(sys, q)
 
 
 @dataclass(frozen=True)
@@ -256,6 +284,16 @@ class Scenario:
     def n_steps(self) -> int:
         """Number of integration steps."""
         return round(self.t_final / self.dt)
+
+    def __repr__(self) -> str:
+        from ..display import scenario_text
+
+        return scenario_text(self)
+
+    def _repr_html_(self) -> str:
+        from ..display import scenario_html
+
+        return scenario_html(self)
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (validated again)."""

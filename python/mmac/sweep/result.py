@@ -145,21 +145,32 @@ class SweepResult:
         """The scenario of run ``run`` (the base with its row of the varied fields)."""
         return scenario_for_run(self.scenario, self.inputs, run)
 
-    def to_pandas(self) -> pd.DataFrame:
+    def to_pandas(self, columns: Optional[Sequence[str]] = None) -> pd.DataFrame:
         """One row per run (index ``run``): the varied inputs (``plant.theta[0]``, ...), the
-        metrics, ``success``, ``message``, ``failure_time``, ``steps``, ``wall_time``."""
+        metrics, ``success``, ``message``, ``failure_time``, ``steps``, ``wall_time``
+        (``columns``: only those)."""
         import pandas as pd
 
-        columns: Dict[str, Any] = input_columns(self.inputs, len(self))
-        columns.update(self.metrics)
-        columns.update(
+        table: Dict[str, Any] = input_columns(self.inputs, len(self))
+        table.update(self.metrics)
+        table.update(
             success=self.success,
             message=self.message,
             failure_time=self.failure_time,
             steps=self.steps,
             wall_time=self.run_wall_time,
         )
-        return pd.DataFrame(columns, index=pd.RangeIndex(len(self), name="run"))
+        frame = pd.DataFrame(table, index=pd.RangeIndex(len(self), name="run"))
+        return frame if columns is None else frame[list(columns)]
+
+    def to_xarray(self) -> Any:
+        """The runs as an xarray ``Dataset`` on the dimension ``run``: the metrics,
+        ``success`` (int8 flag), ``message``, ``failure_time``, ``steps``, ``wall_time``, with
+        the varied inputs as coordinates (``plant.theta`` on (run, parameter), ...); it
+        round-trips through netCDF. Needs xarray."""
+        from ..interop.labelled import sweep_dataset
+
+        return sweep_dataset(self, self.inputs)
 
     def completed_metrics(self) -> Dict[str, np.ndarray]:
         """The metrics with NaN for every run that failed (a diverged run keeps the finite
@@ -180,6 +191,11 @@ class SweepResult:
         from ..plotting import plot_sweeps
 
         return plot_sweeps({self.label: self}, metrics=metrics, figsize=figsize)
+
+    def _repr_html_(self) -> str:
+        from ..display import sweep_html
+
+        return sweep_html(self)
 
     def __repr__(self) -> str:
         return (
@@ -209,6 +225,13 @@ class Comparison:
         ]
         return pd.concat(frames, ignore_index=True).set_index(["method", "run"])
 
+    def to_xarray(self) -> Any:
+        """Every method's :meth:`SweepResult.to_xarray` stacked on the dimension ``method``
+        (the varied inputs, the same for all, as coordinates). Needs xarray."""
+        from ..interop.labelled import comparison_dataset
+
+        return comparison_dataset(self)
+
     def summary(self, quantiles: Sequence[float] = QUANTILES) -> Dict[str, Dict[str, Dict[str, float]]]:
         """:meth:`SweepResult.summary` of each method, by name."""
         return {name: result.summary(quantiles) for name, result in self.results.items()}
@@ -218,6 +241,11 @@ class Comparison:
         from ..plotting import plot_sweeps
 
         return plot_sweeps(self.results, metrics=metrics, figsize=figsize)
+
+    def _repr_html_(self) -> str:
+        from ..display import comparison_html
+
+        return comparison_html(self)
 
     def __repr__(self) -> str:
         return f"Comparison({', '.join(f'{k!r}: {len(v)} runs' for k, v in self.results.items())})"

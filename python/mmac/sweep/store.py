@@ -366,6 +366,12 @@ class StoredSweep:
         wanted = None if columns is None else list(columns)
         return dd.read_parquet([str(p) for p in self.files()], columns=wanted, index="run")
 
+    def to_xarray(self) -> Any:
+        """As :meth:`SweepResult.to_xarray` (reads every column). Needs xarray."""
+        from ..interop.labelled import sweep_dataset
+
+        return sweep_dataset(self, self.inputs())
+
     def inputs(self) -> Dict[str, np.ndarray]:
         """The varied inputs with their shapes (R, ...), read from the store."""
         shapes = self._manifest.inputs
@@ -407,6 +413,11 @@ class StoredSweep:
             for run in range(min(integer(traces, "traces", 0), self.runs))
         ]
         return SweepResult(base, inputs, data, replayed, self.wall_time, self.label)
+
+    def _repr_html_(self) -> str:
+        from ..display import sweep_html
+
+        return sweep_html(self)
 
     def __repr__(self) -> str:
         state = "complete" if self.complete else "incomplete"
