@@ -77,8 +77,8 @@ def noise_experiment(
     """Example 1 under measurement noise of standard deviation ``levels`` (both states),
     ``seeds`` noise realisations per level and method.
 
-    Per run, over the last ``window`` seconds: the RMS parameter error |theta_hat - theta_p|
-    and the RMS tracking error |e_c|; per method and level their median and quartiles over the
+    Per run, over the last ``window`` seconds: the RMS parameter error ``|theta_hat - theta_p|``
+    and the RMS tracking error ``|e_c|``; per method and level their median and quartiles over the
     seeds. What the noise *does* is measured against the same method's noise-free run: the
     noise-induced estimate error ``theta_hat - theta_hat_clean`` has a *bias* (the norm of its
     mean over the window and all seeds) and an RMS; for second level the same for the weights,
@@ -179,11 +179,11 @@ def disturbance_pulse(
     """Example 1 with the input disturbance ``amplitude`` on [start, end) s, with and without
     sigma-modification (leakage towards the models' centroid, the initial estimate).
 
-    Each method also runs without the pulse; the *deviation* |theta_hat - theta_hat_free| is
+    Each method also runs without the pulse; the *deviation* ``|theta_hat - theta_hat_free|`` is
     what the pulse did to the estimate, whatever the method's own convergence. Per method: its
     peak, its value at the pulse's end and at the end of the run, the *recovery time* (how
     long after the pulse's end the deviation takes to stay below 10 % of its peak), and the
-    parameter error |theta_hat - theta_p| just before the pulse and at the end (the price of
+    parameter error ``|theta_hat - theta_p|`` just before the pulse and at the end (the price of
     the leakage). First level and the adaptive models use ``gamma``; alpha_gain is 1.
 
     Returns
