@@ -16,7 +16,11 @@ from mmac.display import number
 from mmac.experiments import example1, example1_controllers
 from mmac.interop import companion_form
 
-control = pytest.importorskip("control")
+try:
+    import control
+except ImportError:  # python-control 0.10 needs Python 3.10
+    control = None
+needs_control = pytest.mark.skipif(control is None, reason="python-control is not installed")
 
 
 def _random_system(seed: int, n: int) -> Any:
@@ -30,6 +34,7 @@ def _same_transfer_function(a: Any, b: Any) -> None:
         np.testing.assert_allclose(np.trim_zeros(x, "f"), np.trim_zeros(y, "f"), rtol=1e-9, atol=1e-12)
 
 
+@needs_control
 @pytest.mark.parametrize("seed, n", [(0, 2), (1, 3), (2, 4)])
 def test_the_companion_form_has_the_systems_transfer_function(seed: int, n: int) -> None:
     sys = _random_system(seed, n)
@@ -43,12 +48,14 @@ def test_the_companion_form_has_the_systems_transfer_function(seed: int, n: int)
     np.testing.assert_allclose(form.from_companion(form.to_companion(x)), x, atol=1e-12)
 
 
+@needs_control
 def test_a_transfer_function_gives_the_plant_of_its_denominator() -> None:
     plant = mmac.Plant.from_control(control.tf([2.0, 1.0], [1.0, -3.0, -5.0]))  # s^2 - 3 s - 5
     np.testing.assert_allclose(plant.theta_at(0.0), [5.0, 3.0], atol=1e-12)
     assert plant.x0 == (0.0, 0.0)
 
 
+@needs_control
 def test_the_converted_plant_simulates_the_systems_output() -> None:
     """Under mmac's second level controller, the converted plant's states, mapped back by T,
     and its output are python-control's own simulation of the system driven by the same u."""
@@ -63,6 +70,7 @@ def test_the_converted_plant_simulates_the_systems_output() -> None:
     assert np.max(np.abs(form.from_companion(result.x_p) - reference.states.T)) < 1e-5 * scale
 
 
+@needs_control
 def test_systems_without_a_companion_form_are_refused_naming_sys() -> None:
     cases = [
         (control.ss([[-1.0, 0.0], [0.0, -2.0]], [[1.0], [0.0]], [[1.0, 1.0]], [[0.0]]), "not controllable"),
@@ -79,10 +87,14 @@ def test_systems_without_a_companion_form_are_refused_naming_sys() -> None:
     assert caught.value.field == "x0"
 
 
-def test_reference_models_from_poles_and_systems() -> None:
+@needs_control
+def test_a_reference_model_from_a_system_has_its_poles() -> None:
+    assert mmac.ReferenceModel.from_control(control.tf([3.0], [1.0, 8.0, 24.0])).theta == (-24.0, -8.0)
+
+
+def test_reference_models_from_poles() -> None:
     assert mmac.ReferenceModel.from_poles([-4.0, -6.0]).theta == (-24.0, -10.0)
     np.testing.assert_allclose(mmac.ReferenceModel.from_poles([-2 + 1j, -2 - 1j]).theta, [-5.0, -4.0])
-    assert mmac.ReferenceModel.from_control(control.tf([3.0], [1.0, 8.0, 24.0])).theta == (-24.0, -8.0)
     with pytest.raises(mmac.ConfigurationError, match="conjugate pairs") as caught:
         mmac.ReferenceModel.from_poles([-2 + 1j, -3.0])
     assert caught.value.field == "poles"
@@ -91,6 +103,7 @@ def test_reference_models_from_poles_and_systems() -> None:
     assert caught.value.field == "reference.theta"
 
 
+@needs_control
 def test_a_result_is_a_python_control_response_that_plots(tmp_path: pathlib.Path) -> None:
     pytest.importorskip("matplotlib")
     result = mmac.simulate(example1(example1_controllers()["second level, adaptive models"], t_final=2.0))
