@@ -1,7 +1,8 @@
 """Side-by-side speed of the Rust engine (single runs and sweeps), the NumPy reference and
 scipy's ``solve_ivp``, measured in one run, as ns per run-step.
 
-For (n, N) in {(2, 3), (3, 4), (4, 5), (6, 10)} (RK4, dt = 1e-3, adaptive models), it prints:
+For (n, N) in {(2, 3), (3, 4), (4, 5), (6, 10), (8, 16)} (RK4, dt = 1e-3, adaptive models), it
+prints:
 
 * Rust single run: the engine's own loop time of one ``mmac.simulate`` (recording every 100th
   step), per step;
@@ -11,7 +12,9 @@ For (n, N) in {(2, 3), (3, 4), (4, 5), (6, 10)} (RK4, dt = 1e-3, adaptive models
 * scipy: ``solve_ivp`` (RK45, rtol 1e-6, atol 1e-9) on the same right-hand side in NumPy, per
   1e-3 s of simulated time (the same unit of work as an RK4 step);
 
-with the ratios of NumPy and scipy over the Rust single run and the 2-thread sweep. The
+with the ratios of NumPy and scipy over the Rust single run and the 2-thread sweep, and the
+cost growth: the exponent p of a least-squares fit ns ~ c n^p of the single run and of the
+2-thread sweep over the sizes (the state dimension of the closed loop grows as n(N + 2)). The
 machine is shared and noisy: every number is the minimum over the repeats, and ratios are taken
 between numbers of this same run. ``--json FILE`` writes the table as JSON.
 
@@ -30,7 +33,7 @@ import mmac
 from _output import write_json
 from mmac import sampling
 
-SIZES = ((2, 3), (3, 4), (4, 5), (6, 10))
+SIZES = ((2, 3), (3, 4), (4, 5), (6, 10), (8, 16))
 
 
 def scenario(n: int, n_models: int, t_final: float, record_every: int = 100) -> mmac.Scenario:
@@ -105,6 +108,7 @@ def main() -> None:
     parser.add_argument("--scipy-seconds", type=float, default=2.0, help="simulated time of the scipy run")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--json", default=None, help="also write the table to this file")
+    parser.add_argument("--no-reference", action="store_true", help="skip the NumPy and scipy columns")
     args = parser.parse_args()
     rows: List[Dict[str, Any]] = []
     header = (
@@ -120,13 +124,14 @@ def main() -> None:
         row["rust_sweep_1_thread"] = rust_sweep(sweep_scenario, args.runs, 1, args.repeats)
         row["rust_sweep_2_threads"] = rust_sweep(sweep_scenario, args.runs, 2, args.repeats)
         row["scaling_1_to_2_threads"] = row["rust_sweep_1_thread"] / row["rust_sweep_2_threads"]
-        row["numpy"] = numpy_reference(scenario(n, n_models, args.numpy_seconds), max(1, args.repeats // 2))
-        try:
-            row["scipy_rk45"] = scipy_rk45(
-                scenario(n, n_models, args.scipy_seconds), max(1, args.repeats // 2)
-            )
-        except ImportError:
-            row["scipy_rk45"] = float("nan")
+        row["numpy"] = row["scipy_rk45"] = float("nan")
+        if not args.no_reference:
+            reference_repeats = max(1, args.repeats // 2)
+            row["numpy"] = numpy_reference(scenario(n, n_models, args.numpy_seconds), reference_repeats)
+            try:
+                row["scipy_rk45"] = scipy_rk45(scenario(n, n_models, args.scipy_seconds), reference_repeats)
+            except ImportError:
+                pass
         rows.append(row)
         print(
             f"({n}, {n_models}){'':<3}{row['rust_single']:>9.1f}{row['rust_sweep_1_thread']:>10.1f}"
@@ -135,7 +140,22 @@ def main() -> None:
             f"{row['scipy_rk45'] / row['rust_single']:>13.0f}x"
             f"{row['numpy'] / row['rust_sweep_2_threads']:>14.0f}x"
         )
+    growth = {key: growth_exponent(rows, key) for key in ("rust_single", "rust_sweep_2_threads")}
+    print(
+        "cost growth with the plant order n (fit ns ~ c n^p over the sizes): "
+        f"single run p = {growth['rust_single']:.2f}, "
+        f"sweep on 2 threads p = {growth['rust_sweep_2_threads']:.2f}"
+    )
+    for row in rows:
+        row["growth_exponent"] = growth
     write_json(args.json, rows, args.repeats)
+
+
+def growth_exponent(rows: List[Dict[str, Any]], key: str) -> float:
+    """The slope p of log(ns) = log(c) + p log(n) by least squares over the rows."""
+    n = np.log([row["n"] for row in rows])
+    cost = np.log([row[key] for row in rows])
+    return float(np.polyfit(n, cost, 1)[0])
 
 
 if __name__ == "__main__":
