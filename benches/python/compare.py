@@ -38,12 +38,15 @@ SIZES = ((2, 3), (3, 4), (4, 5), (6, 10), (8, 16))
 
 def scenario(n: int, n_models: int, t_final: float, record_every: int = 100) -> mmac.Scenario:
     """A plant of order n with reference poles at -1, -2, ..., -n and N adaptive models around
-    theta_p = [1, ..., 1] (a simplex scaled by 5 plus further random models)."""
+    theta_p = [1, ..., 1] (a simplex scaled by 5 plus further random models; by 0.5 from n = 8,
+    where the wider bank makes the loop diverge within 0.03 s at dt = 1e-3). The cost of a step
+    does not depend on these values, only on the sizes; a run must not diverge, though, or
+    it stops early."""
     poles = -np.arange(1.0, n + 1.0)
     theta_m = -np.real(np.poly(poles))[::-1][:-1]
     theta_p = np.ones(n)
     rng = np.random.default_rng(n * 100 + n_models)
-    models = mmac.placement.random_hull(theta_p, n_models, rng, spread=5.0)
+    models = mmac.placement.random_hull(theta_p, n_models, rng, spread=5.0 if n < 8 else 0.5)
     return mmac.Scenario(
         plant=mmac.Plant(theta=list(theta_p), x0=[1.0] + [0.0] * (n - 1)),
         reference=mmac.ReferenceModel(theta=theta_m),
@@ -75,6 +78,9 @@ def rust_single(s: mmac.Scenario, repeats: int) -> float:
 def rust_sweep(s: mmac.Scenario, runs: int, threads: int, repeats: int) -> float:
     steps = round(s.t_final / s.dt)
     plants = sampling.uniform_box(np.full(s.plant.n, 0.5), np.full(s.plant.n, 1.5), runs, seed=0)
+    first = mmac.sweep(s, theta_p=plants, threads=threads, progress=False)
+    if not first.success.all():  # diverged runs stop early: the number would flatter
+        raise SystemExit(f"(n, N) = ({s.n}, {len(plants)}): {int((~first.success).sum())} runs diverged")
     wall = best(repeats, lambda: mmac.sweep(s, theta_p=plants, threads=threads, progress=False))
     return wall / (runs * steps) * 1e9
 

@@ -130,7 +130,8 @@ def test_mmac_sweep_writes_the_table_summary_and_plot(
     ]
     import pandas as pd
 
-    table = pd.read_csv(out / "runs.csv", index_col=["method", "run"])
+    # round_trip: the exact floats the file holds (older pandas parse CSV faster but inexactly).
+    table = pd.read_csv(out / "runs.csv", index_col=["method", "run"], float_precision="round_trip")
     assert len(table) == 12 and set(table.index.get_level_values(0)) == {"first level", "second"}
     # The table holds what a direct sweep of the same config gives.
     parsed = sweep_config.loads(SMALL)
