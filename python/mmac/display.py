@@ -19,6 +19,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "comparison_html",
     "controller_summary",
+    "incomplete_store_html",
     "metrics_html",
     "number",
     "result_html",
@@ -162,6 +163,17 @@ def sweep_html(sweep: AnySweep) -> str:
         f"{quantiles}</table>"
     )
     return _box(f"{type(sweep).__name__}: {sweep.label}", _table(rows), quantile_table)
+
+
+def incomplete_store_html(sweep: Any, missing: int, chunks: int) -> str:
+    """A stored sweep that is not finished: what is there and how to finish it."""
+    rows = [
+        ("runs", str(len(sweep))),
+        ("chunks stored", f'<span class="failed">{chunks - missing} of {chunks}</span>'),
+        ("folder", html.escape(str(sweep.path))),
+        ("to finish", "call the same sweep with this store= again"),
+    ]
+    return _box(f"StoredSweep (incomplete): {sweep.label}", _table(rows))
 
 
 def comparison_html(comparison: Comparison) -> str:

@@ -29,9 +29,12 @@ def _random_system(seed: int, n: int) -> Any:
 
 
 def _same_transfer_function(a: Any, b: Any) -> None:
-    ta, tb = control.tf(a), control.tf(b)
-    for x, y in ((ta.num[0][0], tb.num[0][0]), (ta.den[0][0], tb.den[0][0])):
-        np.testing.assert_allclose(np.trim_zeros(x, "f"), np.trim_zeros(y, "f"), rtol=1e-9, atol=1e-12)
+    """The same transfer function: equal frequency responses from 1e-2 to 1e4 rad/s (robust to
+    the rounding-level coefficients a realization leaves in a numerator)."""
+    s = 1j * np.logspace(-2, 4, 61)
+    ra = np.array([complex(control.evalfr(a, x)) for x in s])
+    rb = np.array([complex(control.evalfr(b, x)) for x in s])
+    np.testing.assert_allclose(rb, ra, rtol=1e-8, atol=1e-12 * np.max(np.abs(ra)))
 
 
 @needs_control
@@ -46,6 +49,22 @@ def test_the_companion_form_has_the_systems_transfer_function(seed: int, n: int)
     np.testing.assert_allclose(form.transform @ np.asarray(sys.B).ravel(), np.eye(n)[:, -1], atol=1e-12)
     x = np.random.default_rng(seed).normal(size=(5, n))
     np.testing.assert_allclose(form.from_companion(form.to_companion(x)), x, atol=1e-12)
+
+
+@needs_control
+def test_systems_whose_poles_span_decades_still_have_a_companion_form() -> None:
+    """The controllability matrix of such a realization has condition 1e15; the PBH test
+    does not mistake it for an uncontrollable one."""
+    for poles in ([-1.0, -5.0, -25.0, -125.0], [-1.0, -10.0, -100.0, -1000.0]):
+        sys = control.tf([1.0], np.poly(poles))
+        form = companion_form(sys)
+        np.testing.assert_allclose(form.theta, -np.poly(poles)[1:][::-1], rtol=1e-9)
+        _same_transfer_function(
+            sys,
+            control.ss(
+                mmac.model.linalg.companion(form.theta), np.eye(4)[:, -1:], form.output[None], [[0.0]]
+            ),
+        )
 
 
 @needs_control

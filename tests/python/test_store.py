@@ -151,6 +151,33 @@ def test_a_store_refuses_what_it_cannot_hold(
         open_store(tmp_path / "absent")
 
 
+def test_an_incomplete_store_shows_what_is_missing_and_paths_are_absolute(
+    base: mmac.Scenario, plants: np.ndarray, tmp_path: pathlib.Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    stored = mmac.sweep(base, theta_p=plants, store="relative", chunk_size=CHUNK, progress=False)
+    assert stored.path == tmp_path / "relative"
+    (tmp_path / "relative" / "chunks" / "chunk-000000000003.parquet").unlink()
+    monkeypatch.chdir("/")
+    page = open_store(tmp_path / "relative")._repr_html_()
+    assert "incomplete" in page and "3 of 4" in page
+    relabelled = mmac.sweep(base, theta_p=plants, store=tmp_path / "relative", label="mine", progress=False)
+    assert relabelled.label == "mine" and relabelled.computed_chunks == 1
+    assert "mine" in relabelled._repr_html_()
+
+
+def test_a_store_that_cannot_be_written_is_a_named_error(
+    base: mmac.Scenario, plants: np.ndarray, tmp_path: pathlib.Path
+) -> None:
+    mmac.sweep(base, theta_p=plants, store=tmp_path, chunk_size=CHUNK, progress=False)
+    for chunk in (tmp_path / "chunks").iterdir():
+        chunk.unlink()
+    (tmp_path / "chunks").rmdir()  # the folder vanished under its manifest
+    with pytest.raises(ConfigurationError, match="cannot write a chunk") as caught:
+        mmac.sweep(base, theta_p=plants, store=tmp_path, progress=False)
+    assert caught.value.field == "store"
+
+
 def test_a_stored_sweep_on_an_executor_with_noise_seeds_equals_the_local_one(
     base: mmac.Scenario, plants: np.ndarray, tmp_path: pathlib.Path
 ) -> None:

@@ -43,6 +43,29 @@ def _controllability(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.column_stack(columns)
 
 
+#: How far ``T A T^-1`` may be from ``A(theta)``, relative to the sizes, for T to be accepted.
+RESIDUAL_TOLERANCE = 1e-8
+
+
+def _require_controllable(a: np.ndarray, b: np.ndarray) -> None:
+    """The Popov-Belevitch-Hautus test: (A, b) is controllable iff ``[A - lambda I, b]`` has
+    full rank at every eigenvalue lambda of A. Unlike the controllability matrix's condition,
+    which grows like the poles' spread to the power n, this stays well scaled."""
+    n = a.shape[0]
+    size = max(float(np.linalg.norm(np.column_stack([a, b]), 2)), 1e-300)
+    for pole in np.linalg.eigvals(a):
+        pencil = np.column_stack([a - pole * np.eye(n), b])
+        smallest = np.linalg.svd(pencil, compute_uv=False)[-1]
+        # Rank deficiency at the rounding level (an uncontrollable mode gives 0 up to it); a
+        # badly scaled but controllable realization stays well above (seen: 7e-13 of |[A, b]|).
+        if smallest <= 100.0 * n * np.finfo(float).eps * size:
+            raise fail(
+                "sys",
+                f"not controllable from u, or too badly scaled to tell: the mode at s = {pole:.4g} "
+                "is numerically unreachable (no companion form has all its states)",
+            )
+
+
 @dataclass(frozen=True)
 class CompanionForm:
     """A controllable SISO system in mmac's companion form.
@@ -123,19 +146,22 @@ def companion_form(sys: Any) -> CompanionForm:
     b = np.asarray(ss.B, dtype=float).reshape(-1)
     c = np.asarray(ss.C, dtype=float).reshape(-1)
     n = a.shape[0]
-    reachable = _controllability(a, b)
-    singular = np.linalg.svd(reachable, compute_uv=False)
-    if singular[-1] <= 1e-10 * max(singular[0], 1e-300):
-        condition = singular[0] / max(singular[-1], 1e-300)
-        raise fail(
-            "sys",
-            f"not controllable from u (controllability matrix condition {condition:.3g}): "
-            "no companion form reaches all its states",
-        )
+    _require_controllable(a, b)
     # det(sI - A) = s^n + a_{n-1} s^(n-1) + ... + a_0, so theta = -(a_0, ..., a_{n-1}).
     theta = -np.real(np.poly(a))[1:][::-1].copy()
-    companion_reachable = _controllability(companion(theta), np.eye(n)[:, -1])
-    transform = companion_reachable @ np.linalg.inv(reachable)
+    companion_a = companion(theta)
+    companion_reachable = _controllability(companion_a, np.eye(n)[:, -1])
+    transform = np.linalg.solve(_controllability(a, b).T, companion_reachable.T).T  # C_c C^-1
+    # The companion form of a system whose poles span decades is ill-conditioned in itself
+    # (its coefficients span many more); refuse it rather than return an inaccurate T.
+    residual = np.linalg.norm(transform @ a - companion_a @ transform)
+    scale = np.linalg.norm(companion_a) * np.linalg.norm(transform)
+    if not residual <= RESIDUAL_TOLERANCE * scale:
+        raise fail(
+            "sys",
+            f"its companion form is numerically ill-conditioned (|T A - A(theta) T| / (|A(theta)| |T|) "
+            f"= {residual / scale:.1e}): the poles span too many decades for one companion form",
+        )
     output = np.linalg.solve(transform.T, c)  # C T^-1, as a vector
     feedthrough = float(np.asarray(ss.D).item())
     return CompanionForm(theta=theta, transform=transform, output=output, feedthrough=feedthrough)

@@ -63,12 +63,13 @@ class Cancellation:
 
 def stop(futures: Iterable[concurrent.futures.Future[Any]], cancellation: Cancellation) -> None:
     """After an interrupt: cancels the futures that have not started, sets ``cancellation``
-    for those that have, and waits up to :data:`STOP_WAIT` for them to end."""
+    for those that have, and waits up to :data:`STOP_WAIT` for them to end. The marker is
+    removed only once every future is done: a chunk a process pool had already queued (its
+    future can no longer be cancelled) may start later, and must still see it."""
     pending = list(futures)
     for future in pending:
         future.cancel()
     cancellation.cancel()
-    try:
-        concurrent.futures.wait(pending, timeout=STOP_WAIT)
-    finally:
+    _, not_done = concurrent.futures.wait(pending, timeout=STOP_WAIT)
+    if not not_done:
         cancellation.clear()

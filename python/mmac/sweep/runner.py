@@ -441,7 +441,7 @@ def sweep(
         bar.close()
     wall_time = time.perf_counter() - started
     if stored is not None:
-        return StoredSweep(stored.root, stored.manifest, scenario, len(chunks), resumed, wall_time)
+        return StoredSweep(stored.root, stored.manifest, scenario, len(chunks), resumed, wall_time, name)
     merged = _merge([parts[first] for first in sorted(parts)])
     inputs: Dict[str, np.ndarray] = dict(arrays)
     if run_seeds is not None:
@@ -601,7 +601,7 @@ def _method_stores(store: Optional[StorePath], names: Sequence[str]) -> List[Opt
         return [None] * len(names)
     if isinstance(store, (bytes, bool)) or not isinstance(store, (str, os.PathLike)):
         raise fail("store", f"expected a folder path, got {type(store).__name__}")
-    root = pathlib.Path(store)
+    root = pathlib.Path(store).expanduser().absolute()
     folders = {
         name: f"{i:02d}-{re.sub(r'[^A-Za-z0-9._-]+', '-', name).strip('-')}" for i, name in enumerate(names)
     }

@@ -141,12 +141,24 @@ class Manifest:
         return range(0, self.runs, self.chunk_size)
 
 
+def _folder(path: Any) -> pathlib.Path:
+    """A store folder as an absolute path (``~`` expanded), so that a StoredSweep still finds
+    it after the working directory changes."""
+    if isinstance(path, (bytes, bool)) or not isinstance(path, (str, os.PathLike)):
+        raise fail("store", f"expected a folder path, got {type(path).__name__}")
+    return pathlib.Path(path).expanduser().absolute()
+
+
 def _write_atomically(path: pathlib.Path, write: Any) -> None:
-    """``write(temporary path)`` then a rename onto ``path``: the file is whole or absent."""
+    """``write(temporary path)``, flushed to the disk, then a rename onto ``path``: the file is
+    whole or absent, even after a power cut (without the flush the rename could reach the disk
+    before the data, leaving a truncated file under the final name)."""
     descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
     os.close(descriptor)
     try:
         write(temporary)
+        with open(temporary, "rb") as written:
+            os.fsync(written.fileno())
         os.replace(temporary, path)
     except BaseException:
         if os.path.exists(temporary):
@@ -167,9 +179,7 @@ class SweepStore:
         absent or empty; reopened (to resume) if it holds this sweep, with its own chunk size
         unless another was asked for; refused if it holds anything else."""
         _require_pyarrow()
-        if isinstance(path, (bytes, bool)) or not isinstance(path, (str, os.PathLike)):
-            raise fail("store", f"expected a folder path, got {type(path).__name__}")
-        root = pathlib.Path(path)
+        root = _folder(path)
         manifest_path = root / MANIFEST
         if manifest_path.exists():
             stored = Manifest.read(manifest_path)
@@ -218,7 +228,11 @@ class SweepStore:
             columns[name] = part[name] if name == "message" else np.asarray(part[name])
         columns["steps"] = columns["steps"].astype(np.int64)  # as SweepResult.steps
         table = pyarrow.table(columns)
-        _write_atomically(self.chunk_path(first_run), lambda p: pyarrow.parquet.write_table(table, p))
+        try:
+            _write_atomically(self.chunk_path(first_run), lambda p: pyarrow.parquet.write_table(table, p))
+        except OSError as error:
+            reason = error.strerror or error
+            raise fail("store", f"cannot write a chunk to {str(self.root)!r}: {reason}") from None
 
 
 def open_store(path: Any, scenario: Optional[Scenario] = None) -> StoredSweep:
@@ -233,7 +247,7 @@ def open_store(path: Any, scenario: Optional[Scenario] = None) -> StoredSweep:
         and :meth:`StoredSweep.load`.
     """
     _require_pyarrow()
-    root = pathlib.Path(path)
+    root = _folder(path)
     if not (root / MANIFEST).exists():
         raise fail("store", f"{str(root)!r} is not an mmac sweep store (no {MANIFEST})")
     return StoredSweep(root, Manifest.read(root / MANIFEST), scenario)
@@ -288,11 +302,12 @@ class StoredSweep:
         computed_chunks: int = 0,
         resumed_chunks: int = 0,
         wall_time: float = 0.0,
+        label: Optional[str] = None,
     ) -> None:
         self.path = root
         self._manifest = manifest
         self.runs = manifest.runs
-        self.label = manifest.label
+        self.label = manifest.label if label is None else label
         self.scenario = scenario
         self.computed_chunks = computed_chunks
         self.resumed_chunks = resumed_chunks
@@ -415,8 +430,11 @@ class StoredSweep:
         return SweepResult(base, inputs, data, replayed, self.wall_time, self.label)
 
     def _repr_html_(self) -> str:
-        from ..display import sweep_html
+        from ..display import incomplete_store_html, sweep_html
 
+        if not self.complete:  # an interrupted sweep is when one looks
+            missing = len(SweepStore(self.path, self._manifest).missing())
+            return incomplete_store_html(self, missing, len(self._manifest.chunk_starts()))
         return sweep_html(self)
 
     def __repr__(self) -> str:
