@@ -45,10 +45,6 @@ class Cancellation:
         with open(self.path, "w", encoding="utf-8"):
             pass
 
-    @property
-    def cancelled(self) -> bool:
-        return os.path.exists(self.path)
-
     def __call__(self, *_: Any) -> None:
         if os.path.exists(self.path):
             raise Cancelled("interrupted")

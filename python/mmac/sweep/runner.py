@@ -44,7 +44,7 @@ from .budget import BYTES_PER_RUN, record_bytes, require_within_budget
 from .cancel import Cancellation, stop
 from .result import METRIC_NAMES, Comparison, SweepResult
 from .runs import SEED_FIELD, scenario_for_run
-from .store import Manifest, StoredSweep, SweepStore, sweep_key
+from .store import Manifest, StoredSweep, SweepStore, store_folder, sweep_key
 
 __all__ = ["SWEEP_FIELDS", "compare", "scenario_for_run", "simulate_many", "sweep"]
 
@@ -599,9 +599,7 @@ def _method_stores(store: Optional[StorePath], names: Sequence[str]) -> List[Opt
     method, listed in ``comparison.json``; a folder listing other methods is refused."""
     if store is None:
         return [None] * len(names)
-    if isinstance(store, (bytes, bool)) or not isinstance(store, (str, os.PathLike)):
-        raise fail("store", f"expected a folder path, got {type(store).__name__}")
-    root = pathlib.Path(store).expanduser().absolute()
+    root = store_folder(store)
     folders = {
         name: f"{i:02d}-{re.sub(r'[^A-Za-z0-9._-]+', '-', name).strip('-')}" for i, name in enumerate(names)
     }

@@ -44,7 +44,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..model.scenario import Scenario
     from ..result import Result
 
-__all__ = ["FORMAT", "StoredSweep", "SweepStore", "open_store", "sweep_key"]
+__all__ = ["FORMAT", "StoredSweep", "SweepStore", "open_store", "store_folder", "sweep_key"]
 
 #: The layout version of a store folder (in its manifest).
 FORMAT = 1
@@ -141,7 +141,7 @@ class Manifest:
         return range(0, self.runs, self.chunk_size)
 
 
-def _folder(path: Any) -> pathlib.Path:
+def store_folder(path: Any) -> pathlib.Path:
     """A store folder as an absolute path (``~`` expanded), so that a StoredSweep still finds
     it after the working directory changes."""
     if isinstance(path, (bytes, bool)) or not isinstance(path, (str, os.PathLike)):
@@ -179,7 +179,7 @@ class SweepStore:
         absent or empty; reopened (to resume) if it holds this sweep, with its own chunk size
         unless another was asked for; refused if it holds anything else."""
         _require_pyarrow()
-        root = _folder(path)
+        root = store_folder(path)
         manifest_path = root / MANIFEST
         if manifest_path.exists():
             stored = Manifest.read(manifest_path)
@@ -247,23 +247,24 @@ def open_store(path: Any, scenario: Optional[Scenario] = None) -> StoredSweep:
         and :meth:`StoredSweep.load`.
     """
     _require_pyarrow()
-    root = _folder(path)
+    root = store_folder(path)
     if not (root / MANIFEST).exists():
         raise fail("store", f"{str(root)!r} is not an mmac sweep store (no {MANIFEST})")
     return StoredSweep(root, Manifest.read(root / MANIFEST), scenario)
 
 
 class _LazyColumns(Mapping[str, np.ndarray]):
-    """Columns of a store by name, each read from disk when asked for (and not kept)."""
+    """Columns of a store by name, each read from disk when asked for (and not kept); with
+    ``completed`` (the success flags, shape (R,)), NaN for the runs that failed."""
 
-    def __init__(self, sweep: StoredSweep, names: Sequence[str], completed: bool) -> None:
+    def __init__(self, sweep: StoredSweep, names: Sequence[str], completed: Optional[np.ndarray]) -> None:
         self._sweep, self._names, self._completed = sweep, tuple(names), completed
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name not in self._names:
             raise KeyError(name)
         values = self._sweep.column(name).astype(float)
-        return np.where(self._sweep.success, values, np.nan) if self._completed else values
+        return values if self._completed is None else np.where(self._completed, values, np.nan)
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._names)
@@ -312,7 +313,8 @@ class StoredSweep:
         self.computed_chunks = computed_chunks
         self.resumed_chunks = resumed_chunks
         self.wall_time = wall_time
-        self.metrics: Mapping[str, np.ndarray] = _LazyColumns(self, METRIC_NAMES, completed=False)
+        self.metrics: Mapping[str, np.ndarray] = _LazyColumns(self, METRIC_NAMES, completed=None)
+        self._store = SweepStore(root, manifest)
 
     def __len__(self) -> int:
         return self.runs
@@ -320,12 +322,11 @@ class StoredSweep:
     @property
     def complete(self) -> bool:
         """Whether every chunk is stored."""
-        return not SweepStore(self.path, self._manifest).missing()
+        return not self._store.missing()
 
     def files(self) -> List[pathlib.Path]:
         """The chunk files, in run order; refuses an incomplete store."""
-        store = SweepStore(self.path, self._manifest)
-        missing = store.missing()
+        missing = self._store.missing()
         if missing:
             raise fail(
                 "store",
@@ -333,7 +334,7 @@ class StoredSweep:
                 f"{len(self._manifest.chunk_starts())} chunks (first at run {missing[0]}); "
                 "run the same sweep with store= again to finish it",
             )
-        return [store.chunk_path(start) for start in self._manifest.chunk_starts()]
+        return [self._store.chunk_path(start) for start in self._manifest.chunk_starts()]
 
     def column(self, name: str) -> np.ndarray:
         """One per-run column over all runs, shape (R,), read from every chunk file."""
@@ -347,12 +348,14 @@ class StoredSweep:
         return self.column("success").astype(bool)
 
     def completed_metrics(self) -> Mapping[str, np.ndarray]:
-        """As :meth:`SweepResult.completed_metrics`, each metric read when asked for."""
-        return _LazyColumns(self, METRIC_NAMES, completed=True)
+        """As :meth:`SweepResult.completed_metrics`, each metric read when asked for (the
+        success flags once, here)."""
+        return _LazyColumns(self, METRIC_NAMES, completed=self.success)
 
     def summary(self, quantiles: Sequence[float] = QUANTILES) -> Dict[str, Dict[str, float]]:
         """As :meth:`SweepResult.summary`, reading one metric at a time."""
-        return summarize(self.completed_metrics(), self.success, quantiles)
+        success = self.success
+        return summarize(_LazyColumns(self, METRIC_NAMES, completed=success), success, quantiles)
 
     def plot(self, metrics: Optional[Sequence[str]] = None, figsize: Any = None) -> Figure:
         from ..plotting import plot_sweeps
@@ -432,8 +435,8 @@ class StoredSweep:
     def _repr_html_(self) -> str:
         from ..display import incomplete_store_html, sweep_html
 
-        if not self.complete:  # an interrupted sweep is when one looks
-            missing = len(SweepStore(self.path, self._manifest).missing())
+        missing = len(self._store.missing())
+        if missing:  # an interrupted sweep is when one looks
             return incomplete_store_html(self, missing, len(self._manifest.chunk_starts()))
         return sweep_html(self)
 
