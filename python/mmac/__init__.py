@@ -21,7 +21,7 @@ equations in NumPy (:mod:`mmac.reference`) are available with ``backend="numpy"`
 from . import placement, robust, sampling, signals, simulation
 from ._core import __version__
 from .errors import ConfigurationError, HullWarning, IntegrationError, MmacError
-from .model.controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
+from .model.controllers import Algebraic, DirectMRAC, Forgetting, IndirectMRAC, SecondLevel, SwitchingTuning
 from .model.noise import GaussianNoise
 from .model.robust import (
     DeadZone,
@@ -56,6 +56,7 @@ __all__ = [
     "IndirectMRAC",
     "SecondLevel",
     "Algebraic",
+    "Forgetting",
     "SwitchingTuning",
     "SigmaModification",
     "EModification",

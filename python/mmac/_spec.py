@@ -13,7 +13,16 @@ from typing import TYPE_CHECKING, Any, Dict, List, Literal, Mapping, Optional, T
 
 import numpy as np
 
-from .model.controllers import Algebraic, Controller, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
+from .model.controllers import (
+    Algebraic,
+    Controller,
+    DirectMRAC,
+    Estimator,
+    Forgetting,
+    IndirectMRAC,
+    SecondLevel,
+    SwitchingTuning,
+)
 from .model.noise import GaussianNoise
 from .model.robust import Actuator, DeadZone, EModification, FirstOrderLag, Modification, Projection
 from .model.signals import Cosine, Piecewise, Primitive, Signal, Sine, Square, Step, Table
@@ -157,6 +166,14 @@ class AlgebraicSpec(TypedDict):
     pair_spacing: Optional[float]
 
 
+class ForgettingSpec(TypedDict):
+    kind: Literal["forgetting"]
+    sigma: float
+
+
+EstimatorSpec = Union[DifferentialSpec, AlgebraicSpec, ForgettingSpec]
+
+
 class BankSpec(TypedDict):
     """What every controller with a bank of identification models has."""
 
@@ -170,7 +187,7 @@ class SecondLevelSpec(BankSpec):
     kind: Literal["second_level"]
     alpha_gain: float
     alpha0: Optional[List[float]]  # (N,); None is uniform
-    estimator: Union[DifferentialSpec, AlgebraicSpec]
+    estimator: EstimatorSpec
     simplex_constraint: bool
 
 
@@ -332,7 +349,9 @@ def _law(controller: Controller, n: int) -> AdaptiveLawSpec:
     return {"modification": _modification(controller.modification, n), "normalized": controller.normalized}
 
 
-def _estimator(estimator: Union[str, Algebraic]) -> Union[DifferentialSpec, AlgebraicSpec]:
+def _estimator(estimator: Estimator) -> EstimatorSpec:
+    if isinstance(estimator, Forgetting):
+        return {"kind": "forgetting", "sigma": estimator.sigma}
     if not isinstance(estimator, Algebraic):
         return {"kind": "differential"}
     return {

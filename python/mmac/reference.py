@@ -12,7 +12,9 @@ The equations (docs/conventions.md has the notation table), with ``b = e_n`` and
 * model i ``dx_i/dt = A_m x_i + (A_i - A_m) x_p + b u``; adaptive
   ``dtheta_i/dt = -gamma (e_i^T P b) x_p``, ``e_i = x_i - x_p``; fixed ``dtheta_i/dt = 0``;
 * weights ``d(alpha_bar)/dt = -alpha_gain (E^T E alpha_bar + E^T e_N)``,
-  ``E = [e_1 - e_N, ..., e_{N-1} - e_N]``, ``alpha_N = 1 - sum(alpha_bar)``;
+  ``E = [e_1 - e_N, ..., e_{N-1} - e_N]``, ``alpha_N = 1 - sum(alpha_bar)``; or, with memory
+  (:class:`mmac.Forgetting`), ``dM/dt = -sigma M + E^T E``, ``dv/dt = -sigma v + E^T e_N``,
+  ``d(alpha_bar)/dt = -alpha_gain (M alpha_bar + v)``;
 * control ``u = (theta_m - theta_hat)^T x_p + r``, ``theta_hat = sum_i alpha_i theta_i``;
 * robust laws (:mod:`mmac.robust`) ``dtheta/dt = -(gamma/m^2) [eps phi + rho (theta - theta0)]``
   gated by the dead zone and the projection (clamped after every step too);
@@ -34,7 +36,7 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple, cast
 import numpy as np
 
 from . import _core, _spec
-from .model.controllers import Algebraic, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
+from .model.controllers import Algebraic, DirectMRAC, Forgetting, IndirectMRAC, SecondLevel, SwitchingTuning
 from .model.linalg import companion
 from .model.noise import NoiseStream
 from .model.robust import DeadZone, EModification, FirstOrderLag, Projection, SigmaModification
@@ -89,9 +91,12 @@ def evaluate_signal(signal: Signal, t: Any) -> np.ndarray:
 class _Layout:
     """Named slices of the flat state vector, in the order of ``rust/engine/layout.rs``:
     ``[x_p | x_m | k]`` or ``[x_p | x_m | x_1..x_N | theta_1..theta_N | alpha_1..alpha_{N-1}]``,
-    then the actuator's states and the performance-index integrals, if any."""
+    then the actuator's states, the performance-index integrals and the forgetting estimator's
+    memory (M's upper triangle row by row, then v), if any."""
 
-    def __init__(self, n: int, n_models: int, actuator_states: int = 0, index_states: int = 0) -> None:
+    def __init__(
+        self, n: int, n_models: int, actuator_states: int = 0, index_states: int = 0, memory: bool = False
+    ) -> None:
         self.n, self.n_models = n, n_models
         self.x_p = slice(0, n)
         self.x_m = slice(n, 2 * n)
@@ -102,7 +107,11 @@ class _Layout:
         base = 3 * n if n_models == 0 else self.alpha_bar.stop
         self.actuator = slice(base, base + actuator_states)
         self.indices = slice(self.actuator.stop, self.actuator.stop + index_states)
-        self.dim = self.indices.stop
+        unknowns = max(n_models - 1, 0) if memory else 0
+        packed = unknowns * (unknowns + 1) // 2
+        self.memory_m = slice(self.indices.stop, self.indices.stop + packed)
+        self.memory_v = slice(self.memory_m.stop, self.memory_m.stop + unknowns)
+        self.dim = self.memory_v.stop
 
     def describe(self, index: int) -> str:
         n = self.n
@@ -116,6 +125,12 @@ class _Layout:
                 ("alpha", self.alpha_bar, False),
             ]
         parts += [("actuator", self.actuator, False), ("performance_index", self.indices, False)]
+        if self.memory_m.start <= index < self.memory_m.stop:
+            unknowns = self.memory_v.stop - self.memory_v.start
+            rows, columns = np.triu_indices(unknowns)
+            j = index - self.memory_m.start
+            return f"forgetting_M[{rows[j]}][{columns[j]}]"
+        parts.append(("forgetting_v", self.memory_v, False))
         for name, part, is_matrix in parts:
             if part.start <= index < part.stop:
                 j = index - part.start
@@ -155,9 +170,17 @@ class _ClosedLoop:
         # The gain each model adapts with now (switching may tune the active model only).
         self.model_gains = self.gamma * self.adaptive
         self.switching = controller if isinstance(controller, SwitchingTuning) else None
+        estimator = getattr(controller, "estimator", None)
+        self.forgetting = estimator if isinstance(estimator, Forgetting) else None
         plant = scenario.plant
         self.actuator = plant.actuator if plant.actuator_states > 0 else None
-        self.layout = _Layout(n, self.n_models, plant.actuator_states, self.n_models if self.switching else 0)
+        self.layout = _Layout(
+            n,
+            self.n_models,
+            plant.actuator_states,
+            self.n_models if self.switching else 0,
+            memory=self.forgetting is not None,
+        )
         self.modification = controller.modification
         self.normalized = controller.normalized
         self.theta0 = self._initial_parameters()
@@ -296,7 +319,9 @@ class _ClosedLoop:
         )
         dx[L.x_models] = dx_models.ravel()
         dx[L.theta_models] = dthetas.ravel()
-        if N > 1:
+        if N > 1 and self.forgetting is not None:
+            dx[L.alpha_bar], dx[L.memory_m], dx[L.memory_v] = self.forgetting_derivative(x, errors[-1])
+        elif N > 1:
             e_matrix = self.e_matrix(x)
             alpha_bar = x[L.alpha_bar]
             dx[L.alpha_bar] = -self.alpha_gain * (e_matrix.T @ (e_matrix @ alpha_bar + errors[-1]))
@@ -304,6 +329,24 @@ class _ClosedLoop:
             z = x[L.indices]
             dx[L.indices] = -self.switching.forgetting * z + np.sum(errors**2, axis=1)
         return dx
+
+    def forgetting_derivative(
+        self, x: np.ndarray, last_error: np.ndarray
+    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """d(alpha_bar)/dt = -alpha_gain (M alpha_bar + v), dM/dt = -sigma M + E^T E (packed
+        upper triangle) and dv/dt = -sigma v + E^T e_N, from the memory in x."""
+        assert self.forgetting is not None
+        L, sigma = self.layout, self.forgetting.sigma
+        e_matrix = self.e_matrix(x)  # columns x_i - x_N: the noise cancels
+        rows, columns = np.triu_indices(e_matrix.shape[1])
+        m = np.zeros((e_matrix.shape[1],) * 2)
+        m[rows, columns] = x[L.memory_m]
+        m[columns, rows] = x[L.memory_m]
+        v = x[L.memory_v]
+        dalpha_bar = -self.alpha_gain * (m @ x[L.alpha_bar] + v)
+        dm = -sigma * x[L.memory_m] + (e_matrix.T @ e_matrix)[rows, columns]
+        dv = -sigma * v + e_matrix.T @ last_error
+        return dalpha_bar, dm, dv
 
     def actuator_derivative(self, u: float, state: np.ndarray) -> np.ndarray:
         """``tau du_a/dt = u - u_a`` or ``d^2u_a/dt^2 = omega^2 (u - u_a) - 2 zeta omega du_a/dt``."""

@@ -33,7 +33,7 @@ impl AlgebraicRule {
     /// The settings of an algebraic estimator (`None` for the differential law).
     pub fn of(estimator: &Estimator) -> Option<Self> {
         match estimator {
-            Estimator::Differential => None,
+            Estimator::Differential | Estimator::Forgetting { .. } => None,
             Estimator::Algebraic {
                 at,
                 every_step,
@@ -67,6 +67,9 @@ pub struct Compiled {
     pub theta0: Vec<f64>,
     pub switching: Option<SwitchingRule>,
     pub algebraic: Option<AlgebraicRule>,
+    /// σ of the forgetting-factor α law, whose memory M, v is integrated with the loop
+    /// (`None` for the other estimators).
+    pub forgetting: Option<f64>,
     /// Whether α is projected onto the simplex after every step.
     pub simplex: bool,
     /// The state ranges the first level law adapts (k, or the adaptive models' θ_i): where the
@@ -100,6 +103,7 @@ impl Compiled {
             theta0: scenario.controller.bank().0.concat(),
             switching: None,
             algebraic: None,
+            forgetting: None,
             simplex: false,
             adapted: adapted_models(adaptive),
         };
@@ -113,6 +117,7 @@ impl Compiled {
                 theta0: k0.clone(),
                 switching: None,
                 algebraic: None,
+                forgetting: None,
                 simplex: false,
                 adapted: vec![layout.gains()],
             },
@@ -128,6 +133,9 @@ impl Compiled {
                 let mut compiled = bank(gains(adaptive, *gamma), adaptive);
                 compiled.simplex = *simplex_constraint;
                 compiled.algebraic = AlgebraicRule::of(estimator);
+                if let Estimator::Forgetting { sigma } = estimator {
+                    compiled.forgetting = Some(*sigma);
+                }
                 match compiled.algebraic {
                     None => compiled.alpha_gain = *alpha_gain,
                     // u = r until the first estimate.
@@ -159,6 +167,7 @@ impl Compiled {
         self.kind == other.kind
             && self.switching.map(|s| s.tuning) == other.switching.map(|s| s.tuning)
             && self.algebraic.is_some() == other.algebraic.is_some()
+            && self.forgetting.is_some() == other.forgetting.is_some()
             && self.simplex == other.simplex
             && self.adapted == other.adapted
             && law(a) == law(b)

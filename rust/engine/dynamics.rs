@@ -15,8 +15,10 @@
 //!
 //! Robustness extras (all off by default, and then off the hot path): the robust forms of the
 //! first level laws (`robust.rs`), an actuator between u and the plant (`actuator.rs`), input
-//! and state disturbances added at the plant, and the performance-index integrals of
-//! switching and tuning (`switching.rs`), `ż_i = −λ z_i + ‖e_i‖²`.
+//! and state disturbances added at the plant, the performance-index integrals of
+//! switching and tuning (`switching.rs`), `ż_i = −λ z_i + ‖e_i‖²`, and the α law with memory
+//! (`forgetting.rs`), `Ṁ = −σM + EᵀE`, `v̇ = −σv + Eᵀe_N`, `ᾱ̇ = −γ_α(Mᾱ + v)`, which then
+//! replaces the differential α law.
 //!
 //! Companion structure is used throughout: `A x` is a shift plus one dot product, so one
 //! evaluation costs O(nN) and never forms a matrix. State offsets follow `layout.rs` but are
@@ -36,6 +38,7 @@ use crate::engine::dims::Dims;
 use crate::engine::integrate::{GridTime, System};
 use crate::engine::lane::{dot, sum, Lane};
 use crate::engine::layout::{bank_parts, bank_parts_mut, BankParts};
+use crate::laws::forgetting;
 use crate::laws::robust::RobustRate;
 use crate::model::scenario::{Prepared, Tuning};
 use crate::model::signal::GridSignal;
@@ -111,6 +114,8 @@ struct Extras<T> {
     state_disturbance: Vec<GridSignal>,
     /// λ of the performance-index integrals and their state range (switching only).
     performance_indices: Option<(T, Range<usize>)>,
+    /// σ of the forgetting-factor α law and its memory's state range (M packed, then v).
+    memory: Option<(T, Range<usize>)>,
 }
 
 /// The closed loop of one scenario (or of [`Lane::WIDTH`] runs of one structure), generic
@@ -227,6 +232,9 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
                     layout.performance_indices(),
                 )
             }),
+            memory: compiled
+                .forgetting
+                .map(|_| (lanes(&|_, c| c.forgetting.unwrap_or(0.0)), layout.memory())),
         };
         ClosedLoop {
             dims,
@@ -448,6 +456,9 @@ struct Parts<'a, D, T: Lane> {
     reference: &'a Reference<T>,
     law: &'a Law<T>,
     robust: &'a RobustLaw<T>,
+    /// Whether the α law with memory replaces the differential one (computed with the
+    /// extras, where its memory is).
+    forgetting: bool,
 }
 
 impl<D: Dims, T: Lane> Parts<'_, D, T> {
@@ -616,6 +627,9 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
             }
         }
 
+        if self.forgetting {
+            return u;
+        }
         // ᾱ̇_i = −γ_α (e_i − e_N)ᵀ Σ_j α_j e_j ; e_i − e_N = x_i − x_N.
         let x_last = &x_models[(n_models - 1) * n..n_models * n];
         for (i, dalpha_i) in dalpha_bar.iter_mut().enumerate() {
@@ -721,6 +735,7 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
             reference: &self.reference,
             law: &self.law,
             robust: &self.robust,
+            forgetting: self.dims.robust() && self.extras.memory.is_some(),
         };
         let u = match parts.law.kind {
             LawKind::Direct => parts.direct_derivative((inputs, drive), (x, measured), dx),
@@ -748,6 +763,21 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
                     }
                     dx[z] = -*forgetting * x[z] + squared;
                 }
+            }
+            if let Some((sigma, range)) = &extras.memory {
+                let n_models = self.dims.n_models();
+                let models = 2 * n..(2 + n_models) * n;
+                let alpha_start = (2 + 2 * n_models) * n;
+                let alpha_bar = alpha_start..alpha_start + n_models - 1;
+                let (head, tail) = dx.split_at_mut(range.start);
+                forgetting::derivative(
+                    (n, n_models),
+                    (*sigma, self.law.alpha_gain),
+                    (&x[models], measured),
+                    (&x[alpha_bar.clone()], &x[range.clone()]),
+                    &mut head[alpha_bar],
+                    &mut tail[..range.len()],
+                );
             }
         }
     }

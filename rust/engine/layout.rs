@@ -8,8 +8,10 @@
 //!
 //! Indirect MRAC is a bank of one adaptive model (no ᾱ). α_N = 1 − Σᾱ is not a state.
 //!
-//! Optional parts follow, in this order: the actuator's states (`actuator.rs`, 0–2) and the
-//! performance-index integrals z_1 … z_N of switching and tuning (`switching.rs`).
+//! Optional parts follow, in this order: the actuator's states (`actuator.rs`, 0–2), the
+//! performance-index integrals z_1 … z_N of switching and tuning (`switching.rs`) and the
+//! memory of the forgetting-factor α estimator (`laws/forgetting.rs`): M's upper triangle
+//! row by row ((N−1)N/2 values) then v (N−1).
 
 use std::ops::Range;
 
@@ -74,6 +76,8 @@ pub struct Layout {
     pub actuator_states: usize,
     /// Performance-index integrals of switching and tuning (N, or 0).
     pub index_states: usize,
+    /// The forgetting-factor estimator's memory M (packed) and v ((N−1)N/2 + N − 1, or 0).
+    pub memory_states: usize,
 }
 
 impl Layout {
@@ -83,6 +87,7 @@ impl Layout {
             kind,
             actuator_states: 0,
             index_states: 0,
+            memory_states: 0,
         }
     }
 
@@ -92,6 +97,15 @@ impl Layout {
         Layout {
             actuator_states: actuator,
             index_states: indices,
+            ..self
+        }
+    }
+
+    /// The same layout with the forgetting-factor estimator's memory (M and v) appended.
+    pub fn with_memory(self) -> Self {
+        let unknowns = self.n_models().saturating_sub(1);
+        Layout {
+            memory_states: packed_len(unknowns) + unknowns,
             ..self
         }
     }
@@ -106,7 +120,7 @@ impl Layout {
 
     /// States after the closed loop's own part (actuator and performance indices).
     pub fn extra_states(&self) -> usize {
-        self.actuator_states + self.index_states
+        self.actuator_states + self.index_states + self.memory_states
     }
 
     /// The actuator's states.
@@ -119,6 +133,12 @@ impl Layout {
     pub fn performance_indices(&self) -> Range<usize> {
         let start = self.base_dim() + self.actuator_states;
         start..start + self.index_states
+    }
+
+    /// The forgetting-factor estimator's memory: M's upper triangle row by row, then v.
+    pub fn memory(&self) -> Range<usize> {
+        let start = self.base_dim() + self.actuator_states + self.index_states;
+        start..start + self.memory_states
     }
 
     /// Number of identification models (0 for direct MRAC).
@@ -220,6 +240,14 @@ impl Layout {
         if self.performance_indices().contains(&index) {
             return format!("performance_index[{}]", offset(self.performance_indices()));
         }
+        if self.memory().contains(&index) {
+            let unknowns = self.n_models() - 1;
+            let j = offset(self.memory());
+            return match packed_entry(unknowns, j) {
+                Some((row, column)) => format!("forgetting_M[{row}][{column}]"),
+                None => format!("forgetting_v[{}]", j - packed_len(unknowns)),
+            };
+        }
         match self.kind {
             ControllerKind::Direct => format!("k[{}]", offset(self.gains())),
             ControllerKind::Bank { .. } => {
@@ -235,6 +263,25 @@ impl Layout {
             }
         }
     }
+}
+
+/// Values in the upper triangle (diagonal included) of a k × k symmetric matrix.
+pub const fn packed_len(k: usize) -> usize {
+    k * (k + 1) / 2
+}
+
+/// Row and column of the `index`-th value of a packed upper triangle of a k × k matrix (row
+/// by row: (0,0), (0,1), …, (0,k−1), (1,1), …), or `None` past its end.
+pub fn packed_entry(k: usize, index: usize) -> Option<(usize, usize)> {
+    let mut start = 0;
+    for row in 0..k {
+        let width = k - row;
+        if index < start + width {
+            return Some((row, row + index - start));
+        }
+        start += width;
+    }
+    None
 }
 
 #[cfg(test)]
@@ -291,6 +338,16 @@ mod tests {
         assert_eq!(layout.dim(), 23);
         assert_eq!(layout.describe(19), "actuator[1]");
         assert_eq!(layout.describe(22), "performance_index[2]");
+        let memory = Layout::new(2, ControllerKind::Bank { n_models: 4 }).with_memory();
+        assert_eq!(memory.memory_states, 6 + 3);
+        assert_eq!(memory.memory(), memory.base_dim()..memory.dim());
+        let names: Vec<String> = memory.memory().map(|i| memory.describe(i)).collect();
+        assert_eq!(names[0], "forgetting_M[0][0]");
+        assert_eq!(names[2], "forgetting_M[0][2]");
+        assert_eq!(names[3], "forgetting_M[1][1]");
+        assert_eq!(names[5], "forgetting_M[2][2]");
+        assert_eq!(names[6], "forgetting_v[0]");
+        assert_eq!(names[8], "forgetting_v[2]");
         let direct = Layout::new(2, ControllerKind::Direct).with_extra_states(1, 0);
         assert_eq!(direct.actuator(), 6..7);
         assert_eq!(direct.describe(6), "actuator[0]");

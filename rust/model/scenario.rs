@@ -185,6 +185,13 @@ pub enum Estimator {
         /// models).
         pair_spacing: Option<f64>,
     },
+    /// The law with memory (forgetting factor σ): `Ṁ = −σM + EᵀE`, `v̇ = −σv + Eᵀe_N` from
+    /// M(0) = 0, v(0) = 0, and `ᾱ̇ = −γ_α(Mᾱ + v)`. ᾱ* stays an equilibrium, and ᾱ keeps
+    /// converging after the excitation has ended for as long as M remembers it (≈ 1/σ).
+    Forgetting {
+        /// σ (1/s, ≥ 0) of the memory's exponential forgetting.
+        sigma: f64,
+    },
 }
 
 /// Gaussian measurement noise: the controller and the identifiers see x_p + ν, ν drawn once
@@ -336,8 +343,11 @@ impl Scenario {
             Controller::Switching { models, .. } => models.len(),
             _ => 0,
         };
-        let layout =
+        let mut layout =
             Layout::new(n, kind).with_extra_states(self.plant.actuator_states(), index_states);
+        if self.has_forgetting_estimator() {
+            layout = layout.with_memory();
+        }
         self.validate_record_size(&layout)?;
         let x0 = self.initial_state(&layout);
         let p_b = (0..n).map(|i| p[(i, n - 1)]).collect();
@@ -422,14 +432,27 @@ impl Scenario {
         self.controller.adaptive_law()
     }
 
-    /// Whether the scenario uses any robustness feature beyond measurement noise
-    /// (disturbances, an actuator, a robust law, switching): the ensemble kernel has none.
+    /// Whether the scenario uses any extra beyond measurement noise (disturbances, an
+    /// actuator, a robust law, switching, the forgetting estimator's memory): these run on
+    /// loops of their own (`dims.rs`), so that the plain loops carry none of their code.
     pub fn uses_robustness_extras(&self) -> bool {
         self.plant.input_disturbance.is_some()
             || self.plant.state_disturbance.is_some()
             || self.plant.actuator_states() > 0
             || !self.adaptive_law().is_plain()
             || matches!(self.controller, Controller::Switching { .. })
+            || self.has_forgetting_estimator()
+    }
+
+    /// Whether α follows the forgetting-factor law (whose memory M, v is an extra state).
+    pub fn has_forgetting_estimator(&self) -> bool {
+        matches!(
+            self.controller,
+            Controller::SecondLevel {
+                estimator: Estimator::Forgetting { .. },
+                ..
+            }
+        )
     }
 
     fn validate_timing(&self) -> Result<()> {
@@ -523,7 +546,8 @@ impl Scenario {
                 }
             }
         }
-        // The actuator starts at rest and the index integrals at zero (already zeros).
+        // The actuator starts at rest, the index integrals and the forgetting estimator's memory
+        // at zero (already zeros).
         x
     }
 }
@@ -781,14 +805,17 @@ fn require_nonnegative(field: &str, value: f64) -> Result<()> {
 
 impl Estimator {
     fn validate(&self, adaptive: &[bool], t_final: f64) -> Result<()> {
-        let Estimator::Algebraic {
-            at,
-            every_step,
-            min_singular,
-            pair_spacing,
-        } = self
-        else {
-            return Ok(());
+        let (at, every_step, min_singular, pair_spacing) = match self {
+            Estimator::Differential => return Ok(()),
+            Estimator::Forgetting { sigma } => {
+                return require_nonnegative("controller.estimator.sigma", *sigma)
+            }
+            Estimator::Algebraic {
+                at,
+                every_step,
+                min_singular,
+                pair_spacing,
+            } => (at, every_step, min_singular, pair_spacing),
         };
         match pair_spacing {
             None => {

@@ -414,9 +414,12 @@ fn estimator_from_node(node: &Node<'_>) -> Result<Estimator> {
                 .map(|d| d.f64())
                 .transpose()?,
         }),
+        "forgetting" => Ok(Estimator::Forgetting {
+            sigma: node.get("sigma")?.f64()?,
+        }),
         other => Err(Error::config(
             kind.path,
-            format!("expected \"differential\" or \"algebraic\", got {other:?}"),
+            format!("expected \"differential\", \"algebraic\" or \"forgetting\", got {other:?}"),
         )),
     }
 }

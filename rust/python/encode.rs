@@ -5,7 +5,6 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::engine::compiled::AlgebraicRule;
 use crate::model::scenario::{
     Actuator, AdaptiveLaw, Controller, Estimator, Method, Modification, Plant, ReferenceModel,
     Scenario, Tuning,
@@ -144,14 +143,23 @@ fn law<'py>(py: Python<'py>, law: &AdaptiveLaw) -> PyResult<Dict<'py>> {
 
 fn estimator<'py>(py: Python<'py>, estimator: &Estimator) -> PyResult<Dict<'py>> {
     let out = PyDict::new(py);
-    match AlgebraicRule::of(estimator) {
-        None => out.set_item("kind", "differential")?,
-        Some(rule) => {
+    match estimator {
+        Estimator::Differential => out.set_item("kind", "differential")?,
+        Estimator::Algebraic {
+            at,
+            every_step,
+            min_singular,
+            pair_spacing,
+        } => {
             out.set_item("kind", "algebraic")?;
-            out.set_item("at", rule.at)?;
-            out.set_item("every_step", rule.every_step)?;
-            out.set_item("min_singular", rule.min_singular)?;
-            out.set_item("pair_spacing", rule.pair_spacing)?;
+            out.set_item("at", at)?;
+            out.set_item("every_step", *every_step)?;
+            out.set_item("min_singular", *min_singular)?;
+            out.set_item("pair_spacing", *pair_spacing)?;
+        }
+        Estimator::Forgetting { sigma } => {
+            out.set_item("kind", "forgetting")?;
+            out.set_item("sigma", *sigma)?;
         }
     }
     Ok(out)

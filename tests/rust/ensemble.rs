@@ -100,6 +100,22 @@ fn features() -> Vec<(&'static str, Scenario)> {
             with(second_level(vec![true; 3], Estimator::Differential, true)),
         ),
         (
+            "forgetting",
+            with(second_level(
+                vec![true, false, true],
+                Estimator::Forgetting { sigma: 0.2 },
+                false,
+            )),
+        ),
+        (
+            "forgetting_simplex",
+            with(second_level(
+                vec![false; 3],
+                Estimator::Forgetting { sigma: 0.0 },
+                true,
+            )),
+        ),
+        (
             "algebraic_instants",
             with(second_level(
                 vec![false; 3],

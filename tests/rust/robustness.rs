@@ -8,7 +8,9 @@ use mmac::engine::dynamics::ClosedLoop;
 use mmac::engine::integrate::{GridTime, System};
 use mmac::engine::simulate::{run_prepared, run_prepared_dynamic, simulate};
 use mmac::model::paper::{example1, example1_second_level, EXAMPLE1_MODELS};
-use mmac::model::scenario::{Actuator, Controller, Modification, Scenario, SwitchingRule, Tuning};
+use mmac::model::scenario::{
+    Actuator, Controller, Estimator, Modification, Scenario, SwitchingRule, Tuning,
+};
 use mmac::model::signal::Signal;
 use mmac::sweep::ensemble;
 
@@ -200,4 +202,20 @@ fn sized_and_generic_loops_agree_with_every_extra() {
         assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "{a} vs {b}");
     }
     assert_eq!(sized.trace.active_model, generic.trace.active_model);
+}
+
+#[test]
+fn sized_and_generic_loops_agree_with_the_forgetting_estimator() {
+    let mut controller = example1_second_level(true);
+    if let Controller::SecondLevel { estimator, .. } = &mut controller {
+        *estimator = Estimator::Forgetting { sigma: 0.1 };
+    }
+    let scenario = example1(controller, 3.0, 7);
+    let prepared = scenario.prepare().unwrap();
+    assert_eq!(prepared.layout.memory().len(), 3 + 2);
+    let (sized, generic) = (run_prepared(&prepared), run_prepared_dynamic(&prepared));
+    assert!(sized.success() && generic.success());
+    for (a, b) in sized.trace.alpha.iter().zip(&generic.trace.alpha) {
+        assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "{a} vs {b}");
+    }
 }

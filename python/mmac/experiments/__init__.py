@@ -10,7 +10,8 @@ and claims, run by ``mmac reproduce``), :mod:`.robustness` (noise, disturbance p
 actuator lag, switching and tuning; also run by ``mmac reproduce``), :mod:`.fixed_adaptive`
 (the paper's fixed-versus-adaptive claims), :mod:`.conditioning` (what Figure 1's E^-1 and
 drift say), :mod:`.open_choices` and :mod:`.calibration` (which of the settings the paper
-leaves open give its claims), :mod:`.statistics` (tests over noise seeds).
+leaves open give its claims), :mod:`.statistics` (tests over noise seeds), :mod:`.forgetting`
+(the α law with memory against the differential law).
 """
 
 from ._common import markdown_table
@@ -31,6 +32,7 @@ from .example1 import (
     example1_controllers,
     example1_reference_input,
 )
+from .forgetting import forgetting_comparison, forgetting_table
 from .robustness import (
     disturbance_pulse,
     lag_tolerance,
@@ -58,6 +60,8 @@ __all__ = [
     "VARYING_THETA_M",
     "algebraic_estimation",
     "disturbance_pulse",
+    "forgetting_comparison",
+    "forgetting_table",
     "example1",
     "example1_controllers",
     "example1_reference_input",

@@ -21,6 +21,7 @@ __all__ = [
     "SecondLevel",
     "SwitchingTuning",
     "Algebraic",
+    "Forgetting",
     "Controller",
     "adaptive_flags",
 ]
@@ -158,6 +159,38 @@ class Algebraic:
         )
 
 
+@dataclass(frozen=True)
+class Forgetting:
+    """The second level estimator with memory (a forgetting factor).
+
+    Instead of the instantaneous ``E^T E`` and ``E^T e_N`` of the differential law, the weights
+    follow their exponentially weighted integrals::
+
+        dM/dt = -sigma M + E^T E,    dv/dt = -sigma v + E^T e_N,    M(0) = 0, v(0) = 0,
+        d(alpha_bar)/dt = -alpha_gain (M alpha_bar + v).
+
+    The true weights stay an equilibrium (``M alpha* = -v``), and alpha keeps converging after
+    the excitation has ended, for as long as M remembers it (about ``1 / sigma`` seconds),
+    where the differential law stops with E. M ((N-1) x (N-1), symmetric) and v (N-1) are
+    integrated with the loop; they work with fixed, adaptive and hybrid banks, noise and the
+    simplex constraint.
+
+    Parameters
+    ----------
+    sigma : float
+        The forgetting rate (1/s, >= 0); 0 remembers everything.
+    """
+
+    sigma: float = 0.1
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sigma", number(self.sigma, "controller.estimator.sigma"))
+
+
+#: What ``SecondLevel(estimator=...)`` takes.
+Estimator = Union[str, Algebraic, Forgetting]
+
+
 class _ModelBank:
     """What every controller with N identification models shares: their number, the adaptive
     mask and the bank's part of the core's spec."""
@@ -196,7 +229,8 @@ class SecondLevel(_ModelBank):
 
     Model i: ``dx_i/dt = A_m x_i + (A_i - A_m) x_p + b u``; adaptive models follow
     ``dtheta_i/dt = -gamma (e_i^T P b) x_p`` (law 10b), fixed ones keep ``theta_i``. The weights
-    follow ``d(alpha_bar)/dt = -alpha_gain (E^T E alpha_bar + E^T e_N)`` with
+    follow ``d(alpha_bar)/dt = -alpha_gain (E^T E alpha_bar + E^T e_N)`` (or the law with memory
+    of :class:`Forgetting`) with
     ``E = [e_1 - e_N, ..., e_{N-1} - e_N]`` and ``alpha_N = 1 - sum(alpha_bar)``; the control is
     ``u = (theta_m - theta_hat)^T x_p + r`` with ``theta_hat = sum_i alpha_i theta_i``.
 
@@ -212,8 +246,9 @@ class SecondLevel(_ModelBank):
         Gain of the alpha law (>= 0).
     alpha0 : array_like, shape (N,), optional
         Initial weights summing to 1; uniform ``1/N`` if omitted.
-    estimator : "differential" or Algebraic
-        The differential law above (the default), or :class:`Algebraic` for fixed models.
+    estimator : "differential", Algebraic or Forgetting
+        The differential law above (the default), :class:`Algebraic` for fixed models, or
+        :class:`Forgetting`, the law with memory.
     alpha_constraint : None or "simplex"
         ``"simplex"`` projects alpha onto ``{alpha >= 0, sum(alpha) = 1}`` (Euclidean) after
         every step, keeping theta_hat in the models' hull; the paper's law is unconstrained
@@ -229,7 +264,7 @@ class SecondLevel(_ModelBank):
     gamma: float = 1.0
     alpha_gain: float = 1.0
     alpha0: Optional[npt.ArrayLike] = None
-    estimator: Union[str, Algebraic] = "differential"
+    estimator: Estimator = "differential"
     alpha_constraint: Optional[str] = None
     modification: Optional[Modification] = None
     normalized: bool = False
@@ -237,10 +272,13 @@ class SecondLevel(_ModelBank):
     def __post_init__(self) -> None:
         self._convert_bank()
         object.__setattr__(self, "alpha_gain", number(self.alpha_gain, "controller.alpha_gain"))
-        if not isinstance(self.estimator, Algebraic) and self.estimator != "differential":
+        if not isinstance(self.estimator, (Algebraic, Forgetting)) and not (
+            isinstance(self.estimator, str) and self.estimator == "differential"
+        ):
             raise fail(
                 "controller.estimator",
-                f"expected 'differential' or mmac.Algebraic(...), got {self.estimator!r}",
+                "expected 'differential', mmac.Algebraic(...) or mmac.Forgetting(...), got "
+                f"{self.estimator!r}",
             )
         if self.alpha_constraint not in (None, "simplex"):
             raise fail(

@@ -37,6 +37,9 @@ natural_frequency = 20.0, damping = 0.7 }``); ``scenario.measurement_noise = { s
 seed = 1 }`` with ``sweep.noise_seed`` giving run i the seed ``derive_seed(noise_seed, i)``;
 every method takes ``modification = { kind = "sigma", sigma = 0.1 }`` (or ``"e"``,
 ``"projection"`` with ``lower``/``upper``, ``"dead_zone"`` with ``width``) and ``normalized``.
+A ``second_level`` method takes ``estimator = "differential"`` (the default),
+``{ kind = "forgetting", sigma = 0.1 }`` or ``{ kind = "algebraic", at = [0.5] }`` (with
+``every_step``, ``min_singular``, ``pair_spacing`` as :class:`mmac.Algebraic` has them).
 
 Samplers: ``uniform_box`` and ``latin_hypercube`` (``lower``, ``upper``: numbers or vectors),
 ``values`` (``values``: one entry per run), ``random_hull`` (for ``controller.models``:
@@ -63,7 +66,15 @@ from .. import _core, _spec, placement, sampling, signals
 from ..errors import ConfigurationError, HullWarning
 from ..model import robust
 from ..model._validate import renamed
-from ..model.controllers import Controller, DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
+from ..model.controllers import (
+    Algebraic,
+    Controller,
+    DirectMRAC,
+    Forgetting,
+    IndirectMRAC,
+    SecondLevel,
+    SwitchingTuning,
+)
 from ..model.noise import GaussianNoise
 from ..model.scenario import Plant, ReferenceModel, Scenario
 from .budget import BYTES_PER_RUN, require_within_budget
@@ -99,6 +110,7 @@ _METHOD_KEYS = {
         "alpha_gain",
         "alpha0",
         "alpha_constraint",
+        "estimator",
         *_LAW_KEYS,
     },
     "switching": {
@@ -121,6 +133,11 @@ _MODIFICATION_KEYS = {
     "e": {"kind", "sigma"},
     "projection": {"kind", "lower", "upper"},
     "dead_zone": {"kind", "width"},
+}
+_ESTIMATOR_KEYS = {
+    "differential": {"kind"},
+    "forgetting": {"kind", "sigma"},
+    "algebraic": {"kind", "at", "every_step", "min_singular", "pair_spacing"},
 }
 _ACTUATOR_KEYS = {
     "first_order": {"kind", "time_constant"},
@@ -540,12 +557,35 @@ def _modification(value: Any, path: str) -> Any:
         raise ConfigurationError(f"{path}: {error}", field=path) from None
 
 
+def _estimator(value: Any, path: str) -> Any:
+    """``"differential"`` or a table ``{ kind = "forgetting", sigma = 0.1 }`` /
+    ``{ kind = "algebraic", at = [0.5], ... }``."""
+    if isinstance(value, str):
+        _string(value, path, {"differential"})
+        return value
+    table = _table(value, path)
+    kind = _string(_require(table, "kind", path), f"{path}.kind", _ESTIMATOR_KEYS)
+    _only(table, _ESTIMATOR_KEYS[kind], path)
+    options = {k: v for k, v in table.items() if k != "kind"}
+    if kind == "differential":
+        return kind
+    make: Dict[str, Any] = {"forgetting": Forgetting, "algebraic": Algebraic}
+    try:
+        return make[kind](**options)
+    except ConfigurationError as error:
+        raise _prefixed(error, path, replacing="controller.estimator") from None
+    except TypeError as error:
+        raise ConfigurationError(f"{path}: {error}", field=path) from None
+
+
 def _controller(table: Dict[str, Any], path: str, first_models: Any) -> Controller:
     kind = _string(_require(table, "kind", path), f"{path}.kind", _METHOD_KEYS)
     _only(table, _METHOD_KEYS[kind], path)
     options = {k: v for k, v in table.items() if k != "kind"}
     if "modification" in options:
         options["modification"] = _modification(options["modification"], f"{path}.modification")
+    if "estimator" in options:
+        options["estimator"] = _estimator(options["estimator"], f"{path}.estimator")
     try:
         if kind == "direct":
             return DirectMRAC(**options)
