@@ -32,6 +32,8 @@ from .model.robust import (
     SigmaModification,
 )
 from .model.scenario import Plant, ReferenceModel, Scenario
+from .model.transfer import OutputIndirectMRAC, OutputReferenceModel, OutputSecondLevel, TransferFunctionPlant
+from .output_result import OutputResult
 from .result import Metrics, Result, Stats
 from .simulation import simulate
 from .sweep.result import Comparison, SweepResult
@@ -52,12 +54,16 @@ __all__ = [
     "Plant",
     "ReferenceModel",
     "Scenario",
+    "TransferFunctionPlant",
+    "OutputReferenceModel",
     "DirectMRAC",
     "IndirectMRAC",
     "SecondLevel",
     "Algebraic",
     "Forgetting",
     "SwitchingTuning",
+    "OutputIndirectMRAC",
+    "OutputSecondLevel",
     "SigmaModification",
     "EModification",
     "Projection",
@@ -74,6 +80,7 @@ __all__ = [
     "open_store",
     "Comparison",
     "Result",
+    "OutputResult",
     "Metrics",
     "Stats",
     "MmacError",

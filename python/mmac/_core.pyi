@@ -4,12 +4,12 @@ The functions take and return the plain specification and result dicts described
 docs/architecture.md; the public API in :mod:`mmac` wraps them.
 """
 
-from typing import Any, Callable, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple, Union, overload
 
 import numpy as np
 import numpy.typing as npt
 
-from mmac._spec import ReferenceSpec, RunData, ScenarioSpec, SignalSpec
+from mmac._spec import OutputRunData, OutputScenarioSpec, ReferenceSpec, RunData, ScenarioSpec, SignalSpec
 
 __version__: str
 SWEEP_FIELDS: Dict[str, str]
@@ -34,12 +34,16 @@ __all__ = [
     "validate_signal",
 ]
 
+@overload
 def simulate(spec: ScenarioSpec, poll: Optional[Callable[[], Any]] = None) -> RunData:
-    """Runs one scenario given as ``mmac._spec.encode(scenario)``; returns arrays, metrics,
-    stats, status. ``poll()`` is called about every 0.1 s of a long run; an exception from it
-    stops the run and is raised. MemoryError if the system refuses the run's record."""
+    """Runs one scenario given as ``mmac._spec.encode(scenario)`` (or ``encode_output``);
+    returns arrays, metrics, stats, status. ``poll()`` is called about every 0.1 s of a long
+    run; an exception from it stops the run and is raised. MemoryError if the system refuses
+    the run's record."""
 
-def validate(spec: ScenarioSpec) -> None:
+@overload
+def simulate(spec: OutputScenarioSpec, poll: Optional[Callable[[], Any]] = None) -> OutputRunData: ...
+def validate(spec: Union[ScenarioSpec, OutputScenarioSpec]) -> None:
     """Validates a scenario specification (every field); raises ConfigurationError naming it."""
 
 def validate_reference(spec: ReferenceSpec) -> None:

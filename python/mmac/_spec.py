@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any, Dict, List, Literal, Mapping, Optional, T
 
 import numpy as np
 
+from .model._validate import fail
 from .model.controllers import (
     Algebraic,
     Controller,
@@ -26,13 +27,18 @@ from .model.controllers import (
 from .model.noise import GaussianNoise
 from .model.robust import Actuator, DeadZone, EModification, FirstOrderLag, Modification, Projection
 from .model.signals import Cosine, Piecewise, Primitive, Signal, Sine, Square, Step, Table
+from .model.transfer import OutputController, OutputIndirectMRAC, OutputReferenceModel, TransferFunctionPlant
 
 if TYPE_CHECKING:
     from .model.scenario import Plant, ReferenceModel, Scenario
 
 __all__ = [
+    "OutputRunData",
+    "OutputScenarioSpec",
     "RunData",
     "ScenarioSpec",
+    "encode_any",
+    "encode_output",
     "decode_signal",
     "encode",
     "encode_primitive",
@@ -230,6 +236,75 @@ class ScenarioSpec(TypedDict):
     measurement_noise: Optional[NoiseSpec]
 
 
+# --------------------------------------------------------------------------- input-output family
+
+
+class TransferPlantSpec(TypedDict):
+    numerator: List[SignalSpec]  # (m + 1,), highest power first
+    denominator: List[SignalSpec]  # (n + 1,), highest power first
+    x0: Optional[List[float]]  # (n,)
+    input_disturbance: Optional[SignalSpec]
+
+
+class TransferFunctionSpec(TypedDict):
+    numerator: List[float]  # highest power first
+    denominator: List[float]
+
+
+class OutputBankSpec(TypedDict):
+    kind: Literal["output_indirect", "output_second_level"]
+    models: List[TransferFunctionSpec]  # (N,)
+    adaptive: List[bool]  # (N,)
+    gamma: float
+    alpha_gain: float
+    alpha0: Optional[List[float]]  # (N,)
+    estimator: EstimatorSpec
+    filter: Optional[List[float]]  # Lambda, (n + 1,)
+    control: bool
+    min_gain: Optional[float]
+    control_filter: Optional[List[float]]  # Lambda_0
+
+
+class OutputScenarioSpec(TypedDict):
+    family: Literal["output"]
+    plant: TransferPlantSpec
+    reference: Optional[TransferFunctionSpec]
+    controller: OutputBankSpec
+    reference_input: SignalSpec
+    t_final: float
+    dt: float
+    record_every: int
+    method: str
+    parameter_tolerance: float
+    tracking_tolerance: float
+    divergence_bound: float
+
+
+class OutputRunData(TypedDict):
+    """One input-output run's result (K recorded times); polynomials highest power first."""
+
+    time: np.ndarray  # (K,)
+    x_p: np.ndarray  # (K, n)
+    y: np.ndarray  # (K,)
+    y_m: Optional[np.ndarray]  # (K,), with control
+    output_error: Optional[np.ndarray]  # (K,) y - y_m, with control
+    u: np.ndarray  # (K,)
+    prediction_error: np.ndarray  # (K,) theta_hat^T omega - y
+    alpha: np.ndarray  # (K, N)
+    theta_hat: np.ndarray  # (K, 2n)
+    theta_models: np.ndarray  # (K, N, 2n)
+    identified_numerator: np.ndarray  # (K, m + 1)
+    identified_denominator: np.ndarray  # (K, n + 1)
+    plant_numerator: np.ndarray  # (K, m + 1)
+    plant_denominator: np.ndarray  # (K, n + 1)
+    metrics: Dict[str, float]
+    stats: StatsData
+    success: bool
+    message: str
+    log: List[str]
+    failure: Optional[FailureData]
+
+
 # --------------------------------------------------------------------------- what comes back
 
 
@@ -400,13 +475,9 @@ def _noise(noise: Optional[GaussianNoise], n: int) -> Optional[NoiseSpec]:
     return None if noise is None else {"std": noise.std_for(n), "seed": noise.seed}
 
 
-def encode(scenario: Scenario) -> ScenarioSpec:
-    """The specification of a scenario: what :func:`mmac._core.simulate` reads."""
-    n = scenario.n
+def _run_settings(scenario: Scenario) -> Dict[str, Any]:
+    """The input, timing and tolerances every family's specification has."""
     return {
-        "plant": _plant(scenario.plant),
-        "reference": encode_reference(scenario.reference),
-        "controller": _controller(scenario.controller, n),
         "reference_input": encode_signal(scenario.input_signal),
         "t_final": scenario.t_final,
         "dt": scenario.dt,
@@ -418,6 +489,25 @@ def encode(scenario: Scenario) -> ScenarioSpec:
         "parameter_tolerance": scenario.parameter_tolerance,
         "tracking_tolerance": scenario.tracking_tolerance,
         "divergence_bound": scenario.divergence_bound,
+    }
+
+
+def encode(scenario: Scenario) -> ScenarioSpec:
+    """The specification of a state-feedback scenario: what :func:`mmac._core.simulate` reads.
+    An input-output scenario (:func:`encode_output`) is refused, naming ``plant``: the paths
+    that call this one (sweeps, stores, configs) take state feedback only so far."""
+    if scenario.is_output:
+        raise fail(
+            "plant",
+            "sweeps, stores and sweep configs take companion-form plants (mmac.Plant) only so far; "
+            "run an mmac.TransferFunctionPlant with mmac.simulate",
+        )
+    n = scenario.n
+    return {
+        "plant": _plant(scenario.companion_plant),
+        "reference": encode_reference(scenario.state_reference),
+        "controller": _controller(scenario.controller, n),
+        **_run_settings(scenario),  # type: ignore[typeddict-item]
         "accumulate_excitation": scenario.accumulate_excitation,
         "record_excitation": scenario.record_excitation,
         "measurement_noise": _noise(scenario.measurement_noise, n),
@@ -458,10 +548,10 @@ def rebuild(spec: ScenarioSpec, like: Scenario) -> Scenario:
     if "theta" in plant:
         plant["theta"] = [decode_signal(s) for s in spec["plant"]["theta"]]
     if plant:
-        changes["plant"] = replace(like.plant, **plant)
+        changes["plant"] = replace(like.companion_plant, **plant)
     reference = _changed(spec["reference"], base["reference"])
     if reference:
-        changes["reference"] = replace(like.reference, **reference)
+        changes["reference"] = replace(like.state_reference, **reference)
     controller = _changed(spec["controller"], base["controller"])
     if controller:
         changes["controller"] = replace(like.controller, **controller)
@@ -471,3 +561,71 @@ def rebuild(spec: ScenarioSpec, like: Scenario) -> Scenario:
         if seed:
             changes["measurement_noise"] = replace(like.measurement_noise, **seed)
     return like.replace(**changes) if changes else like
+
+
+def _transfer_function(numerator: Any, denominator: Any) -> TransferFunctionSpec:
+    return {"numerator": _floats(numerator), "denominator": _floats(denominator)}
+
+
+def _output_controller(controller: OutputController) -> OutputBankSpec:
+    common = {
+        "gamma": controller.gamma,
+        "filter": None if controller.filter is None else _floats(controller.filter),
+        "control": controller.control,
+        "min_gain": controller.min_gain,
+        "control_filter": None if controller.control_filter is None else _floats(controller.control_filter),
+    }
+    if isinstance(controller, OutputIndirectMRAC):
+        numerator, denominator = controller.initial
+        return cast(
+            OutputBankSpec,
+            {
+                "kind": "output_indirect",
+                "models": [_transfer_function(numerator, denominator)],
+                "adaptive": [True],
+                "alpha_gain": 0.0,
+                "alpha0": None,
+                "estimator": {"kind": "differential"},
+                **common,
+            },
+        )
+    return cast(
+        OutputBankSpec,
+        {
+            "kind": "output_second_level",
+            "models": [_transfer_function(num, den) for num, den in controller.models],
+            "adaptive": list(controller.adaptive_mask),
+            "alpha_gain": controller.alpha_gain,
+            "alpha0": None if controller.alpha0 is None else _floats(controller.alpha0),
+            "estimator": _estimator(controller.estimator),
+            **common,
+        },
+    )
+
+
+def encode_output(scenario: Scenario) -> OutputScenarioSpec:
+    """The specification of an input-output scenario (a :class:`mmac.TransferFunctionPlant`)."""
+    plant = cast(TransferFunctionPlant, scenario.plant)
+    reference = scenario.reference
+    disturbance = cast(Optional[Signal], plant.input_disturbance)
+    return {
+        "family": "output",
+        "plant": {
+            "numerator": [encode_signal(s) for s in plant.numerator_signals],
+            "denominator": [encode_signal(s) for s in plant.denominator_signals],
+            "x0": None if plant.x0 is None else _floats(plant.x0),
+            "input_disturbance": None if disturbance is None else encode_signal(disturbance),
+        },
+        "reference": (
+            None
+            if not isinstance(reference, OutputReferenceModel)
+            else _transfer_function(reference.numerator, reference.denominator)
+        ),
+        "controller": _output_controller(cast(OutputController, scenario.controller)),
+        **_run_settings(scenario),  # type: ignore[typeddict-item]
+    }
+
+
+def encode_any(scenario: Scenario) -> Union[ScenarioSpec, OutputScenarioSpec]:
+    """:func:`encode` or :func:`encode_output`, as the scenario's family says."""
+    return encode_output(scenario) if scenario.is_output else encode(scenario)

@@ -16,7 +16,7 @@ from .experiments import example1, example1_controllers
 from .experiments.calibration import HOLDS_SOMEWHERE
 from .experiments.paper import PaperSettings
 from .result import Result
-from .simulation import simulate
+from .simulation import simulate_state as simulate
 
 __all__ = ["main"]
 

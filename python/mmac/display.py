@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import html
 import math
-from typing import TYPE_CHECKING, Any, Iterable, List, Mapping, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Iterable, List, Mapping, Sequence, Tuple, cast
 
 import numpy as np
+
+from .model.transfer import OutputReferenceModel, TransferFunctionPlant
 
 if TYPE_CHECKING:  # pragma: no cover
     from .model.scenario import Scenario
@@ -75,11 +77,14 @@ def controller_summary(controller: Any) -> str:
 def scenario_text(scenario: Scenario) -> str:
     """The compact ``repr`` of a scenario."""
     plant = "time-varying" if scenario.plant.is_time_varying else "constant"
+    if isinstance(scenario.plant, TransferFunctionPlant):
+        plant += f" transfer-function (relative degree {scenario.plant.relative_degree})"
+    actuator = getattr(scenario.plant, "actuator", None)
     extras = [
         name
         for name, present in (
             ("noise", scenario.measurement_noise is not None),
-            ("actuator", scenario.plant.actuator is not None),
+            ("actuator", actuator is not None),
             ("input disturbance", scenario.plant.input_disturbance is not None),
         )
         if present
@@ -96,19 +101,49 @@ def _vector(values: Any) -> str:
     return html.escape("[" + ", ".join(number(v) for v in np.ravel(values)) + "]")
 
 
+def _output_rows(scenario: Scenario) -> List[Tuple[str, str]]:
+    """The plant's and the reference model's rows of an input-output scenario."""
+    plant = cast(TransferFunctionPlant, scenario.plant)
+    numerator, denominator = plant.coefficients_at(0.0)
+    rows = [("plant", f"W_p(0): {_vector(numerator)} / {_vector(denominator)}")]
+    reference = scenario.reference
+    if isinstance(reference, OutputReferenceModel):
+        rows.append(
+            ("reference model", f"W_m: {_vector(reference.numerator)} / {_vector(reference.denominator)}")
+        )
+    else:
+        rows.append(("reference model", "none (identification only)"))
+    return rows
+
+
 def scenario_html(scenario: Scenario) -> str:
+    if scenario.is_output:
+        return _output_html(scenario)
     noise = scenario.measurement_noise
-    plant = f"n = {scenario.n}, θ_p(0) = {_vector(scenario.plant.theta_at(0.0))}"
+    plant = f"n = {scenario.n}, θ_p(0) = {_vector(scenario.companion_plant.theta_at(0.0))}"
     timing = (
         f"t_final = {number(scenario.t_final)} s, dt = {number(scenario.dt)} s, "
         f"{html.escape(str(scenario.method))}, {scenario.n_steps} steps"
     )
     rows = [
         ("plant", plant + (" (time-varying)" if scenario.plant.is_time_varying else "")),
-        ("reference model", f"θ_m = {_vector(scenario.reference.theta)}"),
+        ("reference model", f"θ_m = {_vector(scenario.state_reference.theta)}"),
         ("controller", html.escape(controller_summary(scenario.controller))),
         ("timing", timing),
         ("noise", "none" if noise is None else f"std {_vector(noise.std)}, seed {noise.seed}"),
+    ]
+    return _box("mmac.Scenario", _table(rows))
+
+
+def _output_html(scenario: Scenario) -> str:
+    timing = (
+        f"t_final = {number(scenario.t_final)} s, dt = {number(scenario.dt)} s, "
+        f"{html.escape(str(scenario.method))}, {scenario.n_steps} steps"
+    )
+    rows = [
+        *_output_rows(scenario),
+        ("controller", html.escape(controller_summary(scenario.controller))),
+        ("timing", timing),
     ]
     return _box("mmac.Scenario", _table(rows))
 

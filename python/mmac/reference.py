@@ -146,9 +146,9 @@ class _ClosedLoop:
         self.scenario = scenario
         controller = scenario.controller
         self.n = n = scenario.n
-        self.theta_m = np.array(scenario.reference.theta)
+        self.theta_m = np.array(scenario.state_reference.theta)
         self.a_m = companion(self.theta_m)
-        self.p_b = scenario.reference.p[:, -1]
+        self.p_b = scenario.state_reference.p[:, -1]
         self.b = np.eye(n)[-1]
         self.direct = isinstance(controller, DirectMRAC)
         self.gamma = controller.gamma
@@ -172,7 +172,7 @@ class _ClosedLoop:
         self.switching = controller if isinstance(controller, SwitchingTuning) else None
         estimator = getattr(controller, "estimator", None)
         self.forgetting = estimator if isinstance(estimator, Forgetting) else None
-        plant = scenario.plant
+        plant = scenario.companion_plant
         self.actuator = plant.actuator if plant.actuator_states > 0 else None
         self.layout = _Layout(
             n,
@@ -210,8 +210,9 @@ class _ClosedLoop:
         s, L = self.scenario, self.layout
         controller = s.controller
         x = np.zeros(L.dim)
-        x[L.x_p] = np.asarray(s.plant.x0)
-        x[L.x_m] = np.asarray(s.reference.x0 if s.reference.x0 is not None else s.plant.x0)
+        plant, reference = s.companion_plant, s.state_reference
+        x[L.x_p] = np.asarray(plant.x0)
+        x[L.x_m] = np.asarray(reference.x0 if reference.x0 is not None else plant.x0)
         if isinstance(controller, DirectMRAC):
             x[L.gains] = np.asarray(controller.k0) if controller.k0 is not None else np.zeros(self.n)
             return x
@@ -221,7 +222,7 @@ class _ClosedLoop:
             models = np.asarray(controller.models)
         if isinstance(controller, SwitchingTuning):
             x[L.alpha_bar] = np.eye(self.n_models)[controller.initial_model][:-1]
-        x[L.x_models] = np.tile(np.asarray(s.plant.x0), self.n_models)
+        x[L.x_models] = np.tile(np.asarray(plant.x0), self.n_models)
         x[L.theta_models] = models.ravel()
         if isinstance(controller, SecondLevel):
             uniform = np.full(self.n_models, 1.0 / self.n_models)
@@ -232,7 +233,7 @@ class _ClosedLoop:
     def inputs(self, t: float) -> Inputs:
         """theta_p(t), shape (n,), r(t), d_u(t) and d_x(t), shape (n,) (zeros without
         disturbances)."""
-        plant = self.scenario.plant
+        plant = self.scenario.companion_plant
         theta_p = np.array([float(evaluate_signal(s, t)) for s in plant.signals])
         # The plant stored both disturbances as signals.
         input_disturbance = cast(Optional[Signal], plant.input_disturbance)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any, Dict, List, Optional
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -66,6 +66,20 @@ class Stats:
     backend: str
 
 
+def read_status(data: Any, backend: str) -> Tuple[Metrics, Stats]:
+    """The metrics and statistics of a run's data dict (either family's)."""
+    stats = data["stats"]
+    return (
+        Metrics(**{k: float(v) for k, v in data["metrics"].items()}),
+        Stats(
+            steps=int(stats["steps"]),
+            rhs_evaluations=int(stats["rhs_evaluations"]),
+            wall_time=float(stats["wall_time"]),
+            backend=backend,
+        ),
+    )
+
+
 class Result:
     """The outcome of :func:`mmac.simulate`.
 
@@ -118,14 +132,7 @@ class Result:
         self.theta_models: Optional[np.ndarray] = data["theta_models"]
         self.k: Optional[np.ndarray] = data["k"]
         self.e_matrix_min_singular: Optional[np.ndarray] = data["e_matrix_min_singular"]
-        self.metrics = Metrics(**{k: float(v) for k, v in data["metrics"].items()})
-        stats = data["stats"]
-        self.stats = Stats(
-            steps=int(stats["steps"]),
-            rhs_evaluations=int(stats["rhs_evaluations"]),
-            wall_time=float(stats["wall_time"]),
-            backend=backend,
-        )
+        self.metrics, self.stats = read_status(data, backend)
         self.success: bool = bool(data["success"])
         self.message: str = str(data["message"])
         self.failure: Optional[FailureData] = data.get("failure")

@@ -3,7 +3,7 @@ measures how strongly a pilot run excites the second level."""
 
 from __future__ import annotations
 
-from typing import Any, Callable, Optional
+from typing import TYPE_CHECKING, Any, Callable, Optional, Union, cast
 
 import numpy as np
 
@@ -11,14 +11,20 @@ from .errors import ConfigurationError, IntegrationError
 from .model._validate import fail
 from .model.controllers import SecondLevel
 from .model.scenario import Scenario
+from .output_result import OutputResult
 from .result import Result
 
-__all__ = ["simulate", "excitation", "BACKENDS"]
+if TYPE_CHECKING:  # pragma: no cover
+    from ._spec import OutputRunData
+
+__all__ = ["simulate", "simulate_state", "excitation", "BACKENDS"]
 
 BACKENDS = ("rust", "numpy")
 
 
-def simulate(scenario: Scenario, *, backend: str = "rust", raise_on_failure: bool = True) -> Result:
+def simulate(
+    scenario: Scenario, *, backend: str = "rust", raise_on_failure: bool = True
+) -> Union[Result, OutputResult]:
     """Integrates one scenario.
 
     Parameters
@@ -33,7 +39,9 @@ def simulate(scenario: Scenario, *, backend: str = "rust", raise_on_failure: boo
 
     Returns
     -------
-    Result
+    Result or OutputResult
+        :class:`OutputResult` for an input-output scenario (a :class:`mmac.TransferFunctionPlant`),
+        :class:`Result` otherwise.
 
     Raises
     ------
@@ -49,13 +57,22 @@ def simulate(scenario: Scenario, *, backend: str = "rust", raise_on_failure: boo
     return run(scenario, backend=backend, raise_on_failure=raise_on_failure)
 
 
+def simulate_state(scenario: Scenario, *, backend: str = "rust", raise_on_failure: bool = True) -> Result:
+    """:func:`simulate` for a state-feedback scenario, typed as such (what the experiments,
+    sweeps and the command line call); an input-output scenario is refused, naming ``plant``."""
+    result = run(scenario, backend=backend, raise_on_failure=raise_on_failure)
+    if not isinstance(result, Result):
+        raise fail("plant", "expected a state-feedback scenario (an mmac.Plant)")
+    return result
+
+
 def run(
     scenario: Scenario,
     *,
     backend: str = "rust",
     raise_on_failure: bool = True,
     poll: Optional[Callable[[], Any]] = None,
-) -> Result:
+) -> Union[Result, OutputResult]:
     """:func:`simulate` with ``poll``: called about every 0.1 s of a long Rust run, from the
     thread that runs it; an exception from it stops the run and propagates (how
     :func:`mmac.simulate_many` stops its worker threads, which never see Ctrl-C)."""
@@ -63,17 +80,19 @@ def run(
         raise ConfigurationError(
             f"scenario: expected mmac.Scenario, got {type(scenario).__name__}", field="scenario"
         )
-    if backend == "rust":
+    if backend not in BACKENDS:
+        raise ConfigurationError(f"backend: expected one of {BACKENDS}, got {backend!r}", field="backend")
+    result: Union[Result, OutputResult]
+    if scenario.is_output:
+        result = OutputResult(scenario, _run_output(scenario, backend, poll), backend)
+    elif backend == "rust":
         from . import _core, _spec
 
-        data = _core.simulate(_spec.encode(scenario), poll)
-    elif backend == "numpy":
+        result = Result(scenario, _core.simulate(_spec.encode(scenario), poll), backend)
+    else:
         from . import reference
 
-        data = reference.simulate(scenario)
-    else:
-        raise ConfigurationError(f"backend: expected one of {BACKENDS}, got {backend!r}", field="backend")
-    result = Result(scenario, data, backend)
+        result = Result(scenario, reference.simulate(scenario), backend)
     if not result.success and raise_on_failure:
         failure = result.failure
         raise IntegrationError(
@@ -83,6 +102,16 @@ def run(
             result=result,
         )
     return result
+
+
+def _run_output(scenario: Scenario, backend: str, poll: Optional[Callable[[], Any]]) -> OutputRunData:
+    if backend == "rust":
+        from . import _core, _spec
+
+        return _core.simulate(_spec.encode_output(scenario), poll)
+    from . import reference_output
+
+    return cast("OutputRunData", reference_output.simulate(scenario))
 
 
 def excitation(scenario: Scenario, t_window: float, *, backend: str = "rust") -> float:
@@ -114,7 +143,7 @@ def excitation(scenario: Scenario, t_window: float, *, backend: str = "rust") ->
             f"expected mmac.SecondLevel, got {type(scenario.controller).__name__}",
         )
     pilot = scenario.replace(t_final=t_window, record_every=10**9, accumulate_excitation=True)
-    gram = simulate(pilot, backend=backend).excitation_gram
+    gram = simulate_state(pilot, backend=backend).excitation_gram
     if gram is None:  # SecondLevel guarantees N >= 2, for which the core always returns it
         raise RuntimeError("the pilot run returned no excitation Gram matrix")
     return float(np.linalg.eigvalsh(gram).min())

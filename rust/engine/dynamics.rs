@@ -770,7 +770,7 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
                 let alpha_start = (2 + 2 * n_models) * n;
                 let alpha_bar = alpha_start..alpha_start + n_models - 1;
                 let (head, tail) = dx.split_at_mut(range.start);
-                forgetting::derivative(
+                forgetting::state_feedback_derivative(
                     (n, n_models),
                     (*sigma, self.law.alpha_gain),
                     (&x[models], measured),

@@ -11,4 +11,5 @@ pub mod lane;
 pub mod layout;
 pub mod metrics;
 pub mod noise;
+pub mod output_loop;
 pub mod simulate;

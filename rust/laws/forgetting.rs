@@ -17,14 +17,17 @@
 use crate::engine::lane::Lane;
 use crate::engine::layout::packed_len;
 
-/// The memory's derivative (into `dmemory`, M packed then v) and ᾱ̇ (into `dalpha_bar`) for a
-/// bank of `n_models` models of order n, whose states `x_models` are (N·n) and whose
-/// measured plant state is `measured` (n). `memory` is (N−1)N/2 + N − 1, `alpha_bar` N − 1.
+/// The memory's derivative (into `dmemory`, M packed then v) and ᾱ̇ (into `dalpha_bar`) for
+/// `n_models` models whose regressor E has `rows` rows: `column(i, j)` is E's entry (j, i),
+/// `last_error(j)` is e_N's entry j. `memory` is (N−1)N/2 + N − 1, `alpha_bar` N − 1.
+///
+/// State feedback passes E = [x_i − x_N] (n rows) and e_N = x_N − x̃_p; output feedback one
+/// row, ẽ_i / m and e_N / m, so that the products carry the normalization 1/m².
 #[inline(always)]
 pub fn derivative<T: Lane>(
-    (n, n_models): (usize, usize),
+    (rows, n_models): (usize, usize),
     (sigma, alpha_gain): (T, T),
-    (x_models, measured): (&[T], &[T]),
+    (column, last_error): (impl Fn(usize, usize) -> T, impl Fn(usize) -> T),
     (alpha_bar, memory): (&[T], &[T]),
     dalpha_bar: &mut [T],
     dmemory: &mut [T],
@@ -32,8 +35,6 @@ pub fn derivative<T: Lane>(
     let unknowns = n_models - 1;
     let (m_packed, v) = memory.split_at(packed_len(unknowns));
     let (dm_packed, dv) = dmemory.split_at_mut(packed_len(unknowns));
-    let x_last = &x_models[unknowns * n..n_models * n];
-    let column = |i: usize, j: usize| x_models[i * n + j] - x_last[j];
     // ᾱ̇_i accumulates v_i + Σ_k M_ik ᾱ_k, k ascending (row i's entries left of the diagonal
     // come from the rows above it).
     dalpha_bar[..unknowns].copy_from_slice(&v[..unknowns]);
@@ -41,7 +42,7 @@ pub fn derivative<T: Lane>(
     for i in 0..unknowns {
         for k in i..unknowns {
             let mut gram = T::splat(0.0);
-            for j in 0..n {
+            for j in 0..rows {
                 gram += column(i, j) * column(k, j);
             }
             let m_ik = m_packed[packed];
@@ -53,14 +54,38 @@ pub fn derivative<T: Lane>(
             packed += 1;
         }
         let mut correlation = T::splat(0.0);
-        for j in 0..n {
-            correlation += column(i, j) * (x_last[j] - measured[j]);
+        for j in 0..rows {
+            correlation += column(i, j) * last_error(j);
         }
         dv[i] = -sigma * v[i] + correlation;
     }
     for rate in &mut dalpha_bar[..unknowns] {
         *rate = -alpha_gain * *rate;
     }
+}
+
+/// [`derivative`] for a state-feedback bank: E = [x_i − x_N] over the models' states
+/// `x_models` (N·n) and e_N = x_N − `measured` (n).
+#[inline(always)]
+pub fn state_feedback_derivative<T: Lane>(
+    (n, n_models): (usize, usize),
+    gains: (T, T),
+    (x_models, measured): (&[T], &[T]),
+    state: (&[T], &[T]),
+    dalpha_bar: &mut [T],
+    dmemory: &mut [T],
+) {
+    let x_last = &x_models[(n_models - 1) * n..n_models * n];
+    let column = |i: usize, j: usize| x_models[i * n + j] - x_last[j];
+    let last_error = |j: usize| x_last[j] - measured[j];
+    derivative(
+        (n, n_models),
+        gains,
+        (column, last_error),
+        state,
+        dalpha_bar,
+        dmemory,
+    );
 }
 
 #[cfg(test)]
@@ -95,7 +120,7 @@ mod tests {
         ];
         let memory = [m[0], m[1], m[2], v[0], v[1]];
         let (mut dalpha, mut dmemory) = ([0.0; 2], [0.0; 5]);
-        derivative(
+        state_feedback_derivative(
             (n, n_models),
             (0.5, 2.0),
             (&x_models, &measured),
@@ -113,7 +138,7 @@ mod tests {
         }
         // Away from ᾱ*: ᾱ̇ = −γ_α M (ᾱ − ᾱ*).
         let alpha = [0.0, 0.0];
-        derivative(
+        state_feedback_derivative(
             (n, n_models),
             (0.5, 2.0),
             (&x_models, &measured),

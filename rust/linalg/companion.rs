@@ -57,7 +57,7 @@ pub fn is_hurwitz(theta: &[f64]) -> bool {
 
 /// Routh–Hurwitz test for a real polynomial with positive leading coefficient, highest power
 /// first. Every first-column entry must be strictly positive.
-fn routh_stable(coefficients: &[f64]) -> bool {
+pub(crate) fn routh_stable(coefficients: &[f64]) -> bool {
     if coefficients.iter().any(|c| !c.is_finite() || *c <= 0.0) {
         // A necessary condition: all coefficients of a Hurwitz polynomial share the sign.
         return false;

@@ -456,40 +456,7 @@ impl Scenario {
     }
 
     fn validate_timing(&self) -> Result<()> {
-        require_positive_finite("dt", self.dt)?;
-        require_positive_finite("t_final", self.t_final)?;
-        if self.dt > self.t_final {
-            return Err(Error::config(
-                "dt",
-                format!(
-                    "expected dt <= t_final = {}, got dt = {}",
-                    self.t_final, self.dt
-                ),
-            ));
-        }
-        let steps = self.t_final / self.dt;
-        if (steps - steps.round()).abs() > STEP_COUNT_TOLERANCE * steps.max(1.0) {
-            return Err(Error::config(
-                "dt",
-                format!(
-                    "expected t_final / dt to be a whole number of steps, got {} / {} = {steps}",
-                    self.t_final, self.dt
-                ),
-            ));
-        }
-        if steps.round() > 1e10 {
-            return Err(Error::config(
-                "dt",
-                format!("expected at most 1e10 steps, got {steps:.3e}"),
-            ));
-        }
-        if self.record_every < 1 {
-            return Err(Error::config(
-                "record_every",
-                "expected an integer >= 1, got 0",
-            ));
-        }
-        Ok(())
+        validate_timing(self.t_final, self.dt, self.record_every)
     }
 
     /// Recorded times, at most: every `record_every` steps, the last step and a failure's last
@@ -781,7 +748,42 @@ fn require_affinely_independent(models: &[Vec<f64>]) -> Result<()> {
     ))
 }
 
-fn require_positive_finite(field: &str, value: f64) -> Result<()> {
+/// Checks `dt`, `t_final` (a whole number of steps, at most 1e10) and `record_every` (≥ 1):
+/// the timing of every kind of scenario.
+pub(crate) fn validate_timing(t_final: f64, dt: f64, record_every: usize) -> Result<()> {
+    require_positive_finite("dt", dt)?;
+    require_positive_finite("t_final", t_final)?;
+    if dt > t_final {
+        return Err(Error::config(
+            "dt",
+            format!("expected dt <= t_final = {t_final}, got dt = {dt}"),
+        ));
+    }
+    let steps = t_final / dt;
+    if (steps - steps.round()).abs() > STEP_COUNT_TOLERANCE * steps.max(1.0) {
+        return Err(Error::config(
+            "dt",
+            format!(
+                "expected t_final / dt to be a whole number of steps, got {t_final} / {dt} = {steps}"
+            ),
+        ));
+    }
+    if steps.round() > 1e10 {
+        return Err(Error::config(
+            "dt",
+            format!("expected at most 1e10 steps, got {steps:.3e}"),
+        ));
+    }
+    if record_every < 1 {
+        return Err(Error::config(
+            "record_every",
+            "expected an integer >= 1, got 0",
+        ));
+    }
+    Ok(())
+}
+
+pub(crate) fn require_positive_finite(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
@@ -792,7 +794,7 @@ fn require_positive_finite(field: &str, value: f64) -> Result<()> {
     }
 }
 
-fn require_nonnegative(field: &str, value: f64) -> Result<()> {
+pub(crate) fn require_nonnegative(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {

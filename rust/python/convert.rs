@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::engine::metrics::Metrics;
-use crate::engine::simulate::Simulation;
+use crate::engine::simulate::{Simulation, Stats};
 use crate::error::{Error, Result};
 use crate::model::scenario::{
     Actuator, AdaptiveLaw, Controller, Estimator, MeasurementNoise, Method, Modification, Plant,
@@ -19,13 +19,13 @@ use crate::model::scenario::{
 use crate::model::signal::{Primitive, Signal};
 
 /// A value of the specification together with its dotted path, for error messages.
-struct Node<'py> {
-    value: Bound<'py, PyAny>,
-    path: String,
+pub(super) struct Node<'py> {
+    pub(super) value: Bound<'py, PyAny>,
+    pub(super) path: String,
 }
 
 impl<'py> Node<'py> {
-    fn root(value: &Bound<'py, PyAny>, path: &str) -> Self {
+    pub(super) fn root(value: &Bound<'py, PyAny>, path: &str) -> Self {
         Node {
             value: value.clone(),
             path: path.to_string(),
@@ -41,7 +41,7 @@ impl<'py> Node<'py> {
     }
 
     /// The entry `key` of a dict; `None` if it is absent or Python `None`.
-    fn optional(&self, key: &str) -> Result<Option<Node<'py>>> {
+    pub(super) fn optional(&self, key: &str) -> Result<Option<Node<'py>>> {
         let dict = self.value.cast::<PyDict>().map_err(|_| {
             Error::config(
                 &self.path,
@@ -57,7 +57,7 @@ impl<'py> Node<'py> {
         }))
     }
 
-    fn get(&self, key: &str) -> Result<Node<'py>> {
+    pub(super) fn get(&self, key: &str) -> Result<Node<'py>> {
         self.optional(key)?
             .ok_or_else(|| Error::config(self.child_path(key), "missing required field"))
     }
@@ -78,23 +78,23 @@ impl<'py> Node<'py> {
         })
     }
 
-    fn f64(&self) -> Result<f64> {
+    pub(super) fn f64(&self) -> Result<f64> {
         self.extract("a number")
     }
 
-    fn usize(&self) -> Result<usize> {
+    pub(super) fn usize(&self) -> Result<usize> {
         self.extract("a non-negative integer")
     }
 
-    fn bool(&self) -> Result<bool> {
+    pub(super) fn bool(&self) -> Result<bool> {
         self.extract("a bool")
     }
 
-    fn string(&self) -> Result<String> {
+    pub(super) fn string(&self) -> Result<String> {
         self.extract("a string")
     }
 
-    fn items(&self) -> Result<Vec<Node<'py>>> {
+    pub(super) fn items(&self) -> Result<Vec<Node<'py>>> {
         let list = self.value.cast::<PyList>().map_err(|_| {
             Error::config(
                 &self.path,
@@ -111,7 +111,7 @@ impl<'py> Node<'py> {
             .collect())
     }
 
-    fn vec_f64(&self) -> Result<Vec<f64>> {
+    pub(super) fn vec_f64(&self) -> Result<Vec<f64>> {
         self.items()?.iter().map(Node::f64).collect()
     }
 }
@@ -129,7 +129,7 @@ pub fn signal_from_spec(spec: &Bound<'_, PyAny>, path: &str) -> Result<Signal> {
     signal_from_node(&Node::root(spec, path))
 }
 
-fn signal_from_node(node: &Node<'_>) -> Result<Signal> {
+pub(super) fn signal_from_node(node: &Node<'_>) -> Result<Signal> {
     let offset = node.get("offset")?.f64()?;
     let mut terms = Vec::new();
     for term in node.get("terms")?.items()? {
@@ -188,7 +188,6 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
     let plant = root.get("plant")?;
     let reference = root.get("reference")?;
     let controller = root.get("controller")?;
-    let method = root.get("method")?;
     Ok(Scenario {
         plant: Plant {
             theta: plant
@@ -219,16 +218,7 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
         t_final: root.get("t_final")?.f64()?,
         dt: root.get("dt")?.f64()?,
         record_every: root.get("record_every")?.usize()?,
-        method: match method.string()?.as_str() {
-            "rk4" => Method::Rk4,
-            "euler" => Method::Euler,
-            other => {
-                return Err(Error::config(
-                    method.path,
-                    format!("expected \"rk4\" or \"euler\", got {other:?}"),
-                ))
-            }
-        },
+        method: method_from_node(&root.get("method")?)?,
         parameter_tolerance: root.get("parameter_tolerance")?.f64()?,
         tracking_tolerance: root.get("tracking_tolerance")?.f64()?,
         divergence_bound: root.get("divergence_bound")?.f64()?,
@@ -244,6 +234,18 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
             })
             .transpose()?,
     })
+}
+
+/// `"rk4"` or `"euler"`.
+pub(super) fn method_from_node(node: &Node<'_>) -> Result<Method> {
+    match node.string()?.as_str() {
+        "rk4" => Ok(Method::Rk4),
+        "euler" => Ok(Method::Euler),
+        other => Err(Error::config(
+            &node.path,
+            format!("expected \"rk4\" or \"euler\", got {other:?}"),
+        )),
+    }
 }
 
 /// Reads a reference model specification `{"theta", "q", "x0"}` found at `path`.
@@ -401,7 +403,7 @@ fn bank_from_node(node: &Node<'_>) -> Result<(Vec<Vec<f64>>, Vec<bool>)> {
     Ok((models, adaptive))
 }
 
-fn estimator_from_node(node: &Node<'_>) -> Result<Estimator> {
+pub(super) fn estimator_from_node(node: &Node<'_>) -> Result<Estimator> {
     let kind = node.get("kind")?;
     match kind.string()?.as_str() {
         "differential" => Ok(Estimator::Differential),
@@ -477,21 +479,7 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
     } else {
         out.set_item("k", matrix(trace.k, n)?)?;
     }
-
-    let metrics = PyDict::new(py);
-    for (name, value) in Metrics::NAMES.into_iter().zip(m.values()) {
-        metrics.set_item(name, value)?;
-    }
-    out.set_item("metrics", metrics)?;
-
-    let stats = PyDict::new(py);
-    stats.set_item("steps", run_stats.steps)?;
-    stats.set_item("rhs_evaluations", run_stats.rhs_evaluations)?;
-    stats.set_item("wall_time", run_stats.wall_time)?;
-    out.set_item("stats", stats)?;
-
-    out.set_item("success", success)?;
-    out.set_item("message", message)?;
+    write_status(&out, &m, &run_stats, (success, &message, failure.as_ref()))?;
     out.set_item("log", log)?;
     out.set_item("switches", switches)?;
     match excitation_gram {
@@ -504,6 +492,31 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
         }
         None => out.set_item("excitation_gram", py.None())?,
     }
+    Ok(out)
+}
+
+/// Writes what every run's dict has besides its record: `metrics` (the names of
+/// [`Metrics::NAMES`]), `stats`, `success`, `message` and `failure` (`{time, part, value}` of
+/// a divergence, else None).
+pub(super) fn write_status(
+    out: &Bound<'_, PyDict>,
+    metrics: &Metrics,
+    stats: &Stats,
+    (success, message, failure): (bool, &str, Option<&Error>),
+) -> PyResult<()> {
+    let py = out.py();
+    let values = PyDict::new(py);
+    for (name, value) in Metrics::NAMES.into_iter().zip(metrics.values()) {
+        values.set_item(name, value)?;
+    }
+    out.set_item("metrics", values)?;
+    let counts = PyDict::new(py);
+    counts.set_item("steps", stats.steps)?;
+    counts.set_item("rhs_evaluations", stats.rhs_evaluations)?;
+    counts.set_item("wall_time", stats.wall_time)?;
+    out.set_item("stats", counts)?;
+    out.set_item("success", success)?;
+    out.set_item("message", message)?;
     match failure {
         Some(Error::Integration {
             time, part, value, ..
@@ -516,5 +529,5 @@ pub fn simulation_to_dict(py: Python<'_>, simulation: Simulation) -> PyResult<Bo
         }
         _ => out.set_item("failure", py.None())?,
     }
-    Ok(out)
+    Ok(())
 }

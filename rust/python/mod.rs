@@ -6,12 +6,14 @@ mod batch;
 mod convert;
 mod encode;
 mod errors;
+mod output;
 mod watch;
 
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::engine::output_loop::run_output;
 use crate::engine::simulate::run_prepared_cancellable;
 
 /// Runs with more steps than this are watched for Ctrl-C: at 0.1-1 µs per step, shorter ones
@@ -33,6 +35,9 @@ fn simulate<'py>(
     poll: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     errors::guard(py, || {
+        if output::is_output_spec(spec).map_err(|e| errors::to_py_err(py, e))? {
+            return simulate_output(py, spec, poll);
+        }
         let scenario = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
         let prepared = scenario.prepare().map_err(|e| errors::to_py_err(py, e))?;
         // Everything the loop needs is owned by `prepared`; no Python object crosses. A long
@@ -59,14 +64,45 @@ fn simulate<'py>(
     })
 }
 
+/// [`simulate`] for the input-output family.
+fn simulate_output<'py>(
+    py: Python<'py>,
+    spec: &Bound<'py, PyAny>,
+    poll: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let scenario = output::output_scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
+    let prepared = scenario.prepare().map_err(|e| errors::to_py_err(py, e))?;
+    let simulation = if prepared.n_steps <= WATCHED_STEPS {
+        py.detach(|| errors::catch_panic(|| run_output(&prepared, None)))
+            .map_err(|message| errors::internal_error(py, &message))?
+    } else {
+        watch::watched(
+            py,
+            |cancel| run_output(&prepared, Some(cancel)),
+            || match &poll {
+                Some(callback) => callback.call0().map(drop),
+                None => Ok(()),
+            },
+        )?
+    };
+    let simulation = simulation.map_err(|e| errors::to_py_err(py, e))?;
+    output::output_simulation_to_dict(py, simulation)
+}
+
 /// Validates a scenario specification the way `simulate` would, without running it: the one
 /// validation of every field (raises `ConfigurationError` naming the field).
 #[pyfunction]
 fn validate(py: Python<'_>, spec: &Bound<'_, PyAny>) -> PyResult<()> {
     errors::guard(py, || {
-        convert::scenario_from_spec(spec)
-            .and_then(|scenario| scenario.prepare().map(drop))
-            .map_err(|e| errors::to_py_err(py, e))
+        let checked = match output::is_output_spec(spec) {
+            Ok(true) => output::output_scenario_from_spec(spec)
+                .and_then(|scenario| scenario.prepare().map(drop)),
+            Ok(false) => {
+                convert::scenario_from_spec(spec).and_then(|scenario| scenario.prepare().map(drop))
+            }
+            Err(error) => Err(error),
+        };
+        checked.map_err(|e| errors::to_py_err(py, e))
     })
 }
 

@@ -16,7 +16,7 @@ from .. import placement
 from ..model.controllers import Algebraic, SecondLevel
 from ..model.scenario import Plant, ReferenceModel, Scenario
 from ..result import Result
-from ..simulation import simulate
+from ..simulation import simulate_state as simulate
 from ._common import markdown_table, rounded
 from .example1 import example1, example1_reference_input
 from .time_varying import time_varying_scenario, varying_models, varying_plant_theta

@@ -19,7 +19,7 @@ from typing import Any, Dict, List, Mapping, Tuple
 import numpy as np
 
 from ..model.controllers import SecondLevel
-from ..sweep.runner import simulate_many
+from ..sweep.runner import simulate_many_state as simulate_many
 from .calibration import FAILED, CalibratedClaim, Columns, Experiment, OpenChoice, with_defaults
 from .design import bank_measures, fixed_adaptive_hybrid
 from .reporting import ABOUT_TOLERANCE, Claim, FigureReport, Quantity, finite_or_none

@@ -29,7 +29,7 @@ from ..model.controllers import Forgetting, SecondLevel
 from ..model.scenario import Plant, Scenario
 from ..model.signals import Signal, piecewise
 from ..result import Result
-from ..simulation import simulate
+from ..simulation import simulate_state as simulate
 from ._common import markdown_table, rms, significant
 from .example1 import EXAMPLE1_MODELS, EXAMPLE1_THETA_P, example1
 from .time_varying import time_varying_scenario, varying_models, varying_plant_theta

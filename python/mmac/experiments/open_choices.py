@@ -30,7 +30,7 @@ from ..model.scenario import ReferenceModel, Scenario
 from ..model.signals import Signal, sine
 from ..sweep import sweep
 from ..sweep.result import SweepResult
-from ..sweep.runner import simulate_many
+from ..sweep.runner import simulate_many_state as simulate_many
 from .calibration import FAILED, CalibratedClaim, Columns, Experiment, OpenChoice, with_defaults
 from .example1 import EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P, example1, example1_models_centroid
 from .fixed_adaptive import fixed_adaptive_experiment

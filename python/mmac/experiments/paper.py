@@ -28,7 +28,8 @@ from ..model._validate import fail
 from ..model.controllers import Controller, IndirectMRAC, SecondLevel
 from ..model.signals import Signal, sine, square
 from ..result import Result
-from ..simulation import BACKENDS, simulate
+from ..simulation import BACKENDS
+from ..simulation import simulate_state as simulate
 from .conditioning import PAPER_ALPHA1, PAPER_E_INVERSE, conditioning_search, integration_drift
 from .design import ALGEBRAIC_MODELS, ALGEBRAIC_THETA_M, ALGEBRAIC_THETA_P, algebraic_estimation
 from .example1 import (

@@ -19,8 +19,8 @@ from ..model.robust import FirstOrderLag, SigmaModification
 from ..model.scenario import Plant, Scenario
 from ..model.signals import step
 from ..result import Result
-from ..simulation import simulate
-from ..sweep.runner import simulate_many
+from ..simulation import simulate_state as simulate
+from ..sweep.runner import simulate_many_state as simulate_many
 from .example1 import EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P, example1, example1_models_centroid
 from .reporting import finite_or_none, norms, settle_time
 from .statistics import zero_mean_test

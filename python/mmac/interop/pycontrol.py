@@ -212,3 +212,21 @@ def to_control(result: Result) -> Any:
         success=result.success,
         message=result.message,
     )
+
+
+def transfer_function_coefficients(sys: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(numerator, denominator) of a SISO python-control system's transfer function, highest
+    power first, made monic (both divided by the denominator's leading coefficient) and with
+    the numerator's leading zeros dropped."""
+    control = require_control()
+    if not (sys.ninputs == 1 and sys.noutputs == 1):
+        raise fail("sys", f"expected a SISO system, got {sys.ninputs} inputs and {sys.noutputs} outputs")
+    tf = control.tf(sys)
+    numerator = np.atleast_1d(np.squeeze(np.asarray(tf.num[0][0], dtype=float)))
+    denominator = np.atleast_1d(np.squeeze(np.asarray(tf.den[0][0], dtype=float)))
+    nonzero = np.flatnonzero(numerator)
+    if nonzero.size == 0:
+        raise fail("sys", "expected a nonzero transfer function")
+    numerator = numerator[nonzero[0] :]
+    lead = denominator[0]
+    return numerator / lead, denominator / lead

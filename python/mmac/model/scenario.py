@@ -17,11 +17,12 @@ import numpy.typing as npt
 from .. import _core, _spec
 from ..errors import HullWarning
 from ._validate import fail, integer, number, number_rows, numbers, sequence
-from .controllers import CONTROLLERS, Controller, SecondLevel
+from .controllers import CONTROLLERS, SecondLevel
 from .linalg import companion, solve_lyapunov
 from .noise import GaussianNoise
 from .robust import Actuator, FirstOrderLag, SecondOrderLag
 from .signals import Signal, as_signal
+from .transfer import OUTPUT_CONTROLLERS, OutputReferenceModel, TransferFunctionPlant
 
 __all__ = ["Plant", "ReferenceModel", "Scenario"]
 
@@ -175,11 +176,17 @@ class ReferenceModel:
 class Scenario:
     """One closed-loop simulation.
 
+    Two families: state feedback (a companion-form :class:`Plant`, a :class:`ReferenceModel`
+    and a state-feedback controller) and input-output (a :class:`mmac.TransferFunctionPlant`,
+    an :class:`mmac.OutputReferenceModel` or None for identification only, and an
+    :class:`mmac.OutputIndirectMRAC` or :class:`mmac.OutputSecondLevel`).
+
     Parameters
     ----------
-    plant : Plant
-    reference : ReferenceModel
-    controller : DirectMRAC, IndirectMRAC, SecondLevel or SwitchingTuning
+    plant : Plant or TransferFunctionPlant
+    reference : ReferenceModel, OutputReferenceModel or None
+    controller : DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning, or (input-output)
+        OutputIndirectMRAC, OutputSecondLevel
     reference_input : Signal or float
         r(t).
     t_final : float
@@ -209,9 +216,9 @@ class Scenario:
         the metrics measure the true errors.
     """
 
-    plant: Plant
-    reference: ReferenceModel
-    controller: Controller
+    plant: Union[Plant, TransferFunctionPlant]
+    reference: Optional[Union[ReferenceModel, OutputReferenceModel]]
+    controller: Any
     reference_input: Union[Signal, float] = field(default_factory=lambda: Signal(0.0))
     t_final: float = 10.0
     dt: float = 1e-3
@@ -225,16 +232,10 @@ class Scenario:
     measurement_noise: Optional[GaussianNoise] = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.plant, Plant):
-            raise fail("plant", f"expected mmac.Plant, got {type(self.plant).__name__}")
-        if not isinstance(self.reference, ReferenceModel):
-            raise fail("reference", f"expected mmac.ReferenceModel, got {type(self.reference).__name__}")
-        if not isinstance(self.controller, CONTROLLERS):
-            raise fail(
-                "controller",
-                "expected mmac.DirectMRAC, IndirectMRAC, SecondLevel or SwitchingTuning, "
-                f"got {type(self.controller).__name__}",
-            )
+        if isinstance(self.plant, TransferFunctionPlant):
+            self._check_output_family()
+        else:
+            self._check_state_family()
         if self.measurement_noise is not None and not isinstance(self.measurement_noise, GaussianNoise):
             raise fail(
                 "measurement_noise",
@@ -249,19 +250,71 @@ class Scenario:
             if not isinstance(flag, (bool, np.bool_)):
                 raise fail(name, f"expected a bool, got {flag!r}")
             object.__setattr__(self, name, bool(flag))
-        _core.validate(_spec.encode(self))
+        _core.validate(_spec.encode_any(self))
         self._warn_if_outside_hull()
+
+    def _check_state_family(self) -> None:
+        if not isinstance(self.plant, Plant):
+            raise fail(
+                "plant",
+                f"expected mmac.Plant or mmac.TransferFunctionPlant, got {type(self.plant).__name__}",
+            )
+        if not isinstance(self.reference, ReferenceModel):
+            raise fail("reference", f"expected mmac.ReferenceModel, got {type(self.reference).__name__}")
+        if not isinstance(self.controller, CONTROLLERS):
+            raise fail(
+                "controller",
+                "expected mmac.DirectMRAC, IndirectMRAC, SecondLevel or SwitchingTuning with an "
+                f"mmac.Plant, got {type(self.controller).__name__}",
+            )
+
+    def _check_output_family(self) -> None:
+        if not isinstance(self.controller, OUTPUT_CONTROLLERS):
+            raise fail(
+                "controller",
+                "expected mmac.OutputIndirectMRAC or mmac.OutputSecondLevel with an "
+                f"mmac.TransferFunctionPlant, got {type(self.controller).__name__}",
+            )
+        if self.reference is not None and not isinstance(self.reference, OutputReferenceModel):
+            raise fail(
+                "reference",
+                "expected mmac.OutputReferenceModel (or None for identification only) with an "
+                f"mmac.TransferFunctionPlant, got {type(self.reference).__name__}",
+            )
+        if self.measurement_noise is not None:
+            raise fail("measurement_noise", "not supported with a transfer-function plant yet")
+        if self.accumulate_excitation:
+            raise fail("accumulate_excitation", "not supported with a transfer-function plant")
+
+    @property
+    def is_output(self) -> bool:
+        """Whether this is an input-output scenario (a :class:`mmac.TransferFunctionPlant`)."""
+        return isinstance(self.plant, TransferFunctionPlant)
 
     @property
     def n(self) -> int:
         """Plant order."""
         return self.plant.n
 
+    @property
+    def companion_plant(self) -> Plant:
+        """The plant of a state-feedback scenario (typed for the code of that family)."""
+        if not isinstance(self.plant, Plant):
+            raise TypeError("an input-output scenario has no companion-form plant")
+        return self.plant
+
+    @property
+    def state_reference(self) -> ReferenceModel:
+        """The reference model of a state-feedback scenario."""
+        if not isinstance(self.reference, ReferenceModel):
+            raise TypeError("an input-output scenario has no state-feedback reference model")
+        return self.reference
+
     def _warn_if_outside_hull(self) -> None:
         controller = self.controller
         if not isinstance(controller, SecondLevel) or any(controller.adaptive_mask):
             return
-        if self.plant.is_time_varying:
+        if not isinstance(self.plant, Plant) or self.plant.is_time_varying:
             return
         from .placement import contains
 

@@ -27,7 +27,7 @@ import pathlib
 import re
 import time
 from dataclasses import dataclass, replace
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union, overload
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union, cast, overload
 
 import numpy as np
 
@@ -38,6 +38,7 @@ from ..model._validate import fail, float_array, integer, renamed
 from ..model.controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from ..model.noise import derive_seed
 from ..model.scenario import Scenario
+from ..output_result import OutputResult
 from ..result import Result
 from ..simulation import run
 from .budget import BYTES_PER_RUN, record_bytes, require_within_budget
@@ -633,8 +634,8 @@ def simulate_many(
     threads: Optional[int] = None,
     raise_on_failure: bool = False,
     progress: bool = False,
-) -> List[Result]:
-    """Runs arbitrary scenarios (any sizes, any controllers) on a thread pool, each with its
+) -> List[Union[Result, OutputResult]]:
+    """Runs arbitrary scenarios (any sizes, any controllers, either family) on a thread pool, each with its
     whole record; returns the results in the order given. The Rust core releases the
     interpreter lock, so the threads run in parallel.
 
@@ -658,10 +659,10 @@ def simulate_many(
     # The worker threads never see Ctrl-C; the cancellation (their runs' poll) stops them.
     cancellation = Cancellation()
 
-    def one(scenario: Scenario) -> Result:
+    def one(scenario: Scenario) -> Union[Result, OutputResult]:
         return run(scenario, raise_on_failure=raise_on_failure, poll=cancellation)
 
-    results: List[Optional[Result]] = [None] * len(items)
+    results: List[Optional[Union[Result, OutputResult]]] = [None] * len(items)
     try:
         with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:
             futures = {pool.submit(one, s): i for i, s in enumerate(items)}
@@ -675,3 +676,12 @@ def simulate_many(
     finally:
         bar.close()
     return [r for r in results if r is not None]
+
+
+def simulate_many_state(scenarios: Sequence[Scenario], **options: Any) -> List[Result]:
+    """:func:`simulate_many` of state-feedback scenarios, typed as such (what the experiments
+    call); an input-output scenario among them is refused, naming it."""
+    for i, scenario in enumerate(scenarios):
+        if isinstance(scenario, Scenario) and scenario.is_output:
+            raise fail(f"scenarios[{i}]", "expected a state-feedback scenario (an mmac.Plant)")
+    return cast(List[Result], simulate_many(scenarios, **options))

@@ -416,7 +416,7 @@ class StoredSweep:
         """The whole sweep in memory as a :class:`~mmac.SweepResult` (refused past the memory
         budget). ``traces``: the first runs to simulate again with their records (a sweep and
         :func:`mmac.simulate` give the same numbers bit for bit)."""
-        from ..simulation import simulate
+        from ..simulation import simulate_state as simulate
 
         require_within_budget(
             self.runs * BYTES_PER_RUN, f"loading a stored sweep of {self.runs} runs", "store"

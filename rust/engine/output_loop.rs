@@ -1,0 +1,631 @@
+//! The input-output loop: a transfer-function plant, the identification filters, N models
+//! `ŷ_i = θ_iᵀω`, their normalized gradient laws, the α law (differential or with memory),
+//! and the certainty-equivalence controller; its vector field and its simulation loop.
+//! `docs/output-feedback.md` states every equation in the order they are computed here, and
+//! `mmac.reference_output` is the same text in NumPy.
+//!
+//! Every polynomial is lowest power first here. The plant, the reference model and the filters
+//! are chains `ż_j = z_{j+1}`, `ż_{d−1} = −Σ c_j z_j + w` of a monic c ([`chain`]).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use crate::engine::integrate::{GridTime, Stepper, System};
+use crate::engine::metrics::{Metrics, MetricsAccumulator};
+use crate::engine::simulate::Stats;
+use crate::error::{Error, Result};
+use crate::laws::forgetting;
+use crate::linalg::poly::divide_by_monic;
+use crate::model::signal::GridSignal;
+use crate::model::transfer::{OutputLayout, PreparedOutput};
+
+/// `ż = chain(c, z, w)` into `dz`: the companion chain of the monic c (lowest first, degree
+/// `z.len()`) driven by w, so that `z_j = s^j / c(s) · w`.
+#[inline]
+fn chain(c: &[f64], z: &[f64], w: f64, dz: &mut [f64]) {
+    let d = z.len();
+    if d == 0 {
+        return;
+    }
+    dz[..d - 1].copy_from_slice(&z[1..]);
+    let mut last = w;
+    for j in 0..d {
+        last -= c[j] * z[j];
+    }
+    dz[d - 1] = last;
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// The plant's coefficients and the inputs at one instant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputInputs {
+    /// k_p Z_p, lowest power first (m + 1).
+    pub numerator: Vec<f64>,
+    /// R_p without its leading 1, lowest power first (n).
+    pub denominator: Vec<f64>,
+    pub r: f64,
+    pub input_disturbance: f64,
+}
+
+/// What the controller does at one instant (not integrated).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputObservation {
+    pub y: f64,
+    pub y_m: f64,
+    pub u: f64,
+    /// θ̂ᵀω − y.
+    pub prediction_error: f64,
+    /// α (N).
+    pub alpha: Vec<f64>,
+    /// θ̂ = Σα_iθ_i (2n).
+    pub theta_hat: Vec<f64>,
+}
+
+/// The certainty-equivalence controller's scratch polynomials, allocated once.
+#[derive(Debug, Clone)]
+struct ControllerScratch {
+    z_hat: Vec<f64>,
+    r_hat: Vec<f64>,
+    z_q: Vec<f64>,
+}
+
+/// The closed loop of one prepared input-output scenario.
+#[derive(Debug, Clone)]
+pub struct OutputLoop {
+    prepared: PreparedOutput,
+    initial: OutputInputs,
+    /// Time-varying coefficients: (index into numerator, or n + index into the denominator's
+    /// n lower coefficients) and their signals.
+    varying: Vec<(usize, GridSignal)>,
+    reference_input: GridSignal,
+    input_disturbance: Option<GridSignal>,
+    theta_hat: Vec<f64>,
+    omega: Vec<f64>,
+    predictions: Vec<f64>,
+    alpha: Vec<f64>,
+    scratch: ControllerScratch,
+}
+
+impl OutputLoop {
+    pub fn new(prepared: &PreparedOutput) -> Self {
+        let scenario = &prepared.scenario;
+        let (n, m) = (prepared.n, prepared.m);
+        let dt = scenario.dt;
+        // Lowest first: numerator index j is the coefficient of s^j, i.e. entry m − j of the
+        // given (highest-first) list; the denominator's s^j is entry n − j.
+        let numerator_signal = |j: usize| &scenario.plant.numerator[m - j];
+        let denominator_signal = |j: usize| &scenario.plant.denominator[n - j];
+        let mut varying = Vec::new();
+        for j in 0..=m {
+            if !numerator_signal(j).is_constant() {
+                varying.push((j, GridSignal::new(numerator_signal(j), dt)));
+            }
+        }
+        for j in 0..n {
+            if !denominator_signal(j).is_constant() {
+                varying.push((m + 1 + j, GridSignal::new(denominator_signal(j), dt)));
+            }
+        }
+        let n_models = prepared.layout.n_models;
+        OutputLoop {
+            initial: OutputInputs {
+                numerator: (0..=m).map(|j| numerator_signal(j).eval(0.0)).collect(),
+                denominator: (0..n).map(|j| denominator_signal(j).eval(0.0)).collect(),
+                r: 0.0,
+                input_disturbance: 0.0,
+            },
+            varying,
+            reference_input: GridSignal::new(&scenario.reference_input, dt),
+            input_disturbance: scenario
+                .plant
+                .input_disturbance
+                .as_ref()
+                .map(|signal| GridSignal::new(signal, dt)),
+            theta_hat: vec![0.0; 2 * n],
+            omega: vec![0.0; 2 * n],
+            predictions: vec![0.0; n_models],
+            alpha: vec![0.0; n_models],
+            scratch: ControllerScratch {
+                z_hat: vec![0.0; m + 1],
+                r_hat: vec![0.0; n + 1],
+                z_q: vec![0.0; n],
+            },
+            prepared: prepared.clone(),
+        }
+    }
+
+    pub fn layout(&self) -> &OutputLayout {
+        &self.prepared.layout
+    }
+
+    /// A fresh input buffer (the coefficients at t = 0 in it).
+    pub fn new_inputs(&self) -> OutputInputs {
+        self.initial.clone()
+    }
+
+    /// y, ω, the models' predictions ŷ_i, α and θ̂ at state x (into the loop's buffers);
+    /// returns y and m² = 1 + ωᵀω.
+    fn estimate(&mut self, inputs: &OutputInputs, x: &[f64]) -> (f64, f64) {
+        let layout = &self.prepared.layout;
+        let n = self.prepared.n;
+        let y = dot(&inputs.numerator, &x[layout.x_p.start..]);
+        self.omega[..n].copy_from_slice(&x[layout.filter_u.clone()]);
+        self.omega[n..].copy_from_slice(&x[layout.filter_y.clone()]);
+        let normalization = 1.0 + dot(&self.omega, &self.omega);
+        let n_models = layout.n_models;
+        let alpha_bar = &x[layout.alpha_bar.clone()];
+        let mut alpha_last = 1.0;
+        for (i, &a) in alpha_bar.iter().enumerate() {
+            self.alpha[i] = a;
+            alpha_last -= a;
+        }
+        self.alpha[n_models - 1] = alpha_last;
+        self.theta_hat.fill(0.0);
+        for i in 0..n_models {
+            let theta_i = &x[layout.theta(i)];
+            self.predictions[i] = dot(theta_i, &self.omega);
+            for (hat, &value) in self.theta_hat.iter_mut().zip(theta_i) {
+                *hat += self.alpha[i] * value;
+            }
+        }
+        (y, normalization)
+    }
+
+    /// u of the current estimate: the certainty-equivalence controller, or r without control.
+    fn control(&mut self, x: &[f64], y: f64, r: f64) -> f64 {
+        let Some(design) = &self.prepared.design else {
+            return r;
+        };
+        let (n, m) = (self.prepared.n, self.prepared.m);
+        let layout = &self.prepared.layout;
+        let (sign, k_min) = (self.prepared.gain_sign, self.prepared.min_gain);
+        let theta_hat = &self.theta_hat;
+        // The projection: sign(k̂) kept, |k̂| ≥ k_min.
+        let k_hat = sign * (sign * theta_hat[m]).max(k_min);
+        let scratch = &mut self.scratch;
+        for (z, &b) in scratch.z_hat[..m].iter_mut().zip(theta_hat) {
+            *z = b / k_hat;
+        }
+        scratch.z_hat[m] = 1.0;
+        for j in 0..n {
+            scratch.r_hat[j] = self.prepared.lambda[j] - theta_hat[n + j];
+        }
+        scratch.r_hat[n] = 1.0;
+        // Λ_0 R_m = Q R̂ + rem, so (Q R̂ − Λ_0 R_m) / k̂ = −rem / k̂.
+        let (quotient, remainder) = divide_by_monic(&design.lambda0_r_m, &scratch.r_hat);
+        crate::linalg::poly::multiply_into(&scratch.z_hat, &quotient, &mut scratch.z_q);
+        let theta_3 = -remainder[n - 1] / k_hat;
+        let v_u = &x[layout.control_filter_u.clone()];
+        let v_y = &x[layout.control_filter_y.clone()];
+        let mut u = theta_3 * y + design.k_m / k_hat * r;
+        for j in 0..n - 1 {
+            let theta_1 = design.lambda_c[j] - scratch.z_q[j];
+            let theta_2 = -remainder[j] / k_hat - theta_3 * design.lambda_c[j];
+            u += theta_1 * v_u[j] + theta_2 * v_y[j];
+        }
+        u
+    }
+
+    /// θ̂, α, y, y_m, u and the prediction error at state x (for the record and the metrics).
+    pub fn observe(&mut self, inputs: &OutputInputs, x: &[f64]) -> OutputObservation {
+        let (y, _) = self.estimate(inputs, x);
+        let u = self.control(x, y, inputs.r);
+        OutputObservation {
+            y,
+            y_m: self.reference_output(x),
+            u,
+            prediction_error: dot(&self.theta_hat, &self.omega) - y,
+            alpha: self.alpha.clone(),
+            theta_hat: self.theta_hat.clone(),
+        }
+    }
+
+    fn reference_output(&self, x: &[f64]) -> f64 {
+        match &self.prepared.design {
+            Some(design) => design.k_m * dot(&design.z_m, &x[self.prepared.layout.x_m.clone()]),
+            None => f64::NAN,
+        }
+    }
+
+    /// (numerator (m + 1), denominator (n + 1)) of θ̂'s transfer function, highest first.
+    pub fn identified(&self, theta_hat: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let (n, m) = (self.prepared.n, self.prepared.m);
+        let numerator = (0..=m).rev().map(|j| theta_hat[j]).collect();
+        let mut denominator = vec![1.0];
+        denominator.extend(
+            (0..n)
+                .rev()
+                .map(|j| self.prepared.lambda[j] - theta_hat[n + j]),
+        );
+        (numerator, denominator)
+    }
+
+    /// After a step: the adaptive models' k entries back to |k| ≥ k_min (the projection's hard
+    /// part; the rate's part is in the vector field).
+    pub fn clamp(&self, x: &mut [f64]) {
+        let prepared = &self.prepared;
+        let (sign, k_min) = (prepared.gain_sign, prepared.min_gain);
+        for (i, &gain) in prepared.model_gains.iter().enumerate() {
+            let k = &mut x[prepared.layout.theta(i).start + prepared.m];
+            if gain > 0.0 && sign * *k < k_min {
+                *k = sign * k_min;
+            }
+        }
+    }
+}
+
+impl System for OutputLoop {
+    type Inputs = OutputInputs;
+    type Value = f64;
+
+    fn dim(&self) -> usize {
+        self.prepared.layout.dim()
+    }
+
+    fn inputs(&mut self, time: GridTime, out: &mut OutputInputs) {
+        let m = self.prepared.m;
+        for (index, signal) in &mut self.varying {
+            let value = signal.value(time.half_steps, time.t);
+            if *index <= m {
+                out.numerator[*index] = value;
+            } else {
+                out.denominator[*index - m - 1] = value;
+            }
+        }
+        out.r = self.reference_input.value(time.half_steps, time.t);
+        if let Some(signal) = &mut self.input_disturbance {
+            out.input_disturbance = signal.value(time.half_steps, time.t);
+        }
+    }
+
+    fn derivative(&mut self, inputs: &OutputInputs, x: &[f64], dx: &mut [f64]) {
+        let (y, normalization) = self.estimate(inputs, x);
+        let u = self.control(x, y, inputs.r);
+        let prepared = &self.prepared;
+        let layout = &prepared.layout;
+        let (n, m) = (prepared.n, prepared.m);
+        // The plant: R_p's chain driven by u + d_u, the denominator's leading 1 implicit.
+        {
+            let x_p = &x[layout.x_p.clone()];
+            let dx_p = &mut dx[layout.x_p.clone()];
+            dx_p[..n - 1].copy_from_slice(&x_p[1..]);
+            dx_p[n - 1] = u + inputs.input_disturbance - dot(&inputs.denominator, x_p);
+        }
+        if let Some(design) = &prepared.design {
+            chain(
+                &design.r_m,
+                &x[layout.x_m.clone()],
+                inputs.r,
+                &mut dx[layout.x_m.clone()],
+            );
+            let (v_u, v_y) = (
+                layout.control_filter_u.clone(),
+                layout.control_filter_y.clone(),
+            );
+            chain(&design.lambda_c, &x[v_u.clone()], u, &mut dx[v_u]);
+            chain(&design.lambda_c, &x[v_y.clone()], y, &mut dx[v_y]);
+        }
+        let (w_u, w_y) = (layout.filter_u.clone(), layout.filter_y.clone());
+        chain(&prepared.lambda, &x[w_u.clone()], u, &mut dx[w_u]);
+        chain(&prepared.lambda, &x[w_y.clone()], y, &mut dx[w_y]);
+        // Models: θ̇_i = −γ_i e_i ω / m², e_i = ŷ_i − y; the k entry stays at |k| ≥ k_min.
+        let (sign, k_min) = (prepared.gain_sign, prepared.min_gain);
+        let n_models = layout.n_models;
+        for i in 0..n_models {
+            let range = layout.theta(i);
+            let rate = -prepared.model_gains[i] * (self.predictions[i] - y) / normalization;
+            let k_at_bound = sign * x[range.start + m] <= k_min;
+            let dtheta = &mut dx[range];
+            for (d, &w) in dtheta.iter_mut().zip(&self.omega) {
+                *d = rate * w;
+            }
+            if k_at_bound && sign * dtheta[m] < 0.0 {
+                dtheta[m] = 0.0;
+            }
+            // b_j for m < j < n are known zeros of the numerator: they do not adapt.
+            dtheta[m + 1..n].fill(0.0);
+        }
+        if n_models < 2 {
+            return;
+        }
+        let last = self.predictions[n_models - 1];
+        let e_last = last - y;
+        match prepared.forgetting {
+            None => {
+                // ᾱ̇ = −γ_α ẽ (Σα_ie_i) / m², ẽ_i = ŷ_i − ŷ_N.
+                let mut weighted = 0.0;
+                for i in 0..n_models {
+                    weighted += self.alpha[i] * (self.predictions[i] - y);
+                }
+                let gain = prepared.scenario.controller.alpha_gain;
+                for (i, d) in dx[layout.alpha_bar.clone()].iter_mut().enumerate() {
+                    *d = -gain * (self.predictions[i] - last) * weighted / normalization;
+                }
+            }
+            Some(sigma) => {
+                let scale = normalization.sqrt().recip();
+                let predictions = &self.predictions;
+                let column = |i: usize, _: usize| (predictions[i] - last) * scale;
+                let last_error = |_: usize| e_last * scale;
+                let (head, tail) = dx.split_at_mut(layout.memory.start);
+                forgetting::derivative(
+                    (1, n_models),
+                    (sigma, prepared.scenario.controller.alpha_gain),
+                    (column, last_error),
+                    (&x[layout.alpha_bar.clone()], &x[layout.memory.clone()]),
+                    &mut head[layout.alpha_bar.clone()],
+                    tail,
+                );
+            }
+        }
+    }
+}
+
+/// The recorded trajectory, time-first and flattened row-major.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OutputTrace {
+    pub time: Vec<f64>,
+    /// (K, n).
+    pub x_p: Vec<f64>,
+    pub y: Vec<f64>,
+    /// NaN without control.
+    pub y_m: Vec<f64>,
+    pub u: Vec<f64>,
+    pub prediction_error: Vec<f64>,
+    /// (K, N).
+    pub alpha: Vec<f64>,
+    /// (K, 2n).
+    pub theta_hat: Vec<f64>,
+    /// (K, N, 2n).
+    pub theta_models: Vec<f64>,
+    /// (K, m + 1) and (K, n + 1), highest power first.
+    pub identified_numerator: Vec<f64>,
+    pub identified_denominator: Vec<f64>,
+    pub plant_numerator: Vec<f64>,
+    pub plant_denominator: Vec<f64>,
+}
+
+/// Everything one input-output run produced.
+#[derive(Debug, Clone)]
+pub struct OutputSimulation {
+    pub n: usize,
+    pub m: usize,
+    pub n_models: usize,
+    pub control: bool,
+    pub trace: OutputTrace,
+    pub metrics: Metrics,
+    pub stats: Stats,
+    pub failure: Option<Error>,
+}
+
+impl OutputSimulation {
+    pub fn success(&self) -> bool {
+        self.failure.is_none()
+    }
+
+    pub fn message(&self) -> String {
+        match &self.failure {
+            None => "completed".to_string(),
+            Some(error) => error.to_string(),
+        }
+    }
+}
+
+/// The plant's coefficients as the public API writes them: (numerator (m + 1), denominator
+/// (n + 1)), highest power first.
+fn plant_coefficients(inputs: &OutputInputs) -> (Vec<f64>, Vec<f64>) {
+    let numerator = inputs.numerator.iter().rev().copied().collect();
+    let mut denominator = vec![1.0];
+    denominator.extend(inputs.denominator.iter().rev());
+    (numerator, denominator)
+}
+
+/// What the record and the metrics take from one state.
+struct Snapshot {
+    observation: OutputObservation,
+    /// The plant's and the estimate's (numerator, denominator), highest power first.
+    plant: (Vec<f64>, Vec<f64>),
+    identified: (Vec<f64>, Vec<f64>),
+}
+
+impl Snapshot {
+    fn of(system: &mut OutputLoop, inputs: &OutputInputs, x: &[f64]) -> Self {
+        let observation = system.observe(inputs, x);
+        let identified = system.identified(&observation.theta_hat);
+        Snapshot {
+            observation,
+            plant: plant_coefficients(inputs),
+            identified,
+        }
+    }
+
+    /// (tracking², parameter², plant²) for the metrics: the tracking error is y − y_m with
+    /// control and the prediction error without; the parameter error is over the n + m + 1
+    /// coefficients `[numerator; denominator[1:]]`.
+    fn squared_errors(&self, control: bool) -> (f64, f64, f64) {
+        let observation = &self.observation;
+        let tracking = if control {
+            observation.y - observation.y_m
+        } else {
+            observation.prediction_error
+        };
+        let coefficients = |(numerator, denominator): &(Vec<f64>, Vec<f64>)| {
+            numerator
+                .iter()
+                .chain(&denominator[1..])
+                .copied()
+                .collect::<Vec<f64>>()
+        };
+        let (estimate, plant) = (coefficients(&self.identified), coefficients(&self.plant));
+        let parameter = estimate
+            .iter()
+            .zip(&plant)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum();
+        let plant_squared = plant.iter().map(|c| c * c).sum();
+        (tracking * tracking, parameter, plant_squared)
+    }
+}
+
+impl OutputTrace {
+    fn push(&mut self, layout: &OutputLayout, (t, x): (f64, &[f64]), snapshot: Snapshot) {
+        let Snapshot {
+            observation,
+            plant,
+            identified,
+        } = snapshot;
+        self.time.push(t);
+        self.x_p.extend_from_slice(&x[layout.x_p.clone()]);
+        self.y.push(observation.y);
+        self.y_m.push(observation.y_m);
+        self.u.push(observation.u);
+        self.prediction_error.push(observation.prediction_error);
+        self.alpha.extend(observation.alpha);
+        self.theta_hat.extend(observation.theta_hat);
+        self.theta_models
+            .extend_from_slice(&x[layout.thetas.clone()]);
+        self.identified_numerator.extend(identified.0);
+        self.identified_denominator.extend(identified.1);
+        self.plant_numerator.extend(plant.0);
+        self.plant_denominator.extend(plant.1);
+    }
+}
+
+/// Steps between two looks at the cancellation flag.
+const CANCEL_CHECK_INTERVAL: usize = 1 << 12;
+
+/// Runs a prepared input-output scenario; `cancel`, if set, stops it with `Error::Cancelled`.
+/// `Err(Error::OutOfMemory)` if the record cannot be reserved.
+pub fn run_output(
+    prepared: &PreparedOutput,
+    cancel: Option<&AtomicBool>,
+) -> Result<OutputSimulation> {
+    let scenario = &prepared.scenario;
+    let mut system = OutputLoop::new(prepared);
+    let layout = prepared.layout.clone();
+    let (n, m, n_models) = (prepared.n, prepared.m, layout.n_models);
+    let control = prepared.design.is_some();
+    let h = scenario.dt;
+    let n_steps = prepared.n_steps;
+    let mut metrics =
+        MetricsAccumulator::new(scenario.parameter_tolerance, scenario.tracking_tolerance);
+    let mut trace =
+        OutputTrace::with_capacity(n_steps / scenario.record_every + 2, (n, m, n_models))?;
+
+    let started = Instant::now();
+    let inputs = system.new_inputs();
+    let mut x0 = prepared.x0.clone();
+    system.clamp(&mut x0);
+    let mut run = Stepper::new(&mut system, scenario.method, h, x0, inputs);
+    let snapshot = Snapshot::of(&mut system, &run.inputs, &run.x);
+    metrics.update_lanes(true, 0.0, snapshot.squared_errors(control));
+    trace.push(&layout, (0.0, &run.x), snapshot);
+
+    let mut failure = None;
+    let mut steps = 0;
+    for k in 0..n_steps {
+        if k % CANCEL_CHECK_INTERVAL == 0 && cancel.is_some_and(|flag| flag.load(Ordering::Relaxed))
+        {
+            failure = Some(Error::Cancelled { time: k as f64 * h });
+            break;
+        }
+        let t_next = (k + 1) as f64 * h;
+        run.advance(&mut system, k as u64);
+        let next = &run.x_next[..layout.dim()];
+        if let Some(index) = next
+            .iter()
+            .position(|v| v.is_nan() || v.abs() > scenario.divergence_bound)
+        {
+            failure = Some(divergence(
+                &layout,
+                next[index],
+                index,
+                scenario.divergence_bound,
+                t_next,
+            ));
+            break;
+        }
+        run.accept();
+        system.clamp(&mut run.x);
+        steps = k + 1;
+        let snapshot = Snapshot::of(&mut system, &run.inputs, &run.x);
+        metrics.update_lanes(true, t_next, snapshot.squared_errors(control));
+        if steps % scenario.record_every == 0 || steps == n_steps {
+            trace.push(&layout, (t_next, &run.x), snapshot);
+        }
+    }
+    let last_time = steps as f64 * h;
+    if failure.is_some() && trace.time.last() != Some(&last_time) {
+        // The last finite state belongs to the partial result even off the record grid.
+        let snapshot = Snapshot::of(&mut system, &run.inputs, &run.x);
+        trace.push(&layout, (last_time, &run.x), snapshot);
+    }
+    Ok(OutputSimulation {
+        n,
+        m,
+        n_models,
+        control,
+        trace,
+        metrics: metrics.finish(failure.is_none()),
+        stats: Stats {
+            steps,
+            rhs_evaluations: steps * scenario.method.evaluations_per_step(),
+            wall_time: started.elapsed().as_secs_f64(),
+        },
+        failure,
+    })
+}
+
+/// The integration error for state component `index` of value `value` at time `t`.
+#[cold]
+fn divergence(layout: &OutputLayout, value: f64, index: usize, bound: f64, t: f64) -> Error {
+    Error::Integration {
+        time: t,
+        part: layout.describe(index),
+        value,
+        reason: if value.is_finite() {
+            format!("|value| exceeds the divergence bound {bound:e}")
+        } else {
+            "non-finite value".to_string()
+        },
+    }
+}
+
+impl OutputTrace {
+    /// An empty trace with room for `records` times of a run of sizes (n, m, N), or
+    /// `Error::OutOfMemory` if the system refuses it (asked for whole, before the loop).
+    fn with_capacity(records: usize, (n, m, n_models): (usize, usize, usize)) -> Result<Self> {
+        let mut trace = OutputTrace::default();
+        let total = records
+            .saturating_mul(5 + n + n_models * (1 + 2 * n) + 2 * n + 2 * (n + m + 2))
+            .saturating_mul(8);
+        let refused = |_| Error::OutOfMemory {
+            what: format!("the record of {records} times"),
+            bytes: total,
+        };
+        let reservations: [(&mut Vec<f64>, usize); 13] = [
+            (&mut trace.time, 1),
+            (&mut trace.x_p, n),
+            (&mut trace.y, 1),
+            (&mut trace.y_m, 1),
+            (&mut trace.u, 1),
+            (&mut trace.prediction_error, 1),
+            (&mut trace.alpha, n_models),
+            (&mut trace.theta_hat, 2 * n),
+            (&mut trace.theta_models, n_models * 2 * n),
+            (&mut trace.identified_numerator, m + 1),
+            (&mut trace.identified_denominator, n + 1),
+            (&mut trace.plant_numerator, m + 1),
+            (&mut trace.plant_denominator, n + 1),
+        ];
+        for (values, width) in reservations {
+            values
+                .try_reserve_exact(records.saturating_mul(width))
+                .map_err(refused)?;
+        }
+        Ok(trace)
+    }
+}

@@ -1,0 +1,158 @@
+//! Input-output second level adaptation through the public Rust API: the identity
+//! y = θ*ᵀω, the matching equations (y = y_m once θ̂ = θ*), identification and control from
+//! u and y only.
+
+use mmac::engine::integrate::Method;
+use mmac::engine::output_loop::{run_output, OutputSimulation};
+use mmac::model::scenario::Estimator;
+use mmac::model::signal::Signal;
+use mmac::model::transfer::{OutputBank, OutputScenario, TransferPlant, TransferReference};
+
+/// 2(s + 3) / (s² − s + 2): unstable, minimum phase, relative degree 1.
+const NUMERATOR: [f64; 2] = [2.0, 6.0];
+const UNSTABLE: [f64; 3] = [1.0, -1.0, 2.0];
+const STABLE: [f64; 3] = [1.0, 1.0, 2.0];
+
+fn models() -> Vec<(Vec<f64>, Vec<f64>)> {
+    vec![
+        (vec![1.0, 3.0], vec![1.0, -3.0, 1.0]),
+        (vec![4.0, 10.0], vec![1.0, 0.0, 4.0]),
+        (vec![1.5, 8.0], vec![1.0, 1.0, 0.0]),
+        (vec![3.0, 2.0], vec![1.0, -2.0, 3.0]),
+        (vec![2.5, 7.0], vec![1.0, -0.5, 1.0]),
+    ]
+}
+
+/// The affine weights of the plant's coefficients [b_1, b_0, a_1, a_0] over the models.
+fn alpha_star(denominator: &[f64]) -> Vec<f64> {
+    let models = models();
+    let columns = models.len();
+    let mut matrix = nalgebra::DMatrix::zeros(5, columns);
+    for (i, (numerator, model_denominator)) in models.iter().enumerate() {
+        let values = [
+            numerator[0],
+            numerator[1],
+            model_denominator[1],
+            model_denominator[2],
+            1.0,
+        ];
+        for (row, value) in values.into_iter().enumerate() {
+            matrix[(row, i)] = value;
+        }
+    }
+    let target = nalgebra::DVector::from_vec(vec![
+        NUMERATOR[0],
+        NUMERATOR[1],
+        denominator[1],
+        denominator[2],
+        1.0,
+    ]);
+    matrix.lu().solve(&target).unwrap().as_slice().to_vec()
+}
+
+fn scenario(denominator: &[f64], control: bool, estimator: Estimator) -> OutputScenario {
+    let constants = |c: &[f64]| c.iter().map(|&v| Signal::constant(v)).collect();
+    OutputScenario {
+        plant: TransferPlant {
+            numerator: constants(&NUMERATOR),
+            denominator: constants(denominator),
+            x0: None,
+            input_disturbance: None,
+        },
+        reference: Some(TransferReference {
+            numerator: vec![1.0, 1.0],
+            denominator: vec![1.0, 3.0, 2.0],
+        }),
+        controller: OutputBank {
+            models: models(),
+            adaptive: vec![false; 5],
+            gamma: 1.0,
+            alpha_gain: 10.0,
+            alpha0: None,
+            estimator,
+            filter: None,
+            control,
+            min_gain: None,
+            control_filter: None,
+            first_level: false,
+        },
+        reference_input: Signal::sine(1.0, 1.0, 0.0).plus(Signal::sine(1.0, 2.3, 0.0)),
+        t_final: 40.0,
+        dt: 1e-3,
+        record_every: 100,
+        method: Method::Rk4,
+        parameter_tolerance: 0.02,
+        tracking_tolerance: 0.01,
+        divergence_bound: 1e8,
+    }
+}
+
+fn run(scenario: &OutputScenario) -> OutputSimulation {
+    let simulation = run_output(&scenario.prepare().unwrap(), None).unwrap();
+    assert!(simulation.success(), "{}", simulation.message());
+    simulation
+}
+
+#[test]
+fn with_the_true_weights_the_prediction_is_exact_and_the_loop_matches_the_reference_model() {
+    let mut s = scenario(&UNSTABLE, true, Estimator::Differential);
+    s.controller.alpha0 = Some(alpha_star(&UNSTABLE));
+    s.t_final = 10.0;
+    let simulation = run(&s);
+    let trace = &simulation.trace;
+    let largest = trace.y.iter().fold(0.0_f64, |m, y| m.max(y.abs()));
+    assert!(largest > 0.1);
+    for k in 0..trace.time.len() {
+        assert!(trace.prediction_error[k].abs() <= 1e-9 * largest, "{k}");
+        // θ̂ = θ* from the start and zero initial states: the loop is W_m exactly.
+        assert!(
+            (trace.y[k] - trace.y_m[k]).abs() <= 1e-8 * largest,
+            "{k}: {}",
+            trace.y[k] - trace.y_m[k]
+        );
+    }
+}
+
+#[test]
+fn identification_converges_from_input_and_output() {
+    let simulation = run(&scenario(
+        &STABLE,
+        false,
+        Estimator::Forgetting { sigma: 0.0 },
+    ));
+    let trace = &simulation.trace;
+    let last = trace.time.len() - 1;
+    let numerator = &trace.identified_numerator[2 * last..];
+    let denominator = &trace.identified_denominator[3 * last..];
+    for (estimate, truth) in numerator
+        .iter()
+        .chain(denominator)
+        .zip(NUMERATOR.iter().chain(&STABLE))
+    {
+        assert!(
+            (estimate - truth).abs() <= 1e-6 * truth.abs().max(1.0),
+            "{estimate} vs {truth}"
+        );
+    }
+    let expected = alpha_star(&STABLE);
+    for (alpha, star) in trace.alpha[5 * last..].iter().zip(&expected) {
+        assert!((alpha - star).abs() < 1e-6, "{alpha} vs {star}");
+    }
+    assert!(simulation.metrics.parameter_convergence_time < 30.0);
+}
+
+#[test]
+fn control_tracks_the_reference_model_with_an_unstable_plant() {
+    let simulation = run(&scenario(
+        &UNSTABLE,
+        true,
+        Estimator::Forgetting { sigma: 0.0 },
+    ));
+    let trace = &simulation.trace;
+    let k = trace.time.len();
+    let late = (k - 50..k)
+        .map(|i| (trace.y[i] - trace.y_m[i]).abs())
+        .fold(0.0, f64::max);
+    assert!(late < 1e-3, "late |y - y_m| = {late}");
+    assert!(simulation.metrics.final_parameter_error < 1e-3);
+}
