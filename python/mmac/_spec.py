@@ -263,6 +263,7 @@ class OutputBankSpec(TypedDict):
     control: bool
     min_gain: Optional[float]
     control_filter: Optional[List[float]]  # Lambda_0
+    leakage: float  # sigma of the models' sigma-modification (0 without)
 
 
 class OutputScenarioSpec(TypedDict):
@@ -574,6 +575,7 @@ def _output_controller(controller: OutputController) -> OutputBankSpec:
         "control": controller.control,
         "min_gain": controller.min_gain,
         "control_filter": None if controller.control_filter is None else _floats(controller.control_filter),
+        "leakage": 0.0 if controller.modification is None else controller.modification.sigma,
     }
     if isinstance(controller, OutputIndirectMRAC):
         numerator, denominator = controller.initial

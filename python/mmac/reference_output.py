@@ -332,6 +332,8 @@ class _ClosedLoop:
         self.theta0 = np.array([parameter_vector(num, den, self.filter) for num, den in models])
         self.adaptive = np.array(controller.adaptive_mask, dtype=bool)
         self.gamma = float(controller.gamma)
+        modification = controller.modification
+        self.leakage = 0.0 if modification is None else float(modification.sigma)
         second_level = isinstance(controller, OutputSecondLevel)
         self.alpha_gain = float(controller.alpha_gain) if second_level else 0.0
         estimator = controller.estimator if second_level else None
@@ -408,7 +410,8 @@ class _ClosedLoop:
         return _Observation(y, omega, thetas, thetas @ omega, alpha, theta_hat, u, y_m)
 
     def model_rates(self, observation: _Observation, m_squared: float) -> Array:
-        """``dtheta_i/dt = -gamma e_i omega / m^2`` for adaptive models, 0 for fixed ones, (N, 2n);
+        """``dtheta_i/dt = -gamma (e_i omega / m^2 + sigma (theta_i - theta_i(0)))`` for adaptive
+        models (sigma of the sigma-modification, 0 without), 0 for fixed ones, (N, 2n);
         the rate of ``theta_i[m]`` is zeroed while ``s theta_i[m] <= k_min`` and it points
         outwards (``s rate < 0``), and the numerator's known zeros ``theta_i[m+1:n]`` stay."""
         thetas, omega = observation.thetas, observation.omega
@@ -416,6 +419,9 @@ class _ClosedLoop:
             return np.zeros_like(thetas)
         errors = observation.predictions - observation.y
         rates: Array = -(self.gains * errors / m_squared)[:, None] * omega[None, :]
+        if self.leakage > 0.0:
+            # sigma-modification: -gamma sigma (theta_i - theta_i(0)).
+            rates = rates - (self.gains * self.leakage)[:, None] * (thetas - self.theta0)
         outwards = (
             (self.gains > 0.0)
             & (self.sign * thetas[:, self.m] <= self.k_min)

@@ -1,5 +1,5 @@
 //! The input-output loop: a transfer-function plant, the identification filters, N models
-//! `ŷ_i = θ_iᵀω`, their normalized gradient laws, the α law (differential or with memory),
+//! `ŷ_i = θ_iᵀω`, their normalized gradient laws (optionally with σ-modification), the α law (differential or with memory),
 //! and the certainty-equivalence controller; its vector field and its simulation loop.
 //! `docs/output-feedback.md` states every equation in the order they are computed here, and
 //! `mmac.reference_output` is the same text in NumPy.
@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 use crate::laws::forgetting;
 use crate::linalg::poly::divide_by_monic;
 use crate::model::signal::GridSignal;
-use crate::model::transfer::{OutputLayout, PreparedOutput};
+use crate::model::transfer::{record_width, OutputLayout, PreparedOutput};
 
 /// `ż = chain(c, z, w)` into `dz`: the companion chain of the monic c (lowest first, degree
 /// `z.len()`) driven by w, so that `z_j = s^j / c(s) · w`.
@@ -77,8 +77,8 @@ struct ControllerScratch {
 pub struct OutputLoop {
     prepared: PreparedOutput,
     initial: OutputInputs,
-    /// Time-varying coefficients: (index into numerator, or n + index into the denominator's
-    /// n lower coefficients) and their signals.
+    /// Time-varying coefficients and their signals: index j ≤ m is the numerator's s^j,
+    /// m + 1 + j the denominator's s^j (j < n; its leading 1 is constant).
     varying: Vec<(usize, GridSignal)>,
     reference_input: GridSignal,
     input_disturbance: Option<GridSignal>,
@@ -314,13 +314,22 @@ impl System for OutputLoop {
         // Models: θ̇_i = −γ_i e_i ω / m², e_i = ŷ_i − y; the k entry stays at |k| ≥ k_min.
         let (sign, k_min) = (prepared.gain_sign, prepared.min_gain);
         let n_models = layout.n_models;
+        let leakage = prepared.scenario.controller.leakage;
         for i in 0..n_models {
             let range = layout.theta(i);
-            let rate = -prepared.model_gains[i] * (self.predictions[i] - y) / normalization;
+            let gain = prepared.model_gains[i];
+            let rate = -gain * (self.predictions[i] - y) / normalization;
             let k_at_bound = sign * x[range.start + m] <= k_min;
+            let (theta, theta0) = (&x[range.clone()], &prepared.x0[range.clone()]);
             let dtheta = &mut dx[range];
             for (d, &w) in dtheta.iter_mut().zip(&self.omega) {
                 *d = rate * w;
+            }
+            if leakage > 0.0 {
+                // σ-modification: −γ σ (θ_i − θ_i(0)).
+                for ((d, &value), &start) in dtheta.iter_mut().zip(theta).zip(theta0) {
+                    *d -= gain * leakage * (value - start);
+                }
             }
             if k_at_bound && sign * dtheta[m] < 0.0 {
                 dtheta[m] = 0.0;
@@ -600,7 +609,7 @@ impl OutputTrace {
     fn with_capacity(records: usize, (n, m, n_models): (usize, usize, usize)) -> Result<Self> {
         let mut trace = OutputTrace::default();
         let total = records
-            .saturating_mul(5 + n + n_models * (1 + 2 * n) + 2 * n + 2 * (n + m + 2))
+            .saturating_mul(record_width(n, m, n_models))
             .saturating_mul(8);
         let refused = |_| Error::OutOfMemory {
             what: format!("the record of {records} times"),

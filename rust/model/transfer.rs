@@ -61,6 +61,9 @@ pub struct OutputBank {
     pub min_gain: Option<f64>,
     /// Λ_0, highest power first (degree n − 1 − q_m); `None` is (s + 2)^(n−1−q_m).
     pub control_filter: Option<Vec<f64>>,
+    /// σ of the adaptive models' σ-modification, `θ̇_i = −γ (e_i ω / m² + σ (θ_i − θ_i(0)))`
+    /// (0: the plain law).
+    pub leakage: f64,
     /// First level (`mmac.OutputIndirectMRAC`): one adaptive model, named `initial`.
     pub first_level: bool,
 }
@@ -206,6 +209,13 @@ pub struct PreparedOutput {
     pub n_steps: usize,
 }
 
+/// Values recorded per time: time, y, y_m, u, the prediction error (5), x_p (n), α (N), θ̂
+/// (2n), θ_1 … θ_N (N·2n) and the identified and the plant's numerator and denominator
+/// (2 (m + 1) + 2 (n + 1)).
+pub fn record_width(n: usize, m: usize, n_models: usize) -> usize {
+    5 + n + n_models * (1 + 2 * n) + 2 * n + 2 * (n + m + 2)
+}
+
 /// θ = [b_0 … b_{n−1}; λ_0 − a_0 … λ_{n−1} − a_{n−1}] of a transfer function (highest power
 /// first; numerator of degree ≤ m < n, monic denominator of degree n) under the filter Λ
 /// (lowest first).
@@ -294,6 +304,21 @@ impl OutputScenario {
                     .fold(f64::INFINITY, f64::min)
             }
         };
+        let k_p = self.plant.numerator[0].eval(0.0).abs();
+        if min_gain > k_p {
+            return Err(Error::config(
+                "controller.min_gain",
+                format!(
+                    "the projection keeps |k_hat_p| >= {min_gain}, above the plant's |k_p| = {k_p}: \
+                     the estimate could never reach it{}",
+                    if bank.min_gain.is_none() {
+                        " (the default is a tenth of the models' smallest |k_p|; give min_gain)"
+                    } else {
+                        ""
+                    }
+                ),
+            ));
+        }
         let forgetting = match bank.estimator {
             Estimator::Differential => None,
             Estimator::Forgetting { sigma } => {
@@ -323,7 +348,7 @@ impl OutputScenario {
             forgetting.is_some(),
         );
         let records = (self.step_count() / self.record_every + 2)
-            .saturating_mul(4 + n + 2 * (n + m + 2) + n_models * (1 + 2 * n) + 2 * n);
+            .saturating_mul(record_width(n, m, n_models));
         if records > MAX_RECORDED_VALUES {
             return Err(Error::config(
                 "record_every",
@@ -413,6 +438,13 @@ impl OutputScenario {
                 ),
             ));
         }
+        if !plant.numerator[0].is_constant() {
+            return Err(Error::config(
+                "plant.numerator[0]",
+                "expected a constant leading coefficient k_p (its sign must be known and fixed; \
+                 the lower coefficients may vary)",
+            ));
+        }
         let gain = plant.numerator[0].eval(0.0);
         if gain == 0.0 || !gain.is_finite() {
             return Err(Error::config(
@@ -438,6 +470,12 @@ impl OutputScenario {
             return Err(Error::config(
                 "controller.models",
                 "expected at least one model",
+            ));
+        }
+        if bank.first_level && n_models != 1 {
+            return Err(Error::config(
+                "controller.models",
+                format!("first level has one model, got {n_models}"),
             ));
         }
         for (i, (numerator, denominator)) in bank.models.iter().enumerate() {
@@ -480,6 +518,7 @@ impl OutputScenario {
         }
         require_nonnegative("controller.gamma", bank.gamma)?;
         require_nonnegative("controller.alpha_gain", bank.alpha_gain)?;
+        require_nonnegative("controller.modification.sigma", bank.leakage)?;
         if let Some(alpha) = &bank.alpha0 {
             require_len("controller.alpha0", alpha, n_models)?;
             require_finite("controller.alpha0", alpha)?;
@@ -500,19 +539,28 @@ impl OutputScenario {
     /// The reference model against the plant, and the controller's polynomials.
     fn validate_reference(&self, n: usize, m: usize) -> Result<Option<ControlDesign>> {
         let bank = &self.controller;
-        let Some(reference) = &self.reference else {
-            if bank.control {
+        if !bank.control {
+            if self.reference.is_some() {
                 return Err(Error::config(
                     "reference",
-                    "control = True needs an mmac.OutputReferenceModel (identification only \
-                     with control = False needs none)",
+                    "identification only (control = False) uses no reference model: give None",
+                ));
+            }
+            if bank.control_filter.is_some() {
+                return Err(Error::config(
+                    "controller.control_filter",
+                    "identification only (control = False) has no controller filter: give None",
                 ));
             }
             return Ok(None);
-        };
-        if !bank.control {
-            return Ok(None);
         }
+        let Some(reference) = &self.reference else {
+            return Err(Error::config(
+                "reference",
+                "control = True needs an mmac.OutputReferenceModel (identification only, with \
+                 control = False, needs none)",
+            ));
+        };
         let (numerator, denominator) = (&reference.numerator, &reference.denominator);
         require_finite("reference.numerator", numerator)?;
         let p_m = denominator.len().saturating_sub(1);
@@ -576,9 +624,17 @@ impl OutputScenario {
         }))
     }
 
-    /// Control cancels Z_p: it must be Hurwitz (checked at t = 0 for constant numerators;
-    /// a time-varying one at t = 0 only).
+    /// Control cancels Z_p: it must be Hurwitz, so it must be known: a time-varying numerator
+    /// is refused for control (its zeros could cross into the right half plane).
     fn require_minimum_phase(&self) -> Result<()> {
+        if let Some(j) = self.plant.numerator.iter().position(|c| !c.is_constant()) {
+            return Err(Error::config(
+                format!("plant.numerator[{j}]"),
+                "output-feedback control cancels the plant's zeros, so they must stay in the \
+                 left half plane: a time-varying numerator is refused for control (identification, \
+                 control = False, takes it)",
+            ));
+        }
         let numerator: Vec<f64> = self.plant.numerator.iter().map(|c| c.eval(0.0)).collect();
         let k_p = numerator[0];
         let z_p: Vec<f64> = from_highest_first(&numerator)
@@ -664,6 +720,7 @@ mod tests {
                 control: true,
                 min_gain: None,
                 control_filter: None,
+                leakage: 0.0,
                 first_level: false,
             },
             reference_input: Signal::sine(1.0, 1.0, 0.0),
@@ -727,6 +784,21 @@ mod tests {
         assert_eq!(field(s), "controller.models[2].numerator[0]");
         let mut s = scenario();
         s.controller.models[4] = s.controller.models[3].clone();
+        assert_eq!(field(s), "controller.models");
+        let mut s = scenario();
+        s.controller.min_gain = Some(3.0); // above |k_p| = 2
+        assert_eq!(field(s), "controller.min_gain");
+        let mut s = scenario();
+        s.plant.numerator[0] = Signal::sine(1.0, 1.0, 0.0).plus(Signal::constant(2.0));
+        assert_eq!(field(s), "plant.numerator[0]");
+        let mut s = scenario();
+        s.plant.numerator[1] = Signal::sine(1.0, 1.0, 0.0).plus(Signal::constant(6.0));
+        assert_eq!(field(s), "plant.numerator[1]");
+        let mut s = scenario();
+        s.controller.control = false;
+        assert_eq!(field(s), "reference");
+        let mut s = scenario();
+        s.controller.first_level = true;
         assert_eq!(field(s), "controller.models");
         let mut s = scenario();
         s.controller.control = false;

@@ -73,6 +73,7 @@ fn bank_from_node(node: &Node<'_>) -> Result<OutputBank> {
         control: node.get("control")?.bool()?,
         min_gain: node.optional("min_gain")?.map(|v| v.f64()).transpose()?,
         control_filter: optional_vector("control_filter")?,
+        leakage: node.get("leakage")?.f64()?,
         first_level,
     })
 }

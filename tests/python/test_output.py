@@ -1,5 +1,10 @@
 """Second level adaptation from input and output only: transfer-function plants,
-identification and output-feedback control, on both backends (docs/output-feedback.md)."""
+identification and output-feedback control, on both backends (docs/output-feedback.md).
+
+The banks here are N = n + m + 2 models whose affine weights reproduce the plant, one of them
+negative (the plant lies outside their convex hull; the unconstrained alpha laws do not need
+it inside), so their HullWarning is expected and silenced; the experiment's banks
+(mmac.experiments.output_feedback) contain their plants."""
 
 from __future__ import annotations
 
@@ -34,6 +39,7 @@ RD2_MODELS = [
 ]
 RD2_REFERENCE = mmac.OutputReferenceModel([4.0], [1.0, 4.0, 4.0])
 EXCITATION = sig.sine(1.0, 1.0) + sig.sine(1.0, 2.3)
+pytestmark = pytest.mark.filterwarnings("ignore::mmac.HullWarning")
 
 
 def coefficients(numerator: Sequence[float], denominator: Sequence[float]) -> np.ndarray:
@@ -153,6 +159,42 @@ CASES: Dict[str, Any] = {
         numerator=RD2_NUMERATOR,
         denominator=RD2_UNSTABLE,
         reference=RD2_REFERENCE,
+    ),
+    "third order, relative degree 2, own filters, x0 and d_u": dict(
+        controller=mmac.OutputSecondLevel(
+            models=[
+                ([1.0, 1.0], [1.0, 1.0, -1.0, 2.0]),
+                ([3.0, 4.0], [1.0, 1.0, -1.0, 2.0]),
+                ([1.0, 4.0], [1.0, 1.0, -1.0, 2.0]),
+                ([1.0, 1.0], [1.0, 4.0, -1.0, 2.0]),
+                ([1.0, 1.0], [1.0, 1.0, 2.0, 2.0]),
+                ([1.0, 1.0], [1.0, 1.0, -1.0, 5.0]),
+            ],
+            adaptive=[True, False, False, True, False, False],
+            alpha_gain=10.0,
+            estimator=mmac.Forgetting(0.1),
+            filter=[1.0, 6.0, 11.0, 6.0],
+            control_filter=[1.0, 5.0],
+        ),
+        plant=mmac.TransferFunctionPlant(
+            [1.5, 2.0], [1.0, 2.0, 0.5, 3.0], x0=[0.1, 0.0, -0.2], input_disturbance=sig.square(0.2, 3.0)
+        ),
+        reference=mmac.OutputReferenceModel([2.0, 2.0], [1.0, 4.0, 5.0, 2.0]),
+    ),
+    "first order": dict(
+        controller=mmac.OutputSecondLevel(
+            models=[([1.0], [1.0, -2.0]), ([3.0], [1.0, 1.0]), ([2.0], [1.0, -4.0])], alpha_gain=10.0
+        ),
+        plant=mmac.TransferFunctionPlant([2.0], [1.0, -1.0]),
+        reference=mmac.OutputReferenceModel([3.0], [1.0, 3.0]),
+    ),
+    "the gain projection active": dict(
+        controller=mmac.OutputIndirectMRAC(([0.3, 1.0], [1.0, 0.0, 1.0]), gamma=50.0, min_gain=1.5),
+    ),
+    "identification of a time-varying numerator": dict(
+        controller=second_level(control=False, adaptive=True, gamma=2.0),
+        plant=mmac.TransferFunctionPlant([2.0, 6.0 + sig.sine(1.0, 0.7)], RD1_STABLE),
+        reference=None,
     ),
 }
 
@@ -291,6 +333,26 @@ BAD: Dict[str, Tuple[Dict[str, Any], str]] = {
     ),
     "non-positive gain bound": (dict(controller=second_level(min_gain=0.0)), "controller.min_gain"),
     "noise": (dict(measurement_noise=mmac.GaussianNoise(0.1)), "measurement_noise"),
+    "a gain bound above the plant's gain": (
+        dict(controller=second_level(min_gain=5.0)),
+        "controller.min_gain",
+    ),
+    "a time-varying high-frequency gain": (
+        dict(plant=mmac.TransferFunctionPlant([2.0 + sig.sine(1.0, 0.5), 6.0], RD1_UNSTABLE)),
+        "plant.numerator[0]",
+    ),
+    "time-varying zeros under control": (
+        dict(plant=mmac.TransferFunctionPlant([2.0, 6.0 + sig.sine(1.0, 0.5)], RD1_UNSTABLE)),
+        "plant.numerator[1]",
+    ),
+    "a reference model for identification only": (
+        dict(controller=second_level(control=False)),
+        "reference",
+    ),
+    "a controller filter for identification only": (
+        dict(controller=second_level(control=False, control_filter=[1.0]), reference=None),
+        "controller.control_filter",
+    ),
 }
 
 
@@ -302,6 +364,14 @@ def test_bad_input_names_the_field(case: str) -> None:
     assert caught.value.field == field, caught.value
 
 
+def test_a_plant_outside_the_fixed_models_hull_warns() -> None:
+    far = mmac.TransferFunctionPlant([20.0, 60.0], [1.0, 10.0, 20.0])
+    with pytest.warns(mmac.HullWarning, match="outside the convex hull"):
+        scenario(second_level(), plant=far, t_final=1.0)
+    with pytest.warns(mmac.HullWarning, match="N >= n \\+ m \\+ 2 = 5"):
+        scenario(second_level(RD1_MODELS[:2]), t_final=1.0)
+
+
 def test_identification_takes_a_non_minimum_phase_plant() -> None:
     s = scenario(
         second_level([([n[0], -n[1]], d) for n, d in RD1_MODELS], control=False),
@@ -310,7 +380,8 @@ def test_identification_takes_a_non_minimum_phase_plant() -> None:
         reference=None,
         t_final=2.0,
     )
-    assert mmac.simulate(s).success
+    result = mmac.simulate(s.replace(t_final=40.0))
+    np.testing.assert_allclose(result.identified_numerator[-1], [2.0, -6.0], rtol=1e-6)
 
 
 def test_a_plant_from_python_control() -> None:
@@ -321,6 +392,13 @@ def test_a_plant_from_python_control() -> None:
     state_space = control.ss(control.tf(RD1_NUMERATOR, RD1_UNSTABLE))
     again = mmac.TransferFunctionPlant.from_control(state_space)
     np.testing.assert_allclose(again.coefficients_at(0.0)[0], RD1_NUMERATOR, rtol=1e-12)
+    # In other coordinates the numerator's cancelled leading coefficients are round-off.
+    transform = np.array([[1.0, 0.3], [0.2, 1.0]])
+    rd2 = control.ss(control.tf(RD2_NUMERATOR, RD2_UNSTABLE))
+    moved = control.similarity_transform(rd2, transform)
+    plant2 = mmac.TransferFunctionPlant.from_control(moved)
+    assert plant2.m == 0 and plant2.relative_degree == 2
+    np.testing.assert_allclose(plant2.coefficients_at(0.0)[1], RD2_UNSTABLE, atol=1e-12)
 
 
 def test_results_as_a_table_and_a_figure() -> None:
@@ -356,3 +434,48 @@ def test_a_diverging_run_says_where() -> None:
     assert rust.message.startswith(f"simulation diverged at t = {rust.failure['time']}")
     with pytest.raises(mmac.IntegrationError):
         mmac.simulate(s)
+
+
+def test_the_documented_experiment_shows_what_findings_says() -> None:
+    """``mmac.experiments.output_feedback`` (findings section 8): second level reaches the band
+    first on both plants, in identification and with control, and tracks to 1e-9."""
+    from mmac.experiments.output_feedback import identification_comparison, output_comparison, output_table
+
+    for runs in (output_comparison(), identification_comparison()):
+        for plant in ("relative degree 1", "relative degree 2"):
+            second, first = (r for r in runs if r.plant == plant)
+            assert second.level.startswith("second") and first.level.startswith("first")
+            t_second = second.result.metrics.parameter_convergence_time
+            t_first = first.result.metrics.parameter_convergence_time
+            assert t_second < 12.0, (plant, t_second)
+            assert np.isnan(t_first) or t_first > 1.5 * t_second, (plant, t_first, t_second)
+            if second.result.output_error is not None:
+                assert np.abs(second.result.output_error[-100:]).max() < 1e-9
+    assert output_table(runs).count("\n") == 5
+
+
+def test_sigma_modification_keeps_the_estimates_bounded_under_a_bounded_disturbance() -> None:
+    """A square-wave input disturbance of amplitude 0.5 on the unstable relative degree 1 plant,
+    first level and adaptive second level with sigma-modification: the estimates and the
+    output error stay bounded over 200 s, and both backends agree on the robust law."""
+    disturbed = mmac.TransferFunctionPlant(
+        RD1_NUMERATOR, RD1_UNSTABLE, input_disturbance=sig.square(0.5, 7.0)
+    )
+    leak = mmac.SigmaModification(0.5)
+    controllers = [
+        mmac.OutputIndirectMRAC(RD1_MODELS[3], gamma=50.0, modification=leak),
+        second_level(adaptive=True, gamma=5.0, estimator=mmac.Forgetting(0.5), modification=leak),
+    ]
+    for controller in controllers:
+        s = scenario(controller, plant=disturbed, t_final=200.0)
+        result = mmac.simulate(s)
+        assert result.output_error is not None
+        late = result.time >= 100.0
+        assert np.abs(result.identified_denominator).max() < 20.0
+        assert np.abs(result.identified_numerator).max() < 20.0
+        # Bounded and not growing (measured: 1.6 and 0.37 over the last 100 s).
+        assert np.abs(result.output_error[late]).max() < 1.5 * np.abs(result.output_error[~late]).max() < 5.0
+        assert_backends_agree(s.replace(t_final=3.0))
+    with pytest.raises(mmac.ConfigurationError) as caught:
+        second_level(modification=mmac.DeadZone(0.1))
+    assert caught.value.field == "controller.modification"

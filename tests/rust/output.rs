@@ -74,6 +74,7 @@ fn scenario(denominator: &[f64], control: bool, estimator: Estimator) -> OutputS
             control,
             min_gain: None,
             control_filter: None,
+            leakage: 0.0,
             first_level: false,
         },
         reference_input: Signal::sine(1.0, 1.0, 0.0).plus(Signal::sine(1.0, 2.3, 0.0)),

@@ -11,7 +11,8 @@ actuator lag, switching and tuning; also run by ``mmac reproduce``), :mod:`.fixe
 (the paper's fixed-versus-adaptive claims), :mod:`.conditioning` (what Figure 1's E^-1 and
 drift say), :mod:`.open_choices` and :mod:`.calibration` (which of the settings the paper
 leaves open give its claims), :mod:`.statistics` (tests over noise seeds), :mod:`.forgetting`
-(the α law with memory against the differential law).
+(the α law with memory against the differential law), :mod:`.output_feedback` (first versus
+second level from input and output alone).
 """
 
 from ._common import markdown_table

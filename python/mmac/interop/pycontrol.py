@@ -217,14 +217,17 @@ def to_control(result: Result) -> Any:
 def transfer_function_coefficients(sys: Any) -> tuple[np.ndarray, np.ndarray]:
     """(numerator, denominator) of a SISO python-control system's transfer function, highest
     power first, made monic (both divided by the denominator's leading coefficient) and with
-    the numerator's leading zeros dropped."""
+    the numerator's leading zeros dropped (below 1e-10 of its largest coefficient)."""
     control = require_control()
     if not (sys.ninputs == 1 and sys.noutputs == 1):
         raise fail("sys", f"expected a SISO system, got {sys.ninputs} inputs and {sys.noutputs} outputs")
     tf = control.tf(sys)
     numerator = np.atleast_1d(np.squeeze(np.asarray(tf.num[0][0], dtype=float)))
     denominator = np.atleast_1d(np.squeeze(np.asarray(tf.den[0][0], dtype=float)))
-    nonzero = np.flatnonzero(numerator)
+    # A realization in other coordinates leaves round-off where the numerator's leading
+    # coefficients cancel: they are zeros, and keeping them would change m and give a k_p of
+    # 1e-16 with a random sign.
+    nonzero = np.flatnonzero(np.abs(numerator) > 1e-10 * np.abs(numerator).max(initial=0.0))
     if nonzero.size == 0:
         raise fail("sys", "expected a nonzero transfer function")
     numerator = numerator[nonzero[0] :]

@@ -22,7 +22,7 @@ from .linalg import companion, solve_lyapunov
 from .noise import GaussianNoise
 from .robust import Actuator, FirstOrderLag, SecondOrderLag
 from .signals import Signal, as_signal
-from .transfer import OUTPUT_CONTROLLERS, OutputReferenceModel, TransferFunctionPlant
+from .transfer import OUTPUT_CONTROLLERS, OutputReferenceModel, OutputSecondLevel, TransferFunctionPlant
 
 __all__ = ["Plant", "ReferenceModel", "Scenario"]
 
@@ -311,6 +311,9 @@ class Scenario:
         return self.reference
 
     def _warn_if_outside_hull(self) -> None:
+        if isinstance(self.plant, TransferFunctionPlant):
+            self._warn_if_outside_coefficient_hull()
+            return
         controller = self.controller
         if not isinstance(controller, SecondLevel) or any(controller.adaptive_mask):
             return
@@ -324,6 +327,31 @@ class Scenario:
                 HullWarning(
                     f"plant.theta = {theta_p} lies outside the convex hull of the "
                     f"{controller.n_models} fixed models: no convex weights reproduce it"
+                ),
+                stacklevel=4,
+            )
+
+    def _warn_if_outside_coefficient_hull(self) -> None:
+        """The input-output form of the hull check: a constant plant's coefficients
+        ``[numerator; denominator[1:]]`` against a fixed bank's."""
+        controller = self.controller
+        plant = cast(TransferFunctionPlant, self.plant)
+        if not isinstance(controller, OutputSecondLevel) or any(controller.adaptive_mask):
+            return
+        if plant.is_time_varying:
+            return
+        from .placement import contains
+
+        numerator, denominator = plant.coefficients_at(0.0)
+        point = np.concatenate([numerator, denominator[1:]])
+        bank = [np.concatenate([num, den[1:]]) for num, den in controller.models]
+        if len(bank[0]) == point.size and not contains(bank, point):
+            warnings.warn(
+                HullWarning(
+                    f"the plant's coefficients {point.tolist()} lie outside the convex hull of "
+                    f"the {controller.n_models} fixed models' (N >= n + m + 2 = {point.size + 1} "
+                    "affinely independent models are needed to hold a generic plant): no convex "
+                    "weights reproduce it"
                 ),
                 stacklevel=4,
             )

@@ -16,6 +16,7 @@ import numpy.typing as npt
 
 from ._validate import fail, number, numbers, sequence
 from .controllers import Forgetting, adaptive_flags
+from .robust import SigmaModification
 from .signals import Signal, as_signal
 
 __all__ = [
@@ -63,8 +64,9 @@ class TransferFunctionPlant:
     Parameters
     ----------
     numerator : sequence of float or Signal, shape (m + 1,)
-        The coefficients of ``k_p Z_p``, highest power first (the first is k_p, nonzero); any
-        may vary with time.
+        The coefficients of ``k_p Z_p``, highest power first: the first is k_p, a nonzero
+        constant (its sign must be known); the others may vary with time for identification
+        (control cancels the zeros, so it takes a constant numerator).
     denominator : sequence of float or Signal, shape (n + 1,)
         The coefficients of ``R_p``, highest power first, monic (the first is the constant 1);
         m < n.
@@ -179,8 +181,15 @@ class _OutputBank:
     control: bool
     min_gain: Optional[float]
     gamma: float
+    modification: Optional[SigmaModification]
 
     def _convert_common(self) -> None:
+        if self.modification is not None and not isinstance(self.modification, SigmaModification):
+            raise fail(
+                "controller.modification",
+                "expected None or mmac.SigmaModification (the robust law available for output "
+                f"feedback so far), got {type(self.modification).__name__}",
+            )
         object.__setattr__(self, "filter", _optional_polynomial(self.filter, "controller.filter"))
         object.__setattr__(
             self, "control_filter", _optional_polynomial(self.control_filter, "controller.control_filter")
@@ -212,11 +221,14 @@ class OutputIndirectMRAC(_OutputBank):
         True: ``u`` from the controller, tracking the reference model; False: identification
         only, ``u = r``.
     min_gain : float, optional
-        The bound ``|k_hat_p| >= min_gain`` (sign of the plant's k_p kept) of the projection;
-        a tenth of the initial estimate's ``|k_p|`` if omitted.
+        The bound ``|k_hat_p| >= min_gain`` (sign of the plant's k_p kept) of the projection,
+        at most the plant's ``|k_p|``; a tenth of the initial estimate's ``|k_p|`` if omitted.
     control_filter : sequence of float, optional
         Lambda_0(s), monic Hurwitz of degree ``n - 1 - deg Z_m``; ``(s + 2)^k`` if omitted. The
         controller's filters are ``Lambda_c = Lambda_0 Z_m``.
+    modification : SigmaModification, optional
+        Leakage ``d(theta)/dt = -gamma (e omega / m^2 + sigma (theta - theta(0)))`` of the
+        adaptive models: keeps the estimates bounded under bounded disturbances.
     """
 
     initial: Any
@@ -225,6 +237,7 @@ class OutputIndirectMRAC(_OutputBank):
     control: bool = True
     min_gain: Optional[float] = None
     control_filter: Optional[Sequence[float]] = None
+    modification: Optional[SigmaModification] = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "initial", _transfer_function(self.initial, "controller.initial"))
@@ -267,7 +280,7 @@ class OutputSecondLevel(_OutputBank):
     alpha0 : array_like, shape (N,), optional
         Initial weights summing to 1; uniform if omitted.
     estimator : "differential" or Forgetting
-    filter, control, min_gain, control_filter
+    filter, control, min_gain, control_filter, modification
         As for :class:`OutputIndirectMRAC`; ``min_gain`` defaults to a tenth of the smallest
         ``|k_p|`` of the models.
     """
@@ -282,6 +295,7 @@ class OutputSecondLevel(_OutputBank):
     control: bool = True
     min_gain: Optional[float] = None
     control_filter: Optional[Sequence[float]] = None
+    modification: Optional[SigmaModification] = None
 
     def __post_init__(self) -> None:
         items = sequence(self.models, "controller.models", "a sequence of (numerator, denominator) pairs")
