@@ -59,7 +59,8 @@ fn scenario(denominator: &[f64], control: bool, estimator: Estimator) -> OutputS
             x0: None,
             input_disturbance: None,
         },
-        reference: Some(TransferReference {
+        // Identification only takes no reference model.
+        reference: control.then(|| TransferReference {
             numerator: vec![1.0, 1.0],
             denominator: vec![1.0, 3.0, 2.0],
         }),
