@@ -13,9 +13,10 @@ use std::time::Instant;
 use crate::engine::integrate::{GridTime, Stepper, System};
 use crate::engine::metrics::{Metrics, MetricsAccumulator};
 use crate::engine::simulate::Stats;
+use crate::engine::simulate::{divergence_error_named, CANCEL_CHECK_INTERVAL};
 use crate::error::{Error, Result};
 use crate::laws::forgetting;
-use crate::linalg::poly::divide_by_monic;
+use crate::linalg::poly::{divide_by_monic_into, multiply_into};
 use crate::model::signal::GridSignal;
 use crate::model::transfer::{record_width, OutputLayout, PreparedOutput};
 
@@ -70,6 +71,9 @@ struct ControllerScratch {
     z_hat: Vec<f64>,
     r_hat: Vec<f64>,
     z_q: Vec<f64>,
+    /// Λ_0 R_m on entry to the division, the remainder (its first n entries) after it.
+    remainder: Vec<f64>,
+    quotient: Vec<f64>,
 }
 
 /// The closed loop of one prepared input-output scenario.
@@ -132,6 +136,11 @@ impl OutputLoop {
                 z_hat: vec![0.0; m + 1],
                 r_hat: vec![0.0; n + 1],
                 z_q: vec![0.0; n],
+                remainder: prepared
+                    .design
+                    .as_ref()
+                    .map_or_else(Vec::new, |d| d.lambda0_r_m.clone()),
+                quotient: vec![0.0; n - m],
             },
             prepared: prepared.clone(),
         }
@@ -195,8 +204,14 @@ impl OutputLoop {
         }
         scratch.r_hat[n] = 1.0;
         // Λ_0 R_m = Q R̂ + rem, so (Q R̂ − Λ_0 R_m) / k̂ = −rem / k̂.
-        let (quotient, remainder) = divide_by_monic(&design.lambda0_r_m, &scratch.r_hat);
-        crate::linalg::poly::multiply_into(&scratch.z_hat, &quotient, &mut scratch.z_q);
+        scratch.remainder.copy_from_slice(&design.lambda0_r_m);
+        divide_by_monic_into(
+            &scratch.r_hat,
+            &mut scratch.remainder,
+            &mut scratch.quotient,
+        );
+        multiply_into(&scratch.z_hat, &scratch.quotient, &mut scratch.z_q);
+        let remainder = &scratch.remainder[..n];
         let theta_3 = -remainder[n - 1] / k_hat;
         let v_u = &x[layout.control_filter_u.clone()];
         let v_y = &x[layout.control_filter_y.clone()];
@@ -228,6 +243,32 @@ impl OutputLoop {
             Some(design) => design.k_m * dot(&design.z_m, &x[self.prepared.layout.x_m.clone()]),
             None => f64::NAN,
         }
+    }
+
+    /// (tracking², parameter², plant²) at state x for the metrics, without forming u or any
+    /// vector: the tracking error is y − y_m with control and θ̂ᵀω − y without; the parameter
+    /// error is over the n + m + 1 coefficients `[numerator; denominator[1:]]`, summed highest
+    /// power first.
+    fn squared_errors(&mut self, inputs: &OutputInputs, x: &[f64]) -> (f64, f64, f64) {
+        let (y, _) = self.estimate(inputs, x);
+        let tracking = if self.prepared.design.is_some() {
+            y - self.reference_output(x)
+        } else {
+            dot(&self.theta_hat, &self.omega) - y
+        };
+        let (n, m) = (self.prepared.n, self.prepared.m);
+        let (theta_hat, lambda) = (&self.theta_hat, &self.prepared.lambda);
+        // (estimate, plant) per coefficient, in the order the public API writes them.
+        let pairs = || {
+            let numerator = (0..=m).rev().map(|j| (theta_hat[j], inputs.numerator[j]));
+            let denominator = (0..n)
+                .rev()
+                .map(|j| (lambda[j] - theta_hat[n + j], inputs.denominator[j]));
+            numerator.chain(denominator)
+        };
+        let parameter = pairs().map(|(a, b)| (a - b) * (a - b)).sum();
+        let plant_squared = pairs().map(|(_, c)| c * c).sum();
+        (tracking * tracking, parameter, plant_squared)
     }
 
     /// (numerator (m + 1), denominator (n + 1)) of θ̂'s transfer function, highest first.
@@ -432,7 +473,7 @@ fn plant_coefficients(inputs: &OutputInputs) -> (Vec<f64>, Vec<f64>) {
     (numerator, denominator)
 }
 
-/// What the record and the metrics take from one state.
+/// What the record takes from one state.
 struct Snapshot {
     observation: OutputObservation,
     /// The plant's and the estimate's (numerator, denominator), highest power first.
@@ -449,33 +490,6 @@ impl Snapshot {
             plant: plant_coefficients(inputs),
             identified,
         }
-    }
-
-    /// (tracking², parameter², plant²) for the metrics: the tracking error is y − y_m with
-    /// control and the prediction error without; the parameter error is over the n + m + 1
-    /// coefficients `[numerator; denominator[1:]]`.
-    fn squared_errors(&self, control: bool) -> (f64, f64, f64) {
-        let observation = &self.observation;
-        let tracking = if control {
-            observation.y - observation.y_m
-        } else {
-            observation.prediction_error
-        };
-        let coefficients = |(numerator, denominator): &(Vec<f64>, Vec<f64>)| {
-            numerator
-                .iter()
-                .chain(&denominator[1..])
-                .copied()
-                .collect::<Vec<f64>>()
-        };
-        let (estimate, plant) = (coefficients(&self.identified), coefficients(&self.plant));
-        let parameter = estimate
-            .iter()
-            .zip(&plant)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum();
-        let plant_squared = plant.iter().map(|c| c * c).sum();
-        (tracking * tracking, parameter, plant_squared)
     }
 }
 
@@ -503,9 +517,6 @@ impl OutputTrace {
     }
 }
 
-/// Steps between two looks at the cancellation flag.
-const CANCEL_CHECK_INTERVAL: usize = 1 << 12;
-
 /// Runs a prepared input-output scenario; `cancel`, if set, stops it with `Error::Cancelled`.
 /// `Err(Error::OutOfMemory)` if the record cannot be reserved.
 pub fn run_output(
@@ -529,8 +540,8 @@ pub fn run_output(
     let mut x0 = prepared.x0.clone();
     system.clamp(&mut x0);
     let mut run = Stepper::new(&mut system, scenario.method, h, x0, inputs);
+    metrics.update_lanes(true, 0.0, system.squared_errors(&run.inputs, &run.x));
     let snapshot = Snapshot::of(&mut system, &run.inputs, &run.x);
-    metrics.update_lanes(true, 0.0, snapshot.squared_errors(control));
     trace.push(&layout, (0.0, &run.x), snapshot);
 
     let mut failure = None;
@@ -544,25 +555,22 @@ pub fn run_output(
         let t_next = (k + 1) as f64 * h;
         run.advance(&mut system, k as u64);
         let next = &run.x_next[..layout.dim()];
-        if let Some(index) = next
+        if next
             .iter()
-            .position(|v| v.is_nan() || v.abs() > scenario.divergence_bound)
+            .any(|v| v.is_nan() || v.abs() > scenario.divergence_bound)
         {
-            failure = Some(divergence(
-                &layout,
-                next[index],
-                index,
-                scenario.divergence_bound,
-                t_next,
-            ));
+            let bound = scenario.divergence_bound;
+            failure = Some(divergence_error_named(next, bound, t_next, |index| {
+                layout.describe(index)
+            }));
             break;
         }
         run.accept();
         system.clamp(&mut run.x);
         steps = k + 1;
-        let snapshot = Snapshot::of(&mut system, &run.inputs, &run.x);
-        metrics.update_lanes(true, t_next, snapshot.squared_errors(control));
+        metrics.update_lanes(true, t_next, system.squared_errors(&run.inputs, &run.x));
         if steps % scenario.record_every == 0 || steps == n_steps {
+            let snapshot = Snapshot::of(&mut system, &run.inputs, &run.x);
             trace.push(&layout, (t_next, &run.x), snapshot);
         }
     }
@@ -586,21 +594,6 @@ pub fn run_output(
         },
         failure,
     })
-}
-
-/// The integration error for state component `index` of value `value` at time `t`.
-#[cold]
-fn divergence(layout: &OutputLayout, value: f64, index: usize, bound: f64, t: f64) -> Error {
-    Error::Integration {
-        time: t,
-        part: layout.describe(index),
-        value,
-        reason: if value.is_finite() {
-            format!("|value| exceeds the divergence bound {bound:e}")
-        } else {
-            "non-finite value".to_string()
-        },
-    }
 }
 
 impl OutputTrace {

@@ -109,7 +109,7 @@ pub fn run_prepared(prepared: &Prepared) -> Simulation {
 }
 
 /// Steps between two looks at the cancellation flag: at ~0.1-1 µs per step, a few ms.
-const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
+pub(crate) const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
 
 /// [`run_prepared`] that stops (with `failure = Some(Error::Cancelled)`) soon after `cancel`
 /// is set: the flag is read every `CANCEL_CHECK_INTERVAL` steps.
@@ -350,6 +350,17 @@ fn any_outside(x: &[f64], bound: f64) -> bool {
 /// (only called once [`any_outside`] said there is one).
 #[cold]
 pub(crate) fn divergence_error(x: &[f64], layout: &Layout, bound: f64, t: f64) -> Error {
+    divergence_error_named(x, bound, t, |index| layout.describe(index))
+}
+
+/// [`divergence_error`] for any state, its components named by `describe`.
+#[cold]
+pub(crate) fn divergence_error_named(
+    x: &[f64],
+    bound: f64,
+    t: f64,
+    describe: impl FnOnce(usize) -> String,
+) -> Error {
     let index = x
         .iter()
         .position(|v| v.is_nan() || v.abs() > bound)
@@ -362,7 +373,7 @@ pub(crate) fn divergence_error(x: &[f64], layout: &Layout, bound: f64, t: f64) -
     };
     Error::Integration {
         time: t,
-        part: layout.describe(index),
+        part: describe(index),
         value,
         reason,
     }

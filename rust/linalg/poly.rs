@@ -34,22 +34,27 @@ pub fn multiply(a: &[f64], b: &[f64]) -> Vec<f64> {
 /// when the dividend's degree is lower).
 pub fn divide_by_monic(dividend: &[f64], divisor: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let d = divisor.len() - 1;
+    let mut work = dividend.to_vec();
+    work.resize(dividend.len().max(d), 0.0);
+    let mut quotient = vec![0.0; (dividend.len() + 1).saturating_sub(divisor.len())];
+    divide_by_monic_into(divisor, &mut work, &mut quotient);
+    work.truncate(d);
+    (quotient, work)
+}
+
+/// [`divide_by_monic`] without allocating: `work` holds the dividend on entry (at least
+/// `divisor.len() − 1` long) and its first `divisor.len() − 1` entries are the remainder on
+/// return; `quotient` has `work.len() − divisor.len() + 1` entries (or none).
+pub fn divide_by_monic_into(divisor: &[f64], work: &mut [f64], quotient: &mut [f64]) {
+    let d = divisor.len() - 1;
     debug_assert_eq!(divisor[d], 1.0);
-    let mut remainder = dividend.to_vec();
-    if dividend.len() <= d {
-        remainder.resize(d, 0.0);
-        return (Vec::new(), remainder);
-    }
-    let mut quotient = vec![0.0; dividend.len() - d];
     for k in (0..quotient.len()).rev() {
-        let coefficient = remainder[k + d];
+        let coefficient = work[k + d];
         quotient[k] = coefficient;
         for (j, &c) in divisor.iter().enumerate() {
-            remainder[k + j] -= coefficient * c;
+            work[k + j] -= coefficient * c;
         }
     }
-    remainder.truncate(d);
-    (quotient, remainder)
 }
 
 /// Whether the polynomial (lowest power first, positive leading coefficient) is Hurwitz: all
