@@ -49,7 +49,9 @@ def validate(spec: Union[ScenarioSpec, OutputScenarioSpec]) -> None:
 def validate_reference(spec: ReferenceSpec) -> None:
     """Validates a reference model specification on its own (order = len(theta))."""
 
-def check_overrides(spec: ScenarioSpec, overrides: Dict[str, npt.NDArray[np.float64]]) -> int:
+def check_overrides(
+    spec: Union[ScenarioSpec, OutputScenarioSpec], overrides: Dict[str, npt.NDArray[np.float64]]
+) -> int:
     """Checks a sweep's overrides against ``spec`` (field names, the controller has them,
     shapes (runs, ...), one run count, finite values); returns the number of runs."""
 
@@ -57,7 +59,9 @@ def sweep_field(name: str, field: str) -> str:
     """One run's shape of the sweep field ``name`` (as in ``SWEEP_FIELDS``); the core's
     "cannot vary" error naming ``field`` otherwise."""
 
-def validate_batch(spec: ScenarioSpec, overrides: Dict[str, npt.NDArray[np.float64]], runs: int) -> None:
+def validate_batch(
+    spec: Union[ScenarioSpec, OutputScenarioSpec], overrides: Dict[str, npt.NDArray[np.float64]], runs: int
+) -> None:
     """Validates every run of a sweep before any runs (``runs[i].field`` in the message)."""
 
 def run_spec(
@@ -67,10 +71,11 @@ def run_spec(
     run: int,
     seeds: Optional[npt.NDArray[np.uint64]] = None,
 ) -> ScenarioSpec:
-    """The spec of run ``run`` of a sweep: ``spec`` with that run's overrides (and seed) applied."""
+    """The spec of run ``run`` of a sweep: ``spec`` with that run's overrides (and seed) applied
+    (state feedback; an input-output run is written in Python, ``mmac.sweep.runs``)."""
 
 def simulate_batch(
-    spec: ScenarioSpec,
+    spec: Union[ScenarioSpec, OutputScenarioSpec],
     overrides: Dict[str, npt.NDArray[np.float64]],
     runs: int,
     first_run: int = 0,
@@ -84,8 +89,9 @@ def simulate_batch(
     array (runs, ...)), on ``threads`` threads (0: all cores); ``first_run`` is the sweep-wide
     index of run 0. Returns per-run metric arrays, success, message, failure_time, steps,
     wall_time and the result dicts of runs with a sweep-wide index below ``traced_runs``.
-    ``engine``: "auto" (SIMD ensembles where possible) or "scalar"; ``seeds``: each run's
-    measurement noise seed."""
+    ``engine``: "auto" (SIMD ensembles where possible; input-output runs always take the scalar
+    loop) or "scalar"; ``seeds``: each run's measurement noise seed. For an input-output spec
+    ``plant.theta`` and ``controller.models`` rows are coefficient vectors."""
 
 def evaluate_signal(spec: SignalSpec, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Evaluates a signal specification at the times ``t`` (s), shape (K,)."""

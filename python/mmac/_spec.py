@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 __all__ = [
     "OutputRunData",
     "OutputScenarioSpec",
+    "AnyScenarioSpec",
     "RunData",
     "ScenarioSpec",
     "encode_any",
@@ -170,6 +171,7 @@ class AlgebraicSpec(TypedDict):
     every_step: bool
     min_singular: float
     pair_spacing: Optional[float]
+    sigma: float
 
 
 class ForgettingSpec(TypedDict):
@@ -436,6 +438,7 @@ def _estimator(estimator: Estimator) -> EstimatorSpec:
         "every_step": estimator.every_step,
         "min_singular": estimator.min_singular,
         "pair_spacing": estimator.pair_spacing,
+        "sigma": estimator.sigma,
     }
 
 
@@ -628,6 +631,10 @@ def encode_output(scenario: Scenario) -> OutputScenarioSpec:
     }
 
 
-def encode_any(scenario: Scenario) -> Union[ScenarioSpec, OutputScenarioSpec]:
+#: The specification of either family.
+AnyScenarioSpec = Union[ScenarioSpec, OutputScenarioSpec]
+
+
+def encode_any(scenario: Scenario) -> AnyScenarioSpec:
     """:func:`encode` or :func:`encode_output`, as the scenario's family says."""
     return encode_output(scenario) if scenario.is_output else encode(scenario)

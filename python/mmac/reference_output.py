@@ -27,6 +27,8 @@ The equations (one function or method each):
 * weights ``e_tilde_i = e_i - e_N``; differential ``d(alpha_bar)/dt = -alpha_gain e_tilde
   (e_tilde^T alpha_bar + e_N) / m^2``; forgetting ``dM/dt = -sigma M + e_tilde e_tilde^T / m^2``,
   ``dv/dt = -sigma v + e_tilde e_N / m^2``, ``d(alpha_bar)/dt = -alpha_gain (M alpha_bar + v)``;
+  algebraic: the same memory, alpha_bar held, and ``M alpha_bar = -v`` solved after the step at
+  each instant (least squares, refused when M's smallest singular value is below the guard);
 * certainty equivalence: from ``theta_hat = sum_i alpha_i theta_i`` the matching equations
   (:func:`matching_parameters`) and ``u = theta_1^T v_u + theta_2^T v_y + theta_3 y + c_0 r``;
   ``u = r`` without control.
@@ -49,7 +51,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.polynomial import polynomial as poly
 
-from .model.controllers import Forgetting
+from .model.controllers import Algebraic, Forgetting
 from .model.transfer import OutputSecondLevel, default_filter
 from .reference import _Metrics
 
@@ -335,9 +337,12 @@ class _ClosedLoop:
         modification = controller.modification
         self.leakage = 0.0 if modification is None else float(modification.sigma)
         second_level = isinstance(controller, OutputSecondLevel)
-        self.alpha_gain = float(controller.alpha_gain) if second_level else 0.0
         estimator = controller.estimator if second_level else None
-        self.sigma = estimator.sigma if isinstance(estimator, Forgetting) else None
+        # The algebraic estimator integrates the forgetting law's memory M, v and solves
+        # M alpha_bar = -v at its instants; its law holds alpha_bar in between (gain 0).
+        self.algebraic = estimator if isinstance(estimator, Algebraic) else None
+        self.alpha_gain = float(controller.alpha_gain) if second_level and self.algebraic is None else 0.0
+        self.sigma = estimator.sigma if isinstance(estimator, (Forgetting, Algebraic)) else None
         self.alpha0 = np.full(self.n_models, 1.0 / self.n_models)
         if second_level and controller.alpha0 is not None:
             self.alpha0 = np.asarray(controller.alpha0, dtype=float)
@@ -449,14 +454,20 @@ class _ClosedLoop:
             combined = float(e_tilde @ alpha_bar) + e_n  # sum_i alpha_i e_i
             return -self.alpha_gain * e_tilde * combined / m_squared, np.zeros(0), np.zeros(0)
         rows, columns = self.triangle
-        memory = np.zeros((e_tilde.size, e_tilde.size))
-        memory[rows, columns] = x[L.memory_m]
-        memory[columns, rows] = x[L.memory_m]
-        v = x[L.memory_v]
+        memory, v = self.memory(x)
         dalpha_bar = -self.alpha_gain * (memory @ alpha_bar + v)
         dm = -self.sigma * x[L.memory_m] + np.outer(e_tilde, e_tilde)[rows, columns] / m_squared
         dv = -self.sigma * v + e_tilde * e_n / m_squared
         return dalpha_bar, dm, dv
+
+    def memory(self, x: Array) -> Tuple[Array, Array]:
+        """M ((N - 1, N - 1), symmetric, from its packed upper triangle) and v (N - 1,)."""
+        L = self.layout
+        rows, columns = self.triangle
+        memory = np.zeros((self.n_models - 1, self.n_models - 1))
+        memory[rows, columns] = x[L.memory_m]
+        memory[columns, rows] = x[L.memory_m]
+        return memory, x[L.memory_v]
 
     def derivative(self, inputs: _Inputs, x: Array) -> Array:
         """dx/dt of the whole state at one stage."""
@@ -479,6 +490,59 @@ class _ClosedLoop:
 
 
 # --------------------------------------------------------------------------- the loop
+
+
+#: Below this fraction of the largest singular value M counts as numerically singular (the
+#: engine's MIN_RELATIVE_SINGULAR).
+MIN_RELATIVE_SINGULAR = 1e-12
+
+
+class _AlgebraicSchedule:
+    """The algebraic estimator's instants: a listed instant is taken at the first step time at
+    or after it (up to 1e-9 h), or every step; ``M alpha_bar = -v`` is solved by least squares
+    when M's smallest singular value passes the guard, and logged at listed instants."""
+
+    def __init__(self, estimator: Algebraic) -> None:
+        self.at = list(estimator.at)
+        self.next = 0
+        self.every_step = estimator.every_step
+        self.guard = float(estimator.min_singular)
+        self.solved = self.skipped = 0
+
+    def run(self, system: _ClosedLoop, t: float, h: float, x: Array, log: List[str]) -> None:
+        listed = False
+        while self.next < len(self.at) and t + 1e-9 * h >= self.at[self.next]:
+            self.next += 1
+            listed = True
+        if not (listed or self.every_step):
+            return
+        memory, v = system.memory(x)
+        singular = np.linalg.svd(memory, compute_uv=False)
+        smallest, largest = float(singular[-1]), float(singular[0])
+        solved = not (smallest < self.guard or smallest < MIN_RELATIVE_SINGULAR * largest)
+        if solved:
+            alpha_bar = np.linalg.lstsq(memory, -v, rcond=None)[0]
+            x[system.layout.alpha_bar] = alpha_bar
+        if listed:
+            log.append(
+                f"t = {t}: alpha estimated algebraically, alpha_bar = {alpha_bar.tolist()} "
+                f"(smallest singular value of M {smallest:.3e})"
+                if solved
+                else f"t = {t}: algebraic estimate skipped: smallest singular value of M "
+                f"{smallest:.3e} < min_singular {self.guard:e}"
+            )
+        elif solved:
+            self.solved += 1
+        else:
+            self.skipped += 1
+
+    def summary(self) -> List[str]:
+        if not self.every_step:
+            return []
+        return [
+            f"every_step: alpha estimated algebraically at {self.solved} steps, skipped at "
+            f"{self.skipped} (smallest singular value of M below min_singular {self.guard:e})"
+        ]
 
 
 def _divergence(layout: _Layout, x: Array, t: float, bound: float) -> Optional[Tuple[str, Dict[str, Any]]]:
@@ -551,6 +615,10 @@ def simulate(scenario: Any) -> Dict[str, Any]:
     started = _time.perf_counter()
     x = system.initial_state(scenario.plant.initial_state)
     system.clamp(x)
+    log: List[str] = []
+    schedule = None if system.algebraic is None else _AlgebraicSchedule(system.algebraic)
+    if schedule is not None:
+        schedule.run(system, 0.0, scenario.dt, x, log)
     inputs = signals.at_step(0)
     observation = system.observe(inputs, x)
     measure(0.0, inputs, observation)
@@ -578,6 +646,8 @@ def simulate(scenario: Any) -> Dict[str, Any]:
             break
         x, inputs, steps = x_next, inputs_next, k + 1
         system.clamp(x)
+        if schedule is not None:
+            schedule.run(system, t_next, h, x, log)
         observation = system.observe(inputs, x)
         measure(t_next, inputs, observation)
         if steps % scenario.record_every == 0 or steps == n_steps:
@@ -603,7 +673,7 @@ def simulate(scenario: Any) -> Dict[str, Any]:
             "success": failure is None,
             "message": message,
             "failure": failure,
-            "log": [],
+            "log": log + ([] if schedule is None else schedule.summary()),
         }
     )
     return result

@@ -167,7 +167,7 @@ impl AfterStep {
 
     /// The end-of-run lines for the log (the every-step estimates, the switches).
     pub fn summary(&self, log: &mut Vec<String>) {
-        log.extend(self.schedule.as_ref().and_then(Schedule::summary));
+        log.extend(self.schedule.as_ref().and_then(|s| s.summary("E")));
         if let Some((switcher, _)) = &self.switching {
             log.push(format!(
                 "switching: {} switches, model {} in use at the end",
@@ -225,30 +225,15 @@ fn run_algebraic(
         },
         _ => (algebraic::estimate(layout, x, schedule.min_singular), "E"),
     };
-    match estimate {
-        Estimate::Solved {
-            alpha_bar,
-            min_singular,
-        } => {
-            x[layout.alpha_bar()].copy_from_slice(&alpha_bar);
-            changes.enable_feedback = true;
-            match (due, log) {
-                (Due::Instant { .. }, Some(log)) => log.push(format!(
-                    "t = {t}: alpha estimated algebraically, alpha_bar = {alpha_bar:?} \
-                     (smallest singular value of {regressor} {min_singular:.3e})"
-                )),
-                (Due::Instant { .. }, None) => {}
-                (Due::EveryStep, _) => schedule.estimated_steps += 1,
-            }
+    if let Estimate::Solved { alpha_bar, .. } = &estimate {
+        x[layout.alpha_bar()].copy_from_slice(alpha_bar);
+        changes.enable_feedback = true;
+    }
+    match (due, log) {
+        (Due::Instant { .. }, Some(log)) => {
+            log.push(estimate.log_line(t, regressor, schedule.min_singular))
         }
-        Estimate::IllConditioned { min_singular } => match (due, log) {
-            (Due::Instant { .. }, Some(log)) => log.push(format!(
-                "t = {t}: algebraic estimate skipped: smallest singular value of {regressor} \
-                 {min_singular:.3e} < min_singular {:e}",
-                schedule.min_singular
-            )),
-            (Due::Instant { .. }, None) => {}
-            (Due::EveryStep, _) => schedule.skipped_steps += 1,
-        },
+        (Due::Instant { .. }, None) => {}
+        (Due::EveryStep, _) => schedule.count(&estimate),
     }
 }

@@ -39,6 +39,7 @@ impl AlgebraicRule {
                 every_step,
                 min_singular,
                 pair_spacing,
+                ..
             } => Some(AlgebraicRule {
                 at: at.clone(),
                 every_step: *every_step,

@@ -15,6 +15,7 @@ use crate::engine::metrics::{Metrics, MetricsAccumulator};
 use crate::engine::simulate::Stats;
 use crate::engine::simulate::{divergence_error_named, CANCEL_CHECK_INTERVAL};
 use crate::error::{Error, Result};
+use crate::laws::algebraic::{self, Due, Estimate, Schedule};
 use crate::laws::forgetting;
 use crate::linalg::poly::{divide_by_monic_into, multiply_into};
 use crate::model::signal::GridSignal;
@@ -383,7 +384,7 @@ impl System for OutputLoop {
         }
         let last = self.predictions[n_models - 1];
         let e_last = last - y;
-        match prepared.forgetting {
+        match prepared.memory {
             None => {
                 // ᾱ̇ = −γ_α ẽ (Σα_ie_i) / m², ẽ_i = ŷ_i − ŷ_N.
                 let mut weighted = 0.0;
@@ -396,6 +397,13 @@ impl System for OutputLoop {
                 }
             }
             Some(sigma) => {
+                // The algebraic estimator integrates the same memory and holds ᾱ between its
+                // solves: its law's gain is 0.
+                let alpha_gain = if prepared.algebraic.is_some() {
+                    0.0
+                } else {
+                    prepared.scenario.controller.alpha_gain
+                };
                 let scale = normalization.sqrt().recip();
                 let predictions = &self.predictions;
                 let column = |i: usize, _: usize| (predictions[i] - last) * scale;
@@ -403,7 +411,7 @@ impl System for OutputLoop {
                 let (head, tail) = dx.split_at_mut(layout.memory.start);
                 forgetting::derivative(
                     (1, n_models),
-                    (sigma, prepared.scenario.controller.alpha_gain),
+                    (sigma, alpha_gain),
                     (column, last_error),
                     (&x[layout.alpha_bar.clone()], &x[layout.memory.clone()]),
                     &mut head[layout.alpha_bar.clone()],
@@ -449,6 +457,8 @@ pub struct OutputSimulation {
     pub metrics: Metrics,
     pub stats: Stats,
     pub failure: Option<Error>,
+    /// The algebraic estimator's estimates and skips, one line each.
+    pub log: Vec<String>,
 }
 
 impl OutputSimulation {
@@ -517,6 +527,31 @@ impl OutputTrace {
     }
 }
 
+/// The algebraic estimator at step time `t` (s), if it is due: `M ᾱ = −v` from the memory in
+/// `x`, ᾱ written into `x` when M passes the guard; listed instants are logged, every-step
+/// estimates counted.
+fn solve_if_due(
+    schedule: &mut Schedule,
+    layout: &OutputLayout,
+    (t, h): (f64, f64),
+    x: &mut [f64],
+    log: &mut Vec<String>,
+) {
+    let Some(due) = schedule.due(t, h) else {
+        return;
+    };
+    let unknowns = layout.n_models - 1;
+    let estimate =
+        algebraic::estimate_from_memory(&x[layout.memory.clone()], unknowns, schedule.min_singular);
+    if let Estimate::Solved { alpha_bar, .. } = &estimate {
+        x[layout.alpha_bar.clone()].copy_from_slice(alpha_bar);
+    }
+    match due {
+        Due::Instant { .. } => log.push(estimate.log_line(t, "M", schedule.min_singular)),
+        Due::EveryStep => schedule.count(&estimate),
+    }
+}
+
 /// Runs a prepared input-output scenario; `cancel`, if set, stops it with `Error::Cancelled`.
 /// `Err(Error::OutOfMemory)` if the record cannot be reserved.
 pub fn run_output(
@@ -540,6 +575,14 @@ pub fn run_output(
     let mut x0 = prepared.x0.clone();
     system.clamp(&mut x0);
     let mut run = Stepper::new(&mut system, scenario.method, h, x0, inputs);
+    let mut log = Vec::new();
+    let mut schedule = prepared
+        .algebraic
+        .as_ref()
+        .map(|rule| Schedule::new(rule.at.clone(), rule.every_step, rule.min_singular, None));
+    if let Some(schedule) = &mut schedule {
+        solve_if_due(schedule, &layout, (0.0, h), &mut run.x, &mut log);
+    }
     metrics.update_lanes(true, 0.0, system.squared_errors(&run.inputs, &run.x));
     let snapshot = Snapshot::of(&mut system, &run.inputs, &run.x);
     trace.push(&layout, (0.0, &run.x), snapshot);
@@ -567,6 +610,9 @@ pub fn run_output(
         }
         run.accept();
         system.clamp(&mut run.x);
+        if let Some(schedule) = &mut schedule {
+            solve_if_due(schedule, &layout, (t_next, h), &mut run.x, &mut log);
+        }
         steps = k + 1;
         metrics.update_lanes(true, t_next, system.squared_errors(&run.inputs, &run.x));
         if steps % scenario.record_every == 0 || steps == n_steps {
@@ -580,7 +626,9 @@ pub fn run_output(
         let snapshot = Snapshot::of(&mut system, &run.inputs, &run.x);
         trace.push(&layout, (last_time, &run.x), snapshot);
     }
+    log.extend(schedule.and_then(|s| s.summary("M")));
     Ok(OutputSimulation {
+        log,
         n,
         m,
         n_models,

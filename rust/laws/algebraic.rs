@@ -8,7 +8,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::engine::layout::Layout;
+use crate::engine::layout::{packed_entry, packed_len, Layout};
 use crate::linalg::svd::{column_norms, orthogonalise};
 
 /// The result of one attempt at an estimate.
@@ -53,6 +53,45 @@ pub fn estimate_pair(
     });
     let rhs = DVector::from_fn(n, |j, _| thetas_now[last + j] - thetas_then[last + j]);
     solve_guarded(matrix, rhs, min_singular)
+}
+
+/// The input-output form: with one scalar relation `ẽ(t)ᵀᾱ* = −e_N(t)` per instant, E never
+/// has full rank at one instant, so the relation is solved from its memory instead: `M ᾱ =
+/// −v` with `M = ∫ e^{−σ(t−τ)} ẽẽᵀ/m² dτ` and `v = ∫ e^{−σ(t−τ)} ẽ e_N/m² dτ` (`memory`: M's
+/// upper triangle row by row, then v, as [`crate::laws::forgetting`] integrates them). M is
+/// symmetric positive semi-definite, so the guard is on its smallest eigenvalue: how much
+/// excitation the window has seen in the least excited direction.
+pub fn estimate_from_memory(memory: &[f64], unknowns: usize, min_singular: f64) -> Estimate {
+    let packed = packed_len(unknowns);
+    let mut matrix = DMatrix::zeros(unknowns, unknowns);
+    for (index, &value) in memory[..packed].iter().enumerate() {
+        if let Some((row, column)) = packed_entry(unknowns, index) {
+            matrix[(row, column)] = value;
+            matrix[(column, row)] = value;
+        }
+    }
+    let rhs = DVector::from_iterator(unknowns, memory[packed..].iter().map(|v| -v));
+    solve_guarded(matrix, rhs, min_singular)
+}
+
+impl Estimate {
+    /// The log line of an estimate at a listed instant `t` (s): the ᾱ written, or why none
+    /// was, naming the `regressor` whose singular values were checked against `guard`.
+    pub fn log_line(&self, t: f64, regressor: &str, guard: f64) -> String {
+        match self {
+            Estimate::Solved {
+                alpha_bar,
+                min_singular,
+            } => format!(
+                "t = {t}: alpha estimated algebraically, alpha_bar = {alpha_bar:?} \
+                 (smallest singular value of {regressor} {min_singular:.3e})"
+            ),
+            Estimate::IllConditioned { min_singular } => format!(
+                "t = {t}: algebraic estimate skipped: smallest singular value of {regressor} \
+                 {min_singular:.3e} < min_singular {guard:e}"
+            ),
+        }
+    }
 }
 
 /// E (or Φ(t1) − Φ(t2)) counts as numerically singular below this condition: its smallest
@@ -177,15 +216,24 @@ impl Schedule {
         self.snapshots.get(index)?.as_deref()
     }
 
-    /// A line for the log on the every-step estimates, if there were any to make.
-    pub fn summary(&self) -> Option<String> {
+    /// A line for the log on the every-step estimates, if there were any to make, naming the
+    /// `regressor` whose singular values are guarded ("E", or "M" for the input-output form).
+    pub fn summary(&self, regressor: &str) -> Option<String> {
         self.every_step.then(|| {
             format!(
                 "every_step: alpha estimated algebraically at {} steps, skipped at {} \
-                 (smallest singular value of E below min_singular {:e})",
+                 (smallest singular value of {regressor} below min_singular {:e})",
                 self.estimated_steps, self.skipped_steps, self.min_singular
             )
         })
+    }
+
+    /// Counts an every-step estimate (solved or skipped); the log summarises them at the end.
+    pub fn count(&mut self, estimate: &Estimate) {
+        match estimate {
+            Estimate::Solved { .. } => self.estimated_steps += 1,
+            Estimate::IllConditioned { .. } => self.skipped_steps += 1,
+        }
     }
 
     /// Whether an estimate is due at step time `t` (s) of a run with step `h`: a listed

@@ -184,6 +184,10 @@ pub enum Estimator {
         /// model parameters at `at[i] − Δ` and `at[i]`; `None` for the one-instant form (fixed
         /// models).
         pair_spacing: Option<f64>,
+        /// σ (1/s, ≥ 0) of the memory M, v of the input-output form, which solves
+        /// `M ᾱ = −v` (0: the plain integral from t = 0). State feedback solves E at one
+        /// instant and needs 0.
+        sigma: f64,
     },
     /// The law with memory (forgetting factor σ): `Ṁ = −σM + EᵀE`, `v̇ = −σv + Eᵀe_N` from
     /// M(0) = 0, v(0) = 0, and `ᾱ̇ = −γ_α(Mᾱ + v)`. ᾱ* stays an equilibrium, and ᾱ keeps
@@ -817,7 +821,20 @@ impl Estimator {
                 every_step,
                 min_singular,
                 pair_spacing,
-            } => (at, every_step, min_singular, pair_spacing),
+                sigma,
+            } => {
+                if *sigma != 0.0 {
+                    return Err(Error::config(
+                        "controller.estimator.sigma",
+                        format!(
+                            "state feedback solves E(t) alpha_bar = -e_N(t) at one instant and \
+                             keeps no memory to forget, got sigma = {sigma} (sigma is for \
+                             input-output banks, mmac.OutputSecondLevel)"
+                        ),
+                    ));
+                }
+                (at, every_step, min_singular, pair_spacing)
+            }
         };
         match pair_spacing {
             None => {
@@ -860,33 +877,45 @@ impl Estimator {
                 }
             }
         }
-        require_finite("controller.estimator.at", at)?;
-        if let Some(k) = at.windows(2).position(|w| w[1] <= w[0]) {
-            return Err(Error::config(
-                "controller.estimator.at",
-                format!(
-                    "expected strictly increasing instants, got at[{}] = {} after at[{k}] = {}",
-                    k + 1,
-                    at[k + 1],
-                    at[k]
-                ),
-            ));
-        }
-        if let Some(k) = at.iter().position(|&t| !(0.0..=t_final).contains(&t)) {
-            return Err(Error::config(
-                "controller.estimator.at",
-                format!(
-                    "expected instants within [0, {t_final}], got at[{k}] = {}",
-                    at[k]
-                ),
-            ));
-        }
-        if at.is_empty() && !every_step {
-            return Err(Error::config(
-                "controller.estimator.at",
-                "expected at least one instant (or every_step = true)",
-            ));
-        }
-        require_positive_finite("controller.estimator.min_singular", *min_singular)
+        validate_instants(at, *every_step, *min_singular, t_final)
     }
+}
+
+/// The instants and the guard of an algebraic estimator (either family): `at` finite,
+/// strictly increasing, within [0, t_final], not empty unless `every_step`; `min_singular`
+/// positive.
+pub(crate) fn validate_instants(
+    at: &[f64],
+    every_step: bool,
+    min_singular: f64,
+    t_final: f64,
+) -> Result<()> {
+    require_finite("controller.estimator.at", at)?;
+    if let Some(k) = at.windows(2).position(|w| w[1] <= w[0]) {
+        return Err(Error::config(
+            "controller.estimator.at",
+            format!(
+                "expected strictly increasing instants, got at[{}] = {} after at[{k}] = {}",
+                k + 1,
+                at[k + 1],
+                at[k]
+            ),
+        ));
+    }
+    if let Some(k) = at.iter().position(|&t| !(0.0..=t_final).contains(&t)) {
+        return Err(Error::config(
+            "controller.estimator.at",
+            format!(
+                "expected instants within [0, {t_final}], got at[{k}] = {}",
+                at[k]
+            ),
+        ));
+    }
+    if at.is_empty() && !every_step {
+        return Err(Error::config(
+            "controller.estimator.at",
+            "expected at least one instant (or every_step = true)",
+        ));
+    }
+    require_positive_finite("controller.estimator.min_singular", min_singular)
 }

@@ -9,12 +9,14 @@
 
 use std::ops::Range;
 
+use crate::engine::compiled::AlgebraicRule;
 use crate::engine::integrate::Method;
 use crate::engine::layout::packed_len;
 use crate::error::{require_finite, require_len, Error, Result};
 use crate::linalg::poly::{self, from_highest_first};
 use crate::model::scenario::{
-    require_nonnegative, require_positive_finite, validate_timing, Estimator, MAX_RECORDED_VALUES,
+    require_nonnegative, require_positive_finite, validate_instants, validate_timing, Estimator,
+    MAX_RECORDED_VALUES,
 };
 use crate::model::signal::Signal;
 
@@ -97,7 +99,7 @@ pub struct OutputLayout {
     pub control_filter_y: Range<usize>,
     pub thetas: Range<usize>,
     pub alpha_bar: Range<usize>,
-    /// M's upper triangle row by row, then v (forgetting estimator only).
+    /// M's upper triangle row by row, then v (the forgetting and the algebraic estimators).
     pub memory: Range<usize>,
     /// 2n: the length of ω and of each θ_i.
     pub width: usize,
@@ -203,8 +205,12 @@ pub struct PreparedOutput {
     pub min_gain: f64,
     /// γ for adaptive models, 0 for fixed ones (N).
     pub model_gains: Vec<f64>,
-    /// σ of the forgetting estimator, if it is the one.
-    pub forgetting: Option<f64>,
+    /// σ of the α estimator's memory `Ṁ = −σM + ẽẽᵀ/m²`, `v̇ = −σv + ẽe_N/m²`, integrated
+    /// for the forgetting law and for the algebraic solve; `None` for the differential law.
+    pub memory: Option<f64>,
+    /// The algebraic estimator's instants and guard: `M ᾱ = −v` solved there, ᾱ held in
+    /// between (its law's gain is 0).
+    pub algebraic: Option<AlgebraicRule>,
     pub x0: Vec<f64>,
     pub n_steps: usize,
 }
@@ -319,34 +325,41 @@ impl OutputScenario {
                 ),
             ));
         }
-        let forgetting = match bank.estimator {
+        let memory = match &bank.estimator {
             Estimator::Differential => None,
             Estimator::Forgetting { sigma } => {
-                require_nonnegative("controller.estimator.sigma", sigma)?;
-                Some(sigma)
+                require_nonnegative("controller.estimator.sigma", *sigma)?;
+                Some(*sigma)
             }
-            Estimator::Algebraic { .. } => {
-                return Err(Error::config(
-                    "controller.estimator",
-                    "the algebraic estimator is not available for output feedback yet; use \
-                     'differential' or mmac.Forgetting(sigma)",
-                ))
+            Estimator::Algebraic {
+                at,
+                every_step,
+                min_singular,
+                pair_spacing,
+                sigma,
+            } => {
+                if pair_spacing.is_some() {
+                    return Err(Error::config(
+                        "controller.estimator.pair_spacing",
+                        "the input-output form solves M alpha_bar = -v from its memory, which \
+                         holds for fixed and adaptive banks alike; the two-instant form is for \
+                         state feedback",
+                    ));
+                }
+                validate_instants(at, *every_step, *min_singular, self.t_final)?;
+                require_nonnegative("controller.estimator.sigma", *sigma)?;
+                Some(*sigma)
             }
         };
-        if forgetting.is_some() && n_models < 2 {
+        if memory.is_some() && n_models < 2 {
             return Err(Error::config(
                 "controller.estimator",
-                "the forgetting estimator needs N >= 2 models",
+                "the forgetting and the algebraic estimators need N >= 2 models",
             ));
         }
         let reference_order = design.as_ref().map_or(0, |d| d.r_m.len() - 1);
-        let layout = OutputLayout::new(
-            n,
-            reference_order,
-            bank.control,
-            n_models,
-            forgetting.is_some(),
-        );
+        let layout =
+            OutputLayout::new(n, reference_order, bank.control, n_models, memory.is_some());
         let records = (self.step_count() / self.record_every + 2)
             .saturating_mul(record_width(n, m, n_models));
         if records > MAX_RECORDED_VALUES {
@@ -382,7 +395,8 @@ impl OutputScenario {
                 .iter()
                 .map(|&a| if a { bank.gamma } else { 0.0 })
                 .collect(),
-            forgetting,
+            memory,
+            algebraic: AlgebraicRule::of(&bank.estimator),
             x0,
             n_steps: self.step_count(),
         })

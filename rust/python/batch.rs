@@ -7,11 +7,14 @@ use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use super::{convert, encode, errors, watch};
+use super::{convert, encode, errors, output, watch};
 use crate::engine::metrics::Metrics;
+use crate::model::scenario::Scenario;
+use crate::model::transfer::OutputScenario;
 use crate::sweep::batch::{
     check_arrays, run_batch, ArrayOverride, Batch, Engine, Field, RunSummary,
 };
+use crate::sweep::family::SweepFamily;
 
 /// Runs `runs` runs of the scenario `spec`, run `i` with row `i` of every array in
 /// `overrides` (dotted field -> float array of shape (runs, ...)), on `threads` threads (0: one
@@ -52,15 +55,47 @@ pub fn simulate_batch<'py>(
                 ))
             }
         };
-        let mut batch = batch_from_spec(py, spec, overrides, runs, first_run, traced_runs)?;
-        if let Some(seeds) = seeds {
-            batch = batch
-                .with_seeds(seeds.as_slice()?.to_vec())
-                .map_err(|e| errors::to_py_err(py, e))?;
+        let seeds = seeds
+            .map(|s| s.as_slice().map(<[u64]>::to_vec))
+            .transpose()?;
+        let shape = (runs, first_run, traced_runs);
+        if is_output(py, spec)? {
+            let batch = seeded(
+                py,
+                batch_from_spec::<OutputScenario>(py, spec, overrides, shape)?,
+                seeds,
+            )?;
+            let summaries = run_watched(py, &batch, threads, engine, progress.as_ref())?;
+            summaries_to_dict(py, summaries, output::output_simulation_to_dict)
+        } else {
+            let batch = seeded(
+                py,
+                batch_from_spec::<Scenario>(py, spec, overrides, shape)?,
+                seeds,
+            )?;
+            let summaries = run_watched(py, &batch, threads, engine, progress.as_ref())?;
+            summaries_to_dict(py, summaries, convert::simulation_to_dict)
         }
-        let summaries = run_watched(py, &batch, threads, engine, progress.as_ref())?;
-        summaries_to_dict(py, summaries)
     })
+}
+
+/// Whether `spec` is of the input-output family.
+fn is_output(py: Python<'_>, spec: &Bound<'_, PyAny>) -> PyResult<bool> {
+    output::is_output_spec(spec).map_err(|e| errors::to_py_err(py, e))
+}
+
+/// `batch` with the runs' noise seeds, if given.
+fn seeded<F: SweepFamily>(
+    py: Python<'_>,
+    batch: Batch<F>,
+    seeds: Option<Vec<u64>>,
+) -> PyResult<Batch<F>> {
+    match seeds {
+        Some(seeds) => batch
+            .with_seeds(seeds)
+            .map_err(|e| errors::to_py_err(py, e)),
+        None => Ok(batch),
+    }
 }
 
 /// Validates every run of a sweep (`spec` with row `i` of every array in `overrides` for run
@@ -74,8 +109,14 @@ pub fn validate_batch<'py>(
     runs: usize,
 ) -> PyResult<()> {
     errors::guard(py, || {
-        let batch = batch_from_spec(py, spec, overrides, runs, 0, 0)?;
-        py.detach(|| errors::catch_panic(|| batch.validate(0..runs)))
+        let outcome = if is_output(py, spec)? {
+            let batch = batch_from_spec::<OutputScenario>(py, spec, overrides, (runs, 0, 0))?;
+            py.detach(|| errors::catch_panic(|| batch.validate(0..runs)))
+        } else {
+            let batch = batch_from_spec::<Scenario>(py, spec, overrides, (runs, 0, 0))?;
+            py.detach(|| errors::catch_panic(|| batch.validate(0..runs)))
+        };
+        outcome
             .map_err(|message| errors::internal_error(py, &message))?
             .map_err(|e| errors::to_py_err(py, e))
     })
@@ -83,7 +124,9 @@ pub fn validate_batch<'py>(
 
 /// The specification of run `run` of a sweep of `runs` runs: `spec` with the core's overrides
 /// of that run applied (and its noise seed, if `seeds` gives them), for Python to rebuild the
-/// run's scenario. The run keeps the base's recording, as a traced run does.
+/// run's scenario. The run keeps the base's recording, as a traced run does. State-feedback
+/// scenarios only: Python writes an input-output run's few fields itself
+/// (`mmac.sweep.runs`).
 #[pyfunction]
 #[pyo3(signature = (spec, overrides, runs, run, seeds=None))]
 pub fn run_spec<'py>(
@@ -101,13 +144,11 @@ pub fn run_spec<'py>(
                 crate::Error::config("run", format!("expected a run below {runs}, got {run}")),
             ));
         }
-        let mut batch = batch_from_spec(py, spec, overrides, runs, 0, run + 1)?;
-        if let Some(seeds) = seeds {
-            batch = batch
-                .with_seeds(seeds.as_slice()?.to_vec())
-                .map_err(|e| errors::to_py_err(py, e))?;
-        }
-        encode::scenario_to_spec(py, &batch.scenario(run))
+        let seeds = seeds
+            .map(|s| s.as_slice().map(<[u64]>::to_vec))
+            .transpose()?;
+        let batch = batch_from_spec::<Scenario>(py, spec, overrides, (runs, 0, run + 1))?;
+        encode::scenario_to_spec(py, &seeded(py, batch, seeds)?.scenario(run))
     })
 }
 
@@ -122,9 +163,13 @@ pub fn check_overrides<'py>(
     overrides: &Bound<'py, PyDict>,
 ) -> PyResult<usize> {
     errors::guard(py, || {
-        let base = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
         let arrays = override_arrays(overrides)?;
-        check_arrays(&base, &arrays, None).map_err(|e| errors::to_py_err(py, e))
+        let checked = if is_output(py, spec)? {
+            OutputScenario::from_spec(spec).and_then(|base| check_arrays(&base, &arrays, None))
+        } else {
+            Scenario::from_spec(spec).and_then(|base| check_arrays(&base, &arrays, None))
+        };
+        checked.map_err(|e| errors::to_py_err(py, e))
     })
 }
 
@@ -155,19 +200,35 @@ fn override_arrays(overrides: &Bound<'_, PyDict>) -> PyResult<Vec<ArrayOverride>
     Ok(arrays)
 }
 
-/// The batch of `runs` runs of the scenario `spec` with the per-run `overrides`.
-fn batch_from_spec<'py>(
+/// A family's scenario read from its specification.
+trait FromSpec: SweepFamily {
+    fn from_spec(spec: &Bound<'_, PyAny>) -> crate::Result<Self>;
+}
+
+impl FromSpec for Scenario {
+    fn from_spec(spec: &Bound<'_, PyAny>) -> crate::Result<Self> {
+        convert::scenario_from_spec(spec)
+    }
+}
+
+impl FromSpec for OutputScenario {
+    fn from_spec(spec: &Bound<'_, PyAny>) -> crate::Result<Self> {
+        output::output_scenario_from_spec(spec)
+    }
+}
+
+/// The batch of `runs` runs of the scenario `spec` with the per-run `overrides`; `(runs,
+/// first_run, traced_runs)` as [`Batch::new`] takes them.
+fn batch_from_spec<'py, F: FromSpec>(
     py: Python<'py>,
     spec: &Bound<'py, PyAny>,
     overrides: &Bound<'py, PyDict>,
-    runs: usize,
-    first_run: usize,
-    traced_runs: usize,
-) -> PyResult<Batch> {
-    let base = convert::scenario_from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
+    (runs, first_run, traced_runs): (usize, usize, usize),
+) -> PyResult<Batch<F>> {
+    let base = F::from_spec(spec).map_err(|e| errors::to_py_err(py, e))?;
     // The base is checked on its own first, so the overrides are written into a well-formed
     // scenario (a hand-built spec with ragged model rows is refused here, not mid-write).
-    base.prepare().map_err(|e| errors::to_py_err(py, e))?;
+    base.check().map_err(|e| errors::to_py_err(py, e))?;
     let arrays = override_arrays(overrides)?;
     check_arrays(&base, &arrays, Some(runs)).map_err(|e| errors::to_py_err(py, e))?;
     let fields = arrays
@@ -179,13 +240,13 @@ fn batch_from_spec<'py>(
 
 /// Runs the whole batch on a watched worker thread (Ctrl-C cancels it, see `watch.rs`),
 /// calling `progress(done)` at every poll and once at the end.
-fn run_watched(
+fn run_watched<F: SweepFamily>(
     py: Python<'_>,
-    batch: &Batch,
+    batch: &Batch<F>,
     threads: usize,
     engine: Engine,
     progress: Option<&Bound<'_, PyAny>>,
-) -> PyResult<Vec<RunSummary>> {
+) -> PyResult<Vec<RunSummary<F::Simulation>>> {
     let done = AtomicUsize::new(0);
     let report = || match progress {
         Some(callback) => callback.call1((done.load(Ordering::Relaxed),)).map(drop),
@@ -201,10 +262,15 @@ fn run_watched(
     Ok(summaries)
 }
 
-/// Per-run summaries as arrays (runs,) plus the traced runs' result dicts.
-fn summaries_to_dict(py: Python<'_>, summaries: Vec<RunSummary>) -> PyResult<Bound<'_, PyDict>> {
+/// Per-run summaries as arrays (runs,) plus the traced runs' result dicts (each written by
+/// `to_dict`).
+fn summaries_to_dict<'py, S>(
+    py: Python<'py>,
+    summaries: Vec<RunSummary<S>>,
+    to_dict: fn(Python<'py>, S) -> PyResult<Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
-    let column = |get: &dyn Fn(&RunSummary) -> f64| -> Bound<'_, PyArray1<f64>> {
+    let column = |get: &dyn Fn(&RunSummary<S>) -> f64| -> Bound<'_, PyArray1<f64>> {
         PyArray1::from_vec(py, summaries.iter().map(get).collect())
     };
     for (k, name) in Metrics::NAMES.into_iter().enumerate() {
@@ -232,7 +298,7 @@ fn summaries_to_dict(py: Python<'_>, summaries: Vec<RunSummary>) -> PyResult<Bou
     let traces = PyList::empty(py);
     for summary in summaries {
         if let Some(simulation) = summary.simulation {
-            traces.append(convert::simulation_to_dict(py, *simulation)?)?;
+            traces.append(to_dict(py, *simulation)?)?;
         }
     }
     out.set_item("traces", traces)?;

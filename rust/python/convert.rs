@@ -415,6 +415,11 @@ pub(super) fn estimator_from_node(node: &Node<'_>) -> Result<Estimator> {
                 .optional("pair_spacing")?
                 .map(|d| d.f64())
                 .transpose()?,
+            sigma: node
+                .optional("sigma")?
+                .map(|d| d.f64())
+                .transpose()?
+                .unwrap_or(0.0),
         }),
         "forgetting" => Ok(Estimator::Forgetting {
             sigma: node.get("sigma")?.f64()?,

@@ -150,8 +150,10 @@ fn estimator<'py>(py: Python<'py>, estimator: &Estimator) -> PyResult<Dict<'py>>
             every_step,
             min_singular,
             pair_spacing,
+            sigma,
         } => {
             out.set_item("kind", "algebraic")?;
+            out.set_item("sigma", *sigma)?;
             out.set_item("at", at)?;
             out.set_item("every_step", *every_step)?;
             out.set_item("min_singular", *min_singular)?;

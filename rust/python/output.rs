@@ -129,6 +129,7 @@ pub fn output_simulation_to_dict(
         metrics: values,
         stats: run_stats,
         failure,
+        log,
     } = simulation;
     let records = trace.time.len();
     let out = PyDict::new(py);
@@ -175,6 +176,6 @@ pub fn output_simulation_to_dict(
         &run_stats,
         (success, &message, failure.as_ref()),
     )?;
-    out.set_item("log", Vec::<String>::new())?;
+    out.set_item("log", log)?;
     Ok(out)
 }

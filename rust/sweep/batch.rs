@@ -14,13 +14,12 @@ use std::sync::OnceLock;
 
 use rayon::prelude::*;
 
-use crate::engine::compiled::Compiled;
 use crate::engine::metrics::Metrics;
-use crate::engine::simulate::{run_prepared_cancellable, Simulation};
+use crate::engine::simulate::Simulation;
 use crate::error::{require_finite, Error, Result};
-use crate::model::scenario::{Controller, Prepared, Scenario};
-use crate::model::signal::Signal;
+use crate::model::scenario::Scenario;
 use crate::sweep::ensemble::{self, Isa, LANES};
+use crate::sweep::family::{Lanes, SweepFamily};
 
 /// A numeric field of a scenario that a sweep may vary from run to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -117,78 +116,6 @@ impl Field {
             .map(|(n, _)| *n)
             .unwrap_or("?")
     }
-
-    /// The shape of one run's value for `base` (`[]`, `[n]`, `[N]` or `[N, n]`), or an error
-    /// naming `path` if `base` has no such field (e.g. `controller.alpha_gain` of an indirect
-    /// controller).
-    fn run_shape(self, base: &Scenario, path: &str) -> Result<Vec<usize>> {
-        let n = base.plant.theta.len();
-        match (self, &base.controller) {
-            (
-                Field::PlantTheta | Field::PlantX0 | Field::ReferenceTheta | Field::ReferenceX0,
-                _,
-            ) => Ok(vec![n]),
-            (
-                Field::TFinal | Field::ParameterTolerance | Field::TrackingTolerance | Field::Gamma,
-                _,
-            ) => Ok(vec![]),
-            (Field::Theta0, Controller::Indirect { .. })
-            | (Field::K0, Controller::Direct { .. }) => Ok(vec![n]),
-            (Field::AlphaGain, Controller::SecondLevel { .. }) => Ok(vec![]),
-            (Field::Alpha0, Controller::SecondLevel { models, .. }) => Ok(vec![models.len()]),
-            (Field::Models, Controller::SecondLevel { models, .. })
-            | (Field::Models, Controller::Switching { models, .. }) => Ok(vec![models.len(), n]),
-            _ => Err(Error::config(
-                path,
-                format!(
-                    "the scenario's controller ({}) has no such field",
-                    controller_kind(&base.controller)
-                ),
-            )),
-        }
-    }
-
-    /// Writes one run's row into `scenario` (whose controller kind has the field).
-    fn apply(self, scenario: &mut Scenario, row: &[f64]) {
-        match (self, &mut scenario.controller) {
-            (Field::PlantTheta, _) => {
-                scenario.plant.theta = row.iter().map(|&v| Signal::constant(v)).collect();
-            }
-            (Field::PlantX0, _) => scenario.plant.x0 = row.to_vec(),
-            (Field::ReferenceTheta, _) => scenario.reference.theta = row.to_vec(),
-            (Field::ReferenceX0, _) => scenario.reference.x0 = Some(row.to_vec()),
-            (Field::TFinal, _) => scenario.t_final = row[0],
-            (Field::ParameterTolerance, _) => scenario.parameter_tolerance = row[0],
-            (Field::TrackingTolerance, _) => scenario.tracking_tolerance = row[0],
-            (Field::Gamma, Controller::Direct { gamma, .. })
-            | (Field::Gamma, Controller::Indirect { gamma, .. })
-            | (Field::Gamma, Controller::SecondLevel { gamma, .. })
-            | (Field::Gamma, Controller::Switching { gamma, .. }) => *gamma = row[0],
-            (Field::Theta0, Controller::Indirect { theta0, .. }) => *theta0 = row.to_vec(),
-            (Field::K0, Controller::Direct { k0, .. }) => *k0 = row.to_vec(),
-            (Field::AlphaGain, Controller::SecondLevel { alpha_gain, .. }) => *alpha_gain = row[0],
-            (Field::Alpha0, Controller::SecondLevel { alpha0, .. }) => *alpha0 = Some(row.to_vec()),
-            (Field::Models, Controller::SecondLevel { models, .. })
-            | (Field::Models, Controller::Switching { models, .. }) => {
-                let n = models.first().map_or(0, Vec::len);
-                for (model, values) in models.iter_mut().zip(row.chunks(n.max(1))) {
-                    model.copy_from_slice(values);
-                }
-            }
-            // `width` refused every other pairing when the batch was built.
-            _ => {}
-        }
-    }
-}
-
-/// The controller named as the Python class that builds it (what the user wrote).
-fn controller_kind(controller: &Controller) -> &'static str {
-    match controller {
-        Controller::Direct { .. } => "DirectMRAC",
-        Controller::Indirect { .. } => "IndirectMRAC",
-        Controller::SecondLevel { .. } => "SecondLevel",
-        Controller::Switching { .. } => "SwitchingTuning",
-    }
 }
 
 /// A shape as Python writes a tuple: `()`, `(3,)`, `(3, 2)`.
@@ -211,8 +138,8 @@ pub type ArrayOverride = (String, Vec<usize>, Vec<f64>);
 /// runs (`runs` if given, else the first array's), at least one run, every value finite.
 /// Returns the number of runs (`runs`, or 0 if nothing is given). Errors name the override:
 /// `overrides["plant.theta"]`, `overrides["plant.x0"][3, 1]`.
-pub fn check_arrays(
-    base: &Scenario,
+pub fn check_arrays<F: SweepFamily>(
+    base: &F,
     arrays: &[ArrayOverride],
     runs: Option<usize>,
 ) -> Result<usize> {
@@ -220,7 +147,7 @@ pub fn check_arrays(
     for (name, shape, values) in arrays {
         let path = format!("overrides[{name:?}]");
         let field = Field::parse(name, &path)?;
-        let run_shape = field.run_shape(base, &path)?;
+        let run_shape = base.run_shape(field, &path)?;
         if shape.len() != run_shape.len() + 1 || shape[1..] != run_shape[..] {
             let expected: Vec<String> = std::iter::once("runs".to_string())
                 .chain(run_shape.iter().map(ToString::to_string))
@@ -274,10 +201,10 @@ pub struct Override {
     pub width: usize,
 }
 
-/// A base scenario and what changes from run to run.
+/// A base scenario (of either family, see [`SweepFamily`]) and what changes from run to run.
 #[derive(Debug, Clone)]
-pub struct Batch {
-    base: Scenario,
+pub struct Batch<F: SweepFamily = Scenario> {
+    base: F,
     overrides: Vec<Override>,
     runs: usize,
     /// The sweep-wide index of this batch's run 0 (a chunk of a larger sweep starts later):
@@ -293,9 +220,9 @@ pub struct Batch {
     isa: Isa,
 }
 
-/// What a sweep keeps of one run.
+/// What a sweep keeps of one run (`S`: the family's simulation, kept for traced runs).
 #[derive(Debug, Clone)]
-pub struct RunSummary {
+pub struct RunSummary<S = Simulation> {
     pub metrics: Metrics,
     /// `None` if the run completed, else its failure (divergence) as a message.
     pub failure: Option<String>,
@@ -308,22 +235,22 @@ pub struct RunSummary {
     /// The whole simulation, for the first `traced_runs` runs only. Boxed: a `Simulation` is
     /// about 500 bytes even with an empty trace, and a sweep keeps one summary per run (twice
     /// at its peak), so inline it would be most of a sweep's memory.
-    pub simulation: Option<Box<Simulation>>,
+    pub simulation: Option<Box<S>>,
     /// Whether the run went through the SIMD ensemble kernel (else the scalar loop).
     pub ensemble: bool,
 }
 
-impl Batch {
+impl<F: SweepFamily> Batch<F> {
     /// A batch of `runs` runs of `base` (sweep-wide indices `first_run..first_run + runs`),
     /// with each override's field checked to exist for the base's controller, its rows to have
     /// the field's width and its values to be finite.
     pub fn new(
-        base: Scenario,
+        base: F,
         overrides: Vec<(String, Vec<f64>)>,
         runs: usize,
         first_run: usize,
         traced_runs: usize,
-    ) -> Result<Batch> {
+    ) -> Result<Batch<F>> {
         let mut checked = Vec::with_capacity(overrides.len());
         for (name, values) in overrides {
             let path = format!("overrides[{name:?}]");
@@ -331,7 +258,7 @@ impl Batch {
             if checked.iter().any(|o: &Override| o.field == field) {
                 return Err(Error::config(path, "given twice"));
             }
-            let width = field.run_shape(&base, &path)?.iter().product();
+            let width = base.run_shape(field, &path)?.iter().product();
             if values.len() != runs * width {
                 return Err(Error::config(
                     &path,
@@ -362,8 +289,8 @@ impl Batch {
 
     /// Gives run `i` the measurement noise seed `seeds[i]` (one per run; the base scenario must
     /// have measurement noise).
-    pub fn with_seeds(mut self, seeds: Vec<u64>) -> Result<Batch> {
-        if self.base.measurement_noise.is_none() {
+    pub fn with_seeds(mut self, seeds: Vec<u64>) -> Result<Batch<F>> {
+        if !self.base.has_noise() {
             return Err(Error::config(
                 "seeds",
                 "the scenario has no measurement noise, so there is nothing to seed",
@@ -395,19 +322,16 @@ impl Batch {
 
     /// Run `run`'s scenario: the base with each override's row written in, recording only the
     /// first and last state unless the run is traced.
-    pub fn scenario(&self, run: usize) -> Scenario {
+    pub fn scenario(&self, run: usize) -> F {
         let mut scenario = self.base.clone();
         for o in &self.overrides {
-            o.field
-                .apply(&mut scenario, &o.values[run * o.width..(run + 1) * o.width]);
+            scenario.apply(o.field, &o.values[run * o.width..(run + 1) * o.width]);
         }
-        if let (Some(seeds), Some(noise)) = (&self.seeds, &mut scenario.measurement_noise) {
-            noise.seed = seeds[run];
+        if let Some(seeds) = &self.seeds {
+            scenario.seed_noise(seeds[run]);
         }
         if !self.is_traced(run) {
-            scenario.record_every = usize::MAX;
-            scenario.record_excitation = false;
-            scenario.accumulate_excitation = false;
+            scenario.record_ends_only();
         }
         scenario
     }
@@ -425,7 +349,7 @@ impl Batch {
                 return Err(Error::Cancelled { time: f64::NAN });
             }
             self.scenario(run)
-                .prepare()
+                .check()
                 .map_err(|error| with_run(error, self.first_run + run))?;
         }
         Ok(())
@@ -458,14 +382,14 @@ pub enum Engine {
 /// Traced runs take the scalar loop; the others go in groups of [`LANES`] consecutive runs,
 /// each group into the ensemble kernel when every run of it fits (see
 /// [`crate::sweep::ensemble::supports`]) and `engine` allows, else run by run.
-pub fn run_batch(
-    batch: &Batch,
+pub fn run_batch<F: SweepFamily>(
+    batch: &Batch<F>,
     range: Range<usize>,
     threads: usize,
     engine: Engine,
     cancel: &AtomicBool,
     done: &AtomicUsize,
-) -> Result<Vec<RunSummary>> {
+) -> Result<Vec<RunSummary<F::Simulation>>> {
     if range.end > batch.runs || range.start > range.end {
         return Err(Error::config(
             "range",
@@ -494,7 +418,7 @@ pub fn run_batch(
         cancel,
         fatal: &fatal,
     };
-    let outcomes: Vec<Option<Vec<RunSummary>>> = pool.install(|| {
+    let outcomes: Vec<Option<Vec<RunSummary<F::Simulation>>>> = pool.install(|| {
         groups
             .into_par_iter()
             .map(|group| {
@@ -518,7 +442,11 @@ pub fn run_batch(
 
 /// Consecutive runs that are integrated together: a traced run alone, the others by
 /// [`LANES`] (by one with the scalar engine).
-fn work_groups(batch: &Batch, range: Range<usize>, engine: Engine) -> Vec<Range<usize>> {
+fn work_groups<F: SweepFamily>(
+    batch: &Batch<F>,
+    range: Range<usize>,
+    engine: Engine,
+) -> Vec<Range<usize>> {
     let width = match engine {
         Engine::Auto => LANES,
         Engine::Scalar => 1,
@@ -539,54 +467,47 @@ fn work_groups(batch: &Batch, range: Range<usize>, engine: Engine) -> Vec<Range<
 
 /// One group of runs, in the ensemble kernel if they all fit it, else one by one; `None` if
 /// cancelled.
-fn run_group(
-    batch: &Batch,
+fn run_group<F: SweepFamily>(
+    batch: &Batch<F>,
     group: Range<usize>,
     engine: Engine,
     stop: &Stop<'_>,
-) -> Option<Vec<RunSummary>> {
-    let cancel = stop.cancel;
+) -> Option<Vec<RunSummary<F::Simulation>>> {
     if engine == Engine::Auto && group.len() > 1 {
-        // `validate` has prepared these scenarios once already, so this cannot fail.
-        let prepared: Vec<Prepared> = group
-            .clone()
-            .map(|run| batch.scenario(run).prepare().ok())
-            .collect::<Option<_>>()?;
-        let compiled: Vec<Compiled> = prepared.iter().map(Compiled::of).collect();
-        let runs: Vec<ensemble::Run<'_>> = prepared.iter().zip(&compiled).collect();
-        let fits = runs
-            .iter()
-            .all(|&run| ensemble::supports(run.0) && ensemble::compatible(runs[0], run));
-        if fits {
-            let (outcomes, wall_time) = ensemble::run_ensemble(&runs, cancel, batch.isa)?;
-            return Some(
-                outcomes
-                    .into_iter()
-                    .map(|outcome| RunSummary {
-                        ensemble: true,
-                        ..summary(
-                            outcome.metrics,
-                            outcome.failure,
-                            outcome.steps,
-                            wall_time,
-                            None,
-                        )
-                    })
-                    .collect(),
-            );
+        let scenarios: Vec<F> = group.clone().map(|run| batch.scenario(run)).collect();
+        match F::run_lanes(&scenarios, stop.cancel, batch.isa) {
+            Lanes::Done(outcomes, wall_time) => {
+                return Some(
+                    outcomes
+                        .into_iter()
+                        .map(|outcome| RunSummary {
+                            ensemble: true,
+                            ..summary(
+                                outcome.metrics,
+                                outcome.failure,
+                                outcome.steps,
+                                wall_time,
+                                None,
+                            )
+                        })
+                        .collect(),
+                )
+            }
+            Lanes::Cancelled => return None,
+            Lanes::Unsupported => {}
         }
     }
     group.map(|run| run_one(batch, run, stop)).collect()
 }
 
 /// A run's summary from its metrics and failure (`wall_time`: of its loop, or of its group's).
-fn summary(
+fn summary<S>(
     metrics: Metrics,
     failure: Option<Error>,
     steps: usize,
     wall_time: f64,
-    simulation: Option<Box<Simulation>>,
-) -> RunSummary {
+    simulation: Option<Box<S>>,
+) -> RunSummary<S> {
     let failure_time = match &failure {
         Some(Error::Integration { time, .. }) => *time,
         _ => f64::NAN,
@@ -611,26 +532,29 @@ struct Stop<'a> {
 
 /// One run on the scalar loop; `None` if it was cancelled or refused memory (which then
 /// stops the batch).
-fn run_one(batch: &Batch, run: usize, stop: &Stop<'_>) -> Option<RunSummary> {
-    // `validate` has prepared this scenario once already, so this cannot fail.
-    let prepared = batch.scenario(run).prepare().ok()?;
-    let simulation = match run_prepared_cancellable(&prepared, Some(stop.cancel)).refused_memory() {
-        Ok(simulation) => simulation,
+fn run_one<F: SweepFamily>(
+    batch: &Batch<F>,
+    run: usize,
+    stop: &Stop<'_>,
+) -> Option<RunSummary<F::Simulation>> {
+    // `validate` has checked this scenario once already, so only memory can refuse it.
+    let outcome = match batch.scenario(run).run_scalar(stop.cancel) {
+        Ok(outcome) => outcome,
         Err(error) => {
             let _ = stop.fatal.set(error);
             stop.cancel.store(true, Ordering::Relaxed);
             return None;
         }
     };
-    if matches!(simulation.failure, Some(Error::Cancelled { .. })) {
+    if matches!(outcome.failure, Some(Error::Cancelled { .. })) {
         return None;
     }
     Some(summary(
-        simulation.metrics,
-        simulation.failure.clone(),
-        simulation.stats.steps,
-        simulation.stats.wall_time,
-        batch.is_traced(run).then(|| Box::new(simulation)),
+        outcome.metrics,
+        outcome.failure,
+        outcome.steps,
+        outcome.wall_time,
+        batch.is_traced(run).then(|| Box::new(outcome.simulation)),
     ))
 }
 
@@ -639,6 +563,8 @@ mod tests {
     use super::*;
     use crate::engine::simulate::simulate;
     use crate::model::paper::{example1, example1_second_level};
+    use crate::model::scenario::Controller;
+    use crate::model::signal::Signal;
 
     /// The metrics bit for bit (NaN equals NaN: "not reached" is NaN).
     fn bits(m: &Metrics) -> [u64; 6] {

@@ -1,4 +1,6 @@
-//! Many runs: per-run overrides, scheduling over threads, the SIMD ensemble kernel.
+//! Many runs: per-run overrides, scheduling over threads, the SIMD ensemble kernel, and what a
+//! scenario family provides for them.
 
 pub mod batch;
 pub mod ensemble;
+pub mod family;

@@ -135,6 +135,8 @@ def test_the_papers_simulation_with_documented_models() -> None:
         (lambda: mmac.SecondLevel(models=EXAMPLE1_MODELS, estimator="quadratic"), "controller.estimator"),
         (lambda: _scenario(mmac.Algebraic(at=[3.0])), "controller.estimator.at"),
         (lambda: _scenario(mmac.Algebraic(at=[-0.1])), "controller.estimator.at"),
+        # The memory's forgetting factor is the input-output form's; state feedback keeps none.
+        (lambda: _scenario(mmac.Algebraic(at=[1.0], sigma=0.1)), "controller.estimator.sigma"),
     ],
 )
 def test_bad_estimator_input_names_the_field(build, field, in_scenario_of) -> None:

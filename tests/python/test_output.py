@@ -191,6 +191,16 @@ CASES: Dict[str, Any] = {
     "the gain projection active": dict(
         controller=mmac.OutputIndirectMRAC(([0.3, 1.0], [1.0, 0.0, 1.0]), gamma=50.0, min_gain=1.5),
     ),
+    "identification fixed algebraic at instants": dict(
+        controller=second_level(control=False, estimator=mmac.Algebraic(at=[0.0, 1.0, 2.5, 3.5])),
+        denominator=RD1_STABLE,
+        reference=None,
+    ),
+    "control adaptive algebraic every step, forgetting memory": dict(
+        controller=second_level(
+            adaptive=True, gamma=5.0, estimator=mmac.Algebraic(every_step=True, min_singular=1e-6, sigma=0.2)
+        )
+    ),
     "identification of a time-varying numerator": dict(
         controller=second_level(control=False, adaptive=True, gamma=2.0),
         plant=mmac.TransferFunctionPlant([2.0, 6.0 + sig.sine(1.0, 0.7)], RD1_STABLE),
@@ -261,6 +271,55 @@ def test_second_level_reaches_the_band_several_times_faster_than_one_adaptive_mo
     assert first > 3.0 * second, (first, second)
 
 
+def test_the_algebraic_estimator_solves_alpha_star_from_its_memory() -> None:
+    """M alpha_bar* = -v holds exactly for fixed models (sum alpha*_i e_i = 0 at every
+    instant), so the first well-conditioned instant gives alpha* to rounding; the instant at
+    t = 0 (M = 0) is skipped and logged, and alpha holds between instants."""
+    weights = alpha_star(RD1_MODELS, RD1_NUMERATOR, RD1_STABLE)
+    estimator = mmac.Algebraic(at=[0.0, 5.0], min_singular=1e-9)
+    s = scenario(
+        second_level(control=False, estimator=estimator), denominator=RD1_STABLE, reference=None, t_final=8.0
+    )
+    result = mmac.simulate(s)
+    assert len(result.log) == 2, result.log
+    assert "skipped" in result.log[0] and "estimated algebraically" in result.log[1], result.log
+    before, after = result.time < 5.0, result.time >= 5.0
+    np.testing.assert_allclose(result.alpha[before], np.full((before.sum(), 5), 0.2), atol=1e-15)
+    np.testing.assert_allclose(result.alpha[after], np.tile(weights, (after.sum(), 1)), atol=1e-8)
+    np.testing.assert_allclose(result.identified_denominator[-1], RD1_STABLE, rtol=1e-8)
+    numpy = mmac.simulate(s, backend="numpy")
+    assert len(numpy.log) == 2 and "skipped" in numpy.log[0]
+
+
+def test_the_algebraic_guard_refuses_a_poorly_excited_memory() -> None:
+    """With r = 0 and zero initial states nothing is excited: M stays 0 and every estimate is
+    skipped, the weights stay at alpha0."""
+    estimator = mmac.Algebraic(every_step=True)
+    s = scenario(
+        second_level(control=False, estimator=estimator),
+        denominator=RD1_STABLE,
+        reference=None,
+        reference_input=0.0,
+        t_final=1.0,
+    )
+    result = mmac.simulate(s)
+    np.testing.assert_allclose(result.alpha, 0.2, rtol=0, atol=1e-15)
+    assert result.log == [
+        "every_step: alpha estimated algebraically at 0 steps, skipped at 1001 (smallest singular "
+        "value of M below min_singular 1e-8)"
+    ]
+
+
+def test_the_algebraic_estimator_controls_the_unstable_plant() -> None:
+    s = scenario(second_level(estimator=mmac.Algebraic(at=np.arange(1.0, 40.0, 1.0).tolist())), t_final=40.0)
+    result = mmac.simulate(s)
+    assert result.output_error is not None
+    assert np.abs(result.output_error[result.time >= 30.0]).max() < 1e-6
+    np.testing.assert_allclose(
+        result.alpha[-1], alpha_star(RD1_MODELS, RD1_NUMERATOR, RD1_UNSTABLE), atol=1e-8
+    )
+
+
 # ------------------------------------------------------------------ control
 
 
@@ -329,6 +388,18 @@ BAD: Dict[str, Tuple[Dict[str, Any], str]] = {
     "state-feedback controller": (dict(controller=mmac.SecondLevel([[1.0, 2.0], [3.0, 4.0]])), "controller"),
     "negative forgetting": (
         dict(controller=second_level(estimator=mmac.Forgetting(-1.0))),
+        "controller.estimator.sigma",
+    ),
+    "the two-instant algebraic form": (
+        dict(controller=second_level(estimator=mmac.Algebraic(at=[1.0], pair_spacing=0.5), adaptive=True)),
+        "controller.estimator.pair_spacing",
+    ),
+    "algebraic instants outside the run": (
+        dict(controller=second_level(estimator=mmac.Algebraic(at=[100.0]))),
+        "controller.estimator.at",
+    ),
+    "negative algebraic memory": (
+        dict(controller=second_level(estimator=mmac.Algebraic(at=[1.0], sigma=-0.1))),
         "controller.estimator.sigma",
     ),
     "non-positive gain bound": (dict(controller=second_level(min_gain=0.0)), "controller.min_gain"),
@@ -413,13 +484,6 @@ def test_results_as_a_table_and_a_figure() -> None:
     assert "OutputResult(completed" in repr(result)
     assert "transfer-function" in repr(result.scenario)
     assert "W_m" in result.scenario._repr_html_()
-
-
-def test_sweeps_refuse_transfer_function_plants_by_name() -> None:
-    s = scenario(second_level(), t_final=1.0)
-    with pytest.raises(mmac.ConfigurationError) as caught:
-        mmac.sweep(s, overrides={"t_final": [1.0, 0.5]}, progress=False)
-    assert caught.value.field == "plant"
 
 
 def test_a_diverging_run_says_where() -> None:

@@ -102,6 +102,22 @@ def test_box_vertices_are_the_corners() -> None:
         (lambda: placement.simplex_around_box([0.0], [1.0], margin=-1.0), "margin"),
         (lambda: placement.random_hull([0.0, 0.0], 1), "n_models"),
         (lambda: placement.barycentric([[0.0, 0.0], [1.0, 0.0]], [0.0]), "theta"),
+        (lambda: placement.transfer_function([1.0, 2.0, 3.0], m=1), "m"),
+        (lambda: placement.coefficient_vector([1.0], [2.0, 1.0]), "transfer_function.denominator"),
+        (lambda: placement.coefficient_vector([1.0, 2.0], [1.0, 1.0]), "transfer_function.numerator"),
+        (
+            lambda: placement.coefficient_alpha_star(
+                [([1.0], [1.0, 2.0, 3.0])], ([1.0, 1.0], [1.0, 2.0, 3.0])
+            ),
+            "models[0]",
+        ),
+        (
+            lambda: placement.coefficient_alpha_star(
+                [([1.0], [1.0, 2.0])],
+                mmac.TransferFunctionPlant([1.0 + mmac.signals.sine(1.0, 1.0)], [1.0, 2.0]),
+            ),
+            "plant",
+        ),
     ],
 )
 def test_bad_placement_input_names_the_field(call, field) -> None:
@@ -189,3 +205,45 @@ def test_the_gram_integral_is_returned_only_when_asked() -> None:
     assert gram is not None and gram.shape == (2, 2)
     np.testing.assert_allclose(gram, gram.T, rtol=0, atol=0)
     assert np.all(np.linalg.eigvalsh(gram) >= 0.0)
+
+
+# ------------------------------------------------------------------ coefficient space
+
+
+@given(boxes(), st.integers(0, 2**32 - 1))
+@SETTINGS
+def test_the_coefficient_simplex_holds_every_plant_of_its_box(box, seed) -> None:
+    """Every transfer function of the box (n + m + 1 coefficients) has convex weights over the
+    bank, and they reproduce its coefficients."""
+    lower, upper = np.append(box[0], 1.0), np.append(box[1], 2.0)
+    size = lower.size  # n + m + 1: m = 1 (n = size - 2) when n >= 2 fits, else m = 0
+    m = 1 if size >= 4 else 0
+    bank = placement.coefficient_simplex(lower, upper, m=m)
+    assert len(bank) == size + 1
+    rng = np.random.default_rng(seed)
+    c = lower + rng.uniform(0.0, 1.0, size) * (upper - lower)
+    plant = placement.transfer_function(c, m)
+    np.testing.assert_allclose(placement.coefficient_vector(*plant), c, rtol=0, atol=0)
+    weights = placement.coefficient_alpha_star(bank, plant)
+    assert weights.min() >= -1e-9
+    vectors = np.array([placement.coefficient_vector(*model) for model in bank])
+    np.testing.assert_allclose(weights @ vectors, c, atol=1e-9 * (1.0 + np.abs(c).max()))
+    np.testing.assert_allclose(weights.sum(), 1.0, atol=1e-12)
+
+
+def test_alpha_converges_to_the_coefficient_alpha_star() -> None:
+    """Identification with a coefficient simplex around a box holding the plant: the
+    algebraic estimate is placement.coefficient_alpha_star (the weights of the plant's
+    coefficients)."""
+    plant = mmac.TransferFunctionPlant([2.0, 6.0], [1.0, 1.0, 2.0])
+    bank = placement.coefficient_simplex([1.5, 5.0, 0.5, 1.5], [2.5, 7.0, 1.5, 2.5], m=1)
+    scenario = mmac.Scenario(
+        plant=plant,
+        reference=None,
+        controller=mmac.OutputSecondLevel(bank, estimator=mmac.Algebraic(at=[10.0]), control=False),
+        reference_input=mmac.signals.sine(1.0, 1.0) + mmac.signals.sine(1.0, 2.3),
+        t_final=10.0,
+        record_every=1000,
+    )
+    result = mmac.simulate(scenario)
+    np.testing.assert_allclose(result.alpha[-1], placement.coefficient_alpha_star(bank, plant), atol=1e-9)

@@ -51,7 +51,7 @@ upper = 2.0
 """
 
 
-@pytest.mark.parametrize("name", ["example1_box.toml", "random_hulls.toml"])
+@pytest.mark.parametrize("name", ["example1_box.toml", "random_hulls.toml", "output_box.toml"])
 def test_the_example_configs_load_and_round_trip(name: str) -> None:
     config = sweep_config.load(EXAMPLES / name)
     again = sweep_config.loads(config.to_toml())
@@ -176,3 +176,100 @@ def test_method_names_of_any_characters_round_trip() -> None:
     text = SMALL.replace("[methods.second]", '[methods."zwéite \\"Stufe\\"\\n"]')
     config = sweep_config.loads(text)
     assert sweep_config.loads(config.to_toml()).data == config.data
+
+
+# ------------------------------------------------------------------ input-output configs
+
+OUTPUT = """
+[sweep]
+runs = 4
+seed = 5
+
+[scenario]
+t_final = 3.0
+plant = { numerator = [2.0, 6.0], denominator = [1.0, 1.0, 2.0], x0 = [0.1, 0.0] }
+reference_input = [
+    { kind = "sine", amplitude = 1.0, omega = 1.0 },
+    { kind = "sine", amplitude = 1.0, omega = 2.3 },
+]
+
+[methods.first]
+kind = "output_second_level"
+alpha_gain = 5.0
+control = false
+modification = { kind = "sigma", sigma = 0.01 }
+
+[methods.second]
+kind = "output_second_level"
+adaptive = true
+gamma = 2.0
+control = false
+estimator = { kind = "algebraic", at = [1.0, 2.0], sigma = 0.1 }
+
+[vary."plant.theta"]
+sampler = "uniform_box"
+lower = [1.6, 5.2, 0.5, 1.6]
+upper = [2.4, 6.8, 1.5, 2.4]
+
+[vary."controller.models"]
+sampler = "random_hull"
+n_models = 5
+spread = 0.2
+"""
+
+
+def test_an_output_config_builds_transfer_function_scenarios_and_runs() -> None:
+    """Fixed and adaptive input-output banks drawn around each run's plant (random_hull in
+    coefficient space), identification only."""
+    config = sweep_config.loads(OUTPUT)
+    scenarios = config.scenarios()
+    first, second = scenarios["first"], scenarios["second"]
+    assert isinstance(first.controller, mmac.OutputSecondLevel) and not any(first.controller.adaptive_mask)
+    assert isinstance(second.controller, mmac.OutputSecondLevel)
+    assert first.reference is None and isinstance(first.plant, mmac.TransferFunctionPlant)
+    overrides = config.overrides()
+    assert overrides["plant.theta"].shape == (4, 4) and overrides["controller.models"].shape == (4, 5, 4)
+    # random_hull centres each run's bank on its plant's coefficients.
+    np.testing.assert_allclose(
+        np.array(
+            [
+                mmac.placement.barycentric(m, c) @ m
+                for m, c in zip(overrides["controller.models"], overrides["plant.theta"])
+            ]
+        ),
+        overrides["plant.theta"],
+        atol=1e-9,
+    )
+    assert second.controller.models == tuple(
+        mmac.placement.transfer_function(c, 1) for c in overrides["controller.models"][0]
+    )
+    for scenario in scenarios.values():
+        assert mmac.sweep(scenario, overrides=overrides, progress=False).success.all()
+    again = sweep_config.loads(config.to_toml())
+    assert again.data == config.data
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        (("alpha_gain = 5.0", "initial = { zeros = [1.0] }"), "methods.first.initial"),
+        (('kind = "output_second_level"', 'kind = "output_direct"'), "methods.first.kind"),
+        (("sigma = 0.01 }", "sigma = 0.01, kind2 = 1 }"), "methods.first.modification.kind2"),
+        (
+            (
+                'modification = { kind = "sigma", sigma = 0.01 }',
+                'modification = { kind = "e", sigma = 0.01 }',
+            ),
+            "methods.first.modification",
+        ),
+        (("x0 = [0.1, 0.0] }", "x0 = [0.1, 0.0], theta = [1.0] }"), "scenario.plant.theta"),
+        (("denominator = [1.0, 1.0, 2.0]", "denominator = [2.0, 1.0, 2.0]"), "scenario.plant.denominator[0]"),
+        (("lower = [1.6, 5.2, 0.5, 1.6]", "lower = [1.6, 5.2, 0.5]"), 'vary."plant.theta".upper'),
+    ],
+)
+def test_a_bad_output_config_names_the_key(change: Any, field: str) -> None:
+    old, new = change
+    assert old in OUTPUT
+    with pytest.raises(mmac.ConfigurationError) as caught:
+        sweep_config.loads(OUTPUT.replace(old, new, 1))
+    assert caught.value.field == field, caught.value

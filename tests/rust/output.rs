@@ -158,3 +158,66 @@ fn control_tracks_the_reference_model_with_an_unstable_plant() {
     assert!(late < 1e-3, "late |y - y_m| = {late}");
     assert!(simulation.metrics.final_parameter_error < 1e-3);
 }
+
+/// A sweep of coefficient vectors `[numerator; denominator[1:]]` through the batch engine:
+/// every run's metrics are those of the same scenario run alone, bit for bit, on any number
+/// of threads, and an untraced run records only its ends.
+#[test]
+fn a_batch_of_transfer_function_plants_equals_each_run_alone() {
+    use mmac::sweep::batch::{run_batch, Batch, Engine};
+    use std::sync::atomic::{AtomicBool, AtomicUsize};
+
+    let base = {
+        let mut s = scenario(&STABLE, false, Estimator::Forgetting { sigma: 0.1 });
+        s.t_final = 3.0;
+        s
+    };
+    let rows = [
+        [2.0, 6.0, 1.0, 2.0],
+        [2.2, 5.5, 0.5, 1.5],
+        [1.8, 6.5, 1.5, 2.5],
+    ];
+    let theta: Vec<f64> = rows.iter().flatten().copied().collect();
+    let gains = vec![5.0, 10.0, 20.0];
+    let batch = Batch::new(
+        base.clone(),
+        vec![
+            ("plant.theta".into(), theta),
+            ("controller.alpha_gain".into(), gains.clone()),
+        ],
+        3,
+        0,
+        1,
+    )
+    .unwrap();
+    let run_all = |threads| {
+        let (none, done) = (AtomicBool::new(false), AtomicUsize::new(0));
+        run_batch(&batch, 0..3, threads, Engine::Auto, &none, &done).unwrap()
+    };
+    let (one, two) = (run_all(1), run_all(2));
+    for (i, row) in rows.iter().enumerate() {
+        let mut alone = base.clone();
+        alone.plant.numerator = row[..2].iter().map(|&v| Signal::constant(v)).collect();
+        alone.plant.denominator = [1.0, row[2], row[3]]
+            .iter()
+            .map(|&v| Signal::constant(v))
+            .collect();
+        alone.controller.alpha_gain = gains[i];
+        let expected = run(&alone).metrics.values().map(f64::to_bits);
+        assert_eq!(
+            one[i].metrics.values().map(f64::to_bits),
+            expected,
+            "run {i}"
+        );
+        assert_eq!(
+            two[i].metrics.values().map(f64::to_bits),
+            expected,
+            "run {i}"
+        );
+        assert!(!one[i].ensemble);
+    }
+    let traced = one[0].simulation.as_ref().expect("run 0 is traced");
+    assert_eq!(traced.trace.time.len(), 31);
+    assert!(one[1].simulation.is_none());
+    assert_eq!(batch.scenario(1).record_every, usize::MAX);
+}

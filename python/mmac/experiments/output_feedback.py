@@ -8,7 +8,7 @@ Two unstable, minimum-phase plants, of which only u and y are measured:
   ``W_m = 4 / (s^2 + 4s + 4)``.
 
 Each has a bank of N = n + m + 2 fixed models at the vertices of a simplex around a box of
-coefficients (:func:`coefficient_simplex`) whose hull contains the plant and its stable mirror
+coefficients (:func:`mmac.placement.coefficient_simplex`) whose hull contains the plant and its stable mirror
 image. Second level runs the bank with the forgetting-factor alpha law (sigma =
 0.1), first level one adaptive model from the bank's centroid (second level's own starting
 estimate); each is reported at the best of three gains (the earliest 2 % band of the
@@ -25,7 +25,7 @@ from typing import Any, Callable, Dict, List, Sequence, Tuple
 import numpy as np
 
 from ..model.controllers import Forgetting
-from ..model.placement import simplex_around_box
+from ..model.placement import coefficient_simplex
 from ..model.scenario import Scenario
 from ..model.signals import Signal, sine
 from ..model.transfer import (
@@ -72,16 +72,6 @@ class OutputCase:
         """The plant with its poles reflected into the left half plane."""
         roots = np.roots(self.plant[1])
         return self.plant[0], tuple(np.real(np.poly(-np.abs(roots.real) + 1j * roots.imag)).tolist())
-
-
-def coefficient_simplex(
-    lower: Sequence[float], upper: Sequence[float], m: int
-) -> Tuple[TransferFunction, ...]:
-    """The N = n + m + 2 transfer functions at the vertices of the corner simplex around the box
-    ``lower <= c <= upper`` of coefficients ``c = [numerator (m + 1); denominator[1:] (n)]``
-    (:func:`mmac.placement.simplex_around_box`, margin 0.1)."""
-    vertices = simplex_around_box(lower, upper, margin=0.1)
-    return tuple((tuple(v[: m + 1].tolist()), (1.0, *v[m + 1 :].tolist())) for v in vertices)
 
 
 #: Each bank's hull contains its plant and the plant's stable mirror image (the box spans the

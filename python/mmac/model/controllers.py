@@ -135,12 +135,20 @@ class Algebraic:
         ``t1 = at[i] - pair_spacing`` and Phi's columns ``theta_i - theta_N`` (from
         ``sum_i alpha*_i theta_i(t) = theta_p`` at both instants; note the sign of the right-hand
         side, printed the other way round in places). Needs ``at[i] >= pair_spacing``.
+    sigma : float
+        Input-output banks (:class:`mmac.OutputSecondLevel`) only, where one instant gives one
+        scalar relation and E never has full rank: the estimate solves ``M alpha_bar = -v``
+        from the memory ``dM/dt = -sigma M + e_tilde e_tilde^T / m^2``, ``dv/dt = -sigma v +
+        e_tilde e_N / m^2`` (from zero; ``sigma`` = 0 the plain integral), guarded by M's
+        smallest eigenvalue. It holds for fixed and adaptive banks alike, so ``pair_spacing``
+        is refused there. State feedback keeps no memory and needs ``sigma`` = 0.
     """
 
     at: Sequence[float] = ()
     every_step: bool = False
     min_singular: float = 1e-8
     pair_spacing: Optional[float] = None
+    sigma: float = 0.0
 
     def __post_init__(self) -> None:
         if np.ndim(self.at) != 1:
@@ -157,6 +165,7 @@ class Algebraic:
         object.__setattr__(
             self, "min_singular", number(self.min_singular, "controller.estimator.min_singular")
         )
+        object.__setattr__(self, "sigma", number(self.sigma, "controller.estimator.sigma"))
 
 
 @dataclass(frozen=True)

@@ -14,12 +14,24 @@ with ``sum_i alpha*_i theta_i = theta_p`` and ``sum_i alpha*_i = 1``.
 True
 >>> np.round(placement.barycentric(models, [0.0, 0.0]), 3)
 array([0.5 , 0.25, 0.25])
+
+For input-output banks (:class:`mmac.OutputSecondLevel`) the same is stated in coefficient
+space: a transfer function ``k_p Z_p / R_p`` (m + 1 numerator and n + 1 monic denominator
+coefficients, highest power first) is the point ``c = [numerator; denominator[1:]]`` of
+dimension n + m + 1, independent of the filter Lambda (theta_i is affine in c_i).
+
+>>> bank = placement.coefficient_simplex([1.5, 5.0, -1.5, 1.5], [2.5, 7.0, 1.5, 2.5], m=1)
+>>> len(bank), bank[0]
+(5, ((1.4, 4.8), (1.0, -1.8, 1.4)))
+>>> weights = placement.coefficient_alpha_star(bank, ([2.0, 6.0], [1.0, -1.0, 2.0]))
+>>> bool(weights.min() > 0.0), round(float(weights.sum()), 12)
+(True, 1.0)
 """
 
 from __future__ import annotations
 
 import itertools
-from typing import Optional
+from typing import Any, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -33,7 +45,14 @@ __all__ = [
     "box_vertices",
     "random_hull",
     "affinely_independent",
+    "coefficient_vector",
+    "transfer_function",
+    "coefficient_simplex",
+    "coefficient_alpha_star",
 ]
+
+#: A transfer function as (numerator, denominator), coefficients highest power first.
+TransferFunction = Tuple[Tuple[float, ...], Tuple[float, ...]]
 
 
 def _augmented(models: npt.ArrayLike, theta: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -215,3 +234,83 @@ def random_hull(
     offsets[-1] = -(weights[:-1] @ offsets[:-1]) / weights[-1]
     models: np.ndarray = center + offsets
     return models
+
+
+# --------------------------------------------------------------------------- coefficient space
+
+
+def _pair(value: Any, field: str) -> Tuple[np.ndarray, np.ndarray]:
+    """(numerator, denominator) of a pair or of a constant :class:`mmac.TransferFunctionPlant`."""
+    if hasattr(value, "coefficients_at") and hasattr(value, "is_time_varying"):
+        if value.is_time_varying:
+            raise fail(field, "expected constant coefficients, got a time-varying plant")
+        numerator, denominator = value.coefficients_at(0.0)
+        return np.asarray(numerator, dtype=float), np.asarray(denominator, dtype=float)
+    if not isinstance(value, (tuple, list)) or len(value) != 2:
+        raise fail(field, f"expected a (numerator, denominator) pair, got {value!r}")
+    numerator = np.array(vector(value[0], f"{field}.numerator"))
+    denominator = np.array(vector(value[1], f"{field}.denominator"))
+    if denominator.size < 2 or denominator[0] != 1.0:
+        raise fail(
+            f"{field}.denominator", f"expected a monic polynomial of degree >= 1, got {denominator.tolist()}"
+        )
+    if numerator.size >= denominator.size:
+        raise fail(f"{field}.numerator", "expected a degree below the denominator's")
+    return numerator, denominator
+
+
+def coefficient_vector(numerator: npt.ArrayLike, denominator: npt.ArrayLike) -> np.ndarray:
+    """``c = [numerator; denominator[1:]]``, shape (n + m + 1,): a transfer function's point in
+    coefficient space (highest power first; the monic denominator's leading 1 dropped)."""
+    num, den = _pair((numerator, denominator), "transfer_function")
+    return np.concatenate([num, den[1:]])
+
+
+def transfer_function(coefficients: npt.ArrayLike, m: int) -> TransferFunction:
+    """The inverse of :func:`coefficient_vector`: (numerator (m + 1), denominator (n + 1)) of
+    ``c`` (shape (n + m + 1,)) for a numerator of degree ``m``."""
+    c = np.array(vector(coefficients, "coefficients"))
+    if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or not 0 <= m < (c.size - 1) / 2:
+        raise fail("m", f"expected a numerator degree 0 <= m < n for {c.size} coefficients, got {m!r}")
+    return tuple(c[: m + 1].tolist()), (1.0, *c[m + 1 :].tolist())
+
+
+def coefficient_simplex(
+    lower: npt.ArrayLike, upper: npt.ArrayLike, m: int, margin: float = 0.1
+) -> Tuple[TransferFunction, ...]:
+    """The N = n + m + 2 transfer functions at the vertices of :func:`simplex_around_box` around
+    the box ``lower <= c <= upper`` of coefficient vectors ``c = [numerator (m + 1);
+    denominator[1:] (n)]`` (shape (n + m + 1,) each): a fixed bank whose hull contains every
+    plant of the box. Keep the box on one side of ``k_p = 0`` (``lower[0] > 0`` or ``upper[0]
+    < 0``) with the margin, or the bank's gains disagree in sign."""
+    vertices = simplex_around_box(lower, upper, margin=margin)
+    return tuple(transfer_function(v, m) for v in vertices)
+
+
+def coefficient_alpha_star(models: Sequence[Any], plant: Any) -> np.ndarray:
+    """The true weights alpha* of a constant plant over a bank of transfer functions: the
+    barycentric coordinates of its coefficient vector among the models' (``sum_i alpha*_i c_i
+    = c_p``, ``sum_i alpha*_i = 1``), which ``OutputSecondLevel``'s alpha converges to.
+
+    Parameters
+    ----------
+    models : sequence of (numerator, denominator)
+        N transfer functions of the plant's degrees (an ``OutputSecondLevel``'s ``models``).
+    plant : (numerator, denominator) or TransferFunctionPlant
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Unique for N = n + m + 2 affinely independent models (minimum norm for more).
+    """
+    num, den = _pair(plant, "plant")
+    point = np.concatenate([num, den[1:]])
+    bank = []
+    for i, model in enumerate(models):
+        model_num, model_den = _pair(model, f"models[{i}]")
+        if (model_num.size, model_den.size) != (num.size, den.size):
+            raise fail(f"models[{i}]", f"expected the plant's degrees ({num.size - 1}, {den.size - 1})")
+        bank.append(np.concatenate([model_num, model_den[1:]]))
+    if not bank:
+        raise fail("models", "expected at least one model")
+    return barycentric(np.array(bank), point)

@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._validate import fail, number, numbers, sequence
-from .controllers import Forgetting, adaptive_flags
+from .controllers import Algebraic, Forgetting, adaptive_flags
 from .robust import SigmaModification
 from .signals import Signal, as_signal
 
@@ -265,7 +265,9 @@ class OutputSecondLevel(_OutputBank):
     The differential law is ``d(alpha_bar)/dt = -alpha_gain e_tilde (e_tilde^T alpha_bar + e_N)
     / m^2``; :class:`mmac.Forgetting` integrates ``dM/dt = -sigma M + e_tilde e_tilde^T / m^2``,
     ``dv/dt = -sigma v + e_tilde e_N / m^2`` and moves ``d(alpha_bar)/dt = -alpha_gain (M
-    alpha_bar + v)``; ``m^2 = 1 + omega^T omega``. The estimate is ``theta_hat = sum_i alpha_i
+    alpha_bar + v)``; :class:`mmac.Algebraic` integrates the same memory and solves ``M
+    alpha_bar = -v`` at its instants (guarded by M's smallest eigenvalue), holding alpha in
+    between; ``m^2 = 1 + omega^T omega``. The estimate is ``theta_hat = sum_i alpha_i
     theta_i``, its transfer function ``result.identified_numerator / identified_denominator``.
 
     Parameters
@@ -279,7 +281,7 @@ class OutputSecondLevel(_OutputBank):
         Gains of the models' law and of the alpha law (>= 0).
     alpha0 : array_like, shape (N,), optional
         Initial weights summing to 1; uniform if omitted.
-    estimator : "differential" or Forgetting
+    estimator : "differential", Forgetting or Algebraic
     filter, control, min_gain, control_filter, modification
         As for :class:`OutputIndirectMRAC`; ``min_gain`` defaults to a tenth of the smallest
         ``|k_p|`` of the models.
@@ -290,7 +292,7 @@ class OutputSecondLevel(_OutputBank):
     gamma: float = 1.0
     alpha_gain: float = 1.0
     alpha0: Optional[npt.ArrayLike] = None
-    estimator: Union[str, Forgetting] = "differential"
+    estimator: Union[str, Forgetting, Algebraic] = "differential"
     filter: Optional[Sequence[float]] = None
     control: bool = True
     min_gain: Optional[float] = None
@@ -306,12 +308,13 @@ class OutputSecondLevel(_OutputBank):
         object.__setattr__(self, "alpha_gain", number(self.alpha_gain, "controller.alpha_gain"))
         if self.alpha0 is not None:
             object.__setattr__(self, "alpha0", numbers(self.alpha0, "controller.alpha0"))
-        if not isinstance(self.estimator, Forgetting) and not (
+        if not isinstance(self.estimator, (Forgetting, Algebraic)) and not (
             isinstance(self.estimator, str) and self.estimator == "differential"
         ):
             raise fail(
                 "controller.estimator",
-                f"expected 'differential' or mmac.Forgetting(...), got {self.estimator!r}",
+                "expected 'differential', mmac.Forgetting(...) or mmac.Algebraic(...), got "
+                f"{self.estimator!r}",
             )
 
     @property

@@ -104,6 +104,14 @@ def require_within_budget(nbytes: float, what: str, field: str) -> None:
         )
 
 
+def output_record_bytes(n: int, m: int, n_models: int, steps: float, record_every: int) -> float:
+    """One input-output run's whole record (the core's ``record_width``): time, y, y_m, u, the
+    prediction error, x_p, alpha, theta_hat, the models' theta_i and the identified and the
+    plant's transfer functions at every recorded time."""
+    width = 5 + n + n_models * (1 + 2 * n) + 2 * n + 2 * (n + m + 2)
+    return (steps / max(record_every, 1) + 2) * width * 8.0
+
+
 def record_bytes(n: int, n_models: int, steps: float, record_every: int) -> float:
     """An upper bound of one run's whole record: every recorded time holds time, x_p, x_m,
     theta_hat, theta_p, u, k (n each or one), and for a bank alpha, the models' parameters,

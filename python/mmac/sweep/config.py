@@ -41,6 +41,17 @@ A ``second_level`` method takes ``estimator = "differential"`` (the default),
 ``{ kind = "forgetting", sigma = 0.1 }`` or ``{ kind = "algebraic", at = [0.5] }`` (with
 ``every_step``, ``min_singular``, ``pair_spacing`` as :class:`mmac.Algebraic` has them).
 
+Input-output scenarios (issue 13): ``scenario.plant = { numerator = [2.0, 6.0], denominator =
+[1.0, -1.0, 2.0] }`` (a :class:`mmac.TransferFunctionPlant`, with ``x0`` and
+``input_disturbance``), ``scenario.reference = { numerator = [...], denominator = [...] }``
+(omitted for identification only) and the methods ``kind = "output_second_level"`` (``models``
+a list of ``{ numerator, denominator }`` tables, ``adaptive``, ``gamma``, ``alpha_gain``,
+``alpha0``, ``estimator``, ``filter``, ``control``, ``min_gain``, ``control_filter``,
+``modification = { kind = "sigma", sigma = ... }``) and ``kind = "output_indirect"`` (``initial``
+one such table, and the same options but the bank's). ``vary."plant.theta"`` then draws
+coefficient vectors ``[numerator; denominator[1:]]``, and ``random_hull`` draws
+``controller.models`` as such vectors around them.
+
 Samplers: ``uniform_box`` and ``latin_hypercube`` (``lower``, ``upper``: numbers or vectors),
 ``values`` (``values``: one entry per run), ``random_hull`` (for ``controller.models``:
 ``n_models`` models drawn around each run's ``plant.theta`` with ``spread``). The field
@@ -68,7 +79,6 @@ from ..model import robust
 from ..model._validate import renamed
 from ..model.controllers import (
     Algebraic,
-    Controller,
     DirectMRAC,
     Forgetting,
     IndirectMRAC,
@@ -77,6 +87,12 @@ from ..model.controllers import (
 )
 from ..model.noise import GaussianNoise
 from ..model.scenario import Plant, ReferenceModel, Scenario
+from ..model.transfer import (
+    OutputIndirectMRAC,
+    OutputReferenceModel,
+    OutputSecondLevel,
+    TransferFunctionPlant,
+)
 from .budget import BYTES_PER_RUN, require_within_budget
 
 __all__ = ["SweepConfig", "load", "loads"]
@@ -128,6 +144,22 @@ _METHOD_KEYS = {
         *_LAW_KEYS,
     },
 }
+_OUTPUT_OPTIONS = {"gamma", "filter", "control", "min_gain", "control_filter", "modification"}
+_METHOD_KEYS.update(
+    {
+        "output_indirect": {"kind", "initial", *_OUTPUT_OPTIONS},
+        "output_second_level": {
+            "kind",
+            "models",
+            "adaptive",
+            "alpha_gain",
+            "alpha0",
+            "estimator",
+            *_OUTPUT_OPTIONS,
+        },
+    }
+)
+_OUTPUT_PLANT_KEYS = {"numerator", "denominator", "x0", "input_disturbance"}
 _MODIFICATION_KEYS = {
     "sigma": {"kind", "sigma"},
     "e": {"kind", "sigma"},
@@ -137,7 +169,7 @@ _MODIFICATION_KEYS = {
 _ESTIMATOR_KEYS = {
     "differential": {"kind"},
     "forgetting": {"kind", "sigma"},
-    "algebraic": {"kind", "at", "every_step", "min_singular", "pair_spacing"},
+    "algebraic": {"kind", "at", "every_step", "min_singular", "pair_spacing", "sigma"},
 }
 _ACTUATOR_KEYS = {
     "first_order": {"kind", "time_constant"},
@@ -240,7 +272,7 @@ class SweepConfig:
         for a value one method's run refuses."""
         arrays = {name: np.ascontiguousarray(values, dtype=float) for name, values in overrides.items()}
         for name, scenario in scenarios.items():
-            spec = _spec.encode(scenario)
+            spec = _spec.encode_any(scenario)
             try:
                 # validate_batch checks the arrays (check_arrays) before every run.
                 _core.validate_batch(spec, arrays, self.runs)
@@ -320,26 +352,19 @@ class SweepConfig:
         """The base scenario of each method, by name."""
         table = self._scenario_table()
         plant_table = _table(_require(table, "plant", "scenario"), "scenario.plant")
-        _only(plant_table, _PLANT_KEYS, "scenario.plant")
-        reference_table = _table(_require(table, "reference", "scenario"), "scenario.reference")
-        _only(reference_table, {"theta", "q", "x0"}, "scenario.reference")
-        # Missing keys are named with their full path already: looked up outside the try.
-        theta, x0 = (_require(plant_table, key, "scenario.plant") for key in ("theta", "x0"))
-        reference_theta = _require(reference_table, "theta", "scenario.reference")
-        try:
-            plant = Plant(theta=theta, x0=x0, **_plant_extras(plant_table))
-            reference = ReferenceModel(
-                theta=reference_theta, **{k: v for k, v in reference_table.items() if k != "theta"}
-            )
-        except ConfigurationError as error:
-            raise _prefixed(error, "scenario") from None
+        plant: Any
+        reference: Any
+        if _is_output(plant_table):
+            plant, reference = _output_plant_and_reference(table, plant_table)
+        else:
+            plant, reference = _plant_and_reference(table, plant_table)
         r = _reference_input(table.get("reference_input", []), "scenario.reference_input")
         special = {"plant", "reference", "reference_input", "measurement_noise"}
         timing: Dict[str, Any] = {k: table[k] for k in _SCENARIO_KEYS - special if k in table}
         if "measurement_noise" in table:
             timing["measurement_noise"] = _noise(table["measurement_noise"], "scenario.measurement_noise")
         out = {}
-        first_models = self._first_models(plant.n)
+        first_models = self._first_models(plant)
         # The base plant and models stand for every run's; whether the base plant lies in the
         # base models' hull says nothing when either varies.
         quiet = bool({"plant.theta", "controller.models"} & set(self._vary()))
@@ -361,12 +386,17 @@ class SweepConfig:
                 raise ConfigurationError(f"scenario: {error}", field="scenario") from None
         return out
 
-    def _first_models(self, n: int) -> Any:
-        """Run 0's models when ``controller.models`` varies (the base needs some)."""
+    def _first_models(self, plant: Any) -> Any:
+        """Run 0's models when ``controller.models`` varies (the base needs some): parameter
+        vectors, or for an input-output plant the transfer functions of its coefficient
+        vectors."""
         vary = self._vary()
         if "controller.models" not in vary:
             return None
-        return self.overrides()["controller.models"][0]
+        models = self.overrides()["controller.models"][0]
+        if isinstance(plant, TransferFunctionPlant):
+            return [placement.transfer_function(c, plant.m) for c in models]
+        return models
 
     def overrides(self) -> Dict[str, np.ndarray]:
         """The varied fields as arrays (runs, ...), drawn by their samplers."""
@@ -427,7 +457,7 @@ class SweepConfig:
                     )
                 centres = out.get("plant.theta")
                 if centres is None:
-                    centres = np.tile(np.array(plant.get("theta", []), dtype=float), (runs, 1))
+                    centres = np.tile(_base_point(plant), (runs, 1))
                 rng = np.random.default_rng(rng_seed)
                 out[name] = np.stack(
                     [placement.random_hull(c, n_models, rng, spread=spread) for c in centres]
@@ -441,6 +471,74 @@ class SweepConfig:
         import tomli_w
 
         return tomli_w.dumps(_plain(self.data))
+
+
+def _is_output(plant_table: Mapping[str, Any]) -> bool:
+    """Whether ``scenario.plant`` is a transfer function (numerator and denominator)."""
+    return bool({"numerator", "denominator"} & set(plant_table))
+
+
+def _base_point(plant_table: Mapping[str, Any]) -> np.ndarray:
+    """The base plant's point in parameter space: theta, or an input-output plant's
+    coefficient vector ``[numerator; denominator[1:]]`` (where random hulls centre)."""
+    if _is_output(plant_table):
+        numerator = plant_table.get("numerator", [])
+        denominator = plant_table.get("denominator", [1.0])
+        return np.array([*numerator, *denominator[1:]], dtype=float)
+    return np.array(plant_table.get("theta", []), dtype=float)
+
+
+def _plant_and_reference(table: Dict[str, Any], plant_table: Dict[str, Any]) -> Any:
+    """``scenario.plant`` and ``scenario.reference`` of a state-feedback sweep."""
+    _only(plant_table, _PLANT_KEYS, "scenario.plant")
+    reference_table = _table(_require(table, "reference", "scenario"), "scenario.reference")
+    _only(reference_table, {"theta", "q", "x0"}, "scenario.reference")
+    # Missing keys are named with their full path already: looked up outside the try.
+    theta, x0 = (_require(plant_table, key, "scenario.plant") for key in ("theta", "x0"))
+    reference_theta = _require(reference_table, "theta", "scenario.reference")
+    try:
+        plant = Plant(theta=theta, x0=x0, **_plant_extras(plant_table))
+        reference = ReferenceModel(
+            theta=reference_theta, **{k: v for k, v in reference_table.items() if k != "theta"}
+        )
+    except ConfigurationError as error:
+        raise _prefixed(error, "scenario") from None
+    return plant, reference
+
+
+def _output_plant_and_reference(table: Dict[str, Any], plant_table: Dict[str, Any]) -> Any:
+    """``scenario.plant`` (a transfer function) and ``scenario.reference`` (one too, or absent
+    for identification only) of an input-output sweep."""
+    _only(plant_table, _OUTPUT_PLANT_KEYS, "scenario.plant")
+    numerator, denominator = (
+        _require(plant_table, key, "scenario.plant") for key in ("numerator", "denominator")
+    )
+    extras: Dict[str, Any] = {}
+    if "input_disturbance" in plant_table:
+        extras["input_disturbance"] = _signal(
+            plant_table["input_disturbance"], "scenario.plant.input_disturbance"
+        )
+    reference = None
+    if "reference" in table:
+        reference_table = _table(table["reference"], "scenario.reference")
+        _only(reference_table, {"numerator", "denominator"}, "scenario.reference")
+        reference_pair = [
+            _require(reference_table, key, "scenario.reference") for key in ("numerator", "denominator")
+        ]
+    try:
+        plant = TransferFunctionPlant(numerator, denominator, x0=plant_table.get("x0"), **extras)
+        if "reference" in table:
+            reference = OutputReferenceModel(*reference_pair)
+    except ConfigurationError as error:
+        raise _prefixed(error, "scenario") from None
+    return plant, reference
+
+
+def _transfer_function_table(value: Any, path: str) -> Any:
+    """A ``{ numerator = [...], denominator = [...] }`` table as a (numerator, denominator) pair."""
+    table = _table(value, path)
+    _only(table, {"numerator", "denominator"}, path)
+    return tuple(_require(table, key, path) for key in ("numerator", "denominator"))
 
 
 def _draw(draw: Any, lower: List[float], upper: List[float], runs: int, rng_seed: List[int]) -> np.ndarray:
@@ -578,7 +676,7 @@ def _estimator(value: Any, path: str) -> Any:
         raise ConfigurationError(f"{path}: {error}", field=path) from None
 
 
-def _controller(table: Dict[str, Any], path: str, first_models: Any) -> Controller:
+def _controller(table: Dict[str, Any], path: str, first_models: Any) -> Any:
     kind = _string(_require(table, "kind", path), f"{path}.kind", _METHOD_KEYS)
     _only(table, _METHOD_KEYS[kind], path)
     options = {k: v for k, v in table.items() if k != "kind"}
@@ -586,9 +684,27 @@ def _controller(table: Dict[str, Any], path: str, first_models: Any) -> Controll
         options["modification"] = _modification(options["modification"], f"{path}.modification")
     if "estimator" in options:
         options["estimator"] = _estimator(options["estimator"], f"{path}.estimator")
+    if kind == "output_indirect" and "initial" in options:
+        options["initial"] = _transfer_function_table(options["initial"], f"{path}.initial")
+    if kind == "output_second_level" and "models" in options:
+        models = options["models"]
+        if not isinstance(models, list):
+            raise ConfigurationError(
+                f"{path}.models: expected a list of {{ numerator, denominator }} tables",
+                field=f"{path}.models",
+            )
+        options["models"] = [_transfer_function_table(m, f"{path}.models[{i}]") for i, m in enumerate(models)]
+    if kind.startswith("output") and "modification" in options:
+        if not isinstance(options["modification"], robust.SigmaModification):
+            raise ConfigurationError(
+                f'{path}.modification: input-output banks take {{ kind = "sigma", sigma = ... }} only',
+                field=f"{path}.modification",
+            )
     try:
         if kind == "direct":
             return DirectMRAC(**options)
+        if kind == "output_indirect":
+            return OutputIndirectMRAC(**options)
         if kind == "indirect":
             return IndirectMRAC(**options)
         if "models" not in options:
@@ -599,6 +715,8 @@ def _controller(table: Dict[str, Any], path: str, first_models: Any) -> Controll
             options["models"] = first_models
         if kind == "switching":
             return SwitchingTuning(**options)
+        if kind == "output_second_level":
+            return OutputSecondLevel(**options)
         return SecondLevel(**options)
     except ConfigurationError as error:
         if error.field and error.field.startswith(path):

@@ -15,6 +15,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
     from ..model.scenario import Scenario
+    from ..output_result import OutputResult
     from ..result import Result
     from .store import StoredSweep
 
@@ -95,7 +96,7 @@ class SweepResult:
         Whether the run went through the SIMD ensemble kernel (the numbers are the same).
     inputs : dict of str to ndarray
         The varied fields, shape (R, ...) each.
-    traces : list of Result
+    traces : list of Result (OutputResult for input-output scenarios)
         The recorded runs (the first ``traces`` of the sweep).
     scenario : Scenario
         The base scenario.
@@ -109,7 +110,7 @@ class SweepResult:
         scenario: Scenario,
         inputs: Dict[str, np.ndarray],
         data: Dict[str, Any],
-        traces: List[Result],
+        traces: Sequence[Union[Result, OutputResult]],
         wall_time: float,
         label: str,
     ) -> None:
@@ -130,7 +131,7 @@ class SweepResult:
         self.steps = np.asarray(data["steps"], dtype=np.int64)
         self.run_wall_time = np.asarray(data["wall_time"], dtype=float)
         self.ensemble = np.asarray(data.get("ensemble", np.zeros(self.success.size)), dtype=bool)
-        self.traces = traces
+        self.traces = list(traces)
         self.wall_time = float(wall_time)
         self.label = label
 

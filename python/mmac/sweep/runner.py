@@ -32,16 +32,17 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from .. import _core, _spec
-from .._spec import ScenarioSpec
+from .._spec import AnyScenarioSpec
 from ..errors import ConfigurationError
 from ..model._validate import fail, float_array, integer, renamed
 from ..model.controllers import DirectMRAC, IndirectMRAC, SecondLevel, SwitchingTuning
 from ..model.noise import derive_seed
 from ..model.scenario import Scenario
+from ..model.transfer import OutputIndirectMRAC, OutputSecondLevel, TransferFunctionPlant
 from ..output_result import OutputResult
 from ..result import Result
 from ..simulation import run
-from .budget import BYTES_PER_RUN, record_bytes, require_within_budget
+from .budget import BYTES_PER_RUN, output_record_bytes, record_bytes, require_within_budget
 from .cancel import Cancellation, stop
 from .result import METRIC_NAMES, Comparison, SweepResult
 from .runs import SEED_FIELD, scenario_for_run
@@ -68,7 +69,7 @@ STORE_CHUNK_RUNS = 16384
 
 
 def _collect_overrides(
-    spec: ScenarioSpec, theta_p: Any, overrides: Optional[Mapping[str, Any]]
+    spec: AnyScenarioSpec, theta_p: Any, overrides: Optional[Mapping[str, Any]]
 ) -> Tuple[Dict[str, np.ndarray], int]:
     """The varied fields as float arrays of shape (R, ...) and R. Python converts; the core
     checks them against the scenario (field names, shapes, run counts, finite values) with the
@@ -126,7 +127,12 @@ def _check_memory(
     n_models = (
         models.shape[1] if models is not None else len(getattr(scenario.controller, "models", ()) or ())
     )
-    record = record_bytes(scenario.n, n_models, longest / scenario.dt, scenario.record_every)
+    steps = longest / scenario.dt
+    if scenario.is_output:
+        plant = cast(TransferFunctionPlant, scenario.plant)
+        record = output_record_bytes(plant.n, plant.m, max(n_models, 1), steps, scenario.record_every)
+    else:
+        record = record_bytes(scenario.n, n_models, steps, scenario.record_every)
     results = runs * BYTES_PER_RUN + sum(a.nbytes for a in arrays.values())
     require_within_budget(
         results + traced * record,
@@ -152,7 +158,7 @@ class _Chunk:
     slices of the varied fields and seeds. Plain data, so an executor can ship it; the one
     place that builds the call, whether it runs here or on a worker."""
 
-    spec: ScenarioSpec
+    spec: AnyScenarioSpec
     overrides: Dict[str, np.ndarray]
     seeds: Optional[np.ndarray]
     runs: int
@@ -180,7 +186,7 @@ class _Chunk:
 
 
 def _chunks(
-    spec: ScenarioSpec,
+    spec: AnyScenarioSpec,
     arrays: Dict[str, np.ndarray],
     seeds: Optional[np.ndarray],
     runs: int,
@@ -293,6 +299,11 @@ def sweep(
     theta_p : array_like, shape (R, n), optional
         Constant plant parameters per run (replacing the plant's theta, signals included),
         e.g. from :func:`mmac.sampling.uniform_box`. The same as ``overrides["plant.theta"]``.
+        For an input-output scenario (a :class:`mmac.TransferFunctionPlant`) each row is the
+        plant's coefficient vector ``[numerator (m + 1); denominator[1:] (n)]``, shape (R, n +
+        m + 1) (:func:`mmac.placement.coefficient_vector`); ``controller.models`` is then (R,
+        N, n + m + 1) and ``controller.theta0`` (first level's ``initial``) (R, n + m + 1), the
+        same coefficient vectors. Input-output runs go through the scalar loop.
     seeds : int or sequence of int, optional
         Measurement noise seeds (the scenario must have ``measurement_noise``): one per run, or
         one base seed from which run i's seed is :func:`mmac.noise.derive_seed` (base, i), the
@@ -360,7 +371,7 @@ def sweep(
         raise fail(
             "executor", f"expected a concurrent.futures.Executor (with submit), got {type(executor).__name__}"
         )
-    spec = _spec.encode(scenario)
+    spec = _spec.encode_any(scenario)
     arrays: Dict[str, np.ndarray]
     if theta_p is None and not overrides and seed_list:
         arrays, runs = {}, len(seeds)  # only the noise varies
@@ -447,8 +458,9 @@ def sweep(
     inputs: Dict[str, np.ndarray] = dict(arrays)
     if run_seeds is not None:
         inputs[SEED_FIELD] = run_seeds
-    trace_results = [
-        Result(scenario_for_run(scenario, inputs, i), data, "rust")
+    family = OutputResult if scenario.is_output else Result
+    trace_results: List[Union[Result, OutputResult]] = [
+        family(scenario_for_run(scenario, inputs, i), data, "rust")
         for i, data in enumerate(merged.pop("traces"))
     ]
     return SweepResult(
@@ -463,7 +475,7 @@ def sweep(
 
 def _default_label(scenario: Scenario) -> str:
     controller = scenario.controller
-    if isinstance(controller, SecondLevel):
+    if isinstance(controller, (SecondLevel, OutputSecondLevel)):
         kind = (
             "adaptive"
             if all(controller.adaptive_mask)
@@ -471,7 +483,10 @@ def _default_label(scenario: Scenario) -> str:
             if not any(controller.adaptive_mask)
             else "hybrid"
         )
-        return f"second level ({kind} models)"
+        io = ", input-output" if isinstance(controller, OutputSecondLevel) else ""
+        return f"second level{io} ({kind} models)"
+    if isinstance(controller, OutputIndirectMRAC):
+        return "first level (input-output)"
     if isinstance(controller, SwitchingTuning):
         return "switching and tuning"
     if isinstance(controller, IndirectMRAC):
@@ -578,7 +593,7 @@ def compare(
         if not isinstance(scenario, Scenario):
             raise fail(f"scenarios[{name!r}]", f"expected mmac.Scenario, got {type(scenario).__name__}")
         if theta_p is not None or overrides:
-            spec = _spec.encode(scenario)
+            spec = _spec.encode_any(scenario)
             arrays, runs = _collect_overrides(spec, theta_p, overrides)
             _core.validate_batch(spec, arrays, runs)
     folders = _method_stores(options.pop("store", None), [str(name) for name in scenarios])

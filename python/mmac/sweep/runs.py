@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import operator
 import warnings
-from typing import Mapping
+from dataclasses import replace
+from typing import Any, Dict, Mapping, Tuple, cast
 
 import numpy as np
 
@@ -14,6 +15,7 @@ from .. import _core, _spec
 from ..errors import HullWarning
 from ..model._validate import fail
 from ..model.scenario import Scenario
+from ..model.transfer import TransferFunctionPlant
 
 __all__ = ["SEED_FIELD", "scenario_for_run"]
 
@@ -31,11 +33,13 @@ def scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run: 
 
 
 def _scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run: int) -> Scenario:
-    # The core applies the run's overrides (Field::apply) and hands back the run's spec.
     overrides = {k: np.ascontiguousarray(v, dtype=float) for k, v in inputs.items() if k != SEED_FIELD}
     seeds = inputs.get(SEED_FIELD)
     runs = len(next(iter(inputs.values())))
     run = _run_index(run, runs)
+    if scenario.is_output:
+        return _output_run(scenario, {name: values[run] for name, values in overrides.items()})
+    # The core applies the run's overrides (Field::apply) and hands back the run's spec.
     spec = _core.run_spec(
         _spec.encode(scenario),
         overrides,
@@ -55,3 +59,40 @@ def _run_index(run: int, runs: int) -> int:
     if not -runs <= index < runs:
         raise fail("run", f"expected an index of one of {runs} runs, got {index}")
     return index + runs if index < 0 else index
+
+
+def _output_run(scenario: Scenario, row: Mapping[str, np.ndarray]) -> Scenario:
+    """An input-output run: ``scenario`` with one run's values written in as the core writes
+    them (``SweepFamily for OutputScenario``): ``plant.theta``, ``controller.models`` and
+    ``controller.theta0`` are coefficient vectors ``[numerator; denominator[1:]]``. The sweep
+    has checked the names and shapes."""
+    plant = cast(TransferFunctionPlant, scenario.plant)
+    controller = scenario.controller
+    terms = plant.m + 1
+
+    def pair(c: np.ndarray) -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
+        return tuple(c[:terms].tolist()), (1.0, *c[terms:].tolist())
+
+    plant_changes: Dict[str, Any] = {}
+    controller_changes: Dict[str, Any] = {}
+    changes: Dict[str, Any] = {}
+    for name, values in row.items():
+        if name == "plant.theta":
+            plant_changes["numerator"], plant_changes["denominator"] = pair(values)
+        elif name == "plant.x0":
+            plant_changes["x0"] = tuple(values.tolist())
+        elif name == "controller.models":
+            controller_changes["models"] = tuple(pair(c) for c in values)
+        elif name == "controller.theta0":
+            controller_changes["initial"] = pair(values)
+        elif name in ("controller.alpha0",):
+            controller_changes["alpha0"] = tuple(values.tolist())
+        elif name.startswith("controller."):
+            controller_changes[name.split(".", 1)[1]] = float(values)
+        else:
+            changes[name] = float(values)
+    if plant_changes:
+        changes["plant"] = replace(plant, **plant_changes)
+    if controller_changes:
+        changes["controller"] = replace(cast(Any, controller), **controller_changes)
+    return scenario.replace(**changes) if changes else scenario

@@ -26,7 +26,7 @@ import os
 import pathlib
 import tempfile
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Dict, Iterator, List, Mapping, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Dict, Iterator, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -42,6 +42,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
     from ..model.scenario import Scenario
+    from ..output_result import OutputResult
     from ..result import Result
 
 __all__ = ["FORMAT", "StoredSweep", "SweepStore", "open_store", "store_folder", "sweep_key"]
@@ -416,7 +417,7 @@ class StoredSweep:
         """The whole sweep in memory as a :class:`~mmac.SweepResult` (refused past the memory
         budget). ``traces``: the first runs to simulate again with their records (a sweep and
         :func:`mmac.simulate` give the same numbers bit for bit)."""
-        from ..simulation import simulate_state as simulate
+        from ..simulation import simulate
 
         require_within_budget(
             self.runs * BYTES_PER_RUN, f"loading a stored sweep of {self.runs} runs", "store"
@@ -426,7 +427,7 @@ class StoredSweep:
         data: Dict[str, Any] = {name: frame[name].to_numpy() for name in OUTCOME_COLUMNS}
         data["message"] = list(frame["message"])
         inputs = self.inputs()
-        replayed: List[Result] = [
+        replayed: List[Union[Result, OutputResult]] = [
             simulate(scenario_for_run(base, inputs, run), raise_on_failure=False)
             for run in range(min(integer(traces, "traces", 0), self.runs))
         ]
