@@ -89,8 +89,8 @@ def simulate_batch(
     array (runs, ...)), on ``threads`` threads (0: all cores); ``first_run`` is the sweep-wide
     index of run 0. Returns per-run metric arrays, success, message, failure_time, steps,
     wall_time and the result dicts of runs with a sweep-wide index below ``traced_runs``.
-    ``engine``: "auto" (SIMD ensembles where possible; input-output runs always take the scalar
-    loop) or "scalar"; ``seeds``: each run's measurement noise seed. For an input-output spec
+    ``engine``: "auto" (SIMD ensembles where possible, for either family) or "scalar";
+    ``seeds``: each run's measurement noise seed. For an input-output spec
     ``plant.theta`` and ``controller.models`` rows are coefficient vectors."""
 
 def evaluate_signal(spec: SignalSpec, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:

@@ -58,6 +58,8 @@ pub trait Lane:
     fn set_mask_lane(mask: &mut Self::Mask, l: usize, truth: bool);
     /// |x| per lane.
     fn abs(self) -> Self;
+    /// √x per lane (correctly rounded, so the lanes equal the scalar `f64::sqrt`).
+    fn sqrt(self) -> Self;
     /// `self > other` per lane (false with NaN).
     fn gt(self, other: Self) -> Self::Mask;
     /// `self >= other` per lane.
@@ -124,6 +126,10 @@ impl Lane for f64 {
     #[inline(always)]
     fn abs(self) -> Self {
         f64::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
     }
     #[inline(always)]
     fn gt(self, other: Self) -> bool {
@@ -304,6 +310,10 @@ impl Lane for Lanes {
     #[inline(always)]
     fn abs(self) -> Self {
         Lanes(per_lane!(0.0, l => self.0[l].abs()))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Lanes(per_lane!(0.0, l => self.0[l].sqrt()))
     }
     #[inline(always)]
     fn gt(self, other: Self) -> LaneMask {

@@ -1,8 +1,13 @@
 //! The input-output loop: a transfer-function plant, the identification filters, N models
-//! `ŷ_i = θ_iᵀω`, their normalized gradient laws (optionally with σ-modification), the α law (differential or with memory),
-//! and the certainty-equivalence controller; its vector field and its simulation loop.
-//! `docs/output-feedback.md` states every equation in the order they are computed here, and
-//! `mmac.reference_output` is the same text in NumPy.
+//! `ŷ_i = θ_iᵀω`, their normalized gradient laws (optionally with σ-modification), the α law
+//! (differential, with memory, or held for the algebraic solve), and the certainty-equivalence
+//! controller; its vector field and its simulation loop. `docs/output-feedback.md` states every
+//! equation in the order they are computed here, and `mmac.reference_output` is the same text
+//! in NumPy.
+//!
+//! The vector field is generic over the lane type: `OutputLoop<f64>` is one run,
+//! `OutputLoop<Lanes>` runs side by side in SIMD lanes (`sweep/output_ensemble.rs`), with the
+//! same operations in the same order lane by lane, so both give the same bits.
 //!
 //! Every polynomial is lowest power first here. The plant, the reference model and the filters
 //! are chains `ż_j = z_{j+1}`, `ż_{d−1} = −Σ c_j z_j + w` of a monic c ([`chain`]).
@@ -11,6 +16,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use crate::engine::integrate::{GridTime, Stepper, System};
+use crate::engine::lane::Lane;
 use crate::engine::metrics::{Metrics, MetricsAccumulator};
 use crate::engine::simulate::Stats;
 use crate::engine::simulate::{divergence_error_named, CANCEL_CHECK_INTERVAL};
@@ -23,8 +29,8 @@ use crate::model::transfer::{record_width, OutputLayout, PreparedOutput};
 
 /// `ż = chain(c, z, w)` into `dz`: the companion chain of the monic c (lowest first, degree
 /// `z.len()`) driven by w, so that `z_j = s^j / c(s) · w`.
-#[inline]
-fn chain(c: &[f64], z: &[f64], w: f64, dz: &mut [f64]) {
+#[inline(always)]
+fn chain<T: Lane>(c: &[f64], z: &[T], w: T, dz: &mut [T]) {
     let d = z.len();
     if d == 0 {
         return;
@@ -32,22 +38,40 @@ fn chain(c: &[f64], z: &[f64], w: f64, dz: &mut [f64]) {
     dz[..d - 1].copy_from_slice(&z[1..]);
     let mut last = w;
     for j in 0..d {
-        last -= c[j] * z[j];
+        last -= z[j] * c[j];
     }
     dz[d - 1] = last;
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+/// `Σ a_j b_j`, summed from −0.0 as `Iterator::sum` of f64 does (so the scalar loop keeps its
+/// bits).
+#[inline(always)]
+fn dot<T: Lane>(a: &[T], b: &[T]) -> T {
+    let mut sum = T::splat(-0.0);
+    for (&x, &y) in a.iter().zip(b) {
+        sum += x * y;
+    }
+    sum
+}
+
+/// `Σ a_j c_j` of values `a` and constants `c`, as [`dot`].
+#[inline(always)]
+fn dot_constants<T: Lane>(a: &[T], c: &[f64]) -> T {
+    let mut sum = T::splat(-0.0);
+    for (&x, &y) in a.iter().zip(c) {
+        sum += x * y;
+    }
+    sum
 }
 
 /// The plant's coefficients and the inputs at one instant.
 #[derive(Debug, Clone, PartialEq)]
-pub struct OutputInputs {
+pub struct OutputInputs<T = f64> {
     /// k_p Z_p, lowest power first (m + 1).
-    pub numerator: Vec<f64>,
+    pub numerator: Vec<T>,
     /// R_p without its leading 1, lowest power first (n).
-    pub denominator: Vec<f64>,
+    pub denominator: Vec<T>,
+    /// r and d_u: the same signal in every lane of an ensemble.
     pub r: f64,
     pub input_disturbance: f64,
 }
@@ -68,59 +92,116 @@ pub struct OutputObservation {
 
 /// The certainty-equivalence controller's scratch polynomials, allocated once.
 #[derive(Debug, Clone)]
-struct ControllerScratch {
-    z_hat: Vec<f64>,
-    r_hat: Vec<f64>,
-    z_q: Vec<f64>,
+struct ControllerScratch<T> {
+    z_hat: Vec<T>,
+    r_hat: Vec<T>,
+    z_q: Vec<T>,
     /// Λ_0 R_m on entry to the division, the remainder (its first n entries) after it.
-    remainder: Vec<f64>,
-    quotient: Vec<f64>,
+    remainder: Vec<T>,
+    quotient: Vec<T>,
 }
 
-/// The closed loop of one prepared input-output scenario.
+/// The numbers that may differ between the runs of an ensemble (one per lane).
 #[derive(Debug, Clone)]
-pub struct OutputLoop {
+struct RunGains<T> {
+    /// γ for adaptive models, 0 for fixed ones (N).
+    model_gains: Vec<T>,
+    /// γ_α of the α law (0 for the algebraic estimator, which holds ᾱ between its solves).
+    alpha_gain: T,
+    /// σ of the memory (forgetting and algebraic estimators).
+    memory_sigma: T,
+    /// k_min of the projection.
+    min_gain: T,
+    /// σ of the σ-modification.
+    leakage: T,
+    /// θ_1(0) … θ_N(0) (N·2n), where the σ-modification pulls.
+    theta0: Vec<T>,
+}
+
+/// The closed loop of one prepared input-output scenario (`T = f64`), or of several side by
+/// side (`T = Lanes`, see [`OutputLoop::of_runs`]).
+#[derive(Debug, Clone)]
+pub struct OutputLoop<T: Lane = f64> {
+    /// The first run's (the others share everything but [`RunGains`], the plant's constant
+    /// coefficients and the initial state).
     prepared: PreparedOutput,
-    initial: OutputInputs,
+    gains: RunGains<T>,
+    initial: OutputInputs<T>,
     /// Time-varying coefficients and their signals: index j ≤ m is the numerator's s^j,
     /// m + 1 + j the denominator's s^j (j < n; its leading 1 is constant).
     varying: Vec<(usize, GridSignal)>,
     reference_input: GridSignal,
     input_disturbance: Option<GridSignal>,
-    theta_hat: Vec<f64>,
-    omega: Vec<f64>,
-    predictions: Vec<f64>,
-    alpha: Vec<f64>,
-    scratch: ControllerScratch,
+    theta_hat: Vec<T>,
+    omega: Vec<T>,
+    predictions: Vec<T>,
+    alpha: Vec<T>,
+    scratch: ControllerScratch<T>,
 }
 
-impl OutputLoop {
+impl OutputLoop<f64> {
     pub fn new(prepared: &PreparedOutput) -> Self {
+        Self::of_runs(&[prepared])
+    }
+}
+
+impl<T: Lane> OutputLoop<T> {
+    /// The loop of `runs` side by side, one per lane (lanes beyond them repeat the last). The
+    /// runs share their structure (the ensemble's `compatible` checks it): sizes, filters,
+    /// reference model, signals, estimator kind.
+    pub fn of_runs(runs: &[&PreparedOutput]) -> Self {
+        let run = |l: usize| runs[l.min(runs.len() - 1)];
+        let prepared = runs[0];
         let scenario = &prepared.scenario;
         let (n, m) = (prepared.n, prepared.m);
         let dt = scenario.dt;
         // Lowest first: numerator index j is the coefficient of s^j, i.e. entry m − j of the
         // given (highest-first) list; the denominator's s^j is entry n − j.
-        let numerator_signal = |j: usize| &scenario.plant.numerator[m - j];
-        let denominator_signal = |j: usize| &scenario.plant.denominator[n - j];
+        let numerator_signal =
+            |p: &PreparedOutput, j: usize| p.scenario.plant.numerator[m - j].clone();
+        let denominator_signal =
+            |p: &PreparedOutput, j: usize| p.scenario.plant.denominator[n - j].clone();
         let mut varying = Vec::new();
         for j in 0..=m {
-            if !numerator_signal(j).is_constant() {
-                varying.push((j, GridSignal::new(numerator_signal(j), dt)));
+            let signal = numerator_signal(prepared, j);
+            if !signal.is_constant() {
+                varying.push((j, GridSignal::new(&signal, dt)));
             }
         }
         for j in 0..n {
-            if !denominator_signal(j).is_constant() {
-                varying.push((m + 1 + j, GridSignal::new(denominator_signal(j), dt)));
+            let signal = denominator_signal(prepared, j);
+            if !signal.is_constant() {
+                varying.push((m + 1 + j, GridSignal::new(&signal, dt)));
             }
         }
         let n_models = prepared.layout.n_models;
+        let thetas = prepared.layout.thetas.clone();
+        let per_lane = |value: &dyn Fn(&PreparedOutput) -> f64| T::from_fn(|l| value(run(l)));
+        let algebraic = prepared.algebraic.is_some();
         OutputLoop {
             initial: OutputInputs {
-                numerator: (0..=m).map(|j| numerator_signal(j).eval(0.0)).collect(),
-                denominator: (0..n).map(|j| denominator_signal(j).eval(0.0)).collect(),
+                numerator: (0..=m)
+                    .map(|j| per_lane(&|p| numerator_signal(p, j).eval(0.0)))
+                    .collect(),
+                denominator: (0..n)
+                    .map(|j| per_lane(&|p| denominator_signal(p, j).eval(0.0)))
+                    .collect(),
                 r: 0.0,
                 input_disturbance: 0.0,
+            },
+            gains: RunGains {
+                model_gains: (0..n_models)
+                    .map(|i| per_lane(&|p| p.model_gains[i]))
+                    .collect(),
+                alpha_gain: if algebraic {
+                    T::splat(0.0)
+                } else {
+                    per_lane(&|p| p.scenario.controller.alpha_gain)
+                },
+                memory_sigma: per_lane(&|p| p.memory.unwrap_or(0.0)),
+                min_gain: per_lane(&|p| p.min_gain),
+                leakage: per_lane(&|p| p.scenario.controller.leakage),
+                theta0: thetas.map(|c| per_lane(&|p| p.x0[c])).collect(),
             },
             varying,
             reference_input: GridSignal::new(&scenario.reference_input, dt),
@@ -129,19 +210,18 @@ impl OutputLoop {
                 .input_disturbance
                 .as_ref()
                 .map(|signal| GridSignal::new(signal, dt)),
-            theta_hat: vec![0.0; 2 * n],
-            omega: vec![0.0; 2 * n],
-            predictions: vec![0.0; n_models],
-            alpha: vec![0.0; n_models],
+            theta_hat: vec![T::splat(0.0); 2 * n],
+            omega: vec![T::splat(0.0); 2 * n],
+            predictions: vec![T::splat(0.0); n_models],
+            alpha: vec![T::splat(0.0); n_models],
             scratch: ControllerScratch {
-                z_hat: vec![0.0; m + 1],
-                r_hat: vec![0.0; n + 1],
-                z_q: vec![0.0; n],
-                remainder: prepared
-                    .design
-                    .as_ref()
-                    .map_or_else(Vec::new, |d| d.lambda0_r_m.clone()),
-                quotient: vec![0.0; n - m],
+                z_hat: vec![T::splat(0.0); m + 1],
+                r_hat: vec![T::splat(0.0); n + 1],
+                z_q: vec![T::splat(0.0); n],
+                remainder: prepared.design.as_ref().map_or_else(Vec::new, |d| {
+                    d.lambda0_r_m.iter().map(|&c| T::splat(c)).collect()
+                }),
+                quotient: vec![T::splat(0.0); n - m],
             },
             prepared: prepared.clone(),
         }
@@ -152,28 +232,29 @@ impl OutputLoop {
     }
 
     /// A fresh input buffer (the coefficients at t = 0 in it).
-    pub fn new_inputs(&self) -> OutputInputs {
+    pub fn new_inputs(&self) -> OutputInputs<T> {
         self.initial.clone()
     }
 
     /// y, ω, the models' predictions ŷ_i, α and θ̂ at state x (into the loop's buffers);
     /// returns y and m² = 1 + ωᵀω.
-    fn estimate(&mut self, inputs: &OutputInputs, x: &[f64]) -> (f64, f64) {
+    #[inline(always)]
+    fn estimate(&mut self, inputs: &OutputInputs<T>, x: &[T]) -> (T, T) {
         let layout = &self.prepared.layout;
         let n = self.prepared.n;
         let y = dot(&inputs.numerator, &x[layout.x_p.start..]);
         self.omega[..n].copy_from_slice(&x[layout.filter_u.clone()]);
         self.omega[n..].copy_from_slice(&x[layout.filter_y.clone()]);
-        let normalization = 1.0 + dot(&self.omega, &self.omega);
+        let normalization = dot(&self.omega, &self.omega) + 1.0;
         let n_models = layout.n_models;
         let alpha_bar = &x[layout.alpha_bar.clone()];
-        let mut alpha_last = 1.0;
+        let mut alpha_last = T::splat(1.0);
         for (i, &a) in alpha_bar.iter().enumerate() {
             self.alpha[i] = a;
             alpha_last -= a;
         }
         self.alpha[n_models - 1] = alpha_last;
-        self.theta_hat.fill(0.0);
+        self.theta_hat.fill(T::splat(0.0));
         for i in 0..n_models {
             let theta_i = &x[layout.theta(i)];
             self.predictions[i] = dot(theta_i, &self.omega);
@@ -185,27 +266,30 @@ impl OutputLoop {
     }
 
     /// u of the current estimate: the certainty-equivalence controller, or r without control.
-    fn control(&mut self, x: &[f64], y: f64, r: f64) -> f64 {
+    #[inline(always)]
+    fn control(&mut self, x: &[T], y: T, r: f64) -> T {
         let Some(design) = &self.prepared.design else {
-            return r;
+            return T::splat(r);
         };
         let (n, m) = (self.prepared.n, self.prepared.m);
         let layout = &self.prepared.layout;
-        let (sign, k_min) = (self.prepared.gain_sign, self.prepared.min_gain);
+        let (sign, k_min) = (self.prepared.gain_sign, self.gains.min_gain);
         let theta_hat = &self.theta_hat;
         // The projection: sign(k̂) kept, |k̂| ≥ k_min.
-        let k_hat = sign * (sign * theta_hat[m]).max(k_min);
+        let k_hat = (theta_hat[m] * sign).max_by_compare(k_min) * sign;
         let scratch = &mut self.scratch;
         for (z, &b) in scratch.z_hat[..m].iter_mut().zip(theta_hat) {
             *z = b / k_hat;
         }
-        scratch.z_hat[m] = 1.0;
+        scratch.z_hat[m] = T::splat(1.0);
         for j in 0..n {
-            scratch.r_hat[j] = self.prepared.lambda[j] - theta_hat[n + j];
+            scratch.r_hat[j] = T::splat(self.prepared.lambda[j]) - theta_hat[n + j];
         }
-        scratch.r_hat[n] = 1.0;
+        scratch.r_hat[n] = T::splat(1.0);
         // Λ_0 R_m = Q R̂ + rem, so (Q R̂ − Λ_0 R_m) / k̂ = −rem / k̂.
-        scratch.remainder.copy_from_slice(&design.lambda0_r_m);
+        for (work, &c) in scratch.remainder.iter_mut().zip(&design.lambda0_r_m) {
+            *work = T::splat(c);
+        }
         divide_by_monic_into(
             &scratch.r_hat,
             &mut scratch.remainder,
@@ -216,33 +300,21 @@ impl OutputLoop {
         let theta_3 = -remainder[n - 1] / k_hat;
         let v_u = &x[layout.control_filter_u.clone()];
         let v_y = &x[layout.control_filter_y.clone()];
-        let mut u = theta_3 * y + design.k_m / k_hat * r;
+        let mut u = theta_3 * y + T::splat(design.k_m) / k_hat * r;
         for j in 0..n - 1 {
-            let theta_1 = design.lambda_c[j] - scratch.z_q[j];
+            let theta_1 = T::splat(design.lambda_c[j]) - scratch.z_q[j];
             let theta_2 = -remainder[j] / k_hat - theta_3 * design.lambda_c[j];
             u += theta_1 * v_u[j] + theta_2 * v_y[j];
         }
         u
     }
 
-    /// θ̂, α, y, y_m, u and the prediction error at state x (for the record and the metrics).
-    pub fn observe(&mut self, inputs: &OutputInputs, x: &[f64]) -> OutputObservation {
-        let (y, _) = self.estimate(inputs, x);
-        let u = self.control(x, y, inputs.r);
-        OutputObservation {
-            y,
-            y_m: self.reference_output(x),
-            u,
-            prediction_error: dot(&self.theta_hat, &self.omega) - y,
-            alpha: self.alpha.clone(),
-            theta_hat: self.theta_hat.clone(),
-        }
-    }
-
-    fn reference_output(&self, x: &[f64]) -> f64 {
+    fn reference_output(&self, x: &[T]) -> T {
         match &self.prepared.design {
-            Some(design) => design.k_m * dot(&design.z_m, &x[self.prepared.layout.x_m.clone()]),
-            None => f64::NAN,
+            Some(design) => {
+                dot_constants(&x[self.prepared.layout.x_m.clone()], &design.z_m) * design.k_m
+            }
+            None => T::splat(f64::NAN),
         }
     }
 
@@ -250,7 +322,8 @@ impl OutputLoop {
     /// vector: the tracking error is y − y_m with control and θ̂ᵀω − y without; the parameter
     /// error is over the n + m + 1 coefficients `[numerator; denominator[1:]]`, summed highest
     /// power first.
-    fn squared_errors(&mut self, inputs: &OutputInputs, x: &[f64]) -> (f64, f64, f64) {
+    #[inline(always)]
+    pub fn squared_errors(&mut self, inputs: &OutputInputs<T>, x: &[T]) -> (T, T, T) {
         let (y, _) = self.estimate(inputs, x);
         let tracking = if self.prepared.design.is_some() {
             y - self.reference_output(x)
@@ -262,14 +335,51 @@ impl OutputLoop {
         // (estimate, plant) per coefficient, in the order the public API writes them.
         let pairs = || {
             let numerator = (0..=m).rev().map(|j| (theta_hat[j], inputs.numerator[j]));
-            let denominator = (0..n)
-                .rev()
-                .map(|j| (lambda[j] - theta_hat[n + j], inputs.denominator[j]));
+            let denominator = (0..n).rev().map(|j| {
+                (
+                    T::splat(lambda[j]) - theta_hat[n + j],
+                    inputs.denominator[j],
+                )
+            });
             numerator.chain(denominator)
         };
-        let parameter = pairs().map(|(a, b)| (a - b) * (a - b)).sum();
-        let plant_squared = pairs().map(|(_, c)| c * c).sum();
+        let mut parameter = T::splat(-0.0);
+        let mut plant_squared = T::splat(-0.0);
+        for (a, c) in pairs() {
+            parameter += (a - c) * (a - c);
+            plant_squared += c * c;
+        }
         (tracking * tracking, parameter, plant_squared)
+    }
+
+    /// After a step: the adaptive models' k entries back to |k| ≥ k_min (the projection's hard
+    /// part; the rate's part is in the vector field).
+    #[inline(always)]
+    pub fn clamp(&self, x: &mut [T]) {
+        let prepared = &self.prepared;
+        let (sign, k_min) = (prepared.gain_sign, self.gains.min_gain);
+        let zero = T::splat(0.0);
+        for (i, &gain) in self.gains.model_gains.iter().enumerate() {
+            let k = &mut x[prepared.layout.theta(i).start + prepared.m];
+            let below = gain.gt(zero) & (*k * sign).lt(k_min);
+            *k = T::select(below, k_min * sign, *k);
+        }
+    }
+}
+
+impl OutputLoop<f64> {
+    /// θ̂, α, y, y_m, u and the prediction error at state x (for the record).
+    pub fn observe(&mut self, inputs: &OutputInputs, x: &[f64]) -> OutputObservation {
+        let (y, _) = self.estimate(inputs, x);
+        let u = self.control(x, y, inputs.r);
+        OutputObservation {
+            y,
+            y_m: self.reference_output(x),
+            u,
+            prediction_error: dot(&self.theta_hat, &self.omega) - y,
+            alpha: self.alpha.clone(),
+            theta_hat: self.theta_hat.clone(),
+        }
     }
 
     /// (numerator (m + 1), denominator (n + 1)) of θ̂'s transfer function, highest first.
@@ -284,33 +394,20 @@ impl OutputLoop {
         );
         (numerator, denominator)
     }
-
-    /// After a step: the adaptive models' k entries back to |k| ≥ k_min (the projection's hard
-    /// part; the rate's part is in the vector field).
-    pub fn clamp(&self, x: &mut [f64]) {
-        let prepared = &self.prepared;
-        let (sign, k_min) = (prepared.gain_sign, prepared.min_gain);
-        for (i, &gain) in prepared.model_gains.iter().enumerate() {
-            let k = &mut x[prepared.layout.theta(i).start + prepared.m];
-            if gain > 0.0 && sign * *k < k_min {
-                *k = sign * k_min;
-            }
-        }
-    }
 }
 
-impl System for OutputLoop {
-    type Inputs = OutputInputs;
-    type Value = f64;
+impl<T: Lane> System for OutputLoop<T> {
+    type Inputs = OutputInputs<T>;
+    type Value = T;
 
     fn dim(&self) -> usize {
         self.prepared.layout.dim()
     }
 
-    fn inputs(&mut self, time: GridTime, out: &mut OutputInputs) {
+    fn inputs(&mut self, time: GridTime, out: &mut OutputInputs<T>) {
         let m = self.prepared.m;
         for (index, signal) in &mut self.varying {
-            let value = signal.value(time.half_steps, time.t);
+            let value = T::splat(signal.value(time.half_steps, time.t));
             if *index <= m {
                 out.numerator[*index] = value;
             } else {
@@ -323,10 +420,12 @@ impl System for OutputLoop {
         }
     }
 
-    fn derivative(&mut self, inputs: &OutputInputs, x: &[f64], dx: &mut [f64]) {
+    #[inline(always)]
+    fn derivative(&mut self, inputs: &OutputInputs<T>, x: &[T], dx: &mut [T]) {
         let (y, normalization) = self.estimate(inputs, x);
         let u = self.control(x, y, inputs.r);
         let prepared = &self.prepared;
+        let gains = &self.gains;
         let layout = &prepared.layout;
         let (n, m) = (prepared.n, prepared.m);
         // The plant: R_p's chain driven by u + d_u, the denominator's leading 1 implicit.
@@ -340,7 +439,7 @@ impl System for OutputLoop {
             chain(
                 &design.r_m,
                 &x[layout.x_m.clone()],
-                inputs.r,
+                T::splat(inputs.r),
                 &mut dx[layout.x_m.clone()],
             );
             let (v_u, v_y) = (
@@ -354,71 +453,65 @@ impl System for OutputLoop {
         chain(&prepared.lambda, &x[w_u.clone()], u, &mut dx[w_u]);
         chain(&prepared.lambda, &x[w_y.clone()], y, &mut dx[w_y]);
         // Models: θ̇_i = −γ_i e_i ω / m², e_i = ŷ_i − y; the k entry stays at |k| ≥ k_min.
-        let (sign, k_min) = (prepared.gain_sign, prepared.min_gain);
+        let (sign, k_min) = (prepared.gain_sign, gains.min_gain);
+        let zero = T::splat(0.0);
         let n_models = layout.n_models;
-        let leakage = prepared.scenario.controller.leakage;
+        // Whether the runs have a σ-modification (the same in every lane of an ensemble).
+        let leaking = prepared.scenario.controller.leakage > 0.0;
         for i in 0..n_models {
             let range = layout.theta(i);
-            let gain = prepared.model_gains[i];
+            let gain = gains.model_gains[i];
             let rate = -gain * (self.predictions[i] - y) / normalization;
-            let k_at_bound = sign * x[range.start + m] <= k_min;
-            let (theta, theta0) = (&x[range.clone()], &prepared.x0[range.clone()]);
+            let k_at_bound = (x[range.start + m] * sign).le(k_min);
+            let start = range.start - layout.thetas.start;
+            let theta = &x[range.clone()];
+            let theta0 = &gains.theta0[start..start + layout.width];
             let dtheta = &mut dx[range];
             for (d, &w) in dtheta.iter_mut().zip(&self.omega) {
                 *d = rate * w;
             }
-            if leakage > 0.0 {
+            if leaking {
                 // σ-modification: −γ σ (θ_i − θ_i(0)).
-                for ((d, &value), &start) in dtheta.iter_mut().zip(theta).zip(theta0) {
-                    *d -= gain * leakage * (value - start);
+                for ((d, &value), &origin) in dtheta.iter_mut().zip(theta).zip(theta0) {
+                    *d -= gain * gains.leakage * (value - origin);
                 }
             }
-            if k_at_bound && sign * dtheta[m] < 0.0 {
-                dtheta[m] = 0.0;
-            }
+            let outwards = k_at_bound & (dtheta[m] * sign).lt(zero);
+            dtheta[m] = T::select(outwards, zero, dtheta[m]);
             // b_j for m < j < n are known zeros of the numerator: they do not adapt.
-            dtheta[m + 1..n].fill(0.0);
+            dtheta[m + 1..n].fill(zero);
         }
         if n_models < 2 {
             return;
         }
         let last = self.predictions[n_models - 1];
         let e_last = last - y;
-        match prepared.memory {
-            None => {
-                // ᾱ̇ = −γ_α ẽ (Σα_ie_i) / m², ẽ_i = ŷ_i − ŷ_N.
-                let mut weighted = 0.0;
-                for i in 0..n_models {
-                    weighted += self.alpha[i] * (self.predictions[i] - y);
-                }
-                let gain = prepared.scenario.controller.alpha_gain;
-                for (i, d) in dx[layout.alpha_bar.clone()].iter_mut().enumerate() {
-                    *d = -gain * (self.predictions[i] - last) * weighted / normalization;
-                }
+        if prepared.memory.is_none() {
+            // ᾱ̇ = −γ_α ẽ (Σα_ie_i) / m², ẽ_i = ŷ_i − ŷ_N.
+            let mut weighted = zero;
+            for i in 0..n_models {
+                weighted += self.alpha[i] * (self.predictions[i] - y);
             }
-            Some(sigma) => {
-                // The algebraic estimator integrates the same memory and holds ᾱ between its
-                // solves: its law's gain is 0.
-                let alpha_gain = if prepared.algebraic.is_some() {
-                    0.0
-                } else {
-                    prepared.scenario.controller.alpha_gain
-                };
-                let scale = normalization.sqrt().recip();
-                let predictions = &self.predictions;
-                let column = |i: usize, _: usize| (predictions[i] - last) * scale;
-                let last_error = |_: usize| e_last * scale;
-                let (head, tail) = dx.split_at_mut(layout.memory.start);
-                forgetting::derivative(
-                    (1, n_models),
-                    (sigma, alpha_gain),
-                    (column, last_error),
-                    (&x[layout.alpha_bar.clone()], &x[layout.memory.clone()]),
-                    &mut head[layout.alpha_bar.clone()],
-                    tail,
-                );
+            let gain = gains.alpha_gain;
+            for (i, d) in dx[layout.alpha_bar.clone()].iter_mut().enumerate() {
+                *d = -gain * (self.predictions[i] - last) * weighted / normalization;
             }
+            return;
         }
+        // The memory (forgetting and algebraic estimators; the latter's gain is 0).
+        let scale = T::splat(1.0) / normalization.sqrt();
+        let predictions = &self.predictions;
+        let column = |i: usize, _: usize| (predictions[i] - last) * scale;
+        let last_error = |_: usize| e_last * scale;
+        let (head, tail) = dx.split_at_mut(layout.memory.start);
+        forgetting::derivative(
+            (1, n_models),
+            (gains.memory_sigma, gains.alpha_gain),
+            (column, last_error),
+            (&x[layout.alpha_bar.clone()], &x[layout.memory.clone()]),
+            &mut head[layout.alpha_bar.clone()],
+            tail,
+        );
     }
 }
 

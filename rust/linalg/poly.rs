@@ -3,14 +3,17 @@
 //! The public API writes coefficients highest power first; [`from_highest_first`] turns them
 //! around.
 
+use crate::engine::lane::Lane;
+
 /// The coefficients of `highest_first` (numpy's order) lowest power first.
 pub fn from_highest_first(highest_first: &[f64]) -> Vec<f64> {
     highest_first.iter().rev().copied().collect()
 }
 
-/// The product `a · b` into `out` (of length `a.len() + b.len() − 1`, overwritten).
-pub fn multiply_into(a: &[f64], b: &[f64], out: &mut [f64]) {
-    out.fill(0.0);
+/// The product `a · b` into `out` (of length `a.len() + b.len() − 1`, overwritten); `T` is one
+/// polynomial's f64 or lanes of several (the output loop's controller).
+pub fn multiply_into<T: Lane>(a: &[T], b: &[T], out: &mut [T]) {
+    out.fill(T::splat(0.0));
     for (i, &ai) in a.iter().enumerate() {
         for (j, &bj) in b.iter().enumerate() {
             out[i + j] += ai * bj;
@@ -45,9 +48,9 @@ pub fn divide_by_monic(dividend: &[f64], divisor: &[f64]) -> (Vec<f64>, Vec<f64>
 /// [`divide_by_monic`] without allocating: `work` holds the dividend on entry (at least
 /// `divisor.len() − 1` long) and its first `divisor.len() − 1` entries are the remainder on
 /// return; `quotient` has `work.len() − divisor.len() + 1` entries (or none).
-pub fn divide_by_monic_into(divisor: &[f64], work: &mut [f64], quotient: &mut [f64]) {
+pub fn divide_by_monic_into<T: Lane>(divisor: &[T], work: &mut [T], quotient: &mut [T]) {
     let d = divisor.len() - 1;
-    debug_assert_eq!(divisor[d], 1.0);
+    debug_assert!((0..T::WIDTH).all(|l| divisor[d].lane(l) == 1.0));
     for k in (0..quotient.len()).rev() {
         let coefficient = work[k + d];
         quotient[k] = coefficient;

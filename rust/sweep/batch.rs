@@ -19,7 +19,7 @@ use crate::engine::simulate::Simulation;
 use crate::error::{require_finite, Error, Result};
 use crate::model::scenario::Scenario;
 use crate::sweep::ensemble::{self, Isa, LANES};
-use crate::sweep::family::{Lanes, SweepFamily};
+use crate::sweep::family::{Ensemble, SweepFamily};
 
 /// A numeric field of a scenario that a sweep may vary from run to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -476,7 +476,7 @@ fn run_group<F: SweepFamily>(
     if engine == Engine::Auto && group.len() > 1 {
         let scenarios: Vec<F> = group.clone().map(|run| batch.scenario(run)).collect();
         match F::run_lanes(&scenarios, stop.cancel, batch.isa) {
-            Lanes::Done(outcomes, wall_time) => {
+            Ensemble::Done(outcomes, wall_time) => {
                 return Some(
                     outcomes
                         .into_iter()
@@ -493,8 +493,8 @@ fn run_group<F: SweepFamily>(
                         .collect(),
                 )
             }
-            Lanes::Cancelled => return None,
-            Lanes::Unsupported => {}
+            Ensemble::Cancelled => return None,
+            Ensemble::Unsupported => {}
         }
     }
     group.map(|run| run_one(batch, run, stop)).collect()

@@ -13,9 +13,10 @@ use crate::engine::simulate::{run_prepared_cancellable, Simulation};
 use crate::error::{Error, Result};
 use crate::model::scenario::{Controller, Prepared, Scenario};
 use crate::model::signal::Signal;
-use crate::model::transfer::OutputScenario;
+use crate::model::transfer::{OutputScenario, PreparedOutput};
 use crate::sweep::batch::Field;
 use crate::sweep::ensemble::{self, Isa, LaneOutcome};
+use crate::sweep::output_ensemble;
 
 /// One run on the scalar loop.
 pub struct ScalarRun<S> {
@@ -29,7 +30,7 @@ pub struct ScalarRun<S> {
 }
 
 /// What the ensemble kernel did with a group of runs.
-pub enum Lanes {
+pub enum Ensemble {
     /// The group does not fit one ensemble (or the family has none): run it run by run.
     Unsupported,
     /// Cancelled before it finished.
@@ -66,8 +67,8 @@ pub trait SweepFamily: Clone + Send + Sync + Sized {
     fn run_scalar(&self, cancel: &AtomicBool) -> Result<ScalarRun<Self::Simulation>>;
 
     /// Runs a group of runs in the SIMD ensemble kernel if they fit it.
-    fn run_lanes(_group: &[Self], _cancel: &AtomicBool, _isa: Isa) -> Lanes {
-        Lanes::Unsupported
+    fn run_lanes(_group: &[Self], _cancel: &AtomicBool, _isa: Isa) -> Ensemble {
+        Ensemble::Unsupported
     }
 }
 
@@ -179,14 +180,14 @@ impl SweepFamily for Scenario {
         })
     }
 
-    fn run_lanes(group: &[Self], cancel: &AtomicBool, isa: Isa) -> Lanes {
+    fn run_lanes(group: &[Self], cancel: &AtomicBool, isa: Isa) -> Ensemble {
         // The batch has validated these scenarios already, so preparing cannot fail.
         let Some(prepared) = group
             .iter()
             .map(|s| s.prepare().ok())
             .collect::<Option<Vec<Prepared>>>()
         else {
-            return Lanes::Unsupported;
+            return Ensemble::Unsupported;
         };
         let compiled: Vec<Compiled> = prepared.iter().map(Compiled::of).collect();
         let runs: Vec<ensemble::Run<'_>> = prepared.iter().zip(&compiled).collect();
@@ -194,11 +195,11 @@ impl SweepFamily for Scenario {
             .iter()
             .all(|&run| ensemble::supports(run.0) && ensemble::compatible(runs[0], run));
         if !fits {
-            return Lanes::Unsupported;
+            return Ensemble::Unsupported;
         }
         match ensemble::run_ensemble(&runs, cancel, isa) {
-            Some((outcomes, wall_time)) => Lanes::Done(outcomes, wall_time),
-            None => Lanes::Cancelled,
+            Some((outcomes, wall_time)) => Ensemble::Done(outcomes, wall_time),
+            None => Ensemble::Cancelled,
         }
     }
 }
@@ -206,7 +207,8 @@ impl SweepFamily for Scenario {
 /// The input-output family: `plant.theta` is the plant's coefficient vector `c =
 /// [numerator (m + 1); denominator[1:] (n)]` (the coefficient space of the hulls), and
 /// `controller.models` / `controller.theta0` (first level's `initial`) are given the same way,
-/// (N, n + m + 1) / (n + m + 1,).
+/// (N, n + m + 1) / (n + m + 1,). Compatible untraced runs share the SIMD ensemble kernel
+/// (`output_ensemble.rs`).
 impl SweepFamily for OutputScenario {
     type Simulation = OutputSimulation;
 
@@ -297,5 +299,27 @@ impl SweepFamily for OutputScenario {
             wall_time: simulation.stats.wall_time,
             simulation,
         })
+    }
+
+    fn run_lanes(group: &[Self], cancel: &AtomicBool, isa: Isa) -> Ensemble {
+        // The batch has validated these scenarios already, so preparing cannot fail.
+        let Some(prepared) = group
+            .iter()
+            .map(|s| s.prepare().ok())
+            .collect::<Option<Vec<PreparedOutput>>>()
+        else {
+            return Ensemble::Unsupported;
+        };
+        let fits = prepared
+            .iter()
+            .all(|p| output_ensemble::supports(p) && output_ensemble::compatible(&prepared[0], p));
+        if !fits {
+            return Ensemble::Unsupported;
+        }
+        let runs: Vec<&PreparedOutput> = prepared.iter().collect();
+        match output_ensemble::run_output_ensemble(&runs, cancel, isa) {
+            Some((outcomes, wall_time)) => Ensemble::Done(outcomes, wall_time),
+            None => Ensemble::Cancelled,
+        }
     }
 }

@@ -4,3 +4,4 @@
 pub mod batch;
 pub mod ensemble;
 pub mod family;
+pub mod output_ensemble;

@@ -150,3 +150,29 @@ def test_bad_output_sweep_input_names_the_field(arguments: dict, field: str) -> 
     with pytest.raises(mmac.ConfigurationError) as caught:
         mmac.sweep(scenario, progress=False, **arguments)
     assert caught.value.field == field, caught.value
+
+
+@pytest.mark.parametrize(
+    "controller",
+    [
+        mmac.OutputSecondLevel(BANK, alpha_gain=3.0),
+        mmac.OutputSecondLevel(
+            BANK, adaptive=True, gamma=2.0, alpha_gain=2.0, estimator=mmac.Forgetting(0.1)
+        ),
+        mmac.OutputIndirectMRAC(BANK[0], gamma=50.0, modification=mmac.SigmaModification(0.01)),
+    ],
+    ids=["fixed differential", "adaptive forgetting", "first level leakage"],
+)
+def test_the_ensemble_kernel_takes_untraced_runs_and_equals_the_scalar_loop(controller: Any) -> None:
+    """Groups of 8 compatible runs share the SIMD kernel (``result.ensemble``); the numbers are
+    the scalar loop's bit for bit, the traced run included."""
+    scenario = base(controller, t_final=3.0)
+    theta = plants(11, 3)
+    gains = {"controller.gamma": np.linspace(1.0, 3.0, 11)}
+    auto = mmac.sweep(scenario, theta_p=theta, overrides=gains, traces=1, progress=False)
+    scalar = mmac.sweep(scenario, theta_p=theta, overrides=gains, engine="scalar", progress=False)
+    assert list(auto.ensemble) == [False] + [True] * 10
+    assert not scalar.ensemble.any()
+    for run in range(11):
+        assert metric_bits(auto, run) == metric_bits(scalar, run), run
+    assert list(auto.steps) == list(scalar.steps)

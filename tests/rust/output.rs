@@ -214,10 +214,121 @@ fn a_batch_of_transfer_function_plants_equals_each_run_alone() {
             expected,
             "run {i}"
         );
-        assert!(!one[i].ensemble);
+        // Run 0 is traced (the scalar loop); the other two share an ensemble.
+        assert_eq!(one[i].ensemble, i > 0);
     }
     let traced = one[0].simulation.as_ref().expect("run 0 is traced");
     assert_eq!(traced.trace.time.len(), 31);
     assert!(one[1].simulation.is_none());
     assert_eq!(batch.scenario(1).record_every, usize::MAX);
+}
+
+/// The ensemble kernel against the scalar loop, bit for bit on every instruction set this CPU
+/// has: lanes differing in the plant, the gains, the memory's σ and the initial weights, for
+/// each estimator and level, with a time-varying plant, σ-modification, Euler, and a lane that
+/// diverges while the others go on.
+#[test]
+fn the_output_ensemble_equals_the_scalar_loop_bit_for_bit() {
+    use mmac::engine::lane::LANES;
+    use mmac::sweep::ensemble::Isa;
+    use mmac::sweep::output_ensemble::{compatible, run_output_ensemble, supports};
+    use std::sync::atomic::AtomicBool;
+
+    let lane = |base: &OutputScenario, l: usize| {
+        let mut s = base.clone();
+        s.t_final = 2.0;
+        s.record_every = usize::MAX;
+        let shift = l as f64 * 0.05;
+        s.plant.numerator = [2.0 + shift, 6.0 - shift]
+            .iter()
+            .map(|&v| Signal::constant(v))
+            .collect();
+        if s.plant.denominator[1].is_constant() {
+            s.plant.denominator[1] = Signal::constant(s.plant.denominator[1].eval(0.0) + shift);
+        }
+        s.controller.gamma = 1.0 + l as f64;
+        s.controller.alpha_gain = 5.0 + l as f64;
+        if s.controller.models.len() > 1 {
+            let mut alpha0 = vec![0.2; s.controller.models.len()];
+            alpha0[0] += shift;
+            alpha0[1] -= shift;
+            s.controller.alpha0 = Some(alpha0);
+        }
+        if let Estimator::Forgetting { sigma } = &mut s.controller.estimator {
+            *sigma += shift;
+        }
+        if s.controller.leakage > 0.0 {
+            s.controller.leakage += shift;
+        }
+        s
+    };
+    let mut cases: Vec<(&str, OutputScenario)> = Vec::new();
+    cases.push((
+        "control, fixed, differential",
+        scenario(&UNSTABLE, true, Estimator::Differential),
+    ));
+    let mut adaptive = scenario(&UNSTABLE, true, Estimator::Forgetting { sigma: 0.1 });
+    adaptive.controller.adaptive = vec![true, false, true, true, false];
+    adaptive.controller.leakage = 0.01;
+    cases.push(("control, hybrid, forgetting, leakage", adaptive));
+    let mut identification = scenario(&STABLE, false, Estimator::Forgetting { sigma: 0.0 });
+    identification.plant.denominator[1] = Signal::constant(1.0).plus(Signal::sine(0.3, 0.5, 0.0));
+    identification.method = Method::Euler;
+    cases.push(("identification, time-varying, Euler", identification));
+    let mut first = scenario(&UNSTABLE, true, Estimator::Differential);
+    first.controller.models = vec![(vec![2.5, 7.0], vec![1.0, 0.0, 2.0])];
+    first.controller.adaptive = vec![true];
+    first.controller.first_level = true;
+    first.controller.gamma = 50.0;
+    cases.push(("first level", first));
+    let mut diverging = scenario(&UNSTABLE, false, Estimator::Differential);
+    diverging.reference = None;
+    cases.push(("open loop, unstable: lanes diverge", diverging));
+
+    let cancel = AtomicBool::new(false);
+    for (name, base) in &cases {
+        let mut scenarios: Vec<OutputScenario> = (0..LANES - 1).map(|l| lane(base, l)).collect();
+        if name.contains("diverge") {
+            // Each lane its own bound, so that they stop at different steps.
+            for (l, s) in scenarios.iter_mut().enumerate() {
+                s.t_final = 12.0;
+                s.divergence_bound = 15.0 + 5.0 * l as f64;
+            }
+        }
+        let prepared: Vec<_> = scenarios.iter().map(|s| s.prepare().unwrap()).collect();
+        assert!(
+            prepared
+                .iter()
+                .all(|p| supports(p) && compatible(&prepared[0], p)),
+            "{name}"
+        );
+        let scalar: Vec<_> = prepared
+            .iter()
+            .map(|p| run_output(p, None).unwrap())
+            .collect();
+        let runs: Vec<_> = prepared.iter().collect();
+        for isa in Isa::available() {
+            let (outcomes, _) = run_output_ensemble(&runs, &cancel, isa).unwrap();
+            for (l, (outcome, alone)) in outcomes.iter().zip(&scalar).enumerate() {
+                let context = format!("{name}, {isa:?}, lane {l}");
+                assert_eq!(
+                    outcome.metrics.values().map(f64::to_bits),
+                    alone.metrics.values().map(f64::to_bits),
+                    "{context}"
+                );
+                assert_eq!(outcome.steps, alone.stats.steps, "{context}");
+                assert_eq!(
+                    outcome.failure.as_ref().map(ToString::to_string),
+                    alone.failure.as_ref().map(ToString::to_string),
+                    "{context}"
+                );
+            }
+        }
+        if name.contains("diverge") {
+            let diverged = scalar.iter().filter(|s| !s.success()).count();
+            assert!(diverged >= 2, "{name}: {diverged} lanes diverged");
+            let steps: Vec<usize> = scalar.iter().map(|s| s.stats.steps).collect();
+            assert!(steps.windows(2).any(|w| w[0] != w[1]), "{name}: {steps:?}");
+        }
+    }
 }

@@ -303,7 +303,8 @@ def sweep(
         plant's coefficient vector ``[numerator (m + 1); denominator[1:] (n)]``, shape (R, n +
         m + 1) (:func:`mmac.placement.coefficient_vector`); ``controller.models`` is then (R,
         N, n + m + 1) and ``controller.theta0`` (first level's ``initial``) (R, n + m + 1), the
-        same coefficient vectors. Input-output runs go through the scalar loop.
+        same coefficient vectors. Their untraced runs share the ensemble kernel too, except
+        those of the algebraic estimator.
     seeds : int or sequence of int, optional
         Measurement noise seeds (the scenario must have ``measurement_noise``): one per run, or
         one base seed from which run i's seed is :func:`mmac.noise.derive_seed` (base, i), the

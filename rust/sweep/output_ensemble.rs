@@ -1,0 +1,190 @@
+//! The SIMD ensemble kernel of the input-output family: up to [`LANES`] compatible runs of
+//! transfer-function plants advanced in lockstep, one run per lane of `OutputLoop<Lanes>`
+//! (the same vector field as the scalar loop, the same operations lane by lane, so the same
+//! bits), with divergence per lane (a diverged lane keeps its last state, the others go on),
+//! the projection's clamp on all lanes at once, and the metrics online. The CPU dispatch is
+//! the state-feedback kernel's ([`Isa`]).
+//!
+//! What may differ between the lanes: the plant's constant coefficients, the initial state
+//! (the models' θ_i(0) and ᾱ(0) included), the gains γ and γ_α, the memory's σ, the
+//! σ-modification's σ, the projection's bound, the tolerances and the divergence bound. The
+//! rest is shared ([`compatible`]). Runs with a record, or with the algebraic estimator (an
+//! after-step solve per lane), stay on the scalar loop.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use crate::engine::integrate::Stepper;
+use crate::engine::lane::{Lane, LaneMask, Lanes, LANES};
+use crate::engine::metrics::MetricsAccumulator;
+use crate::engine::output_loop::OutputLoop;
+use crate::engine::simulate::{divergence_error_named, CANCEL_CHECK_INTERVAL};
+use crate::error::Error;
+use crate::model::transfer::PreparedOutput;
+use crate::sweep::ensemble::{Isa, LaneOutcome};
+
+/// Whether a prepared run can go into an ensemble: no record beyond its ends, no algebraic
+/// estimator.
+pub fn supports(prepared: &PreparedOutput) -> bool {
+    prepared.algebraic.is_none() && prepared.scenario.record_every >= prepared.n_steps.max(1)
+}
+
+/// Whether two runs can share one ensemble: the same sizes and state layout, filters,
+/// reference model and controller polynomials, sign of k_p, estimator kind, whether the
+/// models leak, integration grid, signals (r, d_u) and time variation of the coefficients.
+pub fn compatible(a: &PreparedOutput, b: &PreparedOutput) -> bool {
+    let (sa, sb) = (&a.scenario, &b.scenario);
+    let same_variation = |x: &[crate::model::signal::Signal],
+                          y: &[crate::model::signal::Signal]| {
+        x.len() == y.len()
+            && x.iter()
+                .zip(y)
+                .all(|(p, q)| (p.is_constant() && q.is_constant()) || p == q)
+    };
+    a.layout == b.layout
+        && (a.n, a.m) == (b.n, b.m)
+        && a.lambda == b.lambda
+        && a.design == b.design
+        && a.gain_sign == b.gain_sign
+        && a.memory.is_some() == b.memory.is_some()
+        && (sa.controller.leakage > 0.0) == (sb.controller.leakage > 0.0)
+        && sa.method == sb.method
+        && sa.dt == sb.dt
+        && a.n_steps == b.n_steps
+        && sa.reference_input == sb.reference_input
+        && sa.plant.input_disturbance == sb.plant.input_disturbance
+        && same_variation(&sa.plant.numerator, &sb.plant.numerator)
+        && same_variation(&sa.plant.denominator, &sb.plant.denominator)
+}
+
+/// Runs up to [`LANES`] compatible runs side by side on the best kernel `isa` allows; `None`
+/// if cancelled. Returns each run's outcome and the group's wall time (s).
+pub fn run_output_ensemble(
+    runs: &[&PreparedOutput],
+    cancel: &AtomicBool,
+    isa: Isa,
+) -> Option<(Vec<LaneOutcome>, f64)> {
+    if runs.is_empty() || runs.len() > LANES {
+        return Some((Vec::new(), 0.0));
+    }
+    // The features are checked again here (a cached lookup), so a caller's `Isa` can never
+    // run instructions the CPU lacks.
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 if std::arch::is_x86_feature_detected!("avx512f") => {
+            // SAFETY: the CPU supports AVX-512F (checked in the guard).
+            unsafe { kernel_avx512(runs, cancel) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 | Isa::Avx2 if std::arch::is_x86_feature_detected!("avx2") => {
+            // SAFETY: the CPU supports AVX2 (checked in the guard).
+            unsafe { kernel_avx2(runs, cancel) }
+        }
+        _ => kernel(runs, cancel),
+    }
+}
+
+/// The kernel compiled with the instruction set `$feature` enabled (callers check that the CPU
+/// has it).
+macro_rules! kernel_for {
+    ($name:ident, $feature:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feature)]
+        unsafe fn $name(
+            runs: &[&PreparedOutput],
+            cancel: &AtomicBool,
+        ) -> Option<(Vec<LaneOutcome>, f64)> {
+            kernel(runs, cancel)
+        }
+    };
+}
+kernel_for!(kernel_avx512, "avx512f");
+kernel_for!(kernel_avx2, "avx2");
+
+/// The lockstep loop: one step on all lanes, divergence per lane, the clamp and the metrics on
+/// all lanes; the scalar loop's order of operations (`run_output`).
+#[inline(always)]
+fn kernel(runs: &[&PreparedOutput], cancel: &AtomicBool) -> Option<(Vec<LaneOutcome>, f64)> {
+    let run = |l: usize| runs[l.min(runs.len() - 1)];
+    let first = runs[0];
+    let layout = first.layout.clone();
+    let dim = layout.dim();
+    let h = first.scenario.dt;
+    let mut system = OutputLoop::<Lanes>::of_runs(runs);
+    let mut x0: Vec<Lanes> = (0..dim).map(|c| Lanes::from_fn(|l| run(l).x0[c])).collect();
+    system.clamp(&mut x0);
+    let inputs = system.new_inputs();
+    let mut stepper = Stepper::new(&mut system, first.scenario.method, h, x0, inputs);
+    let mut metrics = MetricsAccumulator::<Lanes>::with_tolerances(
+        Lanes::from_fn(|l| run(l).scenario.parameter_tolerance),
+        Lanes::from_fn(|l| run(l).scenario.tracking_tolerance),
+    );
+    let bound = Lanes::from_fn(|l| run(l).scenario.divergence_bound);
+    let mut alive = LaneMask([true; LANES]);
+    let mut failures: Vec<Option<Error>> = vec![None; LANES];
+    let mut steps = [first.n_steps; LANES];
+    let mut some_dead = false;
+
+    let started = Instant::now();
+    metrics.update_lanes(
+        alive,
+        0.0,
+        system.squared_errors(&stepper.inputs, &stepper.x),
+    );
+    for k in 0..first.n_steps {
+        if k % CANCEL_CHECK_INTERVAL == 0 && cancel.load(Ordering::Relaxed) {
+            return None;
+        }
+        stepper.advance(&mut system, k as u64);
+        // Per lane, the largest |component| (NaN never wins the comparison) and a NaN detector
+        // (v·0 is NaN for NaN and ±inf), as the state-feedback kernel does.
+        let (mut largest, mut not_finite) = (Lanes::splat(0.0), Lanes::splat(0.0));
+        for v in &stepper.x_next[..dim] {
+            largest = v.abs().max_by_compare(largest);
+            not_finite += *v * 0.0;
+        }
+        let t_next = (k + 1) as f64 * h;
+        let dying = alive & (largest.gt(bound) | !not_finite.le(not_finite));
+        if dying.0.iter().any(|&d| d) {
+            for l in (0..LANES).filter(|&l| dying.0[l]) {
+                // The scalar loop's error, from this lane's state.
+                let state: Vec<f64> = stepper.x_next[..dim].iter().map(|c| c.0[l]).collect();
+                failures[l] = Some(divergence_error_named(
+                    &state,
+                    run(l).scenario.divergence_bound,
+                    t_next,
+                    |index| layout.describe(index),
+                ));
+                alive.0[l] = false;
+                steps[l] = k;
+            }
+            if !alive.0.iter().any(|&a| a) {
+                break;
+            }
+            some_dead = true;
+        }
+        if some_dead {
+            // A dead lane keeps its last good state (benign numbers for the others' sake).
+            let Stepper { x, x_next, .. } = &mut stepper;
+            for (next, now) in x_next.iter_mut().zip(x.iter()) {
+                *next = Lanes::select(alive, *next, *now);
+            }
+        }
+        stepper.accept();
+        system.clamp(&mut stepper.x);
+        metrics.update_lanes(
+            alive,
+            t_next,
+            system.squared_errors(&stepper.inputs, &stepper.x),
+        );
+    }
+    let wall_time = started.elapsed().as_secs_f64();
+    let outcomes = (0..runs.len())
+        .map(|l| LaneOutcome {
+            metrics: metrics.finish_lane(l, alive.0[l]),
+            failure: failures[l].clone(),
+            steps: steps[l],
+        })
+        .collect();
+    Some((outcomes, wall_time))
+}
