@@ -281,6 +281,8 @@ class OutputScenarioSpec(TypedDict):
     parameter_tolerance: float
     tracking_tolerance: float
     divergence_bound: float
+    #: Noise on the measured output y: one standard deviation.
+    measurement_noise: Optional[NoiseSpec]
 
 
 class OutputRunData(TypedDict):
@@ -627,6 +629,7 @@ def encode_output(scenario: Scenario) -> OutputScenarioSpec:
             else _transfer_function(reference.numerator, reference.denominator)
         ),
         "controller": _output_controller(cast(OutputController, scenario.controller)),
+        "measurement_noise": _noise(scenario.measurement_noise, 1),
         **_run_settings(scenario),  # type: ignore[typeddict-item]
     }
 

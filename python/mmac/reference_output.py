@@ -29,6 +29,9 @@ The equations (one function or method each):
   ``dv/dt = -sigma v + e_tilde e_N / m^2``, ``d(alpha_bar)/dt = -alpha_gain (M alpha_bar + v)``;
   algebraic: the same memory, alpha_bar held, and ``M alpha_bar = -v`` solved after the step at
   each instant (least squares, refused when M's smallest singular value is below the guard);
+* measurement noise: ``y_tilde = y + nu`` (nu drawn at the start of each step, the core's
+  generator, :class:`mmac.model.noise.NoiseStream`) is what the filters, the errors, the alpha
+  laws and the controller see; the record and the metrics use the true y;
 * certainty equivalence: from ``theta_hat = sum_i alpha_i theta_i`` the matching equations
   (:func:`matching_parameters`) and ``u = theta_1^T v_u + theta_2^T v_y + theta_3 y + c_0 r``;
   ``u = r`` without control.
@@ -52,6 +55,7 @@ import numpy.typing as npt
 from numpy.polynomial import polynomial as poly
 
 from .model.controllers import Algebraic, Forgetting
+from .model.noise import NoiseStream
 from .model.transfer import OutputSecondLevel, default_filter
 from .reference import _Metrics
 
@@ -309,6 +313,7 @@ class _Observation(NamedTuple):
     """What the loop computes from (inputs, x) at one instant."""
 
     y: float
+    y_measured: float  # y + nu with measurement noise, else y: what the filters and laws see
     omega: Array  # [w_u; w_y] (2n,)
     thetas: Array  # theta_i (N, 2n)
     predictions: Array  # y_hat_i = theta_i^T omega (N,)
@@ -324,6 +329,9 @@ class _ClosedLoop:
     def __init__(self, scenario: Any, signals: _Signals) -> None:
         plant, controller = scenario.plant, scenario.controller
         self.n, self.m = n, m = plant.n, plant.m
+        # nu of the current step (measurement noise on y), drawn by the loop.
+        self.noisy = getattr(scenario, "measurement_noise", None) is not None
+        self.noise = 0.0
         self.control = bool(controller.control)
         models = [
             (np.asarray(num, dtype=float), np.asarray(den, dtype=float)) for num, den in controller.models
@@ -403,16 +411,17 @@ class _ClosedLoop:
         """y, omega, the models, the weights, theta_hat, u and y_m at state x."""
         L, m = self.layout, self.m
         y = float(inputs.numerator @ x[L.x_p][: m + 1])
+        y_measured = y + self.noise if self.noisy else y
         omega = np.concatenate([x[L.w_u], x[L.w_y]])
         thetas = x[L.theta_models].reshape(self.n_models, 2 * self.n)
         alpha = self.alpha(x)
         theta_hat = alpha @ thetas
-        u = self.control_input(theta_hat, x, y, inputs.r)
+        u = self.control_input(theta_hat, x, y_measured, inputs.r)
         y_m = float("nan")
         if self.design is not None:
             q_m = self.design.z_m.size - 1
             y_m = self.design.k_m * float(self.design.z_m @ x[L.x_m][: q_m + 1])
-        return _Observation(y, omega, thetas, thetas @ omega, alpha, theta_hat, u, y_m)
+        return _Observation(y, y_measured, omega, thetas, thetas @ omega, alpha, theta_hat, u, y_m)
 
     def model_rates(self, observation: _Observation, m_squared: float) -> Array:
         """``dtheta_i/dt = -gamma (e_i omega / m^2 + sigma (theta_i - theta_i(0)))`` for adaptive
@@ -422,7 +431,7 @@ class _ClosedLoop:
         thetas, omega = observation.thetas, observation.omega
         if not np.any(self.gains > 0.0):
             return np.zeros_like(thetas)
-        errors = observation.predictions - observation.y
+        errors = observation.predictions - observation.y_measured
         rates: Array = -(self.gains * errors / m_squared)[:, None] * omega[None, :]
         if self.leakage > 0.0:
             # sigma-modification: -gamma sigma (theta_i - theta_i(0)).
@@ -448,7 +457,7 @@ class _ClosedLoop:
         L = self.layout
         predictions = observation.predictions
         e_tilde = predictions[:-1] - predictions[-1]
-        e_n = float(predictions[-1] - observation.y)
+        e_n = float(predictions[-1] - observation.y_measured)
         alpha_bar = x[L.alpha_bar]
         if self.sigma is None:
             combined = float(e_tilde @ alpha_bar) + e_n  # sum_i alpha_i e_i
@@ -473,7 +482,8 @@ class _ClosedLoop:
         """dx/dt of the whole state at one stage."""
         L = self.layout
         observation = self.observe(inputs, x)
-        y, u = observation.y, observation.u
+        # The filters, the models' errors and the controller see the measured output.
+        y, u = observation.y_measured, observation.u
         dx = np.zeros_like(x)
         dx[L.x_p] = chain_rate(inputs.denominator, x[L.x_p], u + inputs.d_u)
         dx[L.w_u] = chain_rate(self.lam, x[L.w_u], u)
@@ -564,9 +574,9 @@ def simulate(scenario: Any) -> Dict[str, Any]:
     ``reference`` (OutputReferenceModel or None without control), ``controller``
     (OutputSecondLevel or OutputIndirectMRAC), ``reference_input``, ``t_final``, ``dt``,
     ``record_every``, ``method`` ("rk4" or "euler"), ``parameter_tolerance``,
-    ``tracking_tolerance``, ``divergence_bound``) and returns the result dict: the records
-    (K recorded times; see docs/output-feedback.md), "metrics", "stats", "success",
-    "message", "failure" and "log"."""
+    ``tracking_tolerance``, ``divergence_bound``, optionally ``measurement_noise``) and returns
+    the result dict: the records (K recorded times; see docs/output-feedback.md), "metrics",
+    "stats", "success", "message", "failure" and "log"."""
     n_steps: int = round(float(scenario.t_final) / float(scenario.dt))
     signals = _Signals(scenario, n_steps)
     system = _ClosedLoop(scenario, signals)
@@ -615,6 +625,11 @@ def simulate(scenario: Any) -> Dict[str, Any]:
     started = _time.perf_counter()
     x = system.initial_state(scenario.plant.initial_state)
     system.clamp(x)
+    # nu_k is drawn at the start of step k and held over its stages, as for state feedback.
+    noise = getattr(scenario, "measurement_noise", None)
+    stream = None if noise is None else NoiseStream(noise.std_for(1), noise.seed)
+    if stream is not None:
+        system.noise = float(stream.sample()[0])
     log: List[str] = []
     schedule = None if system.algebraic is None else _AlgebraicSchedule(system.algebraic)
     if schedule is not None:
@@ -630,6 +645,8 @@ def simulate(scenario: Any) -> Dict[str, Any]:
     for k in range(n_steps):
         t, t_next = k * dt, (k + 1) * dt
         h = t_next - t
+        if stream is not None and k > 0:
+            system.noise = float(stream.sample()[0])
         inputs_next = signals.at_step(k + 1)
         if rk4:
             inputs_mid = signals.at_midpoint(k)

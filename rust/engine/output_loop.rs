@@ -18,6 +18,7 @@ use std::time::Instant;
 use crate::engine::integrate::{GridTime, Stepper, System};
 use crate::engine::lane::Lane;
 use crate::engine::metrics::{Metrics, MetricsAccumulator};
+use crate::engine::noise::NoiseSource;
 use crate::engine::simulate::Stats;
 use crate::engine::simulate::{divergence_error_named, CANCEL_CHECK_INTERVAL};
 use crate::error::{Error, Result};
@@ -137,6 +138,9 @@ pub struct OutputLoop<T: Lane = f64> {
     predictions: Vec<T>,
     alpha: Vec<T>,
     scratch: ControllerScratch<T>,
+    /// ν of the current step (measurement noise on y; 0 and unused without it).
+    noise: T,
+    noisy: bool,
 }
 
 impl OutputLoop<f64> {
@@ -223,8 +227,15 @@ impl<T: Lane> OutputLoop<T> {
                 }),
                 quotient: vec![T::splat(0.0); n - m],
             },
+            noise: T::splat(0.0),
+            noisy: scenario.measurement_noise.is_some(),
             prepared: prepared.clone(),
         }
+    }
+
+    /// Sets ν for the coming step (measurement noise on y; see `noise.rs`).
+    pub fn set_noise(&mut self, noise: T) {
+        self.noise = noise;
     }
 
     pub fn layout(&self) -> &OutputLayout {
@@ -237,12 +248,13 @@ impl<T: Lane> OutputLoop<T> {
     }
 
     /// y, ω, the models' predictions ŷ_i, α and θ̂ at state x (into the loop's buffers);
-    /// returns y and m² = 1 + ωᵀω.
-    #[inline(always)]
-    fn estimate(&mut self, inputs: &OutputInputs<T>, x: &[T]) -> (T, T) {
+    /// returns y, the measured y (y + ν with measurement noise) and m² = 1 + ωᵀω.
+    #[inline]
+    fn estimate(&mut self, inputs: &OutputInputs<T>, x: &[T]) -> (T, T, T) {
         let layout = &self.prepared.layout;
         let n = self.prepared.n;
         let y = dot(&inputs.numerator, &x[layout.x_p.start..]);
+        let measured = if self.noisy { y + self.noise } else { y };
         self.omega[..n].copy_from_slice(&x[layout.filter_u.clone()]);
         self.omega[n..].copy_from_slice(&x[layout.filter_y.clone()]);
         let normalization = dot(&self.omega, &self.omega) + 1.0;
@@ -262,11 +274,12 @@ impl<T: Lane> OutputLoop<T> {
                 *hat += self.alpha[i] * value;
             }
         }
-        (y, normalization)
+        (y, measured, normalization)
     }
 
-    /// u of the current estimate: the certainty-equivalence controller, or r without control.
-    #[inline(always)]
+    /// u of the current estimate from the measured output `y`: the certainty-equivalence
+    /// controller, or r without control.
+    #[inline]
     fn control(&mut self, x: &[T], y: T, r: f64) -> T {
         let Some(design) = &self.prepared.design else {
             return T::splat(r);
@@ -322,9 +335,10 @@ impl<T: Lane> OutputLoop<T> {
     /// vector: the tracking error is y − y_m with control and θ̂ᵀω − y without; the parameter
     /// error is over the n + m + 1 coefficients `[numerator; denominator[1:]]`, summed highest
     /// power first.
-    #[inline(always)]
+    #[inline]
     pub fn squared_errors(&mut self, inputs: &OutputInputs<T>, x: &[T]) -> (T, T, T) {
-        let (y, _) = self.estimate(inputs, x);
+        // The true output: noise is in what the loop sees, not in how well it does.
+        let (y, _, _) = self.estimate(inputs, x);
         let tracking = if self.prepared.design.is_some() {
             y - self.reference_output(x)
         } else {
@@ -354,7 +368,7 @@ impl<T: Lane> OutputLoop<T> {
 
     /// After a step: the adaptive models' k entries back to |k| ≥ k_min (the projection's hard
     /// part; the rate's part is in the vector field).
-    #[inline(always)]
+    #[inline]
     pub fn clamp(&self, x: &mut [T]) {
         let prepared = &self.prepared;
         let (sign, k_min) = (prepared.gain_sign, self.gains.min_gain);
@@ -370,8 +384,8 @@ impl<T: Lane> OutputLoop<T> {
 impl OutputLoop<f64> {
     /// θ̂, α, y, y_m, u and the prediction error at state x (for the record).
     pub fn observe(&mut self, inputs: &OutputInputs, x: &[f64]) -> OutputObservation {
-        let (y, _) = self.estimate(inputs, x);
-        let u = self.control(x, y, inputs.r);
+        let (y, measured, _) = self.estimate(inputs, x);
+        let u = self.control(x, measured, inputs.r);
         OutputObservation {
             y,
             y_m: self.reference_output(x),
@@ -420,9 +434,10 @@ impl<T: Lane> System for OutputLoop<T> {
         }
     }
 
-    #[inline(always)]
+    #[inline]
     fn derivative(&mut self, inputs: &OutputInputs<T>, x: &[T], dx: &mut [T]) {
-        let (y, normalization) = self.estimate(inputs, x);
+        // Everything downstream of the plant sees the measured output (y + ν with noise).
+        let (_, y, normalization) = self.estimate(inputs, x);
         let u = self.control(x, y, inputs.r);
         let prepared = &self.prepared;
         let gains = &self.gains;
@@ -667,6 +682,19 @@ pub fn run_output(
     let inputs = system.new_inputs();
     let mut x0 = prepared.x0.clone();
     system.clamp(&mut x0);
+    // ν_k is drawn at the start of step k and held over its stages, as for state feedback.
+    let mut noise = scenario
+        .measurement_noise
+        .as_ref()
+        .map(|noise| NoiseSource::new(&noise.std, noise.seed));
+    let mut sample = [0.0];
+    let mut draw_noise = |system: &mut OutputLoop| {
+        if let Some(source) = &mut noise {
+            source.sample(&mut sample);
+            system.set_noise(sample[0]);
+        }
+    };
+    draw_noise(&mut system);
     let mut run = Stepper::new(&mut system, scenario.method, h, x0, inputs);
     let mut log = Vec::new();
     let mut schedule = prepared
@@ -687,6 +715,9 @@ pub fn run_output(
         {
             failure = Some(Error::Cancelled { time: k as f64 * h });
             break;
+        }
+        if k > 0 {
+            draw_noise(&mut system);
         }
         let t_next = (k + 1) as f64 * h;
         run.advance(&mut system, k as u64);

@@ -208,6 +208,21 @@ pub struct MeasurementNoise {
     pub seed: u64,
 }
 
+impl MeasurementNoise {
+    /// `components` standard deviations, each finite and ≥ 0.
+    pub fn validate(&self, components: usize) -> Result<()> {
+        require_len("measurement_noise.std", &self.std, components)?;
+        require_finite("measurement_noise.std", &self.std)?;
+        if let Some(j) = self.std.iter().position(|&s| s < 0.0) {
+            return Err(Error::config(
+                format!("measurement_noise.std[{j}]"),
+                format!("expected a standard deviation >= 0, got {}", self.std[j]),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// One simulation, as given.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
@@ -331,14 +346,7 @@ impl Scenario {
             ));
         }
         if let Some(noise) = &self.measurement_noise {
-            require_len("measurement_noise.std", &noise.std, n)?;
-            require_finite("measurement_noise.std", &noise.std)?;
-            if let Some(j) = noise.std.iter().position(|&s| s < 0.0) {
-                return Err(Error::config(
-                    format!("measurement_noise.std[{j}]"),
-                    format!("expected a standard deviation >= 0, got {}", noise.std[j]),
-                ));
-            }
+            noise.validate(n)?;
         }
         self.validate_plant_extras(n)?;
         let kind = self.controller.validate(n, self.t_final)?;

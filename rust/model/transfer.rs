@@ -16,7 +16,7 @@ use crate::error::{require_finite, require_len, Error, Result};
 use crate::linalg::poly::{self, from_highest_first};
 use crate::model::scenario::{
     require_nonnegative, require_positive_finite, validate_instants, validate_timing, Estimator,
-    MAX_RECORDED_VALUES,
+    MeasurementNoise, MAX_RECORDED_VALUES,
 };
 use crate::model::signal::Signal;
 
@@ -85,6 +85,9 @@ pub struct OutputScenario {
     pub parameter_tolerance: f64,
     pub tracking_tolerance: f64,
     pub divergence_bound: f64,
+    /// Gaussian noise on the measured output (one standard deviation): the filters, the
+    /// models' errors and the controller see y + ν, ν drawn once per step.
+    pub measurement_noise: Option<MeasurementNoise>,
 }
 
 /// Where each part lives in the state vector: `[x_p | x_m | w_u | w_y | v_u | v_y | θ_1 … θ_N |
@@ -285,6 +288,9 @@ impl OutputScenario {
         require_positive_finite("parameter_tolerance", self.parameter_tolerance)?;
         require_positive_finite("tracking_tolerance", self.tracking_tolerance)?;
         require_positive_finite("divergence_bound", self.divergence_bound)?;
+        if let Some(noise) = &self.measurement_noise {
+            noise.validate(1)?;
+        }
         let bank = &self.controller;
         let lambda = match &bank.filter {
             None => poly::from_real_roots(&vec![DEFAULT_FILTER_ROOT; n]),
@@ -745,6 +751,7 @@ mod tests {
             parameter_tolerance: 0.02,
             tracking_tolerance: 0.01,
             divergence_bound: 1e8,
+            measurement_noise: None,
         }
     }
 

@@ -226,13 +226,16 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
         record_excitation: root.get("record_excitation")?.bool()?,
         measurement_noise: root
             .optional("measurement_noise")?
-            .map(|noise| -> Result<MeasurementNoise> {
-                Ok(MeasurementNoise {
-                    std: noise.get("std")?.vec_f64()?,
-                    seed: noise.get("seed")?.extract("an integer seed in [0, 2^64)")?,
-                })
-            })
+            .map(|noise| noise_from_node(&noise))
             .transpose()?,
+    })
+}
+
+/// A `NoiseSpec`: `{"std": [...], "seed": int}`.
+pub(super) fn noise_from_node(noise: &Node<'_>) -> Result<MeasurementNoise> {
+    Ok(MeasurementNoise {
+        std: noise.get("std")?.vec_f64()?,
+        seed: noise.get("seed")?.extract("an integer seed in [0, 2^64)")?,
     })
 }
 

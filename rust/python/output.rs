@@ -6,7 +6,9 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::convert::{estimator_from_node, method_from_node, signal_from_node, write_status, Node};
+use super::convert::{
+    estimator_from_node, method_from_node, noise_from_node, signal_from_node, write_status, Node,
+};
 use crate::engine::output_loop::OutputSimulation;
 use crate::error::{Error, Result};
 use crate::model::scenario::Estimator;
@@ -111,6 +113,10 @@ pub fn output_scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<OutputScenar
         parameter_tolerance: root.get("parameter_tolerance")?.f64()?,
         tracking_tolerance: root.get("tracking_tolerance")?.f64()?,
         divergence_bound: root.get("divergence_bound")?.f64()?,
+        measurement_noise: root
+            .optional("measurement_noise")?
+            .map(|noise| noise_from_node(&noise))
+            .transpose()?,
     })
 }
 

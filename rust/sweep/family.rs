@@ -273,12 +273,18 @@ impl SweepFamily for OutputScenario {
         }
     }
 
-    fn seed_noise(&mut self, _seed: u64) -> bool {
-        false
+    fn seed_noise(&mut self, seed: u64) -> bool {
+        match &mut self.measurement_noise {
+            Some(noise) => {
+                noise.seed = seed;
+                true
+            }
+            None => false,
+        }
     }
 
     fn has_noise(&self) -> bool {
-        false
+        self.measurement_noise.is_some()
     }
 
     fn record_ends_only(&mut self) {

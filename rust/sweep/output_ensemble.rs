@@ -7,7 +7,8 @@
 //!
 //! What may differ between the lanes: the plant's constant coefficients, the initial state
 //! (the models' θ_i(0) and ᾱ(0) included), the gains γ and γ_α, the memory's σ, the
-//! σ-modification's σ, the projection's bound, the tolerances and the divergence bound. The
+//! σ-modification's σ, the projection's bound, the tolerances, the divergence bound and the
+//! measurement noise (its level and seed: one generator per lane). The
 //! rest is shared ([`compatible`]). Runs with a record, or with the algebraic estimator (an
 //! after-step solve per lane), stay on the scalar loop.
 
@@ -17,6 +18,7 @@ use std::time::Instant;
 use crate::engine::integrate::Stepper;
 use crate::engine::lane::{Lane, LaneMask, Lanes, LANES};
 use crate::engine::metrics::MetricsAccumulator;
+use crate::engine::noise::NoiseSource;
 use crate::engine::output_loop::OutputLoop;
 use crate::engine::simulate::{divergence_error_named, CANCEL_CHECK_INTERVAL};
 use crate::error::Error;
@@ -47,6 +49,7 @@ pub fn compatible(a: &PreparedOutput, b: &PreparedOutput) -> bool {
         && a.design == b.design
         && a.gain_sign == b.gain_sign
         && a.memory.is_some() == b.memory.is_some()
+        && sa.measurement_noise.is_some() == sb.measurement_noise.is_some()
         && (sa.controller.leakage > 0.0) == (sb.controller.leakage > 0.0)
         && sa.method == sb.method
         && sa.dt == sb.dt
@@ -124,8 +127,27 @@ fn kernel(runs: &[&PreparedOutput], cancel: &AtomicBool) -> Option<(Vec<LaneOutc
     let mut failures: Vec<Option<Error>> = vec![None; LANES];
     let mut steps = [first.n_steps; LANES];
     let mut some_dead = false;
+    // One generator per lane (each run its own seed; padding lanes repeat the last run's).
+    let mut sources: Vec<NoiseSource> = (0..LANES)
+        .filter_map(|l| {
+            let noise = run(l).scenario.measurement_noise.as_ref()?;
+            Some(NoiseSource::new(&noise.std, noise.seed))
+        })
+        .collect();
+    let mut draw_noise = |system: &mut OutputLoop<Lanes>| {
+        if sources.is_empty() {
+            return;
+        }
+        let (mut nu, mut sample) = (Lanes::splat(0.0), [0.0]);
+        for (l, source) in sources.iter_mut().enumerate() {
+            source.sample(&mut sample);
+            nu.set_lane(l, sample[0]);
+        }
+        system.set_noise(nu);
+    };
 
     let started = Instant::now();
+    draw_noise(&mut system);
     metrics.update_lanes(
         alive,
         0.0,
@@ -134,6 +156,9 @@ fn kernel(runs: &[&PreparedOutput], cancel: &AtomicBool) -> Option<(Vec<LaneOutc
     for k in 0..first.n_steps {
         if k % CANCEL_CHECK_INTERVAL == 0 && cancel.load(Ordering::Relaxed) {
             return None;
+        }
+        if k > 0 {
+            draw_noise(&mut system);
         }
         stepper.advance(&mut system, k as u64);
         // Per lane, the largest |component| (NaN never wins the comparison) and a NaN detector

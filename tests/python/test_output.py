@@ -201,6 +201,18 @@ CASES: Dict[str, Any] = {
             adaptive=True, gamma=5.0, estimator=mmac.Algebraic(every_step=True, min_singular=1e-6, sigma=0.2)
         )
     ),
+    "control hybrid forgetting, noise on y": dict(
+        controller=second_level(
+            adaptive=[True, False, True, False, True], gamma=2.0, estimator=mmac.Forgetting(0.1)
+        ),
+        measurement_noise=mmac.GaussianNoise(0.02, seed=5),
+    ),
+    "identification first level, noise on y": dict(
+        controller=mmac.OutputIndirectMRAC(RD1_MODELS[0], gamma=10.0, control=False),
+        denominator=RD1_STABLE,
+        reference=None,
+        measurement_noise=mmac.GaussianNoise(0.05, seed=9),
+    ),
     "identification of a time-varying numerator": dict(
         controller=second_level(control=False, adaptive=True, gamma=2.0),
         plant=mmac.TransferFunctionPlant([2.0, 6.0 + sig.sine(1.0, 0.7)], RD1_STABLE),
@@ -320,6 +332,28 @@ def test_the_algebraic_estimator_controls_the_unstable_plant() -> None:
     )
 
 
+def test_noise_on_y_enters_what_the_loop_sees_not_the_record() -> None:
+    """With noise the filters, the errors and u see y + nu: the run changes, and more with more
+    noise; y itself stays the plant's output (y = k_p Z_p x_p exactly), and the same seed
+    repeats the run bit for bit."""
+
+    def run(std: float, seed: int = 1) -> Any:
+        return mmac.simulate(
+            scenario(second_level(), t_final=10.0, measurement_noise=mmac.GaussianNoise(std, seed=seed))
+        )
+
+    clean = mmac.simulate(scenario(second_level(), t_final=10.0))
+    small, large = run(0.001), run(0.05)
+    assert np.array_equal(run(0.05).u, large.u) and not np.array_equal(run(0.05, seed=2).u, large.u)
+    y_of_state = large.x_p @ np.array(RD1_NUMERATOR[::-1])
+    np.testing.assert_allclose(large.y, y_of_state, rtol=1e-12, atol=1e-12)
+    deviation = [float(np.abs(r.u - clean.u).max()) for r in (small, large)]
+    assert 0.0 < deviation[0] < deviation[1], deviation
+    # Still tracking, to about the noise level.
+    assert large.output_error is not None
+    assert np.abs(large.output_error[large.time >= 8.0]).max() < 0.2
+
+
 # ------------------------------------------------------------------ control
 
 
@@ -403,7 +437,11 @@ BAD: Dict[str, Tuple[Dict[str, Any], str]] = {
         "controller.estimator.sigma",
     ),
     "non-positive gain bound": (dict(controller=second_level(min_gain=0.0)), "controller.min_gain"),
-    "noise": (dict(measurement_noise=mmac.GaussianNoise(0.1)), "measurement_noise"),
+    "noise of two components": (
+        dict(measurement_noise=mmac.GaussianNoise([0.1, 0.2])),
+        "measurement_noise.std",
+    ),
+    "negative noise": (dict(measurement_noise=mmac.GaussianNoise(-0.1)), "measurement_noise.std[0]"),
     "a gain bound above the plant's gain": (
         dict(controller=second_level(min_gain=5.0)),
         "controller.min_gain",

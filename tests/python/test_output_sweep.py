@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import mmac
-from mmac import placement
+from mmac import noise, placement
 from mmac import signals as sig
 from mmac.sweep import scenario_for_run
 
@@ -142,7 +142,7 @@ def test_compare_and_a_stored_sweep_take_output_scenarios(tmp_path) -> None:
             dict(theta_p=[[2.0, 6.0, -1.0, 2.0], [-2.0, 6.0, -1.0, 2.0]]),
             "runs[1].controller.models[0].numerator[0]",
         ),
-        (dict(theta_p=np.ones((2, 4)), seeds=3), "seeds"),
+        (dict(theta_p=np.ones((2, 4)), seeds=3), "seeds"),  # no measurement noise to seed
     ],
 )
 def test_bad_output_sweep_input_names_the_field(arguments: dict, field: str) -> None:
@@ -176,3 +176,20 @@ def test_the_ensemble_kernel_takes_untraced_runs_and_equals_the_scalar_loop(cont
     for run in range(11):
         assert metric_bits(auto, run) == metric_bits(scalar, run), run
     assert list(auto.steps) == list(scalar.steps)
+
+
+def test_noise_seeds_vary_per_run_and_each_run_equals_it_alone() -> None:
+    """``seeds`` gives run i the noise seed derive_seed(base, i) (or the listed one); the
+    ensemble draws one stream per lane, and every run equals its scenario simulated alone."""
+    scenario = base(mmac.OutputSecondLevel(BANK, alpha_gain=3.0)).replace(
+        measurement_noise=mmac.GaussianNoise(0.02, seed=0)
+    )
+    theta = np.tile(plants(1, 5), (9, 1))  # one plant: only the noise differs
+    result = mmac.sweep(scenario, theta_p=theta, seeds=7, progress=False)
+    assert result.ensemble[:8].all() and not result.ensemble[8]  # a group of 8, one left alone
+    assert len({np.float64(v).tobytes() for v in result.ise}) == 9  # nine different streams
+    for run in range(9):
+        alone = scenario_for_run(scenario, result.inputs, run)
+        assert alone.measurement_noise is not None
+        assert alone.measurement_noise.seed == noise.derive_seed(7, run)
+        assert metric_bits(result, run) == alone_bits(alone), run

@@ -184,10 +184,12 @@ OUTPUT = """
 [sweep]
 runs = 4
 seed = 5
+noise_seed = 3
 
 [scenario]
 t_final = 3.0
 plant = { numerator = [2.0, 6.0], denominator = [1.0, 1.0, 2.0], x0 = [0.1, 0.0] }
+measurement_noise = { std = 0.01, seed = 1 }
 reference_input = [
     { kind = "sine", amplitude = 1.0, omega = 1.0 },
     { kind = "sine", amplitude = 1.0, omega = 2.3 },
@@ -243,8 +245,11 @@ def test_an_output_config_builds_transfer_function_scenarios_and_runs() -> None:
     assert second.controller.models == tuple(
         mmac.placement.transfer_function(c, 1) for c in overrides["controller.models"][0]
     )
+    assert first.measurement_noise == mmac.GaussianNoise(0.01, seed=1) and config.noise_seed == 3
     for scenario in scenarios.values():
-        assert mmac.sweep(scenario, overrides=overrides, progress=False).success.all()
+        assert mmac.sweep(
+            scenario, overrides=overrides, seeds=config.noise_seed, progress=False
+        ).success.all()
     again = sweep_config.loads(config.to_toml())
     assert again.data == config.data
 

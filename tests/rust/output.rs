@@ -86,6 +86,7 @@ fn scenario(denominator: &[f64], control: bool, estimator: Estimator) -> OutputS
         parameter_tolerance: 0.02,
         tracking_tolerance: 0.01,
         divergence_bound: 1e8,
+        measurement_noise: None,
     }
 }
 
@@ -260,6 +261,10 @@ fn the_output_ensemble_equals_the_scalar_loop_bit_for_bit() {
         if s.controller.leakage > 0.0 {
             s.controller.leakage += shift;
         }
+        if let Some(noise) = &mut s.measurement_noise {
+            noise.seed = 11 + l as u64;
+            noise.std[0] *= 1.0 + shift;
+        }
         s
     };
     let mut cases: Vec<(&str, OutputScenario)> = Vec::new();
@@ -271,6 +276,12 @@ fn the_output_ensemble_equals_the_scalar_loop_bit_for_bit() {
     adaptive.controller.adaptive = vec![true, false, true, true, false];
     adaptive.controller.leakage = 0.01;
     cases.push(("control, hybrid, forgetting, leakage", adaptive));
+    let mut noisy = scenario(&UNSTABLE, true, Estimator::Forgetting { sigma: 0.2 });
+    noisy.measurement_noise = Some(mmac::model::scenario::MeasurementNoise {
+        std: vec![0.01],
+        seed: 0,
+    });
+    cases.push(("control, forgetting, noise on y", noisy));
     let mut identification = scenario(&STABLE, false, Estimator::Forgetting { sigma: 0.0 });
     identification.plant.denominator[1] = Signal::constant(1.0).plus(Signal::sine(0.3, 0.5, 0.0));
     identification.method = Method::Euler;

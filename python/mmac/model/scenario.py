@@ -213,7 +213,9 @@ class Scenario:
     measurement_noise : GaussianNoise, optional
         Noise on the measured plant state: the controller and the identifiers see x_p + nu,
         nu drawn once per step (see :mod:`mmac.noise`); the plant moves on its true state and
-        the metrics measure the true errors.
+        the metrics measure the true errors. With a :class:`mmac.TransferFunctionPlant` it is
+        noise on the measured output (one standard deviation): the filters, the models' errors
+        and the controller see y + nu; ``result.y`` and the metrics are the true output's.
     """
 
     plant: Union[Plant, TransferFunctionPlant]
@@ -281,8 +283,6 @@ class Scenario:
                 "expected mmac.OutputReferenceModel (or None for identification only) with an "
                 f"mmac.TransferFunctionPlant, got {type(self.reference).__name__}",
             )
-        if self.measurement_noise is not None:
-            raise fail("measurement_noise", "not supported with a transfer-function plant yet")
         if self.accumulate_excitation:
             raise fail("accumulate_excitation", "not supported with a transfer-function plant")
 

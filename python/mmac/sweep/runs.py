@@ -7,7 +7,7 @@ from __future__ import annotations
 import operator
 import warnings
 from dataclasses import replace
-from typing import Any, Dict, Mapping, Tuple, cast
+from typing import Any, Dict, Mapping, Optional, Tuple, cast
 
 import numpy as np
 
@@ -38,7 +38,8 @@ def _scenario_for_run(scenario: Scenario, inputs: Mapping[str, np.ndarray], run:
     runs = len(next(iter(inputs.values())))
     run = _run_index(run, runs)
     if scenario.is_output:
-        return _output_run(scenario, {name: values[run] for name, values in overrides.items()})
+        seed = None if seeds is None else int(np.asarray(seeds, dtype=np.uint64)[run])
+        return _output_run(scenario, {name: values[run] for name, values in overrides.items()}, seed)
     # The core applies the run's overrides (Field::apply) and hands back the run's spec.
     spec = _core.run_spec(
         _spec.encode(scenario),
@@ -61,11 +62,11 @@ def _run_index(run: int, runs: int) -> int:
     return index + runs if index < 0 else index
 
 
-def _output_run(scenario: Scenario, row: Mapping[str, np.ndarray]) -> Scenario:
-    """An input-output run: ``scenario`` with one run's values written in as the core writes
-    them (``SweepFamily for OutputScenario``): ``plant.theta``, ``controller.models`` and
-    ``controller.theta0`` are coefficient vectors ``[numerator; denominator[1:]]``. The sweep
-    has checked the names and shapes."""
+def _output_run(scenario: Scenario, row: Mapping[str, np.ndarray], seed: Optional[int]) -> Scenario:
+    """An input-output run: ``scenario`` with one run's values (and its noise seed) written in
+    as the core writes them (``SweepFamily for OutputScenario``): ``plant.theta``,
+    ``controller.models`` and ``controller.theta0`` are coefficient vectors ``[numerator;
+    denominator[1:]]``. The sweep has checked the names and shapes."""
     plant = cast(TransferFunctionPlant, scenario.plant)
     controller = scenario.controller
     terms = plant.m + 1
@@ -91,6 +92,8 @@ def _output_run(scenario: Scenario, row: Mapping[str, np.ndarray]) -> Scenario:
             controller_changes[name.split(".", 1)[1]] = float(values)
         else:
             changes[name] = float(values)
+    if seed is not None and scenario.measurement_noise is not None:
+        changes["measurement_noise"] = replace(scenario.measurement_noise, seed=seed)
     if plant_changes:
         changes["plant"] = replace(plant, **plant_changes)
     if controller_changes:
