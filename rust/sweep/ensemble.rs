@@ -336,19 +336,8 @@ fn run_kernel<D: Dims>(
             }
         }
         stepper.advance(&mut system, k as u64);
-        // Per lane, the largest |component| (NaN never wins the comparison) and a NaN detector
-        // (v·0 is NaN for NaN and ±inf): three vector operations per component instead of
-        // per-lane boolean logic.
-        let (mut largest, mut not_finite) = (Lanes::splat(0.0), Lanes::splat(0.0));
-        for v in &stepper.x_next[..dim] {
-            let magnitude = v.abs();
-            largest = magnitude.max_by_compare(largest);
-            not_finite += *v * 0.0;
-        }
         let t_next = (k + 1) as f64 * h;
-        // NaN never equals itself: `not_finite <= not_finite` fails exactly where a component
-        // was NaN or ±inf.
-        let dying = alive & (largest.gt(bound_lanes) | !not_finite.le(not_finite));
+        let dying = dying_lanes(&stepper.x_next[..dim], alive, bound_lanes);
         if dying.0.iter().any(|&d| d) {
             for l in (0..LANES).filter(|&l| dying.0[l]) {
                 // The same error as the scalar path, from this lane's state.
@@ -365,11 +354,8 @@ fn run_kernel<D: Dims>(
             some_dead = true;
         }
         if some_dead {
-            // A dead lane keeps its last good state (benign numbers for the others' sake).
             let Stepper { x, x_next, .. } = &mut stepper;
-            for (next, now) in x_next.iter_mut().zip(x.iter()) {
-                *next = Lanes::select(alive, *next, *now);
-            }
+            keep_dead_lanes(x, x_next, alive);
         }
         stepper.accept();
         if let Some(parameter_box) = &parameter_box {
@@ -385,12 +371,52 @@ fn run_kernel<D: Dims>(
         );
     }
     let wall_time = started.elapsed().as_secs_f64();
-    let outcomes = (0..runs.len())
-        .map(|l| LaneOutcome {
-            metrics: metrics.finish_lane(l, alive.0[l]),
-            failure: failures[l].clone(),
-            steps: steps[l],
-        })
-        .collect();
+    let outcomes = lane_outcomes(&metrics, alive, failures, &steps, runs.len());
     Some((outcomes, wall_time))
+}
+
+/// The live lanes of `alive` whose next state `x_next` left the divergence `bound` or is not
+/// finite. Per lane, the largest |component| (NaN never wins the comparison) and a NaN
+/// detector (v·0 is NaN for NaN and ±inf): three vector operations per component instead of
+/// per-lane boolean logic. Shared by both families' kernels.
+#[inline(always)]
+pub(crate) fn dying_lanes(x_next: &[Lanes], alive: LaneMask, bound: Lanes) -> LaneMask {
+    let (mut largest, mut not_finite) = (Lanes::splat(0.0), Lanes::splat(0.0));
+    for v in x_next {
+        let magnitude = v.abs();
+        largest = magnitude.max_by_compare(largest);
+        not_finite += *v * 0.0;
+    }
+    // NaN never equals itself: `not_finite <= not_finite` fails exactly where a component was
+    // NaN or ±inf.
+    alive & (largest.gt(bound) | !not_finite.le(not_finite))
+}
+
+/// A dead lane keeps its last good state `x` in `x_next` (benign numbers for the others' sake).
+#[inline(always)]
+pub(crate) fn keep_dead_lanes(x: &[Lanes], x_next: &mut [Lanes], alive: LaneMask) {
+    for (next, now) in x_next.iter_mut().zip(x.iter()) {
+        *next = Lanes::select(alive, *next, *now);
+    }
+}
+
+/// The outcomes of the first `runs` lanes: metrics (completed if still alive), failure, steps.
+pub(crate) fn lane_outcomes(
+    metrics: &MetricsAccumulator<Lanes>,
+    alive: LaneMask,
+    failures: Vec<Option<Error>>,
+    steps: &[usize],
+    runs: usize,
+) -> Vec<LaneOutcome> {
+    failures
+        .into_iter()
+        .zip(steps)
+        .take(runs)
+        .enumerate()
+        .map(|(l, (failure, &steps))| LaneOutcome {
+            metrics: metrics.finish_lane(l, alive.0[l]),
+            failure,
+            steps,
+        })
+        .collect()
 }

@@ -11,7 +11,7 @@ use crate::engine::metrics::Metrics;
 use crate::engine::output_loop::{run_output, OutputSimulation};
 use crate::engine::simulate::{run_prepared_cancellable, Simulation};
 use crate::error::{Error, Result};
-use crate::model::scenario::{Controller, Prepared, Scenario};
+use crate::model::scenario::{Controller, Scenario};
 use crate::model::signal::Signal;
 use crate::model::transfer::{OutputScenario, PreparedOutput};
 use crate::sweep::batch::Field;
@@ -29,6 +29,21 @@ pub struct ScalarRun<S> {
     pub simulation: S,
 }
 
+/// The [`ScalarRun`] of a finished simulation of either family (both have `metrics`,
+/// `failure` and `stats`).
+macro_rules! scalar_run {
+    ($simulation:expr) => {{
+        let simulation = $simulation;
+        ScalarRun {
+            metrics: simulation.metrics,
+            failure: simulation.failure.clone(),
+            steps: simulation.stats.steps,
+            wall_time: simulation.stats.wall_time,
+            simulation,
+        }
+    }};
+}
+
 /// What the ensemble kernel did with a group of runs.
 pub enum Ensemble {
     /// The group does not fit one ensemble (or the family has none): run it run by run.
@@ -37,6 +52,22 @@ pub enum Ensemble {
     Cancelled,
     /// Each run's outcome, and the group's wall time (s).
     Done(Vec<LaneOutcome>, f64),
+}
+
+impl From<Option<(Vec<LaneOutcome>, f64)>> for Ensemble {
+    /// A kernel's answer: its outcomes and wall time, or `None` if it was cancelled.
+    fn from(outcome: Option<(Vec<LaneOutcome>, f64)>) -> Self {
+        match outcome {
+            Some((outcomes, wall_time)) => Ensemble::Done(outcomes, wall_time),
+            None => Ensemble::Cancelled,
+        }
+    }
+}
+
+/// Every scenario of a group prepared, or `None` if one is refused (the batch has validated
+/// them already, so this does not happen).
+fn prepare_all<F, P>(group: &[F], prepare: impl Fn(&F) -> Result<P>) -> Option<Vec<P>> {
+    group.iter().map(|s| prepare(s).ok()).collect()
 }
 
 /// A scenario family a sweep can vary run by run.
@@ -170,23 +201,15 @@ impl SweepFamily for Scenario {
 
     fn run_scalar(&self, cancel: &AtomicBool) -> Result<ScalarRun<Simulation>> {
         let prepared = self.prepare()?;
-        let simulation = run_prepared_cancellable(&prepared, Some(cancel)).refused_memory()?;
-        Ok(ScalarRun {
-            metrics: simulation.metrics,
-            failure: simulation.failure.clone(),
-            steps: simulation.stats.steps,
-            wall_time: simulation.stats.wall_time,
-            simulation,
-        })
+        Ok(scalar_run!(run_prepared_cancellable(
+            &prepared,
+            Some(cancel)
+        )
+        .refused_memory()?))
     }
 
     fn run_lanes(group: &[Self], cancel: &AtomicBool, isa: Isa) -> Ensemble {
-        // The batch has validated these scenarios already, so preparing cannot fail.
-        let Some(prepared) = group
-            .iter()
-            .map(|s| s.prepare().ok())
-            .collect::<Option<Vec<Prepared>>>()
-        else {
+        let Some(prepared) = prepare_all(group, Scenario::prepare) else {
             return Ensemble::Unsupported;
         };
         let compiled: Vec<Compiled> = prepared.iter().map(Compiled::of).collect();
@@ -197,10 +220,7 @@ impl SweepFamily for Scenario {
         if !fits {
             return Ensemble::Unsupported;
         }
-        match ensemble::run_ensemble(&runs, cancel, isa) {
-            Some((outcomes, wall_time)) => Ensemble::Done(outcomes, wall_time),
-            None => Ensemble::Cancelled,
-        }
+        ensemble::run_ensemble(&runs, cancel, isa).into()
     }
 }
 
@@ -297,23 +317,11 @@ impl SweepFamily for OutputScenario {
 
     fn run_scalar(&self, cancel: &AtomicBool) -> Result<ScalarRun<OutputSimulation>> {
         let prepared = self.prepare()?;
-        let simulation = run_output(&prepared, Some(cancel))?;
-        Ok(ScalarRun {
-            metrics: simulation.metrics,
-            failure: simulation.failure.clone(),
-            steps: simulation.stats.steps,
-            wall_time: simulation.stats.wall_time,
-            simulation,
-        })
+        Ok(scalar_run!(run_output(&prepared, Some(cancel))?))
     }
 
     fn run_lanes(group: &[Self], cancel: &AtomicBool, isa: Isa) -> Ensemble {
-        // The batch has validated these scenarios already, so preparing cannot fail.
-        let Some(prepared) = group
-            .iter()
-            .map(|s| s.prepare().ok())
-            .collect::<Option<Vec<PreparedOutput>>>()
-        else {
+        let Some(prepared) = prepare_all(group, OutputScenario::prepare) else {
             return Ensemble::Unsupported;
         };
         let fits = prepared
@@ -323,9 +331,6 @@ impl SweepFamily for OutputScenario {
             return Ensemble::Unsupported;
         }
         let runs: Vec<&PreparedOutput> = prepared.iter().collect();
-        match output_ensemble::run_output_ensemble(&runs, cancel, isa) {
-            Some((outcomes, wall_time)) => Ensemble::Done(outcomes, wall_time),
-            None => Ensemble::Cancelled,
-        }
+        output_ensemble::run_output_ensemble(&runs, cancel, isa).into()
     }
 }

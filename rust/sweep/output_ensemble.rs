@@ -23,7 +23,7 @@ use crate::engine::output_loop::OutputLoop;
 use crate::engine::simulate::{divergence_error_named, CANCEL_CHECK_INTERVAL};
 use crate::error::Error;
 use crate::model::transfer::PreparedOutput;
-use crate::sweep::ensemble::{Isa, LaneOutcome};
+use crate::sweep::ensemble::{dying_lanes, keep_dead_lanes, lane_outcomes, Isa, LaneOutcome};
 
 /// Whether a prepared run can go into an ensemble: no record beyond its ends, no algebraic
 /// estimator.
@@ -161,15 +161,8 @@ fn kernel(runs: &[&PreparedOutput], cancel: &AtomicBool) -> Option<(Vec<LaneOutc
             draw_noise(&mut system);
         }
         stepper.advance(&mut system, k as u64);
-        // Per lane, the largest |component| (NaN never wins the comparison) and a NaN detector
-        // (v·0 is NaN for NaN and ±inf), as the state-feedback kernel does.
-        let (mut largest, mut not_finite) = (Lanes::splat(0.0), Lanes::splat(0.0));
-        for v in &stepper.x_next[..dim] {
-            largest = v.abs().max_by_compare(largest);
-            not_finite += *v * 0.0;
-        }
         let t_next = (k + 1) as f64 * h;
-        let dying = alive & (largest.gt(bound) | !not_finite.le(not_finite));
+        let dying = dying_lanes(&stepper.x_next[..dim], alive, bound);
         if dying.0.iter().any(|&d| d) {
             for l in (0..LANES).filter(|&l| dying.0[l]) {
                 // The scalar loop's error, from this lane's state.
@@ -189,11 +182,8 @@ fn kernel(runs: &[&PreparedOutput], cancel: &AtomicBool) -> Option<(Vec<LaneOutc
             some_dead = true;
         }
         if some_dead {
-            // A dead lane keeps its last good state (benign numbers for the others' sake).
             let Stepper { x, x_next, .. } = &mut stepper;
-            for (next, now) in x_next.iter_mut().zip(x.iter()) {
-                *next = Lanes::select(alive, *next, *now);
-            }
+            keep_dead_lanes(x, x_next, alive);
         }
         stepper.accept();
         system.clamp(&mut stepper.x);
@@ -204,12 +194,6 @@ fn kernel(runs: &[&PreparedOutput], cancel: &AtomicBool) -> Option<(Vec<LaneOutc
         );
     }
     let wall_time = started.elapsed().as_secs_f64();
-    let outcomes = (0..runs.len())
-        .map(|l| LaneOutcome {
-            metrics: metrics.finish_lane(l, alive.0[l]),
-            failure: failures[l].clone(),
-            steps: steps[l],
-        })
-        .collect();
+    let outcomes = lane_outcomes(&metrics, alive, failures, &steps, runs.len());
     Some((outcomes, wall_time))
 }
