@@ -11,7 +11,7 @@ use crate::engine::metrics::Metrics;
 use crate::engine::output_loop::{run_output, OutputSimulation};
 use crate::engine::simulate::{run_prepared_cancellable, Simulation};
 use crate::error::{Error, Result};
-use crate::model::scenario::{Controller, Scenario};
+use crate::model::scenario::{Controller, MeasurementNoise, Scenario};
 use crate::model::signal::Signal;
 use crate::model::transfer::{OutputScenario, PreparedOutput};
 use crate::sweep::batch::Field;
@@ -103,6 +103,17 @@ pub trait SweepFamily: Clone + Send + Sync + Sized {
     }
 }
 
+/// Gives `noise` the seed `seed`; false if there is no noise (either family's).
+fn reseed(noise: &mut Option<MeasurementNoise>, seed: u64) -> bool {
+    match noise {
+        Some(noise) => {
+            noise.seed = seed;
+            true
+        }
+        None => false,
+    }
+}
+
 /// The controller named as the Python class that builds it (what the user wrote).
 fn controller_kind(controller: &Controller) -> &'static str {
     match controller {
@@ -176,13 +187,7 @@ impl SweepFamily for Scenario {
     }
 
     fn seed_noise(&mut self, seed: u64) -> bool {
-        match &mut self.measurement_noise {
-            Some(noise) => {
-                noise.seed = seed;
-                true
-            }
-            None => false,
-        }
+        reseed(&mut self.measurement_noise, seed)
     }
 
     fn has_noise(&self) -> bool {
@@ -294,13 +299,7 @@ impl SweepFamily for OutputScenario {
     }
 
     fn seed_noise(&mut self, seed: u64) -> bool {
-        match &mut self.measurement_noise {
-            Some(noise) => {
-                noise.seed = seed;
-                true
-            }
-            None => false,
-        }
+        reseed(&mut self.measurement_noise, seed)
     }
 
     fn has_noise(&self) -> bool {
