@@ -396,7 +396,9 @@ class _Switcher:
 
 
 class _AlgebraicSchedule:
-    """Mirror of ``rust/laws/algebraic.rs``: when to solve ``E alpha_bar = -e_N`` and what to log."""
+    """Mirror of ``rust/laws/algebraic.rs``: when to solve ``E alpha_bar = -e_N`` (or, for the
+    input-output family, ``M alpha_bar = -v``: :mod:`mmac.reference_output` uses :meth:`due`,
+    :meth:`solve` and :meth:`summary`) and what to log."""
 
     def __init__(self, estimator: Algebraic) -> None:
         self.at = list(estimator.at)
@@ -449,9 +451,20 @@ class _AlgebraicSchedule:
             matrix = system.e_matrix(x)
             rhs = -(x[system.layout.x_models][-system.n :] - x[system.layout.x_p])
             regressor = "E"
+        alpha_bar = self.solve(matrix, rhs, regressor, t, due, log)
+        if alpha_bar is not None:
+            x[system.layout.alpha_bar] = alpha_bar
+            system.feedback = True
+
+    def solve(
+        self, matrix: np.ndarray, rhs: np.ndarray, regressor: str, t: float, due: str, log: List[str]
+    ) -> Optional[np.ndarray]:
+        """The core's guarded least squares ``matrix alpha_bar = rhs`` at step time ``t``: None
+        when the smallest singular value of ``matrix`` (named ``regressor`` in the log) is below
+        the guard or 1e-12 of the largest. Listed instants are logged, every-step estimates
+        counted."""
         singular_values = np.linalg.svd(matrix, compute_uv=False)
         smallest = float(singular_values.min())
-        # The core's guard: absolute, and relative to the largest singular value.
         if not (smallest >= self.min_singular and smallest >= 1e-12 * singular_values.max()):
             if due == "instant":
                 log.append(
@@ -460,10 +473,8 @@ class _AlgebraicSchedule:
                 )
             else:
                 self.skipped_steps += 1
-            return
-        alpha_bar, *_ = np.linalg.lstsq(matrix, rhs, rcond=None)
-        x[system.layout.alpha_bar] = alpha_bar
-        system.feedback = True
+            return None
+        alpha_bar: np.ndarray = np.linalg.lstsq(matrix, rhs, rcond=None)[0]
         if due == "instant":
             log.append(
                 f"t = {t}: alpha estimated algebraically, alpha_bar = {[float(a) for a in alpha_bar]} "
@@ -471,13 +482,15 @@ class _AlgebraicSchedule:
             )
         else:
             self.estimated_steps += 1
+        return alpha_bar
 
-    def summary(self) -> Optional[str]:
+    def summary(self, regressor: str = "E") -> Optional[str]:
         if not self.every_step:
             return None
         return (
             f"every_step: alpha estimated algebraically at {self.estimated_steps} steps, skipped at "
-            f"{self.skipped_steps} (smallest singular value of E below min_singular {self.min_singular:e})"
+            f"{self.skipped_steps} (smallest singular value of {regressor} below min_singular "
+            f"{self.min_singular:e})"
         )
 
 

@@ -57,7 +57,7 @@ from numpy.polynomial import polynomial as poly
 from .model.controllers import Algebraic, Forgetting
 from .model.noise import NoiseStream
 from .model.transfer import OutputSecondLevel, default_filter
-from .reference import _Metrics
+from .reference import _AlgebraicSchedule, _Metrics
 
 __all__ = [
     "simulate",
@@ -502,57 +502,18 @@ class _ClosedLoop:
 # --------------------------------------------------------------------------- the loop
 
 
-#: Below this fraction of the largest singular value M counts as numerically singular (the
-#: engine's MIN_RELATIVE_SINGULAR).
-MIN_RELATIVE_SINGULAR = 1e-12
-
-
-class _AlgebraicSchedule:
-    """The algebraic estimator's instants: a listed instant is taken at the first step time at
-    or after it (up to 1e-9 h), or every step; ``M alpha_bar = -v`` is solved by least squares
-    when M's smallest singular value passes the guard, and logged at listed instants."""
-
-    def __init__(self, estimator: Algebraic) -> None:
-        self.at = list(estimator.at)
-        self.next = 0
-        self.every_step = estimator.every_step
-        self.guard = float(estimator.min_singular)
-        self.solved = self.skipped = 0
-
-    def run(self, system: _ClosedLoop, t: float, h: float, x: Array, log: List[str]) -> None:
-        listed = False
-        while self.next < len(self.at) and t + 1e-9 * h >= self.at[self.next]:
-            self.next += 1
-            listed = True
-        if not (listed or self.every_step):
-            return
-        memory, v = system.memory(x)
-        singular = np.linalg.svd(memory, compute_uv=False)
-        smallest, largest = float(singular[-1]), float(singular[0])
-        solved = not (smallest < self.guard or smallest < MIN_RELATIVE_SINGULAR * largest)
-        if solved:
-            alpha_bar = np.linalg.lstsq(memory, -v, rcond=None)[0]
-            x[system.layout.alpha_bar] = alpha_bar
-        if listed:
-            log.append(
-                f"t = {t}: alpha estimated algebraically, alpha_bar = {alpha_bar.tolist()} "
-                f"(smallest singular value of M {smallest:.3e})"
-                if solved
-                else f"t = {t}: algebraic estimate skipped: smallest singular value of M "
-                f"{smallest:.3e} < min_singular {self.guard:e}"
-            )
-        elif solved:
-            self.solved += 1
-        else:
-            self.skipped += 1
-
-    def summary(self) -> List[str]:
-        if not self.every_step:
-            return []
-        return [
-            f"every_step: alpha estimated algebraically at {self.solved} steps, skipped at "
-            f"{self.skipped} (smallest singular value of M below min_singular {self.guard:e})"
-        ]
+def _solve_algebraically(
+    schedule: _AlgebraicSchedule, system: _ClosedLoop, t: float, h: float, x: Array, log: List[str]
+) -> None:
+    """The algebraic estimator at step time ``t``, if due: ``M alpha_bar = -v`` from the memory
+    in ``x``, by the state-feedback schedule's guarded least squares (the regressor named M)."""
+    due = schedule.due(t, h)
+    if due is None:
+        return
+    memory, v = system.memory(x)
+    alpha_bar = schedule.solve(memory, -v, "M", t, due, log)
+    if alpha_bar is not None:
+        x[system.layout.alpha_bar] = alpha_bar
 
 
 def _divergence(layout: _Layout, x: Array, t: float, bound: float) -> Optional[Tuple[str, Dict[str, Any]]]:
@@ -633,7 +594,7 @@ def simulate(scenario: Any) -> Dict[str, Any]:
     log: List[str] = []
     schedule = None if system.algebraic is None else _AlgebraicSchedule(system.algebraic)
     if schedule is not None:
-        schedule.run(system, 0.0, scenario.dt, x, log)
+        _solve_algebraically(schedule, system, 0.0, scenario.dt, x, log)
     inputs = signals.at_step(0)
     observation = system.observe(inputs, x)
     measure(0.0, inputs, observation)
@@ -664,7 +625,7 @@ def simulate(scenario: Any) -> Dict[str, Any]:
         x, inputs, steps = x_next, inputs_next, k + 1
         system.clamp(x)
         if schedule is not None:
-            schedule.run(system, t_next, h, x, log)
+            _solve_algebraically(schedule, system, t_next, h, x, log)
         observation = system.observe(inputs, x)
         measure(t_next, inputs, observation)
         if steps % scenario.record_every == 0 or steps == n_steps:
@@ -677,6 +638,7 @@ def simulate(scenario: Any) -> Dict[str, Any]:
         return np.array(records[name], dtype=float)
 
     result: Dict[str, Any] = {name: stack(name) for name in names}
+    summary = None if schedule is None else schedule.summary("M")
     if not system.control:
         result["y_m"] = result["output_error"] = None
     result.update(
@@ -690,7 +652,7 @@ def simulate(scenario: Any) -> Dict[str, Any]:
             "success": failure is None,
             "message": message,
             "failure": failure,
-            "log": log + ([] if schedule is None else schedule.summary()),
+            "log": log + ([summary] if summary else []),
         }
     )
     return result

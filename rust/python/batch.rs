@@ -16,6 +16,20 @@ use crate::sweep::batch::{
 };
 use crate::sweep::family::SweepFamily;
 
+/// `$body` with `$family` the scenario type of `$spec`'s family ([`Scenario`] or
+/// [`OutputScenario`]), so that each binding is written once for both.
+macro_rules! with_family {
+    ($py:expr, $spec:expr, $family:ident => $body:expr) => {
+        if is_output($py, $spec)? {
+            type $family = OutputScenario;
+            $body
+        } else {
+            type $family = Scenario;
+            $body
+        }
+    };
+}
+
 /// Runs `runs` runs of the scenario `spec`, run `i` with row `i` of every array in
 /// `overrides` (dotted field -> float array of shape (runs, ...)), on `threads` threads (0: one
 /// per core). `first_run` is the sweep-wide index of run 0 (for messages and for
@@ -59,23 +73,11 @@ pub fn simulate_batch<'py>(
             .map(|s| s.as_slice().map(<[u64]>::to_vec))
             .transpose()?;
         let shape = (runs, first_run, traced_runs);
-        if is_output(py, spec)? {
-            let batch = seeded(
-                py,
-                batch_from_spec::<OutputScenario>(py, spec, overrides, shape)?,
-                seeds,
-            )?;
+        with_family!(py, spec, F => {
+            let batch = seeded(py, batch_from_spec::<F>(py, spec, overrides, shape)?, seeds)?;
             let summaries = run_watched(py, &batch, threads, engine, progress.as_ref())?;
-            summaries_to_dict(py, summaries, output::output_simulation_to_dict)
-        } else {
-            let batch = seeded(
-                py,
-                batch_from_spec::<Scenario>(py, spec, overrides, shape)?,
-                seeds,
-            )?;
-            let summaries = run_watched(py, &batch, threads, engine, progress.as_ref())?;
-            summaries_to_dict(py, summaries, convert::simulation_to_dict)
-        }
+            summaries_to_dict(py, summaries, F::simulation_to_dict)
+        })
     })
 }
 
@@ -109,13 +111,10 @@ pub fn validate_batch<'py>(
     runs: usize,
 ) -> PyResult<()> {
     errors::guard(py, || {
-        let outcome = if is_output(py, spec)? {
-            let batch = batch_from_spec::<OutputScenario>(py, spec, overrides, (runs, 0, 0))?;
+        let outcome = with_family!(py, spec, F => {
+            let batch = batch_from_spec::<F>(py, spec, overrides, (runs, 0, 0))?;
             py.detach(|| errors::catch_panic(|| batch.validate(0..runs)))
-        } else {
-            let batch = batch_from_spec::<Scenario>(py, spec, overrides, (runs, 0, 0))?;
-            py.detach(|| errors::catch_panic(|| batch.validate(0..runs)))
-        };
+        });
         outcome
             .map_err(|message| errors::internal_error(py, &message))?
             .map_err(|e| errors::to_py_err(py, e))
@@ -164,11 +163,9 @@ pub fn check_overrides<'py>(
 ) -> PyResult<usize> {
     errors::guard(py, || {
         let arrays = override_arrays(overrides)?;
-        let checked = if is_output(py, spec)? {
-            OutputScenario::from_spec(spec).and_then(|base| check_arrays(&base, &arrays, None))
-        } else {
-            Scenario::from_spec(spec).and_then(|base| check_arrays(&base, &arrays, None))
-        };
+        let checked = with_family!(py, spec, F => {
+            F::from_spec(spec).and_then(|base| check_arrays(&base, &arrays, None))
+        });
         checked.map_err(|e| errors::to_py_err(py, e))
     })
 }
@@ -200,18 +197,34 @@ fn override_arrays(overrides: &Bound<'_, PyDict>) -> PyResult<Vec<ArrayOverride>
     Ok(arrays)
 }
 
-/// A family's scenario read from its specification.
+/// A family's scenario read from its specification, and its traced simulations written back.
 trait FromSpec: SweepFamily {
     fn from_spec(spec: &Bound<'_, PyAny>) -> crate::Result<Self>;
+    fn simulation_to_dict(
+        py: Python<'_>,
+        simulation: Self::Simulation,
+    ) -> PyResult<Bound<'_, PyDict>>;
 }
 
 impl FromSpec for Scenario {
     fn from_spec(spec: &Bound<'_, PyAny>) -> crate::Result<Self> {
         convert::scenario_from_spec(spec)
     }
+    fn simulation_to_dict(
+        py: Python<'_>,
+        simulation: Self::Simulation,
+    ) -> PyResult<Bound<'_, PyDict>> {
+        convert::simulation_to_dict(py, simulation)
+    }
 }
 
 impl FromSpec for OutputScenario {
+    fn simulation_to_dict(
+        py: Python<'_>,
+        simulation: Self::Simulation,
+    ) -> PyResult<Bound<'_, PyDict>> {
+        output::output_simulation_to_dict(py, simulation)
+    }
     fn from_spec(spec: &Bound<'_, PyAny>) -> crate::Result<Self> {
         output::output_scenario_from_spec(spec)
     }

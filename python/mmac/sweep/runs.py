@@ -86,7 +86,7 @@ def _output_run(scenario: Scenario, row: Mapping[str, np.ndarray], seed: Optiona
             controller_changes["models"] = tuple(pair(c) for c in values)
         elif name == "controller.theta0":
             controller_changes["initial"] = pair(values)
-        elif name in ("controller.alpha0",):
+        elif name == "controller.alpha0":
             controller_changes["alpha0"] = tuple(values.tolist())
         elif name.startswith("controller."):
             controller_changes[name.split(".", 1)[1]] = float(values)
