@@ -1,5 +1,6 @@
 //! ns per RK4 step of one run of the core, at (n, N) = (2, 3) and (4, 5) with adaptive models,
-//! fixed models and first level control. Criterion reports the time of one 10 000-step run;
+//! fixed models and first level control (adaptive models in both arithmetics: `_fast` is fused
+//! multiply-add). Criterion reports the time of one 10 000-step run;
 //! divide by 10 000 for ns per step (the throughput line shows steps per second). The
 //! `ensemble` group times 8 runs of 10 000 steps on one thread through the batch engine, with
 //! the SIMD ensemble kernel and with the scalar loop (throughput: run-steps per second); the
@@ -14,49 +15,28 @@ use mmac::engine::dims::Fixed;
 use mmac::engine::dynamics::ClosedLoop;
 use mmac::engine::integrate::{GridTime, Method, Stepper, System};
 use mmac::engine::simulate::{run_prepared, run_prepared_dynamic};
-use mmac::model::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
-use mmac::model::scenario::{Actuator, Controller, Modification, Scenario, SwitchingRule, Tuning};
+use mmac::model::paper::EXAMPLE1_MODELS;
+use mmac::model::scenario::{
+    Actuator, ArithmeticMode, Controller, Modification, Scenario, SwitchingRule, Tuning,
+};
 use mmac::model::signal::Signal;
 use mmac::sweep::batch::{run_batch, Batch, Engine};
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 
+mod common;
+
 const STEPS: usize = 10_000;
 
-/// Example 1 of the paper for n = 2; a fourth-order analogue (same input) for n = 4.
 fn scenario(n: usize, controller: &str) -> Scenario {
-    let (theta_p, theta_m, models): (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) = match n {
-        2 => (
-            EXAMPLE1_THETA_P.to_vec(),
-            EXAMPLE1_THETA_M.to_vec(),
-            EXAMPLE1_MODELS.iter().map(|m| m.to_vec()).collect(),
-        ),
-        4 => (
-            vec![1.0, 2.0, 3.0, 4.0],
-            vec![-1.0, -4.0, -6.0, -4.0],
-            (0..5)
-                .map(|i| (0..4).map(|j| if i == j { 8.0 } else { -2.0 }).collect())
-                .collect(),
-        ),
-        _ => unreachable!(),
-    };
-    let n_models = models.len();
-    let controller = match controller {
-        "adaptive" | "fixed" => {
-            Controller::second_level(models, vec![controller == "adaptive"; n_models])
-        }
-        _ => Controller::Indirect {
-            theta0: vec![0.0; n],
-            gamma: 1.0,
-            adaptive_law: Default::default(),
-        },
-    };
-    let mut scenario = example1(controller, STEPS as f64 * 1e-3, 10);
-    if n == 4 {
-        scenario.plant.theta = theta_p.into_iter().map(Signal::constant).collect();
-        scenario.plant.x0 = vec![1.0, 0.0, 0.0, 0.0];
-        scenario.reference.theta = theta_m;
+    common::scenario(n, controller, STEPS, 10)
+}
+
+/// `scenario` with fused multiply-add.
+fn fast(scenario: Scenario) -> Scenario {
+    Scenario {
+        arithmetic: ArithmeticMode::Fast,
+        ..scenario
     }
-    scenario
 }
 
 fn single_run(c: &mut Criterion) {
@@ -73,6 +53,12 @@ fn single_run(c: &mut Criterion) {
                 group.bench_function(BenchmarkId::new("runtime_size", &id), |b| {
                     b.iter(|| run_prepared_dynamic(&prepared))
                 });
+                let fast = fast(scenario(n, controller))
+                    .prepare()
+                    .expect("valid scenario");
+                group.bench_function(BenchmarkId::new("fixed_size_fast", &id), |b| {
+                    b.iter(|| run_prepared(&fast))
+                });
             }
         }
     }
@@ -83,10 +69,14 @@ fn ensemble(c: &mut Criterion) {
     let mut group = c.benchmark_group("batch_8_runs_10k_steps_1_thread");
     group.throughput(Throughput::Elements(8 * STEPS as u64));
     for n in [2, 4] {
-        let base = scenario(n, "adaptive");
-        let theta: Vec<f64> = (0..8 * n).map(|i| 1.0 + 0.25 * (i % 7) as f64).collect();
-        let batch = Batch::new(base, vec![("plant.theta".into(), theta)], 8, 0, 0).expect("valid");
-        for (name, engine) in [("ensemble", Engine::Auto), ("scalar", Engine::Scalar)] {
+        for (name, base, engine) in [
+            ("ensemble", scenario(n, "adaptive"), Engine::Auto),
+            ("ensemble_fast", fast(scenario(n, "adaptive")), Engine::Auto),
+            ("scalar", scenario(n, "adaptive"), Engine::Scalar),
+        ] {
+            let theta = common::plant_thetas(n, 8);
+            let batch =
+                Batch::new(base, vec![("plant.theta".into(), theta)], 8, 0, 0).expect("valid");
             let id = format!("n{n}_adaptive_{name}");
             group.bench_function(BenchmarkId::new("run_batch", &id), |b| {
                 b.iter(|| {

@@ -18,19 +18,35 @@ cost growth: the exponent p of a least-squares fit ns ~ c n^p of the single run 
 machine is shared and noisy: every number is the minimum over the repeats, and ratios are taken
 between numbers of this same run. ``--json FILE`` writes the table as JSON.
 
-Usage: ``python benches/python/compare.py [--runs 200] [--repeats 5] [--json out.json]``
+Then the table of issue 12's targets: the rows above, the worst robustness feature over the plain
+sweep (``features.py``), 10 000 runs of Example 1 (30 s, fixed models, 2 threads: wall time and
+the peak memory the sweep adds) and the scaling from 1 to 2 threads. With ``--baseline DIR`` (a
+directory holding a built ``mmac`` package, say the previous commit's wheel unpacked) every
+measurement runs in a child process, alternately under the baseline and under this tree, so the
+"before" column is measured side by side with "now" in the same run.
+
+``--arithmetic fast`` measures this tree with fused multiply-add (``Scenario.arithmetic``); the
+baseline always computes portably.
+
+Usage: ``python benches/python/compare.py [--runs 200] [--repeats 5] [--json out.json]
+[--baseline DIR] [--arithmetic fast]``
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
 import time
-from typing import Any, Callable, Dict, List
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Optional
 
 import numpy as np
 
 import mmac
-from _output import write_json
 from mmac import sampling
 
 SIZES = ((2, 3), (3, 4), (4, 5), (6, 10), (8, 16))
@@ -59,6 +75,12 @@ def scenario(n: int, n_models: int, t_final: float, record_every: int = 100) -> 
         record_every=record_every,
         record_excitation=False,
     )
+
+
+def in_arithmetic(s: mmac.Scenario, arithmetic: str) -> mmac.Scenario:
+    """``s`` in the given arithmetic (left alone when portable, so that builds from before the
+    field existed run it too)."""
+    return s if arithmetic == "portable" else s.replace(arithmetic=arithmetic)
 
 
 def best(repeats: int, run: Callable[[], Any]) -> float:
@@ -105,42 +127,95 @@ def scipy_rk45(s: mmac.Scenario, repeats: int) -> float:
     return wall / (s.t_final / s.dt) * 1e9
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--runs", type=int, default=200, help="runs per sweep")
-    parser.add_argument("--sweep-seconds", type=float, default=10.0, help="simulated time per sweep run")
-    parser.add_argument("--single-seconds", type=float, default=30.0, help="simulated time of a single run")
-    parser.add_argument("--numpy-seconds", type=float, default=1.0, help="simulated time of the NumPy run")
-    parser.add_argument("--scipy-seconds", type=float, default=2.0, help="simulated time of the scipy run")
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--json", default=None, help="also write the table to this file")
-    parser.add_argument("--no-reference", action="store_true", help="skip the NumPy and scipy columns")
-    args = parser.parse_args()
-    rows: List[Dict[str, Any]] = []
-    header = (
+def measure_size(n: int, n_models: int, args: argparse.Namespace) -> Dict[str, Any]:
+    """The row of one size: single run, sweeps on 1 and 2 threads, NumPy and scipy."""
+    row: Dict[str, Any] = {"n": n, "N": n_models}
+    single = in_arithmetic(scenario(n, n_models, args.single_seconds), args.arithmetic)
+    row["rust_single"] = rust_single(single, args.repeats)
+    sweep_scenario = in_arithmetic(scenario(n, n_models, args.sweep_seconds), args.arithmetic)
+    row["rust_sweep_1_thread"] = rust_sweep(sweep_scenario, args.runs, 1, args.repeats)
+    row["rust_sweep_2_threads"] = rust_sweep(sweep_scenario, args.runs, 2, args.repeats)
+    row["scaling_1_to_2_threads"] = row["rust_sweep_1_thread"] / row["rust_sweep_2_threads"]
+    row["numpy"] = row["scipy_rk45"] = float("nan")
+    if not args.no_reference:
+        reference_repeats = max(1, args.repeats // 2)
+        row["numpy"] = numpy_reference(scenario(n, n_models, args.numpy_seconds), reference_repeats)
+        try:
+            row["scipy_rk45"] = scipy_rk45(scenario(n, n_models, args.scipy_seconds), reference_repeats)
+        except ImportError:
+            pass
+    return row
+
+
+def measure_example1_10k(args: argparse.Namespace) -> Dict[str, Any]:
+    """10 000 runs of Example 1 (30 s each, fixed models) on 2 threads: wall time (s) and the
+    peak resident memory the sweep adds to the process (MB; Linux reports ru_maxrss in KiB).
+    Run once, in a fresh process, so that the peak is this sweep's."""
+    from mmac.experiments.example1 import EXAMPLE1_MODELS, example1
+
+    fixed = mmac.SecondLevel(models=EXAMPLE1_MODELS, adaptive=False, gamma=1.0, alpha_gain=1.0)
+    base = in_arithmetic(example1(fixed, t_final=30.0, record_every=10**9), args.arithmetic)
+    plants = sampling.uniform_box(np.array([4.0, 2.0]), np.array([6.0, 4.0]), args.example1_runs, seed=0)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    started = time.perf_counter()
+    result = mmac.sweep(base, theta_p=plants, threads=2, progress=False)
+    wall = time.perf_counter() - started
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    if not result.success.all():
+        raise SystemExit("Example 1's box: some runs diverged")
+    return {"runs": args.example1_runs, "seconds": wall, "memory_mb": (peak - before) / 1024}
+
+
+def measure_robustness(args: argparse.Namespace) -> Dict[str, Any]:
+    """ns per run-step of the plain Example 1 sweep and of each robustness feature (features.py),
+    2 threads."""
+    import features
+
+    wanted = ("plain", *features.ROBUSTNESS)
+    cases = [
+        (name, in_arithmetic(case, args.arithmetic))
+        for name, case in features.features(args.sweep_seconds)
+        if name in wanted
+    ]
+    return features.measure(cases, args.runs, args.sweep_seconds, 2, args.repeats)
+
+
+def measure(item: str, args: argparse.Namespace) -> Dict[str, Any]:
+    if item.startswith("size:"):
+        n, n_models = (int(v) for v in item.split(":")[1:])
+        return measure_size(n, n_models, args)
+    if item == "example1_10k":
+        return measure_example1_10k(args)
+    if item == "robustness":
+        return measure_robustness(args)
+    raise SystemExit(f"unknown item {item}")
+
+
+def in_child(item: str, package: Optional[str], argv: List[str]) -> Dict[str, Any]:
+    """`measure(item)` in a fresh Python process, with `package` (a directory holding `mmac`)
+    first on the path if given, else this process's `mmac`."""
+    here = str(Path(__file__).resolve().parent)
+    path = [package] if package else []
+    path += [os.path.dirname(os.path.dirname(mmac.__file__)), here]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(path))
+    # NumPy's OpenBLAS threads spin for a while after a call and would take a core from the
+    # sweep's threads (seen in perf as 11 % of a profile); mmac itself calls no BLAS.
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
+    out = subprocess.run(
+        [sys.executable, __file__, "--child", item, *argv], env=env, check=True, stdout=subprocess.PIPE
+    ).stdout.decode()
+    return json.loads(out.splitlines()[-1])
+
+
+def print_sizes(rows: List[Dict[str, Any]], repeats: int) -> None:
+    print(f"ns per run-step; RK4, dt = 1e-3, adaptive models; minimum of {repeats} repeats")
+    print(
         f"{'(n, N)':<9}{'single':>9}{'sweep 1t':>10}{'sweep 2t':>10}{'scaling':>9}{'numpy':>11}{'scipy':>11}"
         f"{'numpy/single':>14}{'scipy/single':>14}{'numpy/sweep2t':>15}"
     )
-    print(f"ns per run-step; RK4, dt = 1e-3, adaptive models; minimum of {args.repeats} repeats")
-    print(header)
-    for n, n_models in SIZES:
-        row: Dict[str, Any] = {"n": n, "N": n_models}
-        row["rust_single"] = rust_single(scenario(n, n_models, args.single_seconds), args.repeats)
-        sweep_scenario = scenario(n, n_models, args.sweep_seconds)
-        row["rust_sweep_1_thread"] = rust_sweep(sweep_scenario, args.runs, 1, args.repeats)
-        row["rust_sweep_2_threads"] = rust_sweep(sweep_scenario, args.runs, 2, args.repeats)
-        row["scaling_1_to_2_threads"] = row["rust_sweep_1_thread"] / row["rust_sweep_2_threads"]
-        row["numpy"] = row["scipy_rk45"] = float("nan")
-        if not args.no_reference:
-            reference_repeats = max(1, args.repeats // 2)
-            row["numpy"] = numpy_reference(scenario(n, n_models, args.numpy_seconds), reference_repeats)
-            try:
-                row["scipy_rk45"] = scipy_rk45(scenario(n, n_models, args.scipy_seconds), reference_repeats)
-            except ImportError:
-                pass
-        rows.append(row)
+    for row in rows:
         print(
-            f"({n}, {n_models}){'':<3}{row['rust_single']:>9.1f}{row['rust_sweep_1_thread']:>10.1f}"
+            f"({row['n']}, {row['N']}){'':<3}{row['rust_single']:>9.1f}{row['rust_sweep_1_thread']:>10.1f}"
             f"{row['rust_sweep_2_threads']:>10.1f}{row['scaling_1_to_2_threads']:>8.2f}x{row['numpy']:>11.0f}"
             f"{row['scipy_rk45']:>11.0f}{row['numpy'] / row['rust_single']:>13.0f}x"
             f"{row['scipy_rk45'] / row['rust_single']:>13.0f}x"
@@ -154,7 +229,115 @@ def main() -> None:
     )
     for row in rows:
         row["growth_exponent"] = growth
-    write_json(args.json, rows, args.repeats)
+
+
+# Issue 12's targets: (label, how to read the number from the results, target, unit); the
+# comparison is "at most" except for the scaling, "at least".
+def _size(results: Dict[str, Any], n: int, key: str) -> float:
+    return float(next(row[key] for row in results["sizes"] if row["n"] == n))
+
+
+TARGETS: List[Any] = [
+    ("single run (2, 3), ns/step", lambda r: _size(r, 2, "rust_single"), 70.0),
+    ("sweep (2, 3), 2 threads, ns/run-step", lambda r: _size(r, 2, "rust_sweep_2_threads"), 10.0),
+    ("sweep (4, 5), 2 threads", lambda r: _size(r, 4, "rust_sweep_2_threads"), 40.0),
+    ("sweep (6, 10), 2 threads", lambda r: _size(r, 6, "rust_sweep_2_threads"), 150.0),
+    (
+        "worst robustness feature / plain",
+        lambda r: max(v for k, v in r["robustness"].items() if k != "plain") / r["robustness"]["plain"],
+        1.5,
+    ),
+    ("10 000 runs of Example 1, s", lambda r: r["example1_10k"]["seconds"], 2.5),
+    ("10 000 runs of Example 1, MB", lambda r: r["example1_10k"]["memory_mb"], 100.0),
+    ("scaling 1 -> 2 threads at (2, 3)", lambda r: _size(r, 2, "scaling_1_to_2_threads"), 1.85),
+]
+
+
+def print_targets(now: Dict[str, Any], before: Optional[Dict[str, Any]]) -> List[Dict[str, Any]]:
+    note = " (before: the --baseline build, measured alternately)" if before else ""
+    print(f"\nissue 12's targets{note}")
+    print(f"{'workload':<40}{'before':>9}{'now':>9}{'target':>9}  met")
+    table = []
+    for label, read, target in TARGETS:
+        value = read(now)
+        previous = read(before) if before else float("nan")
+        met = value >= target if "scaling" in label else value <= target
+        print(f"{label:<40}{previous:>9.2f}{value:>9.2f}{target:>9.2f}  {'yes' if met else 'no'}")
+        table.append({"workload": label, "before": previous, "now": value, "target": target, "met": met})
+    return table
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", type=int, default=200, help="runs per sweep")
+    parser.add_argument("--sweep-seconds", type=float, default=10.0, help="simulated time per sweep run")
+    parser.add_argument("--single-seconds", type=float, default=30.0, help="simulated time of a single run")
+    parser.add_argument("--numpy-seconds", type=float, default=1.0, help="simulated time of the NumPy run")
+    parser.add_argument("--scipy-seconds", type=float, default=2.0, help="simulated time of the scipy run")
+    parser.add_argument("--example1-runs", type=int, default=10_000, help="runs of the Example 1 sweep")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--json", default=None, help="also write the table to this file")
+    parser.add_argument("--no-reference", action="store_true", help="skip the NumPy and scipy columns")
+    parser.add_argument("--baseline", default=None, help="a directory with an older mmac build")
+    parser.add_argument(
+        "--arithmetic", default="portable", choices=("portable", "fast"), help="this tree's arithmetic"
+    )
+    parser.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        print(json.dumps(measure(args.child, args)))
+        return
+    # What a child measures with: every setting but the output and the baseline.
+    settings = (
+        "runs",
+        "sweep_seconds",
+        "single_seconds",
+        "numpy_seconds",
+        "scipy_seconds",
+        "example1_runs",
+        "repeats",
+    )
+    argv = [part for name in settings for part in (f"--{name.replace('_', '-')}", str(getattr(args, name)))]
+    if args.no_reference:
+        argv.append("--no-reference")
+    items = [f"size:{n}:{m}" for n, m in SIZES] + ["robustness", "example1_10k"]
+    now: Dict[str, Any] = {"sizes": []}
+    before: Optional[Dict[str, Any]] = {"sizes": []} if args.baseline else None
+    for item in items:
+        # Baseline first, then this tree, for every item: slow phases of the machine hit both.
+        results = [(before, args.baseline)] if before is not None else []
+        for target, package in [*results, (now, None)]:
+            # The baseline computes portably (it may predate the field).
+            mode = [] if package else ["--arithmetic", args.arithmetic]
+            value = in_child(item, package, argv + mode)
+            if item.startswith("size:"):
+                target["sizes"].append(value)
+            else:
+                target[item] = value
+    if before is not None:
+        print("before (--baseline):")
+        print_sizes(before["sizes"], args.repeats)
+        print("now:")
+    print_sizes(now["sizes"], args.repeats)
+    print(f"\nrobustness features, ns per run-step (plain {now['robustness']['plain']:.1f}):")
+    for name, value in now["robustness"].items():
+        print(f"  {name:<22}{value:>8.1f}{value / now['robustness']['plain']:>7.2f}x")
+    table = print_targets(now, before)
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as out:
+            json.dump(
+                {
+                    "unit": "ns per run-step",
+                    "repeats": args.repeats,
+                    "rows": now["sizes"],
+                    "now": now,
+                    "before": before,
+                    "targets": table,
+                },
+                out,
+                indent=2,
+            )
+        print(f"wrote {args.json}")
 
 
 def growth_exponent(rows: List[Dict[str, Any]], key: str) -> float:

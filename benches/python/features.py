@@ -81,6 +81,39 @@ def features(t_final: float) -> List[Tuple[str, mmac.Scenario]]:
     ]
 
 
+ROBUSTNESS = (
+    "sigma-modification",
+    "e-modification",
+    "projection",
+    "dead zone",
+    "normalized",
+    "simplex",
+    "noise",
+    "actuator lag",
+    "disturbance",
+    "switching",
+)
+"""The robustness features (the rest of :func:`features` are other controllers and methods)."""
+
+
+def measure(
+    cases: List[Tuple[str, mmac.Scenario]], runs: int, seconds: float, threads: int, repeats: int
+) -> Dict[str, float]:
+    """ns per run-step of each case's sweep over Example 1's box, the minimum of ``repeats``
+    round-robin repeats."""
+    plants = sampling.uniform_box(np.array([4.0, 2.0]), np.array([6.0, 4.0]), runs, seed=0)
+    run_steps = runs * round(seconds / 1e-3)
+    best: Dict[str, float] = {name: float("inf") for name, _ in cases}
+    for _ in range(repeats):
+        for name, scenario in cases:
+            seeds = {"seeds": 7} if scenario.measurement_noise is not None else {}
+            started = time.perf_counter()
+            mmac.sweep(scenario, theta_p=plants, threads=threads, progress=False, **seeds)
+            wall = time.perf_counter() - started
+            best[name] = min(best[name], wall / run_steps * 1e9)
+    return best
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=512, help="plants per sweep")
@@ -90,16 +123,7 @@ def main() -> None:
     parser.add_argument("--json", default=None, help="also write the table to this file")
     args = parser.parse_args()
     cases = features(args.seconds)
-    plants = sampling.uniform_box(np.array([4.0, 2.0]), np.array([6.0, 4.0]), args.runs, seed=0)
-    run_steps = args.runs * round(args.seconds / 1e-3)
-    best: Dict[str, float] = {name: float("inf") for name, _ in cases}
-    for _ in range(args.repeats):
-        for name, scenario in cases:
-            seeds = {"seeds": 7} if scenario.measurement_noise is not None else {}
-            started = time.perf_counter()
-            mmac.sweep(scenario, theta_p=plants, threads=args.threads, progress=False, **seeds)
-            wall = time.perf_counter() - started
-            best[name] = min(best[name], wall / run_steps * 1e9)
+    best = measure(cases, args.runs, args.seconds, args.threads, args.repeats)
     print(
         f"ns per run-step; Example 1, {args.runs} plants, {args.seconds:g} s, "
         f"{args.threads} threads; minimum of {args.repeats} repeats"

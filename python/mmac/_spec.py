@@ -221,7 +221,13 @@ class NoiseSpec(TypedDict):
     seed: int  # [0, 2^64)
 
 
-class ScenarioSpec(TypedDict):
+class _ArithmeticSpec(TypedDict, total=False):
+    # "fast"; absent means "portable", so that portable specifications (and the keys of sweeps
+    # stored from them) are what they were before the field existed.
+    arithmetic: str
+
+
+class ScenarioSpec(_ArithmeticSpec):
     plant: PlantSpec
     reference: ReferenceSpec
     controller: ControllerSpec
@@ -268,7 +274,7 @@ class OutputBankSpec(TypedDict):
     leakage: float  # sigma of the models' sigma-modification (0 without)
 
 
-class OutputScenarioSpec(TypedDict):
+class OutputScenarioSpec(_ArithmeticSpec):
     family: Literal["output"]
     plant: TransferPlantSpec
     reference: Optional[TransferFunctionSpec]
@@ -495,6 +501,7 @@ def _run_settings(scenario: Scenario) -> Dict[str, Any]:
         "parameter_tolerance": scenario.parameter_tolerance,
         "tracking_tolerance": scenario.tracking_tolerance,
         "divergence_bound": scenario.divergence_bound,
+        **({"arithmetic": scenario.arithmetic} if scenario.arithmetic != "portable" else {}),
     }
 
 

@@ -82,6 +82,12 @@ def run(
         )
     if backend not in BACKENDS:
         raise ConfigurationError(f"backend: expected one of {BACKENDS}, got {backend!r}", field="backend")
+    if backend == "numpy" and scenario.arithmetic != "portable":
+        raise ConfigurationError(
+            "arithmetic: the NumPy reference computes portably only; use backend='rust' or "
+            "arithmetic='portable'",
+            field="arithmetic",
+        )
     result: Union[Result, OutputResult]
     if scenario.is_output:
         result = OutputResult(scenario, _run_output(scenario, backend, poll), backend)

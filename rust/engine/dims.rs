@@ -14,6 +14,9 @@ pub trait Dims: Copy + Send + Sync + 'static {
     type PerOrder<T: Lane>: AsMut<[T]>;
     /// Room for N values, zeroed, likewise.
     type PerModel<T: Lane>: AsMut<[T]>;
+    /// One state vector (see `integrate::System::State`): `T::Array<state_dim>` for
+    /// [`Fixed`] (an array for one run), a `Vec` otherwise.
+    type State<T: Lane>: AsRef<[T]> + AsMut<[T]> + Clone;
 
     fn n(&self) -> usize;
     fn n_models(&self) -> usize;
@@ -21,6 +24,8 @@ pub trait Dims: Copy + Send + Sync + 'static {
     fn per_order<T: Lane>(&self) -> Self::PerOrder<T>;
     /// N zeros, likewise.
     fn per_model<T: Lane>(&self) -> Self::PerModel<T>;
+    /// A state vector holding the first [`Dims::state_dim`] of `values`.
+    fn state<T: Lane>(&self, values: &[T]) -> Self::State<T>;
 
     /// States after the closed loop's own part: actuator and performance indices
     /// (`layout.rs`); always 0 for [`Fixed`].
@@ -42,13 +47,17 @@ pub trait Dims: Copy + Send + Sync + 'static {
     /// state unroll.
     #[inline(always)]
     fn state_dim(&self) -> usize {
-        let (n, m) = (self.n(), self.n_models());
-        let base = if m == 0 {
-            3 * n
-        } else {
-            2 * n + 2 * m * n + m - 1
-        };
-        base + self.extra_states()
+        state_len(self.n(), self.n_models()) + self.extra_states()
+    }
+}
+
+/// The closed loop's state length without extra states (`layout.rs`): 3n for direct MRAC
+/// (N = 0), else 2n + 2Nn + N − 1.
+pub const fn state_len(n: usize, n_models: usize) -> usize {
+    if n_models == 0 {
+        3 * n
+    } else {
+        2 * n + 2 * n_models * n + n_models - 1
     }
 }
 
@@ -77,6 +86,7 @@ impl Dynamic {
 impl Dims for Dynamic {
     type PerOrder<T: Lane> = Scratch<T>;
     type PerModel<T: Lane> = Scratch<T>;
+    type State<T: Lane> = Vec<T>;
 
     #[inline(always)]
     fn n(&self) -> usize {
@@ -94,6 +104,9 @@ impl Dims for Dynamic {
     fn per_model<T: Lane>(&self) -> Scratch<T> {
         Scratch::zeros(self.n_models)
     }
+    fn state<T: Lane>(&self, values: &[T]) -> Vec<T> {
+        values[..self.state_dim()].to_vec()
+    }
     #[inline(always)]
     fn extra_states(&self) -> usize {
         self.extra_states
@@ -104,38 +117,62 @@ impl Dims for Dynamic {
     }
 }
 
-/// Sizes fixed at compile time.
+/// Sizes fixed at compile time. [`Dims`] is implemented for the sizes of [`fixed_sizes`]
+/// only: one run's state is an array of exactly `state_len(N, M)` values, a length stable
+/// Rust cannot compute from generic parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Fixed<const N: usize, const M: usize>;
 
-/// The [`Dims`] items of a type whose sizes are its parameters `N` and `M`.
+/// The [`Dims`] items of a type whose sizes are `$n` and `$m` (literals or const parameters).
 macro_rules! compile_time_sizes {
-    () => {
-        type PerOrder<T: Lane> = [T; N];
-        type PerModel<T: Lane> = [T; M];
+    ($n:tt, $m:tt) => {
+        type PerOrder<T: Lane> = [T; $n];
+        type PerModel<T: Lane> = [T; $m];
 
         #[inline(always)]
         fn n(&self) -> usize {
-            N
+            $n
         }
         #[inline(always)]
         fn n_models(&self) -> usize {
-            M
+            $m
         }
         #[inline(always)]
-        fn per_order<T: Lane>(&self) -> [T; N] {
-            [T::splat(0.0); N]
+        fn per_order<T: Lane>(&self) -> [T; $n] {
+            [T::splat(0.0); $n]
         }
         #[inline(always)]
-        fn per_model<T: Lane>(&self) -> [T; M] {
-            [T::splat(0.0); M]
+        fn per_model<T: Lane>(&self) -> [T; $m] {
+            [T::splat(0.0); $m]
         }
     };
 }
 
-impl<const N: usize, const M: usize> Dims for Fixed<N, M> {
-    compile_time_sizes!();
+/// The sizes with loops compiled for them (direct MRAC's (n, 0) for n ≤ 4 and the model
+/// banks common in the paper), handed to `$callback!` after its own arguments and a `;`.
+/// [`with_dims`] dispatches on this list, and [`Fixed`] implements [`Dims`] for it.
+macro_rules! fixed_sizes {
+    ($callback:ident!($($args:tt)*)) => {
+        $callback! {$($args)*;
+            (1, 0), (2, 0), (3, 0), (4, 0),
+            (1, 1), (2, 1), (3, 1), (4, 1), (1, 2), (2, 3), (2, 4), (3, 4), (3, 5), (4, 5)}
+    };
 }
+pub(crate) use fixed_sizes;
+
+macro_rules! impl_fixed {
+    (; $(($n:literal, $m:literal)),*) => {$(
+        impl Dims for Fixed<$n, $m> {
+            compile_time_sizes!($n, $m);
+            type State<T: Lane> = T::Array<{ state_len($n, $m) }>;
+
+            fn state<T: Lane>(&self, values: &[T]) -> Self::State<T> {
+                T::array::<{ state_len($n, $m) }>(values)
+            }
+        }
+    )*};
+}
+fixed_sizes!(impl_fixed!());
 
 /// Sizes fixed at compile time for a scenario with robustness extras (disturbances, an
 /// actuator, a robust law, switching): the loops over n and N unroll as for [`Fixed`], while
@@ -146,7 +183,12 @@ pub struct FixedRobust<const N: usize, const M: usize> {
 }
 
 impl<const N: usize, const M: usize> Dims for FixedRobust<N, M> {
-    compile_time_sizes!();
+    compile_time_sizes!(N, M);
+    type State<T: Lane> = Vec<T>;
+
+    fn state<T: Lane>(&self, values: &[T]) -> Vec<T> {
+        values[..self.state_dim()].to_vec()
+    }
     #[inline(always)]
     fn extra_states(&self) -> usize {
         self.extra_states
@@ -191,16 +233,13 @@ impl<T> AsMut<[T]> for Scratch<T> {
 }
 
 /// `$body` with `$dims` bound to the sizes of the prepared run `$prepared`: [`Fixed`] (or
-/// [`FixedRobust`], with robustness extras) for the sizes compiled for fixed sizes — direct
-/// MRAC's (n, 0) for n ≤ 4 and the model banks common in the paper — and [`Dynamic`] for any
-/// other. The single-run loop (`simulate.rs`) and the ensemble kernel (`ensemble.rs`) dispatch
+/// [`FixedRobust`], with robustness extras) for the sizes of [`fixed_sizes`] and [`Dynamic`]
+/// for any other. The single-run loop (`simulate.rs`) and the ensemble kernel (`ensemble.rs`) dispatch
 /// through this one list. Robustness extras get loops of their own, so that the plain sized
 /// loops carry none of their code.
 macro_rules! with_dims {
     ($prepared:expr, $dims:ident => $body:expr) => {
-        $crate::engine::dims::with_dims!(@sizes $prepared, $dims => $body;
-            (1, 0), (2, 0), (3, 0), (4, 0),
-            (1, 1), (2, 1), (3, 1), (4, 1), (1, 2), (2, 3), (2, 4), (3, 4), (3, 5), (4, 5))
+        $crate::engine::dims::fixed_sizes!(with_dims!(@sizes $prepared, $dims => $body))
     };
     (@sizes $prepared:expr, $dims:ident => $body:expr; $(($n:literal, $m:literal)),*) => {{
         use $crate::engine::dims::{Dynamic, Fixed, FixedRobust};

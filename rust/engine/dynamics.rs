@@ -31,8 +31,11 @@
 
 use std::ops::Range;
 
+use std::marker::PhantomData;
+
 use crate::engine::actuator::Actuator;
 use crate::engine::after_step::LawChanges;
+use crate::engine::arithmetic::{Arithmetic, Portable};
 use crate::engine::compiled::{Compiled, LawKind};
 use crate::engine::dims::Dims;
 use crate::engine::integrate::{GridTime, System};
@@ -119,10 +122,11 @@ struct Extras<T> {
 }
 
 /// The closed loop of one scenario (or of [`Lane::WIDTH`] runs of one structure), generic
-/// over how its sizes are known.
+/// over how its sizes are known and how it multiplies and adds (`arithmetic.rs`).
 #[derive(Debug, Clone)]
-pub struct ClosedLoop<D: Dims, T: Lane = f64> {
+pub struct ClosedLoop<D: Dims, T: Lane = f64, A: Arithmetic = Portable> {
     dims: D,
+    arithmetic: PhantomData<A>,
     reference: Reference<T>,
     /// θ_p(0); components that never change are not evaluated again.
     initial_theta_p: Vec<T>,
@@ -152,13 +156,14 @@ fn measured<'a, T: Lane>(x_p: &'a [T], noise: &[T], noisy: bool, scratch: &'a mu
 }
 
 impl<D: Dims> ClosedLoop<D, f64> {
-    /// Builds the vector field of a prepared scenario. `dims` must match it.
+    /// Builds the vector field of a prepared scenario, computing portably. `dims` must match
+    /// it.
     pub fn new(prepared: &Prepared, dims: D) -> Self {
         ClosedLoop::from_runs(&[(prepared, &Compiled::of(prepared))], dims)
     }
 }
 
-impl<D: Dims, T: Lane> ClosedLoop<D, T> {
+impl<D: Dims, T: Lane, A: Arithmetic> ClosedLoop<D, T, A> {
     /// The vector field of up to [`Lane::WIDTH`] compiled runs of one structure (see
     /// `Compiled::same_structure`), one per lane; fewer runs are padded with the last.
     /// The signals (θ_p's time variation, r, the disturbances) and the actuator are the
@@ -238,6 +243,7 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
         };
         ClosedLoop {
             dims,
+            arithmetic: PhantomData,
             reference: Reference {
                 theta_m: vector(n, &|p, _, j| p.scenario.reference.theta[j]),
                 p_b: vector(n, &|p, _, j| p.p_b[j]),
@@ -343,7 +349,7 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
     }
 }
 
-impl<D: Dims> ClosedLoop<D, f64> {
+impl<D: Dims, A: Arithmetic> ClosedLoop<D, f64, A> {
     /// A fresh observation buffer of the right size.
     pub fn new_observation(&self) -> Observation {
         Observation {
@@ -434,7 +440,7 @@ impl<T: Lane> Drive<T> {
 
 /// ẋ_p = A_p x_p + eₙ u_p and ẋ_m = A_m x_m + eₙ r, using the companion structure.
 #[inline(always)]
-fn plant_and_reference<T: Lane>(
+fn plant_and_reference<T: Lane, A: Arithmetic>(
     (theta_p, theta_m): (&[T], &[T]),
     (x_p, x_m): (&[T], &[T]),
     (plant_input, r): (T, T),
@@ -442,9 +448,9 @@ fn plant_and_reference<T: Lane>(
 ) {
     let n = x_p.len();
     dx_p[..n - 1].copy_from_slice(&x_p[1..n]);
-    let plant_last = dot(theta_p, x_p);
+    let plant_last = A::dot(theta_p, x_p);
     dx_m[..n - 1].copy_from_slice(&x_m[1..n]);
-    let reference_last = dot(theta_m, x_m);
+    let reference_last = A::dot(theta_m, x_m);
     dx_p[n - 1] = plant_last + plant_input;
     dx_m[n - 1] = reference_last + r;
 }
@@ -464,7 +470,7 @@ struct Parts<'a, D, T: Lane> {
 impl<D: Dims, T: Lane> Parts<'_, D, T> {
     /// Direct MRAC: `u = kᵀx_p + r`, `k̇ = −γ (e_cᵀPeₙ) x_p` (or its robust form). Returns u.
     #[inline(always)]
-    fn direct_derivative(
+    fn direct_derivative<A: Arithmetic>(
         &self,
         (inputs, drive): (&Inputs<T>, Drive<T>),
         (x, measured): (&[T], &[T]),
@@ -480,8 +486,8 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
         let p_b = &self.reference.p_b[..n];
         let gamma = self.law.gamma;
         // The controller sees the measured state (x_p + ν); the plant moves on x_p.
-        let u = dot(k, measured) + inputs.r;
-        plant_and_reference(
+        let u = A::dot(k, measured) + inputs.r;
+        plant_and_reference::<T, A>(
             (&inputs.theta_p[..n], &self.reference.theta_m[..n]),
             (x_p, x_m),
             (drive.plant_input(u), inputs.r),
@@ -489,7 +495,7 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
         );
         let mut error_pb = T::splat(0.0);
         for j in 0..n {
-            error_pb += (measured[j] - x_m[j]) * p_b[j];
+            error_pb = A::mul_add(measured[j] - x_m[j], p_b[j], error_pb);
         }
         if !self.dims.robust() || self.robust.plain {
             for j in 0..n {
@@ -519,7 +525,7 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
 
     /// The models, their laws and the α law. Returns the commanded u.
     #[inline(always)]
-    fn bank_derivative(
+    fn bank_derivative<A: Arithmetic>(
         &self,
         (inputs, drive): (&Inputs<T>, Drive<T>),
         (x, measured): (&[T], &[T]),
@@ -564,21 +570,21 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
         };
 
         // u = (θ_m − Σα_iθ_i)ᵀ x_p + r, or u = r before the first algebraic estimate.
-        let theta_m_x_p = dot(theta_m, measured);
+        let theta_m_x_p = A::dot(theta_m, measured);
         // θ_iᵀx_p enters u and the model's own derivative: computed once.
         let theta_i_x_p = &mut theta_i_x_p[..n_models];
         let mut u_feedback = inputs.r + theta_m_x_p;
         for i in 0..n_models {
-            let d = dot(&thetas[i * n..(i + 1) * n], measured);
+            let d = A::dot(&thetas[i * n..(i + 1) * n], measured);
             theta_i_x_p[i] = d;
-            u_feedback -= alpha(i) * d;
+            u_feedback = A::neg_mul_add(alpha(i), d, u_feedback);
         }
         let u = if law.any_open_loop {
             T::select(law.feedback, u_feedback, inputs.r)
         } else {
             u_feedback
         };
-        plant_and_reference(
+        plant_and_reference::<T, A>(
             (&inputs.theta_p[..n], theta_m),
             (x_p, x_m),
             (drive.plant_input(u), inputs.r),
@@ -592,14 +598,14 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
             let theta_i = &thetas[i * n..(i + 1) * n];
             let dx_i = &mut dx_models[i * n..(i + 1) * n];
             dx_i[..n - 1].copy_from_slice(&x_i[1..n]);
-            let a_part = dot(theta_m, x_i);
+            let a_part = A::dot(theta_m, x_i);
             dx_i[n - 1] = a_part + theta_i_x_p[i] - theta_m_x_p + u;
             let alpha_i = alpha(i);
             let mut error_pb = zero;
             for j in 0..n {
                 let e_ij = x_i[j] - measured[j];
-                error_pb += e_ij * p_b[j];
-                weighted_error[j] += alpha_i * e_ij;
+                error_pb = A::mul_add(e_ij, p_b[j], error_pb);
+                weighted_error[j] = A::mul_add(alpha_i, e_ij, weighted_error[j]);
             }
             // ‖e_i‖² only for the dead zone, in a loop of its own: a test inside the loop above
             // costs every law when the sizes are known only at run time.
@@ -636,7 +642,7 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
             let x_i = &x_models[i * n..(i + 1) * n];
             let mut projection = zero;
             for j in 0..n {
-                projection += (x_i[j] - x_last[j]) * weighted_error[j];
+                projection = A::mul_add(x_i[j] - x_last[j], weighted_error[j], projection);
             }
             *dalpha_i = -law.alpha_gain * projection;
         }
@@ -644,13 +650,19 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
     }
 }
 
-impl<D: Dims, T: Lane> System for ClosedLoop<D, T> {
+impl<D: Dims, T: Lane, A: Arithmetic> System for ClosedLoop<D, T, A> {
     type Inputs = Inputs<T>;
     type Value = T;
+    type State = D::State<T>;
+    type Arithmetic = A;
 
     #[inline(always)]
     fn dim(&self) -> usize {
         self.dims.state_dim()
+    }
+
+    fn state(&self, values: &[T]) -> D::State<T> {
+        self.dims.state(values)
     }
 
     #[inline(always)]
@@ -691,7 +703,7 @@ impl<D: Dims, T: Lane> System for ClosedLoop<D, T> {
     }
 }
 
-impl<D: Dims, T: Lane> ClosedLoop<D, T> {
+impl<D: Dims, T: Lane, A: Arithmetic> ClosedLoop<D, T, A> {
     /// The vector field with the scratch vectors `measured` (filled here with x_p + ν when
     /// there is noise) and `weighted_error` (zero), both of length n, and `theta_i_x_p` (N).
     #[inline(always)]
@@ -738,10 +750,10 @@ impl<D: Dims, T: Lane> ClosedLoop<D, T> {
             forgetting: self.dims.robust() && self.extras.memory.is_some(),
         };
         let u = match parts.law.kind {
-            LawKind::Direct => parts.direct_derivative((inputs, drive), (x, measured), dx),
+            LawKind::Direct => parts.direct_derivative::<A>((inputs, drive), (x, measured), dx),
             LawKind::Bank => {
                 let scratch = (weighted_error, theta_i_x_p);
-                parts.bank_derivative((inputs, drive), (x, measured), scratch, dx)
+                parts.bank_derivative::<A>((inputs, drive), (x, measured), scratch, dx)
             }
         };
         if self.dims.robust() {

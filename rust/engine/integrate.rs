@@ -9,6 +9,7 @@
 //! carries its index on the half-step grid ([`GridTime`]) so that periodic inputs can be
 //! advanced by recurrence (`signal::GridSignal`).
 
+use crate::engine::arithmetic::Arithmetic;
 use crate::engine::lane::Lane;
 
 /// A stage time: `t` (s) and its index `half_steps` on the grid `t ≈ half_steps · dt/2`.
@@ -35,8 +36,18 @@ pub trait System {
     type Inputs: Clone;
     /// A state component: `f64` for one run, [`crate::engine::lane::Lanes`] for runs side by side.
     type Value: Lane;
+    /// Room for one state vector: an array of exactly [`System::dim`] values where the sizes
+    /// are known at compile time, so that the integrator's vectors are distinct locals of a
+    /// known length (the compiler keeps them apart, vectorises the updates over them and drops
+    /// the bounds checks), a `Vec` otherwise.
+    type State: AsRef<[Self::Value]> + AsMut<[Self::Value]> + Clone;
+    /// How the integrator's updates multiply and add (`arithmetic.rs`).
+    type Arithmetic: Arithmetic;
     /// Length of the state vector.
     fn dim(&self) -> usize;
+    /// A state vector holding `values` (length at least [`System::dim`]; the first `dim` are
+    /// taken).
+    fn state(&self, values: &[Self::Value]) -> Self::State;
     /// Evaluates the inputs at `time` into `out`. Called with non-decreasing grid indices
     /// within a run.
     fn inputs(&mut self, time: GridTime, out: &mut Self::Inputs);
@@ -46,19 +57,18 @@ pub trait System {
 
 /// The scratch space of one integrator, allocated once per run.
 #[derive(Debug, Clone)]
-struct Workspace<I, T = f64> {
-    k1: Vec<T>,
-    k2: Vec<T>,
-    k3: Vec<T>,
-    k4: Vec<T>,
-    stage: Vec<T>,
+struct Workspace<I, X> {
+    k1: X,
+    k2: X,
+    k3: X,
+    k4: X,
+    stage: X,
     midpoint_inputs: I,
 }
 
-impl<I: Clone, T: Lane> Workspace<I, T> {
-    /// Buffers for a state of length `dim`; `inputs` is any input value of the right shape.
-    fn new(dim: usize, inputs: &I) -> Self {
-        let zeros = vec![T::splat(0.0); dim];
+impl<I: Clone, X: Clone> Workspace<I, X> {
+    /// Buffers like `zeros` (a zero state); `inputs` is any input value of the right shape.
+    fn new(zeros: X, inputs: &I) -> Self {
         Workspace {
             k1: zeros.clone(),
             k2: zeros.clone(),
@@ -114,14 +124,12 @@ impl Method {
 pub struct Stepper<S: System> {
     method: Method,
     dt: f64,
-    /// x_k.
-    pub x: Vec<S::Value>,
-    /// x_{k+1} after [`Stepper::advance`].
-    pub x_next: Vec<S::Value>,
+    x: S::State,
+    x_next: S::State,
     /// The inputs at t_k.
     pub inputs: S::Inputs,
     inputs_next: S::Inputs,
-    work: Workspace<S::Inputs, S::Value>,
+    work: Workspace<S::Inputs, S::State>,
 }
 
 impl<S: System> Stepper<S> {
@@ -136,15 +144,40 @@ impl<S: System> Stepper<S> {
     ) -> Self {
         let mut inputs = inputs;
         system.inputs(GridTime::step_start(0, dt), &mut inputs);
+        let zeros = vec![S::Value::splat(0.0); system.dim()];
         Stepper {
             method,
             dt,
-            x_next: x0.clone(),
-            work: Workspace::new(system.dim(), &inputs),
+            x_next: system.state(&x0),
+            work: Workspace::new(system.state(&zeros), &inputs),
             inputs_next: inputs.clone(),
             inputs,
-            x: x0,
+            x: system.state(&x0),
         }
+    }
+
+    /// x_k.
+    #[inline(always)]
+    pub fn x(&self) -> &[S::Value] {
+        self.x.as_ref()
+    }
+
+    /// x_k, writable (the after-step operations).
+    #[inline(always)]
+    pub fn x_mut(&mut self) -> &mut [S::Value] {
+        self.x.as_mut()
+    }
+
+    /// x_{k+1} after [`Stepper::advance`].
+    #[inline(always)]
+    pub fn x_next(&self) -> &[S::Value] {
+        self.x_next.as_ref()
+    }
+
+    /// x_k and x_{k+1}, x_{k+1} writable (the ensemble kernel's dead lanes).
+    #[inline(always)]
+    pub fn x_and_next_mut(&mut self) -> (&[S::Value], &mut [S::Value]) {
+        (self.x.as_ref(), self.x_next.as_mut())
     }
 
     /// Step number `k`, from `t_k = k·dt` to `t_{k+1}`: x_{k+1} into `x_next`, the inputs at
@@ -157,11 +190,12 @@ impl<S: System> Stepper<S> {
             &mut self.work,
             (k, self.dt),
             (&self.inputs, &mut self.inputs_next),
-            (&self.x, &mut self.x_next),
+            (self.x.as_ref(), self.x_next.as_mut()),
         );
     }
 
-    /// The step's state and inputs become the current ones.
+    /// The step's state and inputs become the current ones (swapped: pointers for a `Vec`, a
+    /// few vector moves for one run's array).
     #[inline(always)]
     pub fn accept(&mut self) {
         std::mem::swap(&mut self.x, &mut self.x_next);
@@ -175,7 +209,7 @@ impl<S: System> Stepper<S> {
 fn step<S: System>(
     method: Method,
     system: &mut S,
-    work: &mut Workspace<S::Inputs, S::Value>,
+    work: &mut Workspace<S::Inputs, S::State>,
     (k, dt): (u64, f64),
     (inputs_now, inputs_next): (&S::Inputs, &mut S::Inputs),
     (x, x_next): (&[S::Value], &mut [S::Value]),
@@ -185,13 +219,28 @@ fn step<S: System>(
     let start = GridTime::step_start(k, dt);
     let end = GridTime::step_start(k + 1, dt);
     let h = end.t - start.t;
-    system.derivative(inputs_now, x, &mut work.k1[..dim]);
+    let Workspace {
+        k1,
+        k2,
+        k3,
+        k4,
+        stage,
+        midpoint_inputs,
+    } = work;
+    let (k1, k2, k3, k4, stage) = (
+        &mut k1.as_mut()[..dim],
+        &mut k2.as_mut()[..dim],
+        &mut k3.as_mut()[..dim],
+        &mut k4.as_mut()[..dim],
+        &mut stage.as_mut()[..dim],
+    );
+    system.derivative(inputs_now, x, k1);
     match method {
         Method::Euler => {
             system.inputs(end, inputs_next);
-            let (x, k1) = (S::Value::flat(x), S::Value::flat(&work.k1[..dim]));
+            let (x, k1) = (S::Value::flat(x), S::Value::flat(k1));
             for (j, next) in S::Value::flat_mut(x_next).iter_mut().enumerate() {
-                *next = x[j] + k1[j] * h;
+                *next = S::Arithmetic::mul_add(k1[j], h, x[j]);
             }
         }
         Method::Rk4 => {
@@ -201,33 +250,22 @@ fn step<S: System>(
                 half_steps: start.half_steps + 1,
             };
             // Midpoint before end: `System::inputs` sees increasing grid indices.
-            system.inputs(midpoint, &mut work.midpoint_inputs);
+            system.inputs(midpoint, midpoint_inputs);
             system.inputs(end, inputs_next);
-            axpy_into(&mut work.stage[..dim], x, half, &work.k1[..dim]);
-            system.derivative(
-                &work.midpoint_inputs,
-                &work.stage[..dim],
-                &mut work.k2[..dim],
-            );
-            axpy_into(&mut work.stage[..dim], x, half, &work.k2[..dim]);
-            system.derivative(
-                &work.midpoint_inputs,
-                &work.stage[..dim],
-                &mut work.k3[..dim],
-            );
-            axpy_into(&mut work.stage[..dim], x, h, &work.k3[..dim]);
-            system.derivative(inputs_next, &work.stage[..dim], &mut work.k4[..dim]);
+            let axpy_into = axpy_into::<S::Value, S::Arithmetic>;
+            axpy_into(stage, x, half, k1);
+            system.derivative(midpoint_inputs, stage, k2);
+            axpy_into(stage, x, half, k2);
+            system.derivative(midpoint_inputs, stage, k3);
+            axpy_into(stage, x, h, k3);
+            system.derivative(inputs_next, stage, k4);
             let sixth = h / 6.0;
             let flat = S::Value::flat;
-            let (x, k1, k2, k3, k4) = (
-                flat(x),
-                flat(&work.k1[..dim]),
-                flat(&work.k2[..dim]),
-                flat(&work.k3[..dim]),
-                flat(&work.k4[..dim]),
-            );
+            let (x, k1, k2, k3, k4) = (flat(x), flat(k1), flat(k2), flat(k3), flat(k4));
+            // 2·k is exact, so fusing only changes the last multiply-add.
             for (j, next) in S::Value::flat_mut(x_next).iter_mut().enumerate() {
-                *next = x[j] + (k1[j] + k2[j] * 2.0 + k3[j] * 2.0 + k4[j]) * sixth;
+                let slopes = k1[j] + k2[j] * 2.0 + k3[j] * 2.0 + k4[j];
+                *next = S::Arithmetic::mul_add(slopes, sixth, x[j]);
             }
         }
     }
@@ -235,9 +273,9 @@ fn step<S: System>(
 
 /// `out = x + a·y`, number by number (see [`Lane::flat`]).
 #[inline(always)]
-fn axpy_into<T: Lane>(out: &mut [T], x: &[T], a: f64, y: &[T]) {
+fn axpy_into<T: Lane, A: Arithmetic>(out: &mut [T], x: &[T], a: f64, y: &[T]) {
     for ((o, &xi), &yi) in T::flat_mut(out).iter_mut().zip(T::flat(x)).zip(T::flat(y)) {
-        *o = xi + yi * a;
+        *o = A::mul_add(yi, a, xi);
     }
 }
 
@@ -251,8 +289,13 @@ mod tests {
     impl System for Forced {
         type Inputs = f64;
         type Value = f64;
+        type State = [f64; 1];
+        type Arithmetic = crate::engine::arithmetic::Portable;
         fn dim(&self) -> usize {
             1
+        }
+        fn state(&self, values: &[f64]) -> [f64; 1] {
+            [values[0]]
         }
         fn inputs(&mut self, time: GridTime, out: &mut f64) {
             *out = time.t.cos();
@@ -284,7 +327,7 @@ mod tests {
             stepper.advance(system, k);
             stepper.accept();
         }
-        stepper.x[0]
+        stepper.x()[0]
     }
 
     /// Records the grid indices it is asked for.
@@ -293,8 +336,13 @@ mod tests {
     impl System for IndexProbe {
         type Inputs = f64;
         type Value = f64;
+        type State = Vec<f64>;
+        type Arithmetic = crate::engine::arithmetic::Portable;
         fn dim(&self) -> usize {
             1
+        }
+        fn state(&self, values: &[f64]) -> Vec<f64> {
+            values[..1].to_vec()
         }
         fn inputs(&mut self, time: GridTime, out: &mut f64) {
             self.0.push(time.half_steps);

@@ -5,11 +5,11 @@
 //! [`Lanes`] implements every operation as a plain loop over its lanes, which the compiler
 //! turns into vector instructions in each CPU-specific build of the ensemble kernel; a loop
 //! of IEEE operations gives every lane exactly the bits of the same operation on `f64`, so a
-//! run's numbers do not depend on the lane type (no fused multiply-add anywhere). Branches
-//! that differ from run to run are written as [`Lane::select`] on a [`Lane::Mask`].
-//! `simba`/`wide` were weighed against this: they add a dependency and their `f64x8` would
-//! only replace these few loops, while plain loops are already known to vectorise here and to
-//! stay bit-identical.
+//! run's numbers do not depend on the lane type (fused multiply-add only where the
+//! arithmetic asks for it, `arithmetic.rs`, and then for both alike). Branches that differ
+//! from run to run are written as [`Lane::select`] on a [`Lane::Mask`]. `simba`/`wide` were
+//! weighed against this: they add a dependency and their `f64x8` would only replace these few
+//! loops, while plain loops are already known to vectorise here and to stay bit-identical.
 
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub, SubAssign};
 
@@ -60,6 +60,9 @@ pub trait Lane:
     fn abs(self) -> Self;
     /// √x per lane (correctly rounded, so the lanes equal the scalar `f64::sqrt`).
     fn sqrt(self) -> Self;
+    /// `self·a + b` with one rounding per lane (correctly rounded like `f64::mul_add`). Only
+    /// for code compiled with FMA enabled: `arithmetic.rs` decides where it is used.
+    fn mul_add(self, a: Self, b: Self) -> Self;
     /// `self > other` per lane (false with NaN).
     fn gt(self, other: Self) -> Self::Mask;
     /// `self >= other` per lane.
@@ -89,6 +92,13 @@ pub trait Lane:
     fn flat(values: &[Self]) -> &[f64];
     /// [`Lane::flat`], writable.
     fn flat_mut(values: &mut [Self]) -> &mut [f64];
+    /// Room for a state vector of `N` values where `N` is known at compile time: an array for
+    /// one run (locals the optimiser keeps apart and vectorises over, see `dims.rs`), a `Vec`
+    /// for lanes (a `[Lanes; N]` state made the AVX2 kernel's code worse: the vectoriser
+    /// gathered across components again).
+    type Array<const N: usize>: AsRef<[Self]> + AsMut<[Self]> + Clone;
+    /// The first `N` of `values` as a [`Lane::Array`].
+    fn array<const N: usize>(values: &[Self]) -> Self::Array<N>;
 }
 
 impl Lane for f64 {
@@ -132,6 +142,10 @@ impl Lane for f64 {
         f64::sqrt(self)
     }
     #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        f64::mul_add(self, a, b)
+    }
+    #[inline(always)]
     fn gt(self, other: Self) -> bool {
         self > other
     }
@@ -166,6 +180,12 @@ impl Lane for f64 {
     #[inline(always)]
     fn flat_mut(values: &mut [Self]) -> &mut [f64] {
         values
+    }
+    type Array<const N: usize> = [f64; N];
+    fn array<const N: usize>(values: &[f64]) -> [f64; N] {
+        let mut array = [0.0; N];
+        array.copy_from_slice(&values[..N]);
+        array
     }
 }
 
@@ -316,6 +336,10 @@ impl Lane for Lanes {
         Lanes(per_lane!(0.0, l => self.0[l].sqrt()))
     }
     #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        Lanes(per_lane!(0.0, l => self.0[l].mul_add(a.0[l], b.0[l])))
+    }
+    #[inline(always)]
     fn gt(self, other: Self) -> LaneMask {
         LaneMask(per_lane!(false, l => self.0[l] > other.0[l]))
     }
@@ -352,6 +376,10 @@ impl Lane for Lanes {
         unsafe {
             std::slice::from_raw_parts_mut(values.as_mut_ptr().cast::<f64>(), values.len() * LANES)
         }
+    }
+    type Array<const N: usize> = Vec<Lanes>;
+    fn array<const N: usize>(values: &[Lanes]) -> Vec<Lanes> {
+        values[..N].to_vec()
     }
 }
 

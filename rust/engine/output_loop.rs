@@ -413,9 +413,16 @@ impl OutputLoop<f64> {
 impl<T: Lane> System for OutputLoop<T> {
     type Inputs = OutputInputs<T>;
     type Value = T;
+    type State = Vec<T>;
+    /// The input-output family computes portably only (the scenario refuses "fast").
+    type Arithmetic = crate::engine::arithmetic::Portable;
 
     fn dim(&self) -> usize {
         self.prepared.layout.dim()
+    }
+
+    fn state(&self, values: &[T]) -> Vec<T> {
+        values[..self.dim()].to_vec()
     }
 
     fn inputs(&mut self, time: GridTime, out: &mut OutputInputs<T>) {
@@ -702,11 +709,11 @@ pub fn run_output(
         .as_ref()
         .map(|rule| Schedule::new(rule.at.clone(), rule.every_step, rule.min_singular, None));
     if let Some(schedule) = &mut schedule {
-        solve_if_due(schedule, &layout, (0.0, h), &mut run.x, &mut log);
+        solve_if_due(schedule, &layout, (0.0, h), run.x_mut(), &mut log);
     }
-    metrics.update_lanes(true, 0.0, system.squared_errors(&run.inputs, &run.x));
-    let snapshot = Snapshot::of(&mut system, &run.inputs, &run.x);
-    trace.push(&layout, (0.0, &run.x), snapshot);
+    metrics.update_lanes(true, 0.0, system.squared_errors(&run.inputs, run.x()));
+    let snapshot = Snapshot::of(&mut system, &run.inputs, run.x());
+    trace.push(&layout, (0.0, run.x()), snapshot);
 
     let mut failure = None;
     let mut steps = 0;
@@ -721,7 +728,7 @@ pub fn run_output(
         }
         let t_next = (k + 1) as f64 * h;
         run.advance(&mut system, k as u64);
-        let next = &run.x_next[..layout.dim()];
+        let next = &run.x_next()[..layout.dim()];
         if next
             .iter()
             .any(|v| v.is_nan() || v.abs() > scenario.divergence_bound)
@@ -733,22 +740,22 @@ pub fn run_output(
             break;
         }
         run.accept();
-        system.clamp(&mut run.x);
+        system.clamp(run.x_mut());
         if let Some(schedule) = &mut schedule {
-            solve_if_due(schedule, &layout, (t_next, h), &mut run.x, &mut log);
+            solve_if_due(schedule, &layout, (t_next, h), run.x_mut(), &mut log);
         }
         steps = k + 1;
-        metrics.update_lanes(true, t_next, system.squared_errors(&run.inputs, &run.x));
+        metrics.update_lanes(true, t_next, system.squared_errors(&run.inputs, run.x()));
         if steps % scenario.record_every == 0 || steps == n_steps {
-            let snapshot = Snapshot::of(&mut system, &run.inputs, &run.x);
-            trace.push(&layout, (t_next, &run.x), snapshot);
+            let snapshot = Snapshot::of(&mut system, &run.inputs, run.x());
+            trace.push(&layout, (t_next, run.x()), snapshot);
         }
     }
     let last_time = steps as f64 * h;
     if failure.is_some() && trace.time.last() != Some(&last_time) {
         // The last finite state belongs to the partial result even off the record grid.
-        let snapshot = Snapshot::of(&mut system, &run.inputs, &run.x);
-        trace.push(&layout, (last_time, &run.x), snapshot);
+        let snapshot = Snapshot::of(&mut system, &run.inputs, run.x());
+        trace.push(&layout, (last_time, run.x()), snapshot);
     }
     log.extend(schedule.and_then(|s| s.summary("M")));
     Ok(OutputSimulation {

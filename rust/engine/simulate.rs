@@ -5,16 +5,18 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use crate::engine::after_step::AfterStep;
+use crate::engine::arithmetic::{fused_available, Arithmetic, Fused, Portable};
 use crate::engine::compiled::Compiled;
 use crate::engine::dims::{with_dims, Dims, Dynamic};
 use crate::engine::dynamics::{ClosedLoop, Inputs, Observation};
 use crate::engine::excitation::ExcitationMeter;
 use crate::engine::integrate::{Stepper, System};
+use crate::engine::isa::{isa, Isa};
 use crate::engine::layout::{ControllerKind, Layout};
 use crate::engine::metrics::{Metrics, MetricsAccumulator};
 use crate::engine::noise::NoiseSource;
 use crate::error::{Error, Result};
-use crate::model::scenario::{Prepared, Scenario};
+use crate::model::scenario::{ArithmeticMode, Prepared, Scenario};
 
 /// The recorded trajectory, time-first and flattened row-major.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -114,19 +116,77 @@ pub(crate) const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
 /// [`run_prepared`] that stops (with `failure = Some(Error::Cancelled)`) soon after `cancel`
 /// is set: the flag is read every `CANCEL_CHECK_INTERVAL` steps.
 pub fn run_prepared_cancellable(prepared: &Prepared, cancel: Option<&AtomicBool>) -> Simulation {
-    with_dims!(prepared, dims => run_with(prepared, dims, cancel))
+    run_prepared_on(prepared, cancel, isa())
+}
+
+/// [`run_prepared_cancellable`] with the loop built for `isa` (or the best one below it this
+/// CPU runs): for tests and benchmarks, as every build gives the same numbers.
+pub fn run_prepared_on(prepared: &Prepared, cancel: Option<&AtomicBool>, isa: Isa) -> Simulation {
+    with_dims!(prepared, dims => run_dispatched(prepared, dims, cancel, isa))
 }
 
 /// Runs with the generic sizes [`Dynamic`] only (for tests that compare both paths).
 pub fn run_prepared_dynamic(prepared: &Prepared) -> Simulation {
-    run_with(prepared, Dynamic::of(prepared), None)
+    run_dispatched(prepared, Dynamic::of(prepared), None, isa())
 }
 
-fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) -> Simulation {
+/// The loop built for AVX2 where the CPU has it (AVX-512 adds nothing at one run's sizes: its
+/// state fills a few AVX2 registers), the baseline build otherwise; with fused arithmetic
+/// where the scenario asks for it and the CPU has FMA (`arithmetic.rs`).
+fn run_dispatched<D: Dims>(
+    prepared: &Prepared,
+    dims: D,
+    cancel: Option<&AtomicBool>,
+    isa: Isa,
+) -> Simulation {
+    let fused = prepared.scenario.arithmetic == ArithmeticMode::Fast && fused_available(isa);
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        _ if fused => {
+            // SAFETY: the CPU supports AVX2 and FMA (`fused_available`).
+            unsafe { run_fused(prepared, dims, cancel) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 | Isa::Avx2 if std::arch::is_x86_feature_detected!("avx2") => {
+            // SAFETY: the CPU supports AVX2 (checked in the guard).
+            unsafe { run_avx2(prepared, dims, cancel) }
+        }
+        _ => run_with::<D, Portable>(prepared, dims, cancel),
+    }
+}
+
+/// [`run_with`] with arithmetic `$arithmetic`, compiled with the instruction sets `$features`
+/// enabled (callers check that the CPU has them): AVX2 vectorises the integrator's updates
+/// four wide; FMA is what the fused arithmetic needs.
+macro_rules! loop_for {
+    ($name:ident, $arithmetic:ty, $features:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $features)]
+        unsafe fn $name<D: Dims>(
+            prepared: &Prepared,
+            dims: D,
+            cancel: Option<&AtomicBool>,
+        ) -> Simulation {
+            run_with::<D, $arithmetic>(prepared, dims, cancel)
+        }
+    };
+}
+loop_for!(run_avx2, Portable, "avx2");
+loop_for!(run_fused, Fused, "avx2,fma");
+
+/// The loop itself, inlined into each instruction set's build.
+#[inline(always)]
+fn run_with<D: Dims, A: Arithmetic>(
+    prepared: &Prepared,
+    dims: D,
+    cancel: Option<&AtomicBool>,
+) -> Simulation {
     let scenario = &prepared.scenario;
     let compiled = Compiled::of(prepared);
-    let mut system = ClosedLoop::from_runs(&[(prepared, &compiled)], dims);
+    let mut system: ClosedLoop<D, f64, A> = ClosedLoop::from_runs(&[(prepared, &compiled)], dims);
     let mut after_step = AfterStep::new(prepared, &compiled);
+    // Without after-step operations the loop skips the call (not inlined: ~10 % of a step).
+    let pipeline = !after_step.is_empty();
     let layout = prepared.layout;
     let h = scenario.dt;
     let n_steps = prepared.n_steps;
@@ -165,7 +225,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
         .as_ref()
         .map(|m| NoiseSource::new(&m.std, m.seed));
     let mut sample = vec![0.0; dims.n()];
-    let mut draw_noise = |system: &mut ClosedLoop<D>, sample: &mut [f64]| {
+    let mut draw_noise = |system: &mut ClosedLoop<D, f64, A>, sample: &mut [f64]| {
         if let Some(source) = &mut noise {
             source.sample(sample);
             system.set_noise(sample);
@@ -179,10 +239,10 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
     // θ̂, α and u of the current state and its row of the record at time `$t`.
     macro_rules! record {
         ($t:expr) => {{
-            system.observe(&run.inputs, &run.x, &mut observation);
+            system.observe(&run.inputs, run.x(), &mut observation);
             trace.push(
                 &layout,
-                ($t, &run.x),
+                ($t, run.x()),
                 &run.inputs,
                 &observation,
                 &mut meter,
@@ -190,9 +250,9 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
             );
         }};
     }
-    let changes = after_step.start(&layout, (h, &mut run.x), Some(&mut log));
+    let changes = after_step.start(&layout, (h, run.x_mut()), Some(&mut log));
     system.apply_changes(0, changes);
-    metrics.update_lanes(true, 0.0, system.squared_errors(&run.inputs, &run.x));
+    metrics.update_lanes(true, 0.0, system.squared_errors(&run.inputs, run.x()));
     record!(0.0);
 
     let mut failure = None;
@@ -208,7 +268,7 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
             draw_noise(&mut system, &mut sample);
         }
         run.advance(&mut system, k as u64);
-        let next = &run.x_next[..system.dim()];
+        let next = &run.x_next()[..system.dim()];
         if any_outside(next, scenario.divergence_bound) {
             failure = Some(divergence_error(
                 next,
@@ -220,9 +280,12 @@ fn run_with<D: Dims>(prepared: &Prepared, dims: D, cancel: Option<&AtomicBool>) 
         }
         run.accept();
         steps = k + 1;
-        let changes = after_step.apply(&layout, (t_next, h, &mut run.x), &sample, Some(&mut log));
-        system.apply_changes(0, changes);
-        metrics.update_lanes(true, t_next, system.squared_errors(&run.inputs, &run.x));
+        if pipeline {
+            let changes =
+                after_step.apply(&layout, (t_next, h, run.x_mut()), &sample, Some(&mut log));
+            system.apply_changes(0, changes);
+        }
+        metrics.update_lanes(true, t_next, system.squared_errors(&run.inputs, run.x()));
         if steps % scenario.record_every == 0 || steps == n_steps {
             record!(t_next);
         }

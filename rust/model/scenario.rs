@@ -250,6 +250,19 @@ pub struct Scenario {
     pub record_excitation: bool,
     /// Noise on the measured plant state, or `None`.
     pub measurement_noise: Option<MeasurementNoise>,
+    /// How the loop multiplies and adds (`engine/arithmetic.rs`).
+    pub arithmetic: ArithmeticMode,
+}
+
+/// The arithmetic a run asks for.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum ArithmeticMode {
+    /// Separate multiplications and additions: the same bits on every CPU and build.
+    #[default]
+    Portable,
+    /// Fused multiply-add where the CPU has it (AVX2 and FMA), portable elsewhere: faster,
+    /// the same bits on every CPU with FMA, different from portable by rounding.
+    Fast,
 }
 
 /// A validated scenario with everything the step loop needs precomputed.
@@ -284,7 +297,7 @@ impl Scenario {
     /// A scenario with the Python `Scenario`'s defaults for everything but its parts: dt =
     /// 1e-3, every step recorded, RK4, tolerances 0.02 (relative, parameters) and 1e-2
     /// (tracking), divergence bound 1e8, E's singular value recorded, no Gram integral, no
-    /// measurement noise.
+    /// measurement noise, portable arithmetic.
     pub fn new(
         plant: Plant,
         reference: ReferenceModel,
@@ -307,6 +320,7 @@ impl Scenario {
             accumulate_excitation: false,
             record_excitation: true,
             measurement_noise: None,
+            arithmetic: ArithmeticMode::Portable,
         }
     }
 

@@ -13,8 +13,8 @@ use crate::engine::metrics::Metrics;
 use crate::engine::simulate::{Simulation, Stats};
 use crate::error::{Error, Result};
 use crate::model::scenario::{
-    Actuator, AdaptiveLaw, Controller, Estimator, MeasurementNoise, Method, Modification, Plant,
-    ReferenceModel, Scenario, SwitchingRule, Tuning,
+    Actuator, AdaptiveLaw, ArithmeticMode, Controller, Estimator, MeasurementNoise, Method,
+    Modification, Plant, ReferenceModel, Scenario, SwitchingRule, Tuning,
 };
 use crate::model::signal::{Primitive, Signal};
 
@@ -228,7 +228,24 @@ pub fn scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<Scenario> {
             .optional("measurement_noise")?
             .map(|noise| noise_from_node(&noise))
             .transpose()?,
+        arithmetic: root
+            .optional("arithmetic")?
+            .map(|node| arithmetic_from_node(&node))
+            .transpose()?
+            .unwrap_or_default(),
     })
+}
+
+/// `"portable"` or `"fast"` (absent means portable, so that older specifications and their
+/// stored sweeps' keys stay what they were).
+pub(super) fn arithmetic_from_node(node: &Node<'_>) -> Result<ArithmeticMode> {
+    choice(
+        node,
+        [
+            ("portable", ArithmeticMode::Portable),
+            ("fast", ArithmeticMode::Fast),
+        ],
+    )
 }
 
 /// A `NoiseSpec`: `{"std": [...], "seed": int}`.
@@ -241,12 +258,17 @@ pub(super) fn noise_from_node(noise: &Node<'_>) -> Result<MeasurementNoise> {
 
 /// `"rk4"` or `"euler"`.
 pub(super) fn method_from_node(node: &Node<'_>) -> Result<Method> {
+    choice(node, [("rk4", Method::Rk4), ("euler", Method::Euler)])
+}
+
+/// The value named by the string at `node`, one of two.
+fn choice<T: Copy>(node: &Node<'_>, [(a, first), (b, second)]: [(&str, T); 2]) -> Result<T> {
     match node.string()?.as_str() {
-        "rk4" => Ok(Method::Rk4),
-        "euler" => Ok(Method::Euler),
+        name if name == a => Ok(first),
+        name if name == b => Ok(second),
         other => Err(Error::config(
             &node.path,
-            format!("expected \"rk4\" or \"euler\", got {other:?}"),
+            format!("expected {a:?} or {b:?}, got {other:?}"),
         )),
     }
 }

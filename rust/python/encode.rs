@@ -6,8 +6,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::model::scenario::{
-    Actuator, AdaptiveLaw, Controller, Estimator, Method, Modification, Plant, ReferenceModel,
-    Scenario, Tuning,
+    Actuator, AdaptiveLaw, ArithmeticMode, Controller, Estimator, Method, Modification, Plant,
+    ReferenceModel, Scenario, Tuning,
 };
 use crate::model::signal::{Primitive, Signal};
 
@@ -255,6 +255,10 @@ pub fn scenario_to_spec<'py>(py: Python<'py>, scenario: &Scenario) -> PyResult<D
             out.set_item("measurement_noise", n)?;
         }
         None => out.set_item("measurement_noise", py.None())?,
+    }
+    // Written only when fast, as `mmac._spec` does: portable is the absent default.
+    if scenario.arithmetic == ArithmeticMode::Fast {
+        out.set_item("arithmetic", "fast")?;
     }
     Ok(out)
 }

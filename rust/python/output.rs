@@ -7,11 +7,12 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::convert::{
-    estimator_from_node, method_from_node, noise_from_node, signal_from_node, write_status, Node,
+    arithmetic_from_node, estimator_from_node, method_from_node, noise_from_node, signal_from_node,
+    write_status, Node,
 };
 use crate::engine::output_loop::OutputSimulation;
 use crate::error::{Error, Result};
-use crate::model::scenario::Estimator;
+use crate::model::scenario::{ArithmeticMode, Estimator};
 use crate::model::signal::Signal;
 use crate::model::transfer::{OutputBank, OutputScenario, TransferPlant, TransferReference};
 
@@ -117,6 +118,19 @@ pub fn output_scenario_from_spec(spec: &Bound<'_, PyAny>) -> Result<OutputScenar
             .optional("measurement_noise")?
             .map(|noise| noise_from_node(&noise))
             .transpose()?,
+    })
+    .and_then(|scenario| {
+        // The input-output loop computes portably only (so far).
+        match root.optional("arithmetic")? {
+            Some(node) if arithmetic_from_node(&node)? == ArithmeticMode::Fast => {
+                Err(Error::config(
+                    &node.path,
+                    "input-output scenarios compute in portable arithmetic only (so far); \
+                     use \"portable\"",
+                ))
+            }
+            _ => Ok(scenario),
+        }
     })
 }
 

@@ -10,9 +10,10 @@
 //! loop is compiled three times — for AVX-512, for AVX2 and for baseline x86-64 (SSE2) — and
 //! the best one the CPU supports is picked at run time, so one wheel runs anywhere.
 //!
-//! Every operation on a lane is the scalar path's, in the same order, with no fused
-//! multiply-add, so every lane's result equals `simulate` of that run bit for bit on every CPU
-//! (tested), and the choice of kernel never changes a number.
+//! Every operation on a lane is the scalar path's, in the same order and the same arithmetic
+//! (portable, or fused in both), so every lane's result equals `simulate` of that run bit for
+//! bit (tested on every instruction set of the CPU), and the choice of kernel never changes a
+//! number.
 //!
 //! Scope: every feature of the scalar loop; runs with a recorded trajectory or an excitation
 //! Gram integral stay on the scalar path (the batch engine sends them there).
@@ -21,17 +22,19 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use crate::engine::after_step::AfterStep;
+use crate::engine::arithmetic::{fused_available, Arithmetic, Fused, Portable};
 use crate::engine::compiled::Compiled;
 use crate::engine::dims::{with_dims, Dims};
 use crate::engine::dynamics::ClosedLoop;
 use crate::engine::integrate::Stepper;
+pub use crate::engine::isa::{isa, Isa};
 pub use crate::engine::lane::LANES;
 use crate::engine::lane::{Lane, LaneMask, Lanes};
 use crate::engine::metrics::{Metrics, MetricsAccumulator};
 use crate::engine::noise::NoiseSource;
 use crate::error::Error;
 use crate::laws::robust::ParameterBox;
-use crate::model::scenario::Prepared;
+use crate::model::scenario::{ArithmeticMode, Prepared};
 
 /// Steps between two looks at the cancellation flag.
 const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
@@ -55,8 +58,8 @@ pub fn supports(prepared: &Prepared) -> bool {
     !scenario.accumulate_excitation && scenario.record_every >= prepared.n_steps.max(1)
 }
 
-/// Whether two runs can share one ensemble: the same sizes, step count, method, law structure
-/// and extras, the same signals (reference input, time variation of θ_p, disturbances) and
+/// Whether two runs can share one ensemble: the same sizes, step count, method, arithmetic,
+/// law structure and extras, the same signals (reference input, time variation of θ_p, disturbances) and
 /// actuator; their numbers may differ.
 pub fn compatible((a, compiled_a): Run<'_>, (b, compiled_b): Run<'_>) -> bool {
     let (sa, sb) = (&a.scenario, &b.scenario);
@@ -80,6 +83,7 @@ pub fn compatible((a, compiled_a): Run<'_>, (b, compiled_b): Run<'_>) -> bool {
         && sa.plant.state_disturbance == sb.plant.state_disturbance
         && sa.plant.actuator == sb.plant.actuator
         && sa.measurement_noise.is_some() == sb.measurement_noise.is_some()
+        && sa.arithmetic == sb.arithmetic
         && sa.uses_robustness_extras() == sb.uses_robustness_extras()
         && compiled_a.same_structure(compiled_b, a, b)
         && varying(a) == varying(b)
@@ -98,96 +102,61 @@ pub fn run_ensemble(
     with_dims!(runs[0].0, dims => run_dispatched(dims, runs, cancel, isa))
 }
 
-/// An instruction set the kernel is built for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Isa {
-    Avx512,
-    Avx2,
-    Baseline,
-}
-
-impl Isa {
-    /// Every instruction set this CPU runs, best first (for tests and benchmarks).
-    pub fn available() -> Vec<Isa> {
-        let mut isas = Vec::new();
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                isas.push(Isa::Avx512);
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                isas.push(Isa::Avx2);
-            }
-        }
-        isas.push(Isa::Baseline);
-        isas
-    }
-}
-
-/// The best kernel this CPU runs, unless the environment variable `MMAC_SIMD` asks for a
-/// lesser one (`avx2` or `baseline`; for tests and benchmarks: every kernel gives the same
-/// numbers). A request the CPU cannot honour falls back to what it can.
-pub fn isa() -> Isa {
-    // 2: anything, 1: up to AVX2, 0: baseline.
-    let ceiling = match std::env::var("MMAC_SIMD").as_deref() {
-        Ok("baseline") => 0,
-        Ok("avx2") => 1,
-        _ => 2,
-    };
-    #[cfg(target_arch = "x86_64")]
-    {
-        if ceiling >= 2 && std::arch::is_x86_feature_detected!("avx512f") {
-            return Isa::Avx512;
-        }
-        if ceiling >= 1 && std::arch::is_x86_feature_detected!("avx2") {
-            return Isa::Avx2;
-        }
-    }
-    let _ = ceiling;
-    Isa::Baseline
-}
-
-/// The CPU-specific build of the kernel: AVX-512, AVX2 or baseline.
+/// The CPU-specific build of the kernel: AVX-512, AVX2 or baseline, each with fused
+/// arithmetic too where the runs ask for it and the CPU has FMA (`arithmetic.rs`).
 fn run_dispatched<D: Dims>(
     dims: D,
     runs: &[Run<'_>],
     cancel: &AtomicBool,
     isa: Isa,
 ) -> Option<(Vec<LaneOutcome>, f64)> {
+    let fused = runs[0].0.scenario.arithmetic == ArithmeticMode::Fast && fused_available(isa);
     // The features are checked again here (a cached lookup), so a caller's `Isa` can never
     // run instructions the CPU lacks.
     match isa {
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 if std::arch::is_x86_feature_detected!("avx512f") => {
-            // SAFETY: the CPU supports AVX-512F (checked in the guard).
-            unsafe { run_avx512(dims, runs, cancel) }
+            if fused {
+                // SAFETY: the CPU supports AVX-512F and FMA (the guard, `fused_available`).
+                unsafe { run_avx512_fused(dims, runs, cancel) }
+            } else {
+                // SAFETY: the CPU supports AVX-512F (checked in the guard).
+                unsafe { run_avx512(dims, runs, cancel) }
+            }
         }
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 | Isa::Avx2 if std::arch::is_x86_feature_detected!("avx2") => {
-            // SAFETY: the CPU supports AVX2 (checked in the guard).
-            unsafe { run_avx2(dims, runs, cancel) }
+            if fused {
+                // SAFETY: the CPU supports AVX2 and FMA (the guard, `fused_available`).
+                unsafe { run_avx2_fused(dims, runs, cancel) }
+            } else {
+                // SAFETY: the CPU supports AVX2 (checked in the guard).
+                unsafe { run_avx2(dims, runs, cancel) }
+            }
         }
-        _ => run_kernel(dims, runs, cancel),
+        _ => run_kernel::<D, Portable>(dims, runs, cancel),
     }
 }
 
-/// The kernel compiled with the instruction set `$feature` enabled (callers check that the CPU
-/// has it).
+/// The kernel with arithmetic `$arithmetic`, compiled with the instruction sets `$features`
+/// enabled (callers check that the CPU has them).
 macro_rules! kernel_for {
-    ($name:ident, $feature:literal) => {
+    ($name:ident, $arithmetic:ty, $features:literal) => {
         #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = $feature)]
+        #[target_feature(enable = $features)]
         unsafe fn $name<D: Dims>(
             dims: D,
             runs: &[Run<'_>],
             cancel: &AtomicBool,
         ) -> Option<(Vec<LaneOutcome>, f64)> {
-            run_kernel(dims, runs, cancel)
+            run_kernel::<D, $arithmetic>(dims, runs, cancel)
         }
     };
 }
-kernel_for!(run_avx512, "avx512f");
-kernel_for!(run_avx2, "avx2");
+kernel_for!(run_avx512, Portable, "avx512f");
+kernel_for!(run_avx2, Portable, "avx2");
+kernel_for!(run_avx512_fused, Fused, "avx512f,fma");
+kernel_for!(run_avx2_fused, Fused, "avx2,fma");
 
 /// The lanes' measurement noise: one generator per lane (each run its own seed), drawn into
 /// per-lane rows (the after-step switcher reads its lane's) and packed into lanes.
@@ -235,7 +204,7 @@ impl LaneNoise {
 /// The lockstep loop: one step on all lanes, divergence per lane, the after-step operations
 /// lane by lane, metrics on all lanes.
 #[inline(always)]
-fn run_kernel<D: Dims>(
+fn run_kernel<D: Dims, A: Arithmetic>(
     dims: D,
     runs: &[Run<'_>],
     cancel: &AtomicBool,
@@ -247,7 +216,7 @@ fn run_kernel<D: Dims>(
     let dim = dims.state_dim();
     let h = scenario.dt;
     let bound = scenario.divergence_bound;
-    let mut system: ClosedLoop<D, Lanes> = ClosedLoop::from_runs(runs, dims);
+    let mut system: ClosedLoop<D, Lanes, A> = ClosedLoop::from_runs(runs, dims);
     // Padding lanes repeat the last run, after-step operations and noise included.
     let mut after_steps: Vec<AfterStep> = (0..LANES)
         .map(|l| {
@@ -295,7 +264,7 @@ fn run_kernel<D: Dims>(
                         continue;
                     }
                     for c in footprint.clone() {
-                        lane_state[c] = stepper.x[c].0[l];
+                        lane_state[c] = stepper.x()[c].0[l];
                     }
                     let changes = {
                         let $lane_noise: &[f64] = if noise.sources.is_empty() {
@@ -309,7 +278,7 @@ fn run_kernel<D: Dims>(
                     };
                     system.apply_changes(l, changes);
                     for c in footprint.clone() {
-                        stepper.x[c].0[l] = lane_state[c];
+                        stepper.x_mut()[c].0[l] = lane_state[c];
                     }
                 }
             }
@@ -324,7 +293,7 @@ fn run_kernel<D: Dims>(
     metrics.update_lanes(
         alive,
         0.0,
-        system.squared_errors(&stepper.inputs, &stepper.x),
+        system.squared_errors(&stepper.inputs, stepper.x()),
     );
     for k in 0..first.n_steps {
         if k % CANCEL_CHECK_INTERVAL == 0 && cancel.load(Ordering::Relaxed) {
@@ -337,11 +306,11 @@ fn run_kernel<D: Dims>(
         }
         stepper.advance(&mut system, k as u64);
         let t_next = (k + 1) as f64 * h;
-        let dying = dying_lanes(&stepper.x_next[..dim], alive, bound_lanes);
+        let dying = dying_lanes(&stepper.x_next()[..dim], alive, bound_lanes);
         if dying.0.iter().any(|&d| d) {
             for l in (0..LANES).filter(|&l| dying.0[l]) {
                 // The same error as the scalar path, from this lane's state.
-                let state: Vec<f64> = stepper.x_next.iter().map(|c| c.0[l]).collect();
+                let state: Vec<f64> = stepper.x_next()[..dim].iter().map(|c| c.0[l]).collect();
                 failures[l] = Some(crate::engine::simulate::divergence_error(
                     &state, &layout, bound, t_next,
                 ));
@@ -354,12 +323,12 @@ fn run_kernel<D: Dims>(
             some_dead = true;
         }
         if some_dead {
-            let Stepper { x, x_next, .. } = &mut stepper;
+            let (x, x_next) = stepper.x_and_next_mut();
             keep_dead_lanes(x, x_next, alive);
         }
         stepper.accept();
         if let Some(parameter_box) = &parameter_box {
-            parameter_box.apply(&mut stepper.x);
+            parameter_box.apply(stepper.x_mut());
         }
         after_step_lanes!(after, state, lane_noise => {
             after.apply(&layout, (t_next, h, state), lane_noise, None)
@@ -367,7 +336,7 @@ fn run_kernel<D: Dims>(
         metrics.update_lanes(
             alive,
             t_next,
-            system.squared_errors(&stepper.inputs, &stepper.x),
+            system.squared_errors(&stepper.inputs, stepper.x()),
         );
     }
     let wall_time = started.elapsed().as_secs_f64();

@@ -151,7 +151,7 @@ fn kernel(runs: &[&PreparedOutput], cancel: &AtomicBool) -> Option<(Vec<LaneOutc
     metrics.update_lanes(
         alive,
         0.0,
-        system.squared_errors(&stepper.inputs, &stepper.x),
+        system.squared_errors(&stepper.inputs, stepper.x()),
     );
     for k in 0..first.n_steps {
         if k % CANCEL_CHECK_INTERVAL == 0 && cancel.load(Ordering::Relaxed) {
@@ -162,11 +162,11 @@ fn kernel(runs: &[&PreparedOutput], cancel: &AtomicBool) -> Option<(Vec<LaneOutc
         }
         stepper.advance(&mut system, k as u64);
         let t_next = (k + 1) as f64 * h;
-        let dying = dying_lanes(&stepper.x_next[..dim], alive, bound);
+        let dying = dying_lanes(&stepper.x_next()[..dim], alive, bound);
         if dying.0.iter().any(|&d| d) {
             for l in (0..LANES).filter(|&l| dying.0[l]) {
                 // The scalar loop's error, from this lane's state.
-                let state: Vec<f64> = stepper.x_next[..dim].iter().map(|c| c.0[l]).collect();
+                let state: Vec<f64> = stepper.x_next()[..dim].iter().map(|c| c.0[l]).collect();
                 failures[l] = Some(divergence_error_named(
                     &state,
                     run(l).scenario.divergence_bound,
@@ -182,15 +182,15 @@ fn kernel(runs: &[&PreparedOutput], cancel: &AtomicBool) -> Option<(Vec<LaneOutc
             some_dead = true;
         }
         if some_dead {
-            let Stepper { x, x_next, .. } = &mut stepper;
+            let (x, x_next) = stepper.x_and_next_mut();
             keep_dead_lanes(x, x_next, alive);
         }
         stepper.accept();
-        system.clamp(&mut stepper.x);
+        system.clamp(stepper.x_mut());
         metrics.update_lanes(
             alive,
             t_next,
-            system.squared_errors(&stepper.inputs, &stepper.x),
+            system.squared_errors(&stepper.inputs, stepper.x()),
         );
     }
     let wall_time = started.elapsed().as_secs_f64();

@@ -1,18 +1,19 @@
 //! The ensemble kernel runs every feature of the single-run loop, bit for bit: for each
 //! feature a sweep whose lanes differ (θ_p, gains, initial states, seeds), with one lane that
 //! diverges within a few steps, goes through the kernel on every instruction set this CPU has
-//! and must give each run's `simulate` metrics, failure message and step count exactly.
+//! and must give each run's `simulate` metrics, failure message and step count exactly. The
+//! single-run loop itself, built for each instruction set too, gives the same bits on each.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 
 use mmac::engine::compiled::Compiled;
 use mmac::engine::integrate::Method;
 use mmac::engine::metrics::Metrics;
-use mmac::engine::simulate::run_prepared;
+use mmac::engine::simulate::{run_prepared, run_prepared_on, Simulation};
 use mmac::model::paper::{example1, example1_second_level, EXAMPLE1_MODELS};
 use mmac::model::scenario::{
-    Actuator, Controller, Estimator, MeasurementNoise, Modification, Scenario, SwitchingRule,
-    Tuning,
+    Actuator, ArithmeticMode, Controller, Estimator, MeasurementNoise, Modification, Scenario,
+    SwitchingRule, Tuning,
 };
 use mmac::model::signal::{Primitive, Signal};
 use mmac::sweep::batch::{run_batch, Batch, Engine};
@@ -281,10 +282,22 @@ fn sweep(base: &Scenario) -> Batch {
     }
 }
 
+/// Every feature, once in each arithmetic.
+fn features_in_both_arithmetics() -> Vec<(String, Scenario)> {
+    let mut cases = Vec::new();
+    for arithmetic in [ArithmeticMode::Portable, ArithmeticMode::Fast] {
+        for (name, mut scenario) in features() {
+            scenario.arithmetic = arithmetic;
+            cases.push((format!("{name} ({arithmetic:?})"), scenario));
+        }
+    }
+    cases
+}
+
 #[test]
 fn every_feature_runs_in_the_ensemble_kernel_bit_for_bit_on_every_isa() {
     let cancel = AtomicBool::new(false);
-    for (name, base) in features() {
+    for (name, base) in features_in_both_arithmetics() {
         let batch = sweep(&base);
         let prepared: Vec<_> = (0..RUNS)
             .map(|run| batch.scenario(run).prepare().expect("valid run"))
@@ -309,6 +322,12 @@ fn every_feature_runs_in_the_ensemble_kernel_bit_for_bit_on_every_isa() {
                     ensemble::run_ensemble(group, &cancel, isa).expect("not cancelled");
                 outcomes.extend(lanes);
             }
+            // The single-run loop on the same instruction set (a fast run computes portably
+            // on the baseline one, which has no FMA).
+            let alone: Vec<_> = prepared
+                .iter()
+                .map(|p| run_prepared_on(p, None, isa))
+                .collect();
             for (run, (outcome, scalar)) in outcomes.iter().zip(&alone).enumerate() {
                 let at = format!("{name}, {isa:?}, run {run}");
                 assert_eq!(bits(&outcome.metrics), bits(&scalar.metrics), "{at}");
@@ -323,10 +342,78 @@ fn every_feature_runs_in_the_ensemble_kernel_bit_for_bit_on_every_isa() {
     }
 }
 
+/// Every recorded number of a run and its metrics, as bits.
+fn record_bits(simulation: &Simulation) -> Vec<u64> {
+    let t = &simulation.trace;
+    [
+        &t.time,
+        &t.x_p,
+        &t.x_m,
+        &t.theta_hat,
+        &t.theta_p,
+        &t.u,
+        &t.alpha,
+        &t.theta_models,
+        &t.k,
+        &t.e_matrix_min_singular,
+    ]
+    .iter()
+    .flat_map(|values| values.iter().map(|v| v.to_bits()))
+    .chain(bits(&simulation.metrics))
+    .collect()
+}
+
+/// Portable runs give the same bits on every instruction set; fast runs too on every one with
+/// FMA, and on the baseline build (no FMA) exactly the portable bits.
+#[test]
+fn the_single_run_loop_gives_the_same_bits_on_every_isa() {
+    for (name, base) in features_in_both_arithmetics() {
+        let batch = sweep(&base);
+        for run in [0, 2, 5] {
+            let mut scenario = batch.scenario(run);
+            scenario.record_every = 7;
+            let prepared = scenario.prepare().expect("valid run");
+            let portable = Scenario {
+                arithmetic: ArithmeticMode::Portable,
+                ..scenario.clone()
+            }
+            .prepare()
+            .expect("valid run");
+            let baseline = run_prepared_on(&prepared, None, Isa::Baseline);
+            let portable = run_prepared_on(&portable, None, Isa::Baseline);
+            assert_eq!(
+                record_bits(&baseline),
+                record_bits(&portable),
+                "{name}, baseline"
+            );
+            let best = run_prepared_on(&prepared, None, Isa::available()[0]);
+            for isa in Isa::available() {
+                let simulation = run_prepared_on(&prepared, None, isa);
+                let expected = if isa == Isa::Baseline {
+                    &baseline
+                } else {
+                    &best
+                };
+                let at = format!("{name}, {isa:?}, run {run}");
+                assert_eq!(record_bits(&simulation), record_bits(expected), "{at}");
+                assert_eq!(simulation.message(), expected.message(), "{at}");
+                assert_eq!(simulation.log, expected.log, "{at}");
+            }
+            if scenario.arithmetic == ArithmeticMode::Portable {
+                assert_eq!(
+                    record_bits(&best),
+                    record_bits(&baseline),
+                    "{name}, run {run}"
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn a_sweep_of_every_feature_goes_through_the_ensemble_and_equals_the_scalar_engine() {
     let (cancel, done) = (AtomicBool::new(false), AtomicUsize::new(0));
-    for (name, base) in features() {
+    for (name, base) in features_in_both_arithmetics() {
         let batch = sweep(&base);
         let scalar = run_batch(&batch, 0..RUNS, 1, Engine::Scalar, &cancel, &done).unwrap();
         let auto = run_batch(&batch, 0..RUNS, 2, Engine::Auto, &cancel, &done).unwrap();
@@ -356,14 +443,18 @@ fn runs_of_different_structure_are_not_packed_together() {
         std: vec![0.01, 0.01],
         seed: 3,
     });
-    let prepared: Vec<_> = [&base, &sigma, &lagged, &noisy]
+    let fast = Scenario {
+        arithmetic: ArithmeticMode::Fast,
+        ..base.clone()
+    };
+    let prepared: Vec<_> = [&base, &sigma, &lagged, &noisy, &fast]
         .iter()
         .map(|s| s.prepare().unwrap())
         .collect();
     let compiled: Vec<Compiled> = prepared.iter().map(Compiled::of).collect();
     let run = |i: usize| (&prepared[i], &compiled[i]);
     assert!(ensemble::compatible(run(0), run(0)));
-    for other in 1..4 {
+    for other in 1..5 {
         assert!(!ensemble::compatible(run(0), run(other)), "case {other}");
     }
 }

@@ -24,7 +24,10 @@ from .robust import Actuator, FirstOrderLag, SecondOrderLag
 from .signals import Signal, as_signal
 from .transfer import OUTPUT_CONTROLLERS, OutputReferenceModel, OutputSecondLevel, TransferFunctionPlant
 
-__all__ = ["Plant", "ReferenceModel", "Scenario"]
+__all__ = ["ARITHMETIC", "Plant", "ReferenceModel", "Scenario"]
+
+#: The values of ``Scenario.arithmetic`` (``rust/engine/arithmetic.rs``).
+ARITHMETIC = ("portable", "fast")
 
 
 @dataclass(frozen=True)
@@ -216,6 +219,13 @@ class Scenario:
         the metrics measure the true errors. With a :class:`mmac.TransferFunctionPlant` it is
         noise on the measured output (one standard deviation): the filters, the models' errors
         and the controller see y + nu; ``result.y`` and the metrics are the true output's.
+    arithmetic : {"portable", "fast"}
+        How the Rust engine multiplies and adds. ``"portable"`` (default): every product and
+        sum rounded separately, the same bits on every CPU. ``"fast"``: fused multiply-add
+        in the vector field and the integrator where the CPU has FMA (x86-64-v3 and up;
+        portable elsewhere), faster and the same bits on every CPU with FMA, but different
+        from portable by rounding (``docs/conventions.md`` gives the measured drift). The
+        NumPy backend and input-output scenarios compute portably only and refuse ``"fast"``.
     """
 
     plant: Union[Plant, TransferFunctionPlant]
@@ -232,6 +242,7 @@ class Scenario:
     accumulate_excitation: bool = False
     record_excitation: bool = True
     measurement_noise: Optional[GaussianNoise] = None
+    arithmetic: str = "portable"
 
     def __post_init__(self) -> None:
         if isinstance(self.plant, TransferFunctionPlant):
@@ -247,6 +258,8 @@ class Scenario:
         for name in ("t_final", "dt", "parameter_tolerance", "tracking_tolerance", "divergence_bound"):
             object.__setattr__(self, name, number(getattr(self, name), name))
         object.__setattr__(self, "record_every", integer(self.record_every, "record_every", 0))
+        if self.arithmetic not in ARITHMETIC:
+            raise fail("arithmetic", f"expected one of {ARITHMETIC}, got {self.arithmetic!r}")
         for name in ("accumulate_excitation", "record_excitation"):
             flag = getattr(self, name)
             if not isinstance(flag, (bool, np.bool_)):

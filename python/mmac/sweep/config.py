@@ -40,6 +40,7 @@ every method takes ``modification = { kind = "sigma", sigma = 0.1 }`` (or ``"e"`
 A ``second_level`` method takes ``estimator = "differential"`` (the default),
 ``{ kind = "forgetting", sigma = 0.1 }`` or ``{ kind = "algebraic", at = [0.5] }`` (with
 ``every_step``, ``min_singular``, ``pair_spacing`` as :class:`mmac.Algebraic` has them).
+``scenario.arithmetic = "fast"`` runs with fused multiply-add (``mmac.Scenario.arithmetic``).
 
 Input-output scenarios (issue 13): ``scenario.plant = { numerator = [2.0, 6.0], denominator =
 [1.0, -1.0, 2.0] }`` (a :class:`mmac.TransferFunctionPlant`, with ``x0`` and
@@ -113,6 +114,7 @@ _SCENARIO_KEYS = {
     "tracking_tolerance",
     "divergence_bound",
     "measurement_noise",
+    "arithmetic",
 }
 _LAW_KEYS = {"modification", "normalized"}
 _METHOD_KEYS = {

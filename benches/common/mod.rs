@@ -1,0 +1,52 @@
+//! The scenarios the Rust benches time and count: Example 1 of the paper at (n, N) = (2, 3) and
+//! a fourth-order analogue with five models at (4, 5), same input.
+
+use mmac::model::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
+use mmac::model::scenario::{Controller, Scenario};
+use mmac::model::signal::Signal;
+
+/// Example 1 for n = 2, the fourth-order analogue for n = 4, with `controller` one of
+/// "adaptive" and "fixed" (second level over the bank) or "indirect" (first level), RK4 with
+/// dt = 1e-3 for `steps` steps, recording every `record_every` steps.
+pub fn scenario(n: usize, controller: &str, steps: usize, record_every: usize) -> Scenario {
+    let (theta_p, theta_m, models): (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) = match n {
+        2 => (
+            EXAMPLE1_THETA_P.to_vec(),
+            EXAMPLE1_THETA_M.to_vec(),
+            EXAMPLE1_MODELS.iter().map(|m| m.to_vec()).collect(),
+        ),
+        4 => (
+            vec![1.0, 2.0, 3.0, 4.0],
+            vec![-1.0, -4.0, -6.0, -4.0],
+            (0..5)
+                .map(|i| (0..4).map(|j| if i == j { 8.0 } else { -2.0 }).collect())
+                .collect(),
+        ),
+        _ => panic!("the benches have n = 2 and n = 4 only"),
+    };
+    let n_models = models.len();
+    let controller = match controller {
+        "adaptive" | "fixed" => {
+            Controller::second_level(models, vec![controller == "adaptive"; n_models])
+        }
+        "indirect" => Controller::Indirect {
+            theta0: vec![0.0; n],
+            gamma: 1.0,
+            adaptive_law: Default::default(),
+        },
+        other => panic!("unknown controller {other:?}"),
+    };
+    let mut scenario = example1(controller, steps as f64 * 1e-3, record_every);
+    if n == 4 {
+        scenario.plant.theta = theta_p.into_iter().map(Signal::constant).collect();
+        scenario.plant.x0 = vec![1.0, 0.0, 0.0, 0.0];
+        scenario.reference.theta = theta_m;
+    }
+    scenario
+}
+
+/// `runs` plants θ_p around the base scenario's (values 1 … 2.5, a different one per run and
+/// component), flattened run-major: the `plant.theta` override of a batch.
+pub fn plant_thetas(n: usize, runs: usize) -> Vec<f64> {
+    (0..runs * n).map(|i| 1.0 + 0.25 * (i % 7) as f64).collect()
+}
