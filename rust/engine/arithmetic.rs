@@ -44,12 +44,16 @@ pub trait Arithmetic: Copy + Send + Sync + std::fmt::Debug + 'static {
         }
     }
 
-    /// Σ_j a_j b_j, accumulated in order from −0.0 (portably exactly `lane::dot`).
+    /// Σ_j a_j b_j, accumulated in order from −0.0: portably `lane::dot` itself, fused with
+    /// one rounding per term.
     #[inline(always)]
     fn dot<T: Lane>(a: &[T], b: &[T]) -> T {
+        if !Self::FUSED {
+            return crate::engine::lane::dot(a, b);
+        }
         let mut sum = T::splat(-0.0);
         for (&aj, &bj) in a.iter().zip(b) {
-            sum = Self::mul_add(aj, bj, sum);
+            sum = aj.mul_add(bj, sum);
         }
         sum
     }
