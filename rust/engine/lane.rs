@@ -7,7 +7,8 @@
 //! of IEEE operations gives every lane exactly the bits of the same operation on `f64`, so a
 //! run's numbers do not depend on the lane type (fused multiply-add only where the
 //! arithmetic asks for it, `arithmetic.rs`, and then for both alike). Branches that differ
-//! from run to run are written as [`Lane::select`] on a [`Lane::Mask`]. `simba`/`wide` were
+//! from run to run are written as [`Lane::select`] on a [`Lane::Mask`]. The AVX2 kernels use
+//! `lane_avx2::Avx2Lanes` instead, the same contract written in intrinsics. `simba`/`wide` were
 //! weighed against this: they add a dependency and their `f64x8` would only replace these few
 //! loops, while plain loops are already known to vectorise here and to stay bit-identical.
 
@@ -56,6 +57,8 @@ pub trait Lane:
     fn mask_lane(mask: Self::Mask, l: usize) -> bool;
     /// Writes lane `l` of a mask.
     fn set_mask_lane(mask: &mut Self::Mask, l: usize, truth: bool);
+    /// Whether any lane of `mask` is true.
+    fn any(mask: Self::Mask) -> bool;
     /// |x| per lane.
     fn abs(self) -> Self;
     /// √x per lane (correctly rounded, so the lanes equal the scalar `f64::sqrt`).
@@ -132,6 +135,10 @@ impl Lane for f64 {
     #[inline(always)]
     fn set_mask_lane(mask: &mut bool, _: usize, truth: bool) {
         *mask = truth;
+    }
+    #[inline(always)]
+    fn any(mask: bool) -> bool {
+        mask
     }
     #[inline(always)]
     fn abs(self) -> Self {
@@ -326,6 +333,10 @@ impl Lane for Lanes {
     #[inline(always)]
     fn set_mask_lane(mask: &mut LaneMask, l: usize, truth: bool) {
         mask.0[l] = truth;
+    }
+    #[inline(always)]
+    fn any(mask: LaneMask) -> bool {
+        mask.0.iter().any(|&truth| truth)
     }
     #[inline(always)]
     fn abs(self) -> Self {

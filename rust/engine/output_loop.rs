@@ -20,7 +20,7 @@ use crate::engine::lane::Lane;
 use crate::engine::metrics::{Metrics, MetricsAccumulator};
 use crate::engine::noise::NoiseSource;
 use crate::engine::simulate::Stats;
-use crate::engine::simulate::{divergence_error_named, CANCEL_CHECK_INTERVAL};
+use crate::engine::simulate::{any_outside, divergence_error_named, CANCEL_CHECK_INTERVAL};
 use crate::error::{Error, Result};
 use crate::laws::algebraic::{self, Due, Estimate, Schedule};
 use crate::laws::forgetting;
@@ -729,11 +729,8 @@ pub fn run_output(
         let t_next = (k + 1) as f64 * h;
         run.advance(&mut system, k as u64);
         let next = &run.x_next()[..layout.dim()];
-        if next
-            .iter()
-            .any(|v| v.is_nan() || v.abs() > scenario.divergence_bound)
-        {
-            let bound = scenario.divergence_bound;
+        let bound = scenario.divergence_bound;
+        if any_outside(next, bound) {
             failure = Some(divergence_error_named(next, bound, t_next, |index| {
                 layout.describe(index)
             }));

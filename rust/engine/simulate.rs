@@ -401,12 +401,15 @@ impl Trace {
     }
 }
 
-/// Whether a component of `x` is NaN or beyond ±`bound`: one branch-free pass per step,
-/// inlined into the sized loop so that it vectorises.
+/// Whether a component of `x` is NaN or beyond ±`bound` (±inf included): one branch-free pass
+/// per step, inlined into the sized loop so that it vectorises. One comparison per component,
+/// `!(|v| ≤ bound)`, which fails for NaN: the same verdict as `v.is_nan() || |v| > bound` for
+/// the finite bound validation admits, with half the comparisons and no NaN test.
 #[inline(always)]
-fn any_outside(x: &[f64], bound: f64) -> bool {
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // the negation is the point: it catches NaN
+pub(crate) fn any_outside(x: &[f64], bound: f64) -> bool {
     x.iter()
-        .fold(false, |outside, v| outside | v.is_nan() | (v.abs() > bound))
+        .fold(false, |outside, v| outside | !(v.abs() <= bound))
 }
 
 /// The integration error for the first component of `x` that is NaN or beyond ±`bound`

@@ -29,7 +29,9 @@ use crate::engine::dynamics::ClosedLoop;
 use crate::engine::integrate::Stepper;
 pub use crate::engine::isa::{isa, Isa};
 pub use crate::engine::lane::LANES;
-use crate::engine::lane::{Lane, LaneMask, Lanes};
+use crate::engine::lane::{Lane, Lanes};
+#[cfg(target_arch = "x86_64")]
+use crate::engine::lane_avx2::Avx2Lanes;
 use crate::engine::metrics::{Metrics, MetricsAccumulator};
 use crate::engine::noise::NoiseSource;
 use crate::error::Error;
@@ -134,14 +136,16 @@ fn run_dispatched<D: Dims>(
                 unsafe { run_avx2(dims, runs, cancel) }
             }
         }
-        _ => run_kernel::<D, Portable>(dims, runs, cancel),
+        _ => run_kernel::<D, Lanes, Portable>(dims, runs, cancel),
     }
 }
 
-/// The kernel with arithmetic `$arithmetic`, compiled with the instruction sets `$features`
-/// enabled (callers check that the CPU has them).
+/// The kernel over lane type `$lanes` with arithmetic `$arithmetic`, compiled with the
+/// instruction sets `$features` enabled (callers check that the CPU has them). AVX-512 keeps
+/// the portable [`Lanes`] (one register per value, which LLVM vectorises cleanly); AVX2 takes
+/// [`Avx2Lanes`], whose operations are the intrinsics (`lane_avx2.rs` says why).
 macro_rules! kernel_for {
-    ($name:ident, $arithmetic:ty, $features:literal) => {
+    ($name:ident, $lanes:ty, $arithmetic:ty, $features:literal) => {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $features)]
         unsafe fn $name<D: Dims>(
@@ -149,25 +153,25 @@ macro_rules! kernel_for {
             runs: &[Run<'_>],
             cancel: &AtomicBool,
         ) -> Option<(Vec<LaneOutcome>, f64)> {
-            run_kernel::<D, $arithmetic>(dims, runs, cancel)
+            run_kernel::<D, $lanes, $arithmetic>(dims, runs, cancel)
         }
     };
 }
-kernel_for!(run_avx512, Portable, "avx512f");
-kernel_for!(run_avx2, Portable, "avx2");
-kernel_for!(run_avx512_fused, Fused, "avx512f,fma");
-kernel_for!(run_avx2_fused, Fused, "avx2,fma");
+kernel_for!(run_avx512, Lanes, Portable, "avx512f");
+kernel_for!(run_avx2, Avx2Lanes, Portable, "avx2");
+kernel_for!(run_avx512_fused, Lanes, Fused, "avx512f,fma");
+kernel_for!(run_avx2_fused, Avx2Lanes, Fused, "avx2,fma");
 
 /// The lanes' measurement noise: one generator per lane (each run its own seed), drawn into
 /// per-lane rows (the after-step switcher reads its lane's) and packed into lanes.
-struct LaneNoise {
+struct LaneNoise<T: Lane> {
     sources: Vec<NoiseSource>,
     /// ν of each lane, LANES rows of n.
     rows: Vec<Vec<f64>>,
-    packed: Vec<Lanes>,
+    packed: Vec<T>,
 }
 
-impl LaneNoise {
+impl<T: Lane> LaneNoise<T> {
     fn new(runs: &[Run<'_>], n: usize) -> Self {
         let sources = (0..LANES)
             .filter_map(|l| {
@@ -182,12 +186,12 @@ impl LaneNoise {
         LaneNoise {
             sources,
             rows: vec![vec![0.0; n]; LANES],
-            packed: vec![Lanes::splat(0.0); n],
+            packed: vec![T::splat(0.0); n],
         }
     }
 
     /// Draws ν for the coming step; `None` without noise.
-    fn draw(&mut self) -> Option<&[Lanes]> {
+    fn draw(&mut self) -> Option<&[T]> {
         if self.sources.is_empty() {
             return None;
         }
@@ -204,7 +208,7 @@ impl LaneNoise {
 /// The lockstep loop: one step on all lanes, divergence per lane, the after-step operations
 /// lane by lane, metrics on all lanes.
 #[inline(always)]
-fn run_kernel<D: Dims, A: Arithmetic>(
+fn run_kernel<D: Dims, T: Lane, A: Arithmetic>(
     dims: D,
     runs: &[Run<'_>],
     cancel: &AtomicBool,
@@ -216,7 +220,8 @@ fn run_kernel<D: Dims, A: Arithmetic>(
     let dim = dims.state_dim();
     let h = scenario.dt;
     let bound = scenario.divergence_bound;
-    let mut system: ClosedLoop<D, Lanes, A> = ClosedLoop::from_runs(runs, dims);
+    debug_assert_eq!(T::WIDTH, LANES);
+    let mut system: ClosedLoop<D, T, A> = ClosedLoop::from_runs(runs, dims);
     // Padding lanes repeat the last run, after-step operations and noise included.
     let mut after_steps: Vec<AfterStep> = (0..LANES)
         .map(|l| {
@@ -226,7 +231,7 @@ fn run_kernel<D: Dims, A: Arithmetic>(
         .collect();
     // The box clamp runs on all lanes at once; the rest lane by lane, on the part of the
     // state they touch.
-    let parameter_box = ParameterBox::<Lanes>::for_lanes(
+    let parameter_box = ParameterBox::<T>::for_lanes(
         |l| run(l).0.scenario.adaptive_law(),
         runs[0].1.adapted.clone(),
     );
@@ -239,32 +244,30 @@ fn run_kernel<D: Dims, A: Arithmetic>(
     let no_noise = vec![0.0; first.n];
     let mut lane_state = vec![0.0; dim];
 
-    let x0: Vec<Lanes> = (0..dim)
-        .map(|c| Lanes::from_fn(|l| run(l).0.x0[c]))
-        .collect();
+    let x0: Vec<T> = (0..dim).map(|c| T::from_fn(|l| run(l).0.x0[c])).collect();
     let inputs = system.new_inputs();
     let mut stepper = Stepper::new(&mut system, scenario.method, h, x0, inputs);
-    let mut metrics = MetricsAccumulator::<Lanes>::with_tolerances(
-        Lanes::from_fn(|l| run(l).0.scenario.parameter_tolerance),
-        Lanes::from_fn(|l| run(l).0.scenario.tracking_tolerance),
+    let mut metrics = MetricsAccumulator::<T>::with_tolerances(
+        T::from_fn(|l| run(l).0.scenario.parameter_tolerance),
+        T::from_fn(|l| run(l).0.scenario.tracking_tolerance),
     );
-    let mut alive = LaneMask([true; LANES]);
+    let mut alive = T::splat_mask(true);
     let mut failures: Vec<Option<Error>> = vec![None; LANES];
     // Steps reached: all of them, or the steps before the one a lane diverged in.
     let mut steps = [first.n_steps; LANES];
     let mut some_dead = false;
-    let bound_lanes = Lanes::splat(bound);
+    let bound_lanes = T::splat(bound);
 
     // The after-step operations of every live lane, on its unpacked state.
     macro_rules! after_step_lanes {
         ($after:ident, $state:ident, $lane_noise:ident => $body:expr) => {
             if pipeline {
                 for l in 0..LANES {
-                    if !alive.0[l] {
+                    if !T::mask_lane(alive, l) {
                         continue;
                     }
                     for c in footprint.clone() {
-                        lane_state[c] = stepper.x()[c].0[l];
+                        lane_state[c] = stepper.x()[c].lane(l);
                     }
                     let changes = {
                         let $lane_noise: &[f64] = if noise.sources.is_empty() {
@@ -278,7 +281,7 @@ fn run_kernel<D: Dims, A: Arithmetic>(
                     };
                     system.apply_changes(l, changes);
                     for c in footprint.clone() {
-                        stepper.x_mut()[c].0[l] = lane_state[c];
+                        stepper.x_mut()[c].set_lane(l, lane_state[c]);
                     }
                 }
             }
@@ -307,17 +310,17 @@ fn run_kernel<D: Dims, A: Arithmetic>(
         stepper.advance(&mut system, k as u64);
         let t_next = (k + 1) as f64 * h;
         let dying = dying_lanes(&stepper.x_next()[..dim], alive, bound_lanes);
-        if dying.0.iter().any(|&d| d) {
-            for l in (0..LANES).filter(|&l| dying.0[l]) {
+        if T::any(dying) {
+            for l in (0..LANES).filter(|&l| T::mask_lane(dying, l)) {
                 // The same error as the scalar path, from this lane's state.
-                let state: Vec<f64> = stepper.x_next()[..dim].iter().map(|c| c.0[l]).collect();
+                let state: Vec<f64> = stepper.x_next()[..dim].iter().map(|c| c.lane(l)).collect();
                 failures[l] = Some(crate::engine::simulate::divergence_error(
                     &state, &layout, bound, t_next,
                 ));
-                alive.0[l] = false;
+                T::set_mask_lane(&mut alive, l, false);
                 steps[l] = k;
             }
-            if !alive.0.iter().any(|&a| a) {
+            if !T::any(alive) {
                 break;
             }
             some_dead = true;
@@ -349,8 +352,8 @@ fn run_kernel<D: Dims, A: Arithmetic>(
 /// detector (v·0 is NaN for NaN and ±inf): three vector operations per component instead of
 /// per-lane boolean logic. Shared by both families' kernels.
 #[inline(always)]
-pub(crate) fn dying_lanes(x_next: &[Lanes], alive: LaneMask, bound: Lanes) -> LaneMask {
-    let (mut largest, mut not_finite) = (Lanes::splat(0.0), Lanes::splat(0.0));
+pub(crate) fn dying_lanes<T: Lane>(x_next: &[T], alive: T::Mask, bound: T) -> T::Mask {
+    let (mut largest, mut not_finite) = (T::splat(0.0), T::splat(0.0));
     for v in x_next {
         let magnitude = v.abs();
         largest = magnitude.max_by_compare(largest);
@@ -363,16 +366,16 @@ pub(crate) fn dying_lanes(x_next: &[Lanes], alive: LaneMask, bound: Lanes) -> La
 
 /// A dead lane keeps its last good state `x` in `x_next` (benign numbers for the others' sake).
 #[inline(always)]
-pub(crate) fn keep_dead_lanes(x: &[Lanes], x_next: &mut [Lanes], alive: LaneMask) {
+pub(crate) fn keep_dead_lanes<T: Lane>(x: &[T], x_next: &mut [T], alive: T::Mask) {
     for (next, now) in x_next.iter_mut().zip(x.iter()) {
-        *next = Lanes::select(alive, *next, *now);
+        *next = T::select(alive, *next, *now);
     }
 }
 
 /// The outcomes of the first `runs` lanes: metrics (completed if still alive), failure, steps.
-pub(crate) fn lane_outcomes(
-    metrics: &MetricsAccumulator<Lanes>,
-    alive: LaneMask,
+pub(crate) fn lane_outcomes<T: Lane>(
+    metrics: &MetricsAccumulator<T>,
+    alive: T::Mask,
     failures: Vec<Option<Error>>,
     steps: &[usize],
     runs: usize,
@@ -383,7 +386,7 @@ pub(crate) fn lane_outcomes(
         .take(runs)
         .enumerate()
         .map(|(l, (failure, &steps))| LaneOutcome {
-            metrics: metrics.finish_lane(l, alive.0[l]),
+            metrics: metrics.finish_lane(l, T::mask_lane(alive, l)),
             failure,
             steps,
         })

@@ -16,7 +16,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use crate::engine::integrate::Stepper;
-use crate::engine::lane::{Lane, LaneMask, Lanes, LANES};
+use crate::engine::lane::{Lane, Lanes, LANES};
+#[cfg(target_arch = "x86_64")]
+use crate::engine::lane_avx2::Avx2Lanes;
 use crate::engine::metrics::MetricsAccumulator;
 use crate::engine::noise::NoiseSource;
 use crate::engine::output_loop::OutputLoop;
@@ -83,47 +85,51 @@ pub fn run_output_ensemble(
             // SAFETY: the CPU supports AVX2 (checked in the guard).
             unsafe { kernel_avx2(runs, cancel) }
         }
-        _ => kernel(runs, cancel),
+        _ => kernel::<Lanes>(runs, cancel),
     }
 }
 
-/// The kernel compiled with the instruction set `$feature` enabled (callers check that the CPU
-/// has it).
+/// The kernel over lane type `$lanes` compiled with the instruction set `$feature` enabled
+/// (callers check that the CPU has it); the lane types are the state-feedback kernel's
+/// (`ensemble.rs`).
 macro_rules! kernel_for {
-    ($name:ident, $feature:literal) => {
+    ($name:ident, $lanes:ty, $feature:literal) => {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $feature)]
         unsafe fn $name(
             runs: &[&PreparedOutput],
             cancel: &AtomicBool,
         ) -> Option<(Vec<LaneOutcome>, f64)> {
-            kernel(runs, cancel)
+            kernel::<$lanes>(runs, cancel)
         }
     };
 }
-kernel_for!(kernel_avx512, "avx512f");
-kernel_for!(kernel_avx2, "avx2");
+kernel_for!(kernel_avx512, Lanes, "avx512f");
+kernel_for!(kernel_avx2, Avx2Lanes, "avx2");
 
 /// The lockstep loop: one step on all lanes, divergence per lane, the clamp and the metrics on
 /// all lanes; the scalar loop's order of operations (`run_output`).
 #[inline(always)]
-fn kernel(runs: &[&PreparedOutput], cancel: &AtomicBool) -> Option<(Vec<LaneOutcome>, f64)> {
+fn kernel<T: Lane>(
+    runs: &[&PreparedOutput],
+    cancel: &AtomicBool,
+) -> Option<(Vec<LaneOutcome>, f64)> {
     let run = |l: usize| runs[l.min(runs.len() - 1)];
     let first = runs[0];
     let layout = first.layout.clone();
     let dim = layout.dim();
     let h = first.scenario.dt;
-    let mut system = OutputLoop::<Lanes>::of_runs(runs);
-    let mut x0: Vec<Lanes> = (0..dim).map(|c| Lanes::from_fn(|l| run(l).x0[c])).collect();
+    let mut system = OutputLoop::<T>::of_runs(runs);
+    let mut x0: Vec<T> = (0..dim).map(|c| T::from_fn(|l| run(l).x0[c])).collect();
     system.clamp(&mut x0);
     let inputs = system.new_inputs();
     let mut stepper = Stepper::new(&mut system, first.scenario.method, h, x0, inputs);
-    let mut metrics = MetricsAccumulator::<Lanes>::with_tolerances(
-        Lanes::from_fn(|l| run(l).scenario.parameter_tolerance),
-        Lanes::from_fn(|l| run(l).scenario.tracking_tolerance),
+    let mut metrics = MetricsAccumulator::<T>::with_tolerances(
+        T::from_fn(|l| run(l).scenario.parameter_tolerance),
+        T::from_fn(|l| run(l).scenario.tracking_tolerance),
     );
-    let bound = Lanes::from_fn(|l| run(l).scenario.divergence_bound);
-    let mut alive = LaneMask([true; LANES]);
+    let bound = T::from_fn(|l| run(l).scenario.divergence_bound);
+    let mut alive = T::splat_mask(true);
     let mut failures: Vec<Option<Error>> = vec![None; LANES];
     let mut steps = [first.n_steps; LANES];
     let mut some_dead = false;
@@ -134,11 +140,11 @@ fn kernel(runs: &[&PreparedOutput], cancel: &AtomicBool) -> Option<(Vec<LaneOutc
             Some(NoiseSource::new(&noise.std, noise.seed))
         })
         .collect();
-    let mut draw_noise = |system: &mut OutputLoop<Lanes>| {
+    let mut draw_noise = |system: &mut OutputLoop<T>| {
         if sources.is_empty() {
             return;
         }
-        let (mut nu, mut sample) = (Lanes::splat(0.0), [0.0]);
+        let (mut nu, mut sample) = (T::splat(0.0), [0.0]);
         for (l, source) in sources.iter_mut().enumerate() {
             source.sample(&mut sample);
             nu.set_lane(l, sample[0]);
@@ -163,20 +169,20 @@ fn kernel(runs: &[&PreparedOutput], cancel: &AtomicBool) -> Option<(Vec<LaneOutc
         stepper.advance(&mut system, k as u64);
         let t_next = (k + 1) as f64 * h;
         let dying = dying_lanes(&stepper.x_next()[..dim], alive, bound);
-        if dying.0.iter().any(|&d| d) {
-            for l in (0..LANES).filter(|&l| dying.0[l]) {
+        if T::any(dying) {
+            for l in (0..LANES).filter(|&l| T::mask_lane(dying, l)) {
                 // The scalar loop's error, from this lane's state.
-                let state: Vec<f64> = stepper.x_next()[..dim].iter().map(|c| c.0[l]).collect();
+                let state: Vec<f64> = stepper.x_next()[..dim].iter().map(|c| c.lane(l)).collect();
                 failures[l] = Some(divergence_error_named(
                     &state,
                     run(l).scenario.divergence_bound,
                     t_next,
                     |index| layout.describe(index),
                 ));
-                alive.0[l] = false;
+                T::set_mask_lane(&mut alive, l, false);
                 steps[l] = k;
             }
-            if !alive.0.iter().any(|&a| a) {
+            if !T::any(alive) {
                 break;
             }
             some_dead = true;
