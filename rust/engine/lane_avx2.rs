@@ -195,15 +195,16 @@ impl Lane for Avx2Lanes {
         }
         Self::from_array(values)
     }
+    // One lane through the flat view, a single scalar load or store where the value is in
+    // memory (the after-step operations unpack states this way every step): a round trip
+    // through `to_array` / `from_array` made the switching sweep twice as slow.
     #[inline(always)]
     fn lane(self, l: usize) -> f64 {
-        self.to_array()[l]
+        Self::flat(std::slice::from_ref(&self))[l]
     }
     #[inline(always)]
     fn set_lane(&mut self, l: usize, value: f64) {
-        let mut values = self.to_array();
-        values[l] = value;
-        *self = Self::from_array(values);
+        Self::flat_mut(std::slice::from_mut(self))[l] = value;
     }
     #[inline(always)]
     fn splat_mask(truth: bool) -> Avx2Mask {

@@ -195,10 +195,11 @@ impl<T: Lane> LaneNoise<T> {
         if self.sources.is_empty() {
             return None;
         }
+        let packed = T::flat_mut(&mut self.packed);
         for (l, (source, row)) in self.sources.iter_mut().zip(&mut self.rows).enumerate() {
             source.sample(row);
-            for (packed, &value) in self.packed.iter_mut().zip(row.iter()) {
-                packed.set_lane(l, value);
+            for (j, &value) in row.iter().enumerate() {
+                packed[j * LANES + l] = value;
             }
         }
         Some(&self.packed)
@@ -266,8 +267,10 @@ fn run_kernel<D: Dims, T: Lane, A: Arithmetic>(
                     if !T::mask_lane(alive, l) {
                         continue;
                     }
+                    // Through the flat view: one scalar load or store per number.
+                    let flat = T::flat(stepper.x());
                     for c in footprint.clone() {
-                        lane_state[c] = stepper.x()[c].lane(l);
+                        lane_state[c] = flat[c * LANES + l];
                     }
                     let changes = {
                         let $lane_noise: &[f64] = if noise.sources.is_empty() {
@@ -280,8 +283,9 @@ fn run_kernel<D: Dims, T: Lane, A: Arithmetic>(
                         $body
                     };
                     system.apply_changes(l, changes);
+                    let flat = T::flat_mut(stepper.x_mut());
                     for c in footprint.clone() {
-                        stepper.x_mut()[c].set_lane(l, lane_state[c]);
+                        flat[c * LANES + l] = lane_state[c];
                     }
                 }
             }
