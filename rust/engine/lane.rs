@@ -377,20 +377,45 @@ impl Lane for Lanes {
     #[inline(always)]
     fn flat(values: &[Self]) -> &[f64] {
         // SAFETY: `Lanes` is `repr(C)` with the one field `[f64; LANES]` at offset 0 and no
-        // padding (size 64 = LANES · 8, alignment 64), so `values` is `LANES · len`
-        // contiguous, initialised, aligned f64s, borrowed for the same lifetime.
-        unsafe { std::slice::from_raw_parts(values.as_ptr().cast::<f64>(), values.len() * LANES) }
+        // padding (size 64 = LANES · 8, asserted above).
+        unsafe { flat_lanes(values) }
     }
     #[inline(always)]
     fn flat_mut(values: &mut [Self]) -> &mut [f64] {
-        // SAFETY: as in `flat`; the exclusive borrow of `values` is handed on whole.
-        unsafe {
-            std::slice::from_raw_parts_mut(values.as_mut_ptr().cast::<f64>(), values.len() * LANES)
-        }
+        // SAFETY: as in `flat`.
+        unsafe { flat_lanes_mut(values) }
     }
     type Array<const N: usize> = Vec<Lanes>;
     fn array<const N: usize>(values: &[Lanes]) -> Vec<Lanes> {
         values[..N].to_vec()
+    }
+}
+
+/// The numbers of `values`, a slice of a lane type, as `LANES · len` contiguous f64s
+/// borrowed for the same lifetime ([`Lane::flat`] of the eight-lane types).
+///
+/// # Safety
+///
+/// `L` must be `repr(C)` holding exactly [`LANES`] f64s' worth of initialised bits at offset
+/// 0 with no padding (size `LANES · 8`, alignment a multiple of 8).
+#[inline(always)]
+pub(crate) unsafe fn flat_lanes<L>(values: &[L]) -> &[f64] {
+    debug_assert_eq!(size_of::<L>(), LANES * size_of::<f64>());
+    // SAFETY: the caller's layout guarantee makes `values` `LANES · len` f64s in a row.
+    unsafe { std::slice::from_raw_parts(values.as_ptr().cast::<f64>(), values.len() * LANES) }
+}
+
+/// [`flat_lanes`], writable: the exclusive borrow of `values` is handed on whole.
+///
+/// # Safety
+///
+/// As for [`flat_lanes`]; moreover every bit pattern must be a valid `L`.
+#[inline(always)]
+pub(crate) unsafe fn flat_lanes_mut<L>(values: &mut [L]) -> &mut [f64] {
+    debug_assert_eq!(size_of::<L>(), LANES * size_of::<f64>());
+    // SAFETY: as in `flat_lanes`; the caller guarantees any f64 written is a valid `L` part.
+    unsafe {
+        std::slice::from_raw_parts_mut(values.as_mut_ptr().cast::<f64>(), values.len() * LANES)
     }
 }
 

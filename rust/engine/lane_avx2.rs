@@ -24,7 +24,7 @@
 use std::arch::x86_64::*;
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub, SubAssign};
 
-use crate::engine::lane::{Lane, LANES};
+use crate::engine::lane::{flat_lanes, flat_lanes_mut, Lane, LANES};
 
 /// [`LANES`] runs' values of one quantity in two AVX2 registers (lanes 0–3, 4–7), 64-byte
 /// aligned like [`Lanes`](crate::engine::lane::Lanes) so that a state of them is contiguous
@@ -289,16 +289,13 @@ impl Lane for Avx2Lanes {
     #[inline(always)]
     fn flat(values: &[Self]) -> &[f64] {
         // SAFETY: `Avx2Lanes` is `repr(C)` with one field of eight `f64`s' worth at offset 0
-        // and no padding (size 64, alignment 64), so `values` is `LANES · len` contiguous,
-        // initialised f64s, borrowed for the same lifetime.
-        unsafe { std::slice::from_raw_parts(values.as_ptr().cast::<f64>(), values.len() * LANES) }
+        // and no padding (size 64, asserted above); every bit pattern is a valid `__m256d`.
+        unsafe { flat_lanes(values) }
     }
     #[inline(always)]
     fn flat_mut(values: &mut [Self]) -> &mut [f64] {
-        // SAFETY: as in `flat`; the exclusive borrow of `values` is handed on whole.
-        unsafe {
-            std::slice::from_raw_parts_mut(values.as_mut_ptr().cast::<f64>(), values.len() * LANES)
-        }
+        // SAFETY: as in `flat`.
+        unsafe { flat_lanes_mut(values) }
     }
     type Array<const N: usize> = Vec<Avx2Lanes>;
     fn array<const N: usize>(values: &[Avx2Lanes]) -> Vec<Avx2Lanes> {
