@@ -69,11 +69,19 @@ impl AfterStep {
     /// Whether there is nothing to do between steps (the ensemble kernel then never unpacks
     /// a lane).
     pub fn is_empty(&self) -> bool {
-        self.parameter_box.is_none()
-            && self.switching.is_none()
-            && self.schedule.is_none()
-            && self.simplex.is_none()
-            && self.gram.is_none()
+        self.present() == [false; 5]
+    }
+
+    /// Which operations there are, in their order: box clamp, switching, algebraic estimate,
+    /// simplex, Gram integral.
+    fn present(&self) -> [bool; 5] {
+        [
+            self.parameter_box.is_some(),
+            self.switching.is_some(),
+            self.schedule.is_some(),
+            self.simplex.is_some(),
+            self.gram.is_some(),
+        ]
     }
 
     /// At t = 0, before the first step: the operations that also hold for the initial state
@@ -128,6 +136,47 @@ impl AfterStep {
             gram.accumulate(layout, x, t);
         }
         changes
+    }
+
+    /// Whether switching is the only operation left (the box clamp handed over): the
+    /// ensemble kernel then computes the performance indices of all lanes at once and calls
+    /// [`AfterStep::switch_on`] per lane instead of [`AfterStep::apply`].
+    pub fn switching_only(&self) -> bool {
+        self.present() == [false, true, false, false, false]
+    }
+
+    /// Whether the simplex projection is the only operation left (the box clamp handed
+    /// over): the ensemble kernel then projects all lanes at once.
+    pub fn simplex_only(&self) -> bool {
+        self.present() == [false, false, false, true, false]
+    }
+
+    /// c1 and c2 of the performance indices (switching only).
+    pub fn index_weights(&self) -> Option<(f64, f64)> {
+        self.switching
+            .as_ref()
+            .map(|(switcher, _)| switcher.index_weights())
+    }
+
+    /// The switching step of [`AfterStep::apply`] from this step's performance indices J_i
+    /// (shape (N,)), computed by the caller: if the switcher moves, the new active model
+    /// (whose one-hot weights the caller writes into ᾱ, see [`AfterStep::weight`]) and what
+    /// the law must change.
+    pub fn switch_on(&mut self, t: f64, indices: &[f64]) -> Option<(usize, LawChanges)> {
+        let (switcher, tuning) = self.switching.as_mut()?;
+        let model = switcher.decide(t, indices)?;
+        let changes = LawChanges {
+            tune_only: (*tuning == Tuning::Active).then_some(model),
+            ..LawChanges::default()
+        };
+        Some((model, changes))
+    }
+
+    /// α_i of the switcher's one-hot weights (switching only; 0 without).
+    pub fn weight(&self, i: usize) -> f64 {
+        self.switching
+            .as_ref()
+            .map_or(0.0, |(switcher, _)| switcher.weight(i))
     }
 
     /// Hands the box clamp over to a caller that clamps all lanes at once (the ensemble

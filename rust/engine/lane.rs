@@ -82,9 +82,16 @@ pub trait Lane:
     fn max_by_compare(self, other: Self) -> Self {
         Self::select(self.gt(other), self, other)
     }
-    /// `f64::max(self, other).min(upper)` per lane, the box clamp (NaN stays NaN's problem:
-    /// the divergence check).
-    fn clamp_to(self, lower: Self, upper: Self) -> Self;
+    /// The box clamp per lane: `lower` below the box, `upper` above it, the value inside it
+    /// (NaN gives `lower`, as `f64::max` does; the clamp only sees states that passed the
+    /// divergence check). Compares and selects, the same code for one run and for lanes:
+    /// `f64::max` and `min` leave the sign of a zero tie (−0.0 against a +0.0 bound) to how
+    /// each caller was compiled.
+    #[inline(always)]
+    fn clamp_to(self, lower: Self, upper: Self) -> Self {
+        let above_lower = Self::select(self.ge(lower), self, lower);
+        Self::select(above_lower.le(upper), above_lower, upper)
+    }
     /// The numbers of `values`, component by component and lane by lane within a component
     /// (`WIDTH · values.len()` of them).
     ///
@@ -175,10 +182,6 @@ impl Lane for f64 {
         } else {
             b
         }
-    }
-    #[inline(always)]
-    fn clamp_to(self, lower: Self, upper: Self) -> Self {
-        self.max(lower).min(upper)
     }
     #[inline(always)]
     fn flat(values: &[Self]) -> &[f64] {
@@ -369,10 +372,6 @@ impl Lane for Lanes {
     #[inline(always)]
     fn select(mask: LaneMask, a: Self, b: Self) -> Self {
         Lanes(per_lane!(0.0, l => if mask.0[l] { a.0[l] } else { b.0[l] }))
-    }
-    #[inline(always)]
-    fn clamp_to(self, lower: Self, upper: Self) -> Self {
-        Lanes(per_lane!(0.0, l => self.0[l].max(lower.0[l]).min(upper.0[l])))
     }
     #[inline(always)]
     fn flat(values: &[Self]) -> &[f64] {

@@ -43,13 +43,9 @@ pub struct Avx2Mask([__m256d; 2]);
 
 impl Avx2Lanes {
     #[inline(always)]
-    fn to_array(self) -> [f64; LANES] {
-        // SAFETY: two `__m256d` are eight `f64`s in order, with no padding.
-        unsafe { std::mem::transmute::<[__m256d; 2], [f64; LANES]>(self.0) }
-    }
-    #[inline(always)]
     fn from_array(values: [f64; LANES]) -> Self {
-        // SAFETY: as in `to_array`; every bit pattern is a valid `__m256d`.
+        // SAFETY: two `__m256d` are eight `f64`s in order, with no padding; every bit pattern
+        // is a valid `__m256d`.
         Avx2Lanes(unsafe { std::mem::transmute::<[f64; LANES], [__m256d; 2]>(values) })
     }
     /// `op` on each half.
@@ -197,7 +193,7 @@ impl Lane for Avx2Lanes {
     }
     // One lane through the flat view, a single scalar load or store where the value is in
     // memory (the after-step operations unpack states this way every step): a round trip
-    // through `to_array` / `from_array` made the switching sweep twice as slow.
+    // through an array made the switching sweep twice as slow.
     #[inline(always)]
     fn lane(self, l: usize) -> f64 {
         Self::flat(std::slice::from_ref(&self))[l]
@@ -278,15 +274,6 @@ impl Lane for Avx2Lanes {
         }
     }
     #[inline(always)]
-    fn clamp_to(self, lower: Self, upper: Self) -> Self {
-        let (values, lower, upper) = (self.to_array(), lower.to_array(), upper.to_array());
-        let mut out = [0.0; LANES];
-        for l in 0..LANES {
-            out[l] = values[l].max(lower[l]).min(upper[l]);
-        }
-        Self::from_array(out)
-    }
-    #[inline(always)]
     fn flat(values: &[Self]) -> &[f64] {
         // SAFETY: `Avx2Lanes` is `repr(C)` with one field of eight `f64`s' worth at offset 0
         // and no padding (size 64, asserted above); every bit pattern is a valid `__m256d`.
@@ -349,7 +336,7 @@ mod tests {
         same(a.sqrt(), &|x, _| x.sqrt(), "sqrt");
         same(
             a.clamp_to(b, b + 1.0),
-            &|x, y| x.max(y).min(y + 1.0),
+            &|x, y| x.clamp_to(y, y + 1.0),
             "clamp",
         );
         same(

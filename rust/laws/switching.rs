@@ -13,6 +13,7 @@
 //! `u = (θ_m − θ_active)ᵀ x_p + r` come out of the bank's equations unchanged. With adaptive
 //! models, [`Tuning`] says whether only the active one adapts or all of them do.
 
+use crate::engine::lane::Lane;
 use crate::engine::layout::Layout;
 use crate::error::{require_nonnegative_number, Error, Result};
 
@@ -105,31 +106,32 @@ impl Switcher {
         }
     }
 
-    /// The performance indices J_i at state `x` with measurement noise `noise` (shape (n,)).
-    fn evaluate(&mut self, layout: &Layout, x: &[f64], noise: &[f64]) {
-        let x_p = &x[layout.x_p()];
-        let integrals = &x[layout.performance_indices()];
-        for (i, index) in self.indices.iter_mut().enumerate() {
-            let x_i = &x[layout.x_model(i)];
-            let mut squared = 0.0;
-            for j in 0..layout.n {
-                let e = x_i[j] - (x_p[j] + noise[j]);
-                squared += e * e;
-            }
-            *index = self.c1 * squared + self.c2 * integrals[i];
-        }
+    /// c1 and c2 of J_i = c1‖e_i‖² + c2 z_i.
+    pub fn index_weights(&self) -> (f64, f64) {
+        (self.c1, self.c2)
     }
 
-    /// Decides at step time `t` whether to switch; returns the new active model if it did.
+    /// Decides at step time `t` whether to switch, at state `x` with measurement noise
+    /// `noise` (shape (n,)); returns the new active model if it did.
     pub fn update(&mut self, t: f64, layout: &Layout, x: &[f64], noise: &[f64]) -> Option<usize> {
-        self.evaluate(layout, x, noise);
+        let mut indices = std::mem::take(&mut self.indices);
+        performance_indices((self.c1, self.c2), layout, x, noise, &mut indices);
+        let switched = self.decide(t, &indices);
+        self.indices = indices;
+        switched
+    }
+
+    /// Decides at step time `t` whether to switch, given this step's performance indices
+    /// J_i (shape (N,), as [`performance_indices`] computes them); returns the new active
+    /// model if it did.
+    pub fn decide(&mut self, t: f64, indices: &[f64]) -> Option<usize> {
         let mut best = 0;
-        for (i, &index) in self.indices.iter().enumerate() {
-            if index < self.indices[best] {
+        for (i, &index) in indices.iter().enumerate() {
+            if index < indices[best] {
                 best = i;
             }
         }
-        let better = self.indices[best] + self.hysteresis < self.indices[self.active];
+        let better = indices[best] + self.hysteresis < indices[self.active];
         let dwelt = t - self.last_switch >= self.dwell_time;
         if best == self.active || !better || !dwelt {
             return None;
@@ -140,11 +142,48 @@ impl Switcher {
         Some(best)
     }
 
+    /// Weight α_i of the one-hot weights α = e_active.
+    pub fn weight(&self, i: usize) -> f64 {
+        if i == self.active {
+            1.0
+        } else {
+            0.0
+        }
+    }
+
     /// Writes one-hot weights α = e_active into ᾱ of `x`.
     pub fn write_weights(&self, layout: &Layout, x: &mut [f64]) {
         for (i, alpha) in x[layout.alpha_bar()].iter_mut().enumerate() {
-            *alpha = if i == self.active { 1.0 } else { 0.0 };
+            *alpha = self.weight(i);
         }
+    }
+}
+
+/// The performance indices J_i = c1‖e_i‖² + c2 z_i, e_i = x_i − (x_p + ν), at state `x`
+/// with measurement noise `noise` (shape (n,); zeros without noise) into `out` (shape (N,)).
+///
+/// Generic over the lane type: the single run's switcher calls it with `f64`, the ensemble
+/// kernel with all its lanes at once; the operations and their order are the same, so every
+/// lane gets its run's bits.
+#[inline(always)]
+pub fn performance_indices<T: Lane>(
+    (c1, c2): (T, T),
+    layout: &Layout,
+    x: &[T],
+    noise: &[T],
+    out: &mut [T],
+) {
+    let n = layout.n;
+    let x_p = &x[layout.x_p()];
+    let integrals = &x[layout.performance_indices()];
+    for (i, index) in out.iter_mut().enumerate() {
+        let x_i = &x[layout.x_model(i)];
+        let mut squared = T::splat(0.0);
+        for j in 0..n {
+            let e = x_i[j] - (x_p[j] + noise[j]);
+            squared += e * e;
+        }
+        *index = c1 * squared + c2 * integrals[i];
     }
 }
 

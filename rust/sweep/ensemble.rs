@@ -37,6 +37,7 @@ use crate::engine::noise::NoiseSource;
 use crate::error::Error;
 use crate::laws::robust::ParameterBox;
 use crate::model::scenario::{ArithmeticMode, Prepared};
+use crate::sweep::lane_rules::LaneRule;
 
 /// Steps between two looks at the cancellation flag.
 const CANCEL_CHECK_INTERVAL: usize = 1 << 14;
@@ -239,7 +240,10 @@ fn run_kernel<D: Dims, T: Lane, A: Arithmetic>(
     for after_step in &mut after_steps {
         after_step.take_parameter_box();
     }
-    let pipeline = !after_steps[0].is_empty();
+    // Switching alone or the simplex alone run on all lanes at once (`lane_rules.rs`); any
+    // other after-step operations lane by lane.
+    let mut lane_rule = LaneRule::<T>::for_lanes(&after_steps, layout.n_models());
+    let pipeline = lane_rule.is_none() && !after_steps[0].is_empty();
     let footprint = after_steps[0].footprint(&layout);
     let mut noise = LaneNoise::new(runs, first.n);
     let no_noise = vec![0.0; first.n];
@@ -297,6 +301,9 @@ fn run_kernel<D: Dims, T: Lane, A: Arithmetic>(
         system.set_noise(packed);
     }
     after_step_lanes!(after, state, _lane_noise => after.start(&layout, (h, state), None));
+    if let Some(rule) = &mut lane_rule {
+        rule.start(&layout, stepper.x_mut());
+    }
     metrics.update_lanes(
         alive,
         0.0,
@@ -340,6 +347,20 @@ fn run_kernel<D: Dims, T: Lane, A: Arithmetic>(
         after_step_lanes!(after, state, lane_noise => {
             after.apply(&layout, (t_next, h, state), lane_noise, None)
         });
+        if let Some(rule) = &mut lane_rule {
+            let mut changes = [None; LANES];
+            rule.apply(
+                (t_next, &layout),
+                (stepper.x_mut(), system.noise()),
+                (alive, &mut after_steps),
+                |l, change| changes[l] = Some(change),
+            );
+            for (l, change) in changes.into_iter().enumerate() {
+                if let Some(change) = change {
+                    system.apply_changes(l, change);
+                }
+            }
+        }
         metrics.update_lanes(
             alive,
             t_next,

@@ -4,4 +4,5 @@
 pub mod batch;
 pub mod ensemble;
 pub mod family;
+mod lane_rules;
 pub mod output_ensemble;

@@ -1,0 +1,129 @@
+//! The after-step rules the ensemble kernel runs on all its lanes at once instead of lane by
+//! lane: switching's performance indices and the projection of α onto the simplex.
+//!
+//! Lane by lane, an after-step rule costs an unpacking of the lane's state, a call into the
+//! scalar code and a packing back, eight times per step: for these two rules that was more
+//! than the step itself (a (2, 3) sweep with either ran at about 2.5× the plain one). Here the
+//! arithmetic runs over the lanes (`switching::performance_indices`,
+//! `constraint::project_lanes_onto_simplex`), with the scalar path's operations in the scalar
+//! path's order, so every lane keeps its run's bits; only switching's decision, a few
+//! comparisons on N numbers, stays per lane, and it touches the lane's state only when it
+//! switches. Other after-step operations (the algebraic estimator, or a rule combined with
+//! one) keep the lane-by-lane path.
+
+use crate::engine::after_step::{AfterStep, LawChanges};
+use crate::engine::lane::{sum, Lane, LANES};
+use crate::engine::layout::Layout;
+use crate::laws::constraint::project_lanes_onto_simplex;
+use crate::laws::switching::performance_indices;
+
+/// One of the rules, with its per-lane numbers and scratch space.
+pub(crate) enum LaneRule<T: Lane> {
+    /// Switching and tuning: J_i of every lane at once, then each live lane's decision.
+    Switching {
+        /// c1 and c2 of J_i = c1‖e_i‖² + c2 z_i, per lane.
+        weights: (T, T),
+        /// J_i, shape (N,).
+        indices: Vec<T>,
+        /// One lane's J_i, shape (N,).
+        lane_indices: Vec<f64>,
+    },
+    /// The projection of α (ᾱ and α_N = 1 − Σᾱ) onto the simplex.
+    Simplex {
+        /// α, shape (N,).
+        alpha: Vec<T>,
+        /// Scratch space of the sort, shape (N,).
+        sorted: Vec<T>,
+    },
+}
+
+impl<T: Lane> LaneRule<T> {
+    /// The rule that every lane's after-step operations consist of (the box clamp handed
+    /// over), if it is one of these; `None` sends the kernel down the lane-by-lane path.
+    pub(crate) fn for_lanes(after_steps: &[AfterStep], n_models: usize) -> Option<Self> {
+        debug_assert_eq!(after_steps.len(), T::WIDTH);
+        if after_steps.iter().all(AfterStep::switching_only) {
+            let weights: Vec<(f64, f64)> = after_steps
+                .iter()
+                .map(|after| after.index_weights().unwrap_or_default())
+                .collect();
+            Some(LaneRule::Switching {
+                weights: (T::from_fn(|l| weights[l].0), T::from_fn(|l| weights[l].1)),
+                indices: vec![T::splat(0.0); n_models],
+                lane_indices: vec![0.0; n_models],
+            })
+        } else if after_steps.iter().all(AfterStep::simplex_only) {
+            Some(LaneRule::Simplex {
+                alpha: vec![T::splat(0.0); n_models],
+                sorted: vec![T::splat(0.0); n_models],
+            })
+        } else {
+            None
+        }
+    }
+
+    /// At t = 0, before the first step (what `AfterStep::start` does: the simplex).
+    pub(crate) fn start(&mut self, layout: &Layout, x: &mut [T]) {
+        if let LaneRule::Simplex { alpha, sorted } = self {
+            project_alpha(layout, x, (alpha, sorted), T::splat_mask(true));
+        }
+    }
+
+    /// After the step that reached time `t`, on state `x` with the step's measurement noise
+    /// `noise` (shape (n,), zeros without noise), for the lanes in `alive`; `changed(l, …)`
+    /// receives what lane l's law must change.
+    pub(crate) fn apply(
+        &mut self,
+        (t, layout): (f64, &Layout),
+        (x, noise): (&mut [T], &[T]),
+        (alive, after_steps): (T::Mask, &mut [AfterStep]),
+        mut changed: impl FnMut(usize, LawChanges),
+    ) {
+        match self {
+            LaneRule::Switching {
+                weights,
+                indices,
+                lane_indices,
+            } => {
+                performance_indices(*weights, layout, x, noise, indices);
+                let indices = T::flat(indices);
+                for (l, after) in after_steps.iter_mut().enumerate() {
+                    if !T::mask_lane(alive, l) {
+                        continue;
+                    }
+                    for (i, index) in lane_indices.iter_mut().enumerate() {
+                        *index = indices[i * LANES + l];
+                    }
+                    let Some((_, changes)) = after.switch_on(t, lane_indices) else {
+                        continue;
+                    };
+                    let flat = T::flat_mut(x);
+                    for (i, c) in layout.alpha_bar().enumerate() {
+                        flat[c * LANES + l] = after.weight(i);
+                    }
+                    changed(l, changes);
+                }
+            }
+            LaneRule::Simplex { alpha, sorted } => {
+                project_alpha(layout, x, (alpha, sorted), alive);
+            }
+        }
+    }
+}
+
+/// Projects all N weights of the lanes in `live` (ᾱ of the state and α_N = 1 − Σᾱ) onto
+/// the simplex and writes ᾱ back, as `AfterStep`'s simplex projection does for one run.
+#[inline(always)]
+fn project_alpha<T: Lane>(
+    layout: &Layout,
+    x: &mut [T],
+    (alpha, sorted): (&mut [T], &mut [T]),
+    live: T::Mask,
+) {
+    let alpha_bar = &mut x[layout.alpha_bar()];
+    let last = alpha.len() - 1;
+    alpha[..last].copy_from_slice(alpha_bar);
+    alpha[last] = T::splat(1.0) - sum(alpha_bar);
+    project_lanes_onto_simplex(alpha, sorted, live);
+    alpha_bar.copy_from_slice(&alpha[..last]);
+}
