@@ -15,10 +15,7 @@ use mmac::engine::dims::Fixed;
 use mmac::engine::dynamics::ClosedLoop;
 use mmac::engine::integrate::{GridTime, Method, Stepper, System};
 use mmac::engine::simulate::{run_prepared, run_prepared_dynamic};
-use mmac::model::paper::EXAMPLE1_MODELS;
-use mmac::model::scenario::{
-    Actuator, ArithmeticMode, Controller, Modification, Scenario, SwitchingRule, Tuning,
-};
+use mmac::model::scenario::{Actuator, ArithmeticMode, Modification, Scenario};
 use mmac::model::signal::Signal;
 use mmac::sweep::batch::{run_batch, Batch, Engine};
 use std::sync::atomic::{AtomicBool, AtomicUsize};
@@ -107,22 +104,7 @@ fn robust_runs(c: &mut Criterion) {
         time_constant: 0.02,
     });
     lag.plant.input_disturbance = Some(Signal::constant(-0.5));
-    let mut switching = plain.clone();
-    switching.controller = Controller::Switching {
-        models: EXAMPLE1_MODELS.iter().map(|m| m.to_vec()).collect(),
-        adaptive: vec![true; 3],
-        gamma: 1.0,
-        adaptive_law: Default::default(),
-        rule: SwitchingRule {
-            c1: 1.0,
-            c2: 1.0,
-            forgetting: 1.0,
-            hysteresis: 1e-4,
-            dwell_time: 0.0,
-            initial_model: 0,
-            tuning: Tuning::Active,
-        },
-    };
+    let switching = scenario(2, "switching");
     for (name, scenario) in [
         ("plain", plain),
         ("sigma", sigma),

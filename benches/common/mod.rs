@@ -2,11 +2,12 @@
 //! a fourth-order analogue with five models at (4, 5), same input.
 
 use mmac::model::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
-use mmac::model::scenario::{Controller, Scenario};
+use mmac::model::scenario::{Controller, Scenario, SwitchingRule, Tuning};
 use mmac::model::signal::Signal;
 
 /// Example 1 for n = 2, the fourth-order analogue for n = 4, with `controller` one of
-/// "adaptive" and "fixed" (second level over the bank) or "indirect" (first level), RK4 with
+/// "adaptive" and "fixed" (second level over the bank), "simplex" (adaptive, α projected onto
+/// the simplex), "switching" (switching and tuning) or "indirect" (first level), RK4 with
 /// dt = 1e-3 for `steps` steps, recording every `record_every` steps.
 pub fn scenario(n: usize, controller: &str, steps: usize, record_every: usize) -> Scenario {
     let (theta_p, theta_m, models): (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) = match n {
@@ -29,6 +30,32 @@ pub fn scenario(n: usize, controller: &str, steps: usize, record_every: usize) -
         "adaptive" | "fixed" => {
             Controller::second_level(models, vec![controller == "adaptive"; n_models])
         }
+        // The two after-step rules the ensemble runs on all lanes at once.
+        "simplex" => {
+            let mut controller = Controller::second_level(models, vec![true; n_models]);
+            if let Controller::SecondLevel {
+                simplex_constraint, ..
+            } = &mut controller
+            {
+                *simplex_constraint = true;
+            }
+            controller
+        }
+        "switching" => Controller::Switching {
+            models,
+            adaptive: vec![true; n_models],
+            gamma: 1.0,
+            adaptive_law: Default::default(),
+            rule: SwitchingRule {
+                c1: 1.0,
+                c2: 1.0,
+                forgetting: 1.0,
+                hysteresis: 1e-4,
+                dwell_time: 0.0,
+                initial_model: 0,
+                tuning: Tuning::Active,
+            },
+        },
         "indirect" => Controller::Indirect {
             theta0: vec![0.0; n],
             gamma: 1.0,
