@@ -95,9 +95,6 @@ struct Law<T: Lane> {
     feedback: T::Mask,
     /// Whether some lane does not feed back yet (algebraic estimator only).
     any_open_loop: bool,
-    /// Whether every model of the bank is fixed (in every lane, with the plain law): θ̇_i = 0
-    /// by structure, so the θ_i are neither computed nor integrated ([`System::frozen`]).
-    fixed_models: bool,
 }
 
 /// The robust form of the first level law and the initial values its leakage pulls to.
@@ -198,7 +195,6 @@ impl<D: Dims, T: Lane, A: Arithmetic> ClosedLoop<D, T, A> {
             alpha_gain: lanes(&|_, c| c.alpha_gain),
             feedback: T::splat_mask(compiled.feedback),
             any_open_loop: !compiled.feedback,
-            fixed_models: false,
         };
         // Every lane, padding included (a copy of the last run), so that a padding lane
         // behaves exactly like the run it copies.
@@ -212,10 +208,6 @@ impl<D: Dims, T: Lane, A: Arithmetic> ClosedLoop<D, T, A> {
         }
         let rate =
             RobustRate::for_lanes(|l| runs[l.min(runs.len() - 1)].0.scenario.adaptive_law(), n);
-        // `same_structure` makes `adapted` (which models adapt) and the law's form every
-        // lane's.
-        law.fixed_models =
-            compiled.kind == LawKind::Bank && compiled.adapted.is_empty() && rate.is_plain();
         let robust = RobustLaw {
             plain: rate.is_plain(),
             needs_error_norm: rate.needs_error_norm(),
@@ -609,14 +601,6 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
             let a_part = A::dot(theta_m, x_i);
             dx_i[n - 1] = a_part + theta_i_x_p[i] - theta_m_x_p + u;
             let alpha_i = alpha(i);
-            if law.fixed_models {
-                // θ̇_i = 0 by structure: only Σα_i e_i is needed (dθ_i is not read).
-                for j in 0..n {
-                    let e_ij = x_i[j] - measured[j];
-                    weighted_error[j] = A::mul_add(alpha_i, e_ij, weighted_error[j]);
-                }
-                continue;
-            }
             let mut error_pb = zero;
             for j in 0..n {
                 let e_ij = x_i[j] - measured[j];
@@ -679,16 +663,6 @@ impl<D: Dims, T: Lane, A: Arithmetic> System for ClosedLoop<D, T, A> {
 
     fn state(&self, values: &[T]) -> D::State<T> {
         self.dims.state(values)
-    }
-
-    /// The models' parameters θ_1 … θ_N when every model is fixed.
-    #[inline(always)]
-    fn frozen(&self) -> Range<usize> {
-        if !self.law.fixed_models {
-            return 0..0;
-        }
-        let (n, n_models) = (self.dims.n(), self.dims.n_models());
-        (2 + n_models) * n..(2 + 2 * n_models) * n
     }
 
     #[inline(always)]

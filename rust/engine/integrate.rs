@@ -51,17 +51,8 @@ pub trait System {
     /// Evaluates the inputs at `time` into `out`. Called with non-decreasing grid indices
     /// within a run.
     fn inputs(&mut self, time: GridTime, out: &mut Self::Inputs);
-    /// Writes f(inputs, x) into `dx` (same length as `x`). Components in
-    /// [`System::frozen`] need not be written.
+    /// Writes f(inputs, x) into `dx` (same length as `x`).
     fn derivative(&mut self, inputs: &Self::Inputs, x: &[Self::Value], dx: &mut [Self::Value]);
-    /// Components whose derivative is zero by structure (a bank's fixed models' parameters):
-    /// the integrator neither computes nor adds their updates and leaves them as they are
-    /// in every one of its vectors, so they keep their initial values exactly (even −0.0,
-    /// which adding a zero update would turn into +0.0). Empty by default.
-    #[inline(always)]
-    fn frozen(&self) -> std::ops::Range<usize> {
-        0..0
-    }
 }
 
 /// The scratch space of one integrator, allocated once per run.
@@ -76,15 +67,14 @@ struct Workspace<I, X> {
 }
 
 impl<I: Clone, X: Clone> Workspace<I, X> {
-    /// Slopes like `zeros` (a zero state) and the stage state `x0` (which holds the frozen
-    /// components from the start); `inputs` is any input value of the right shape.
-    fn new(zeros: X, x0: X, inputs: &I) -> Self {
+    /// Buffers like `zeros` (a zero state); `inputs` is any input value of the right shape.
+    fn new(zeros: X, inputs: &I) -> Self {
         Workspace {
             k1: zeros.clone(),
             k2: zeros.clone(),
             k3: zeros.clone(),
-            k4: zeros,
-            stage: x0,
+            k4: zeros.clone(),
+            stage: zeros,
             midpoint_inputs: inputs.clone(),
         }
     }
@@ -159,7 +149,7 @@ impl<S: System> Stepper<S> {
             method,
             dt,
             x_next: system.state(&x0),
-            work: Workspace::new(system.state(&zeros), system.state(&x0), &inputs),
+            work: Workspace::new(system.state(&zeros), &inputs),
             inputs_next: inputs.clone(),
             inputs,
             x: system.state(&x0),
@@ -245,21 +235,13 @@ fn step<S: System>(
         &mut stage.as_mut()[..dim],
     );
     system.derivative(inputs_now, x, k1);
-    let frozen = system.frozen();
-    let (len, width) = (dim * S::Value::WIDTH, S::Value::WIDTH);
-    let view = S::Value::flat;
     match method {
         Method::Euler => {
             system.inputs(end, inputs_next);
-            let (x, k1, x_next) = (view(x), view(k1), S::Value::flat_mut(x_next));
-            over_live((len, width), &frozen, |part| {
-                axpy_flat::<S::Arithmetic>(
-                    &mut x_next[part.clone()],
-                    &x[part.clone()],
-                    h,
-                    &k1[part],
-                )
-            });
+            let (x, k1) = (S::Value::flat(x), S::Value::flat(k1));
+            for (j, next) in S::Value::flat_mut(x_next).iter_mut().enumerate() {
+                *next = S::Arithmetic::mul_add(k1[j], h, x[j]);
+            }
         }
         Method::Rk4 => {
             let half = 0.5 * h;
@@ -270,80 +252,30 @@ fn step<S: System>(
             // Midpoint before end: `System::inputs` sees increasing grid indices.
             system.inputs(midpoint, midpoint_inputs);
             system.inputs(end, inputs_next);
-            let axpy_into = |out: &mut [S::Value], a: f64, y: &[S::Value]| {
-                let (out, x, y) = (S::Value::flat_mut(out), view(x), view(y));
-                over_live((len, width), &frozen, |part| {
-                    axpy_flat::<S::Arithmetic>(
-                        &mut out[part.clone()],
-                        &x[part.clone()],
-                        a,
-                        &y[part],
-                    )
-                });
-            };
-            axpy_into(stage, half, k1);
+            let axpy_into = axpy_into::<S::Value, S::Arithmetic>;
+            axpy_into(stage, x, half, k1);
             system.derivative(midpoint_inputs, stage, k2);
-            axpy_into(stage, half, k2);
+            axpy_into(stage, x, half, k2);
             system.derivative(midpoint_inputs, stage, k3);
-            axpy_into(stage, h, k3);
+            axpy_into(stage, x, h, k3);
             system.derivative(inputs_next, stage, k4);
             let sixth = h / 6.0;
-            let (x, k1, k2, k3, k4) = (view(x), view(k1), view(k2), view(k3), view(k4));
-            let x_next = S::Value::flat_mut(x_next);
-            over_live((len, width), &frozen, |part| {
-                rk4_combination::<S::Arithmetic>(
-                    &mut x_next[part.clone()],
-                    &x[part.clone()],
-                    [
-                        &k1[part.clone()],
-                        &k2[part.clone()],
-                        &k3[part.clone()],
-                        &k4[part],
-                    ],
-                    sixth,
-                )
-            });
+            let flat = S::Value::flat;
+            let (x, k1, k2, k3, k4) = (flat(x), flat(k1), flat(k2), flat(k3), flat(k4));
+            // 2·k is exact, so fusing only changes the last multiply-add.
+            for (j, next) in S::Value::flat_mut(x_next).iter_mut().enumerate() {
+                let slopes = k1[j] + k2[j] * 2.0 + k3[j] * 2.0 + k4[j];
+                *next = S::Arithmetic::mul_add(slopes, sixth, x[j]);
+            }
         }
     }
 }
 
-/// Calls `update` on the flat index ranges (`len` numbers, `width` per component) outside
-/// the `frozen` components: once over everything when nothing is frozen, so that
-/// fixed-size loops keep their compile-time lengths, else before and after the range.
+/// `out = x + a·y`, number by number (see [`Lane::flat`]).
 #[inline(always)]
-fn over_live(
-    (len, width): (usize, usize),
-    frozen: &std::ops::Range<usize>,
-    mut update: impl FnMut(std::ops::Range<usize>),
-) {
-    if frozen.is_empty() {
-        update(0..len);
-    } else {
-        update(0..frozen.start * width);
-        update(frozen.end * width..len);
-    }
-}
-
-/// `out = x + a·y`, number by number over flat views (see [`Lane::flat`]).
-#[inline(always)]
-fn axpy_flat<A: Arithmetic>(out: &mut [f64], x: &[f64], a: f64, y: &[f64]) {
-    for ((o, &xi), &yi) in out.iter_mut().zip(x).zip(y) {
+fn axpy_into<T: Lane, A: Arithmetic>(out: &mut [T], x: &[T], a: f64, y: &[T]) {
+    for ((o, &xi), &yi) in T::flat_mut(out).iter_mut().zip(T::flat(x)).zip(T::flat(y)) {
         *o = A::mul_add(yi, a, xi);
-    }
-}
-
-/// RK4's `x_next = x + (h/6)·(k1 + 2k2 + 2k3 + k4)` over flat views, `sixth` = h/6.
-#[inline(always)]
-fn rk4_combination<A: Arithmetic>(
-    x_next: &mut [f64],
-    x: &[f64],
-    [k1, k2, k3, k4]: [&[f64]; 4],
-    sixth: f64,
-) {
-    // 2·k is exact, so fusing only changes the last multiply-add.
-    for (j, next) in x_next.iter_mut().enumerate() {
-        let slopes = k1[j] + k2[j] * 2.0 + k3[j] * 2.0 + k4[j];
-        *next = A::mul_add(slopes, sixth, x[j]);
     }
 }
 
