@@ -9,7 +9,8 @@ step counts and reports the difference over the extra steps, so set-up and tear-
 * ``run``: one ``run_prepared`` (metrics, checks, a record every 100 steps), per step;
 * ``step``: ``Stepper::advance`` alone (the vector field and RK4), per step;
 * ``ensemble``: 8 runs through the batch engine on one thread, per run-step, with the SIMD
-  kernel (AVX2: valgrind does not run AVX-512) and with the scalar loop.
+  kernel (AVX2: valgrind does not run AVX-512) and with the scalar loop; with fixed models,
+  and with the two after-step rules the kernel runs on all lanes at once (simplex, switching).
 
 Usage: ``python benches/python/instructions.py [--json out.json] [--steps 2000]``
 """
@@ -37,6 +38,9 @@ CASES: List[Tuple[str, int, str, Optional[str]]] = [
     ("run", 4, "adaptive", None),
     ("ensemble", 2, "adaptive", "simd"),
     ("ensemble", 2, "adaptive", "scalar"),
+    ("ensemble", 2, "fixed", "simd"),
+    ("ensemble", 2, "simplex", "simd"),
+    ("ensemble", 2, "switching", "simd"),
     ("ensemble", 4, "adaptive", "simd"),
 ]
 
