@@ -63,6 +63,10 @@ impl<T: Lane> LaneRule<T> {
     }
 
     /// At t = 0, before the first step (what `AfterStep::start` does: the simplex).
+    // Inlined, like everything the kernels call per step: a function of its own would be
+    // compiled without the kernel's target features, and every `Avx2Lanes` operation in it
+    // would become a call (callgrind: about 200 instructions per run-step for the simplex).
+    #[inline(always)]
     pub(crate) fn start(&mut self, layout: &Layout, x: &mut [T]) {
         if let LaneRule::Simplex { alpha, sorted } = self {
             project_alpha(layout, x, (alpha, sorted), T::splat_mask(true));
@@ -72,6 +76,7 @@ impl<T: Lane> LaneRule<T> {
     /// After the step that reached time `t`, on state `x` with the step's measurement noise
     /// `noise` (shape (n,), zeros without noise), for the lanes in `alive`; `changed(l, …)`
     /// receives what lane l's law must change.
+    #[inline(always)]
     pub(crate) fn apply(
         &mut self,
         (t, layout): (f64, &Layout),
