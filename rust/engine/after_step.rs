@@ -159,17 +159,15 @@ impl AfterStep {
     }
 
     /// The switching step of [`AfterStep::apply`] from this step's performance indices J_i
-    /// (shape (N,)), computed by the caller: if the switcher moves, the new active model
-    /// (whose one-hot weights the caller writes into ᾱ, see [`AfterStep::weight`]) and what
-    /// the law must change.
-    pub fn switch_on(&mut self, t: f64, indices: &[f64]) -> Option<(usize, LawChanges)> {
+    /// (shape (N,)), computed by the caller: if the switcher moves, what the law must change
+    /// (the caller writes the new one-hot weights into ᾱ, see [`AfterStep::weight`]).
+    pub fn switch_on(&mut self, t: f64, indices: &[f64]) -> Option<LawChanges> {
         let (switcher, tuning) = self.switching.as_mut()?;
         let model = switcher.decide(t, indices)?;
-        let changes = LawChanges {
+        Some(LawChanges {
             tune_only: (*tuning == Tuning::Active).then_some(model),
             ..LawChanges::default()
-        };
-        Some((model, changes))
+        })
     }
 
     /// α_i of the switcher's one-hot weights (switching only; 0 without).

@@ -99,7 +99,7 @@ impl<T: Lane> LaneRule<T> {
                     for (i, index) in lane_indices.iter_mut().enumerate() {
                         *index = indices[i * LANES + l];
                     }
-                    let Some((_, changes)) = after.switch_on(t, lane_indices) else {
+                    let Some(changes) = after.switch_on(t, lane_indices) else {
                         continue;
                     };
                     let flat = T::flat_mut(x);
