@@ -158,6 +158,13 @@ impl AfterStep {
             .map(|(switcher, _)| switcher.index_weights())
     }
 
+    /// The margin another model's index must beat the active one's by (switching only).
+    pub fn hysteresis(&self) -> Option<f64> {
+        self.switching
+            .as_ref()
+            .map(|(switcher, _)| switcher.hysteresis())
+    }
+
     /// The switching step of [`AfterStep::apply`] from this step's performance indices J_i
     /// (shape (N,)), computed by the caller: if the switcher moves, what the law must change
     /// (the caller writes the new one-hot weights into ᾱ, see [`AfterStep::weight`]).

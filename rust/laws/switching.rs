@@ -111,6 +111,11 @@ impl Switcher {
         (self.c1, self.c2)
     }
 
+    /// The margin by which another model's J must be smaller to switch to it.
+    pub fn hysteresis(&self) -> f64 {
+        self.hysteresis
+    }
+
     /// Decides at step time `t` whether to switch, at state `x` with measurement noise
     /// `noise` (shape (n,)); returns the new active model if it did.
     pub fn update(&mut self, t: f64, layout: &Layout, x: &[f64], noise: &[f64]) -> Option<usize> {

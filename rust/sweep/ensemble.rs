@@ -348,16 +348,24 @@ fn run_kernel<D: Dims, T: Lane, A: Arithmetic>(
             after.apply(&layout, (t_next, h, state), lane_noise, None)
         });
         if let Some(rule) = &mut lane_rule {
+            // Collected, then applied: the rule borrows the system's noise. Almost every step
+            // changes nothing, and then nothing is looked at.
             let mut changes = [None; LANES];
+            let mut any_change = false;
             rule.apply(
                 (t_next, &layout),
                 (stepper.x_mut(), system.noise()),
                 (alive, &mut after_steps),
-                |l, change| changes[l] = Some(change),
+                |l, change| {
+                    changes[l] = Some(change);
+                    any_change = true;
+                },
             );
-            for (l, change) in changes.into_iter().enumerate() {
-                if let Some(change) = change {
-                    system.apply_changes(l, change);
+            if any_change {
+                for (l, change) in changes.into_iter().enumerate() {
+                    if let Some(change) = change {
+                        system.apply_changes(l, change);
+                    }
                 }
             }
         }

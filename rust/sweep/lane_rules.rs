@@ -6,9 +6,11 @@
 //! than the step itself (a (2, 3) sweep with either ran at about 2.5× the plain one). Here the
 //! arithmetic runs over the lanes (`switching::performance_indices`,
 //! `constraint::project_lanes_onto_simplex`), with the scalar path's operations in the scalar
-//! path's order, so every lane keeps its run's bits; only switching's decision, a few
-//! comparisons on N numbers, stays per lane, and it touches the lane's state only when it
-//! switches. Other after-step operations (the algebraic estimator, or a rule combined with
+//! path's order, so every lane keeps its run's bits. Switching's decision also starts on all
+//! lanes: the scalar decision's "is another model better by the hysteresis" test, which
+//! fails in almost every step; only the lanes that pass it go through the per-lane decision
+//! (which adds the dwell time), and that touches the lane's state only when it switches.
+//! Other after-step operations (the algebraic estimator, or a rule combined with
 //! one) keep the lane-by-lane path.
 
 use crate::engine::after_step::{AfterStep, LawChanges};
@@ -19,10 +21,16 @@ use crate::laws::switching::performance_indices;
 
 /// One of the rules, with its per-lane numbers and scratch space.
 pub(crate) enum LaneRule<T: Lane> {
-    /// Switching and tuning: J_i of every lane at once, then each live lane's decision.
+    /// Switching and tuning: J_i of every lane at once, then the decision of each live lane
+    /// that may switch.
     Switching {
         /// c1 and c2 of J_i = c1‖e_i‖² + c2 z_i, per lane.
         weights: (T, T),
+        /// The margin another model's J must beat the active one's by, per lane.
+        hysteresis: T,
+        /// The model each lane's switcher uses, shape (lanes,): kept equal to the
+        /// switcher's `active`, which changes only in `apply`.
+        active: Vec<usize>,
         /// J_i, shape (N,).
         indices: Vec<T>,
         /// One lane's J_i, shape (N,).
@@ -47,8 +55,14 @@ impl<T: Lane> LaneRule<T> {
                 .iter()
                 .map(|after| after.index_weights().unwrap_or_default())
                 .collect();
+            let hysteresis = T::from_fn(|l| after_steps[l].hysteresis().unwrap_or_default());
             Some(LaneRule::Switching {
                 weights: (T::from_fn(|l| weights[l].0), T::from_fn(|l| weights[l].1)),
+                hysteresis,
+                active: after_steps
+                    .iter()
+                    .map(|after| after.active_model().unwrap_or_default())
+                    .collect(),
                 indices: vec![T::splat(0.0); n_models],
                 lane_indices: vec![0.0; n_models],
             })
@@ -87,13 +101,19 @@ impl<T: Lane> LaneRule<T> {
         match self {
             LaneRule::Switching {
                 weights,
+                hysteresis,
+                active,
                 indices,
                 lane_indices,
             } => {
                 performance_indices(*weights, layout, x, noise, indices);
+                let may_switch = better_than_active(indices, *hysteresis, active) & alive;
+                if !T::any(may_switch) {
+                    return;
+                }
                 let indices = T::flat(indices);
                 for (l, after) in after_steps.iter_mut().enumerate() {
-                    if !T::mask_lane(alive, l) {
+                    if !T::mask_lane(may_switch, l) {
                         continue;
                     }
                     for (i, index) in lane_indices.iter_mut().enumerate() {
@@ -102,6 +122,7 @@ impl<T: Lane> LaneRule<T> {
                     let Some(changes) = after.switch_on(t, lane_indices) else {
                         continue;
                     };
+                    active[l] = after.active_model().unwrap_or_default();
                     let flat = T::flat_mut(x);
                     for (i, c) in layout.alpha_bar().enumerate() {
                         flat[c * LANES + l] = after.weight(i);
@@ -114,6 +135,21 @@ impl<T: Lane> LaneRule<T> {
             }
         }
     }
+}
+
+/// The lanes where the best model (the first smallest J_i) beats the active one by more than
+/// the hysteresis, `J_best + hysteresis < J_active`: `Switcher::decide`'s test with its
+/// operations, so a lane outside the mask is one whose switcher would not switch.
+/// `indices` is J_i (shape (N,)), `active` each lane's model in use.
+#[inline(always)]
+fn better_than_active<T: Lane>(indices: &[T], hysteresis: T, active: &[usize]) -> T::Mask {
+    let mut best = indices[0];
+    for &index in &indices[1..] {
+        best = T::select(index.lt(best), index, best);
+    }
+    let flat = T::flat(indices);
+    let at_active = T::from_fn(|l| flat[active[l] * LANES + l]);
+    (best + hysteresis).lt(at_active)
 }
 
 /// Projects all N weights of the lanes in `live` (ᾱ of the state and α_N = 1 − Σᾱ) onto
