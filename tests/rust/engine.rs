@@ -188,6 +188,29 @@ fn true_weights_are_an_equilibrium_of_the_alpha_law_for_fixed_models() {
     assert!(run.metrics.max_tracking_error < 1e-12, "{:?}", run.metrics);
 }
 
+#[test]
+fn fixed_models_keep_their_parameters_bit_for_bit() {
+    // A zero given as −0.0 included: θ̇_i = −0 adds nothing to any θ_ij's bits.
+    let mut models: Vec<Vec<f64>> = MODELS.iter().map(|m| m.to_vec()).collect();
+    models[1][1] = -0.0;
+    let controller = Controller::SecondLevel {
+        models: models.clone(),
+        adaptive: vec![false; 3],
+        gamma: 1.0,
+        adaptive_law: Default::default(),
+        alpha_gain: 5.0,
+        alpha0: None,
+        estimator: Estimator::Differential,
+        simplex_constraint: false,
+    };
+    let run = simulate(&example1(controller, 2.0, 100)).unwrap();
+    let initial: Vec<u64> = models.concat().iter().map(|v| v.to_bits()).collect();
+    for record in run.trace.theta_models.chunks(initial.len()) {
+        let bits: Vec<u64> = record.iter().map(|v| v.to_bits()).collect();
+        assert_eq!(bits, initial);
+    }
+}
+
 fn barycentric(theta: &[f64; 2]) -> Vec<f64> {
     let m = nalgebra::Matrix3::new(
         MODELS[0][0],
