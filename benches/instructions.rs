@@ -9,7 +9,7 @@
 //! set `simulate` picks) or
 //! `ensemble` (8 runs through the batch engine on one thread: the SIMD kernel, or the scalar
 //! loop with `MMAC_ENGINE=scalar`), n ∈ {2, 4} and controller ∈ {adaptive, fixed, indirect,
-//! simplex, switching} (`common::scenario`);
+//! simplex, projection, switching} (`common::scenario`);
 //! `MMAC_ARITHMETIC=fast` runs with fused multiply-add.
 
 use std::hint::black_box;

@@ -2,12 +2,15 @@
 //! a fourth-order analogue with five models at (4, 5), same input.
 
 use mmac::model::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
-use mmac::model::scenario::{Controller, Scenario, SwitchingRule, Tuning};
+use mmac::model::scenario::{
+    AdaptiveLaw, Controller, Modification, Scenario, SwitchingRule, Tuning,
+};
 use mmac::model::signal::Signal;
 
 /// Example 1 for n = 2, the fourth-order analogue for n = 4, with `controller` one of
 /// "adaptive" and "fixed" (second level over the bank), "simplex" (adaptive, α projected onto
-/// the simplex), "switching" (switching and tuning) or "indirect" (first level), RK4 with
+/// the simplex), "projection" (adaptive, θ_i projected onto the box [−20, 20]ⁿ, as in
+/// `features.py`), "switching" (switching and tuning) or "indirect" (first level), RK4 with
 /// dt = 1e-3 for `steps` steps, recording every `record_every` steps.
 pub fn scenario(n: usize, controller: &str, steps: usize, record_every: usize) -> Scenario {
     let (theta_p, theta_m, models): (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) = match n {
@@ -38,6 +41,19 @@ pub fn scenario(n: usize, controller: &str, steps: usize, record_every: usize) -
             } = &mut controller
             {
                 *simplex_constraint = true;
+            }
+            controller
+        }
+        "projection" => {
+            let mut controller = Controller::second_level(models, vec![true; n_models]);
+            if let Controller::SecondLevel { adaptive_law, .. } = &mut controller {
+                *adaptive_law = AdaptiveLaw {
+                    modification: Modification::Projection {
+                        lower: vec![-20.0; n],
+                        upper: vec![20.0; n],
+                    },
+                    normalized: false,
+                };
             }
             controller
         }

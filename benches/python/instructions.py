@@ -40,6 +40,7 @@ CASES: List[Tuple[str, int, str, Optional[str]]] = [
     ("ensemble", 2, "adaptive", "scalar"),
     ("ensemble", 2, "fixed", "simd"),
     ("ensemble", 2, "simplex", "simd"),
+    ("ensemble", 2, "projection", "simd"),
     ("ensemble", 2, "switching", "simd"),
     ("ensemble", 4, "adaptive", "simd"),
 ]
