@@ -95,9 +95,6 @@ struct Law<T: Lane> {
     feedback: T::Mask,
     /// Whether some lane does not feed back yet (algebraic estimator only).
     any_open_loop: bool,
-    /// Whether every model of every lane is fixed (every adaptive gain is zero, so no
-    /// switch can make one adapt): the bank then writes θ̇_i = −0 without the law.
-    fixed_bank: bool,
 }
 
 /// The robust form of the first level law and the initial values its leakage pulls to.
@@ -190,8 +187,6 @@ impl<D: Dims, T: Lane, A: Arithmetic> ClosedLoop<D, T, A> {
         let scenario = &first.scenario;
         let n_models = first.layout.n_models();
         let model_gains = vector(n_models, &|_, c, i| c.model_gains[i]);
-        let fixed_bank = matches!(compiled.kind, LawKind::Bank)
-            && T::flat(&model_gains).iter().all(|&gain| gain == 0.0);
         let mut law = Law {
             kind: compiled.kind,
             gamma: lanes(&|_, c| c.gamma),
@@ -200,7 +195,6 @@ impl<D: Dims, T: Lane, A: Arithmetic> ClosedLoop<D, T, A> {
             alpha_gain: lanes(&|_, c| c.alpha_gain),
             feedback: T::splat_mask(compiled.feedback),
             any_open_loop: !compiled.feedback,
-            fixed_bank,
         };
         // Every lane, padding included (a copy of the last run), so that a padding lane
         // behaves exactly like the run it copies.
@@ -623,12 +617,7 @@ impl<D: Dims, T: Lane> Parts<'_, D, T> {
                 }
             }
             let dtheta_i = &mut dthetas[i * n..(i + 1) * n];
-            if law.fixed_bank {
-                // The law with γ = 0 gives ±0 (NaN only in a diverged state, which the
-                // divergence check sees in the errors' own components first); −0 leaves every
-                // θ_ij's bits unchanged through the stages, a θ_ij of −0.0 included.
-                dtheta_i.fill(T::splat(-0.0));
-            } else if robust_rate {
+            if robust_rate {
                 robust.rate.rate(
                     model_gains[i],
                     (error_pb, error_squared),
