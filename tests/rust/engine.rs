@@ -191,19 +191,8 @@ fn true_weights_are_an_equilibrium_of_the_alpha_law_for_fixed_models() {
 #[test]
 fn fixed_models_keep_their_parameters_bit_for_bit() {
     // The law with γ = 0 gives θ̇_i = ±0, and θ + (±0) is θ for every θ_ij but a −0.0.
-    let models: Vec<Vec<f64>> = MODELS.iter().map(|m| m.to_vec()).collect();
-    let controller = Controller::SecondLevel {
-        models: models.clone(),
-        adaptive: vec![false; 3],
-        gamma: 1.0,
-        adaptive_law: Default::default(),
-        alpha_gain: 5.0,
-        alpha0: None,
-        estimator: Estimator::Differential,
-        simplex_constraint: false,
-    };
-    let run = simulate(&example1(controller, 2.0, 100)).unwrap();
-    let initial: Vec<u64> = models.concat().iter().map(|v| v.to_bits()).collect();
+    let run = simulate(&example1(second_level(false), 2.0, 100)).unwrap();
+    let initial: Vec<u64> = MODELS.concat().iter().map(|v| v.to_bits()).collect();
     for record in run.trace.theta_models.chunks(initial.len()) {
         let bits: Vec<u64> = record.iter().map(|v| v.to_bits()).collect();
         assert_eq!(bits, initial);
