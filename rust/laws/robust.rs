@@ -231,6 +231,19 @@ impl<T: Lane> RobustRate<T> {
                 }
             }
             Modification::Projection { .. } => {
+                // Strictly inside the box on every lane, no rate points outwards and the
+                // selects below would change nothing: skip them (same bits either way).
+                let mut on_a_face = T::splat_mask(false);
+                for ((value, upper), lower) in theta[..n]
+                    .iter()
+                    .zip(&self.upper[..n])
+                    .zip(&self.lower[..n])
+                {
+                    on_a_face = on_a_face | value.ge(*upper) | value.le(*lower);
+                }
+                if !T::any(on_a_face) {
+                    return;
+                }
                 for j in 0..n {
                     let outwards = (theta[j].ge(self.upper[j]) & out[j].gt(zero))
                         | (theta[j].le(self.lower[j]) & out[j].lt(zero));
