@@ -8,7 +8,7 @@
 //! `benches/python/compare.py`), `step` (`Stepper::advance` alone, built for the instruction
 //! set `simulate` picks) or
 //! `ensemble` (8 runs through the batch engine on one thread: the SIMD kernel, or the scalar
-//! loop with `MMAC_ENGINE=scalar`), n ∈ {2, 4} and controller ∈ {adaptive, fixed, indirect,
+//! loop with `MMAC_ENGINE=scalar`), n ∈ {2, 4, 6} and controller ∈ {adaptive, fixed, noise, indirect,
 //! simplex, projection, switching} (`common::scenario`);
 //! `MMAC_ARITHMETIC=fast` runs with fused multiply-add.
 

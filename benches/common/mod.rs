@@ -1,18 +1,22 @@
-//! The scenarios the Rust benches time and count: Example 1 of the paper at (n, N) = (2, 3) and
-//! a fourth-order analogue with five models at (4, 5), same input.
+//! The scenarios the Rust benches time and count: Example 1 of the paper at (n, N) = (2, 3), a
+//! fourth-order analogue with five models at (4, 5) and a sixth-order one with ten models at
+//! (6, 10) (sizes with no compiled loops: the run-time-sized path), same input.
 
 use mmac::model::paper::{example1, EXAMPLE1_MODELS, EXAMPLE1_THETA_M, EXAMPLE1_THETA_P};
 use mmac::model::scenario::{
-    AdaptiveLaw, Controller, Modification, Scenario, SwitchingRule, Tuning,
+    AdaptiveLaw, Controller, MeasurementNoise, Modification, Scenario, SwitchingRule, Tuning,
 };
 use mmac::model::signal::Signal;
 
-/// Example 1 for n = 2, the fourth-order analogue for n = 4, with `controller` one of
-/// "adaptive" and "fixed" (second level over the bank), "simplex" (adaptive, α projected onto
-/// the simplex), "projection" (adaptive, θ_i projected onto the box [−20, 20]ⁿ, as in
-/// `features.py`), "switching" (switching and tuning) or "indirect" (first level), RK4 with
-/// dt = 1e-3 for `steps` steps, recording every `record_every` steps.
+/// Example 1 for n = 2, the fourth-order analogue for n = 4, the sixth-order one for n = 6,
+/// with `controller` one of "adaptive" and "fixed" (second level over the bank), "simplex"
+/// (adaptive, α projected onto the simplex), "projection" (adaptive, θ_i projected onto the
+/// box [−20, 20]ⁿ, as in `features.py`), "noise" (adaptive, Gaussian measurement noise of
+/// standard deviation 0.01 on every component, as in `features.py`), "switching" (switching
+/// and tuning) or "indirect" (first level), RK4 with dt = 1e-3 for `steps` steps, recording
+/// every `record_every` steps.
 pub fn scenario(n: usize, controller: &str, steps: usize, record_every: usize) -> Scenario {
+    let noisy = controller == "noise";
     let (theta_p, theta_m, models): (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) = match n {
         2 => (
             EXAMPLE1_THETA_P.to_vec(),
@@ -26,12 +30,29 @@ pub fn scenario(n: usize, controller: &str, steps: usize, record_every: usize) -
                 .map(|i| (0..4).map(|j| if i == j { 8.0 } else { -2.0 }).collect())
                 .collect(),
         ),
-        _ => panic!("the benches have n = 2 and n = 4 only"),
+        // Reference poles at −1, …, −6 (as `compare.py`); ten models: the six corners of a
+        // simplex around the plants of `plant_thetas` and four points inside it.
+        6 => (
+            vec![1.0; 6],
+            vec![-720.0, -1764.0, -1624.0, -735.0, -175.0, -21.0],
+            (0..10)
+                .map(|i| {
+                    (0..6)
+                        .map(|j| match i {
+                            0..=5 if i == j => 8.0,
+                            0..=5 => -2.0,
+                            _ => 0.5 + 0.5 * ((i + j) % 4) as f64,
+                        })
+                        .collect()
+                })
+                .collect(),
+        ),
+        _ => panic!("the benches have n = 2, 4 and 6 only"),
     };
     let n_models = models.len();
     let controller = match controller {
-        "adaptive" | "fixed" => {
-            Controller::second_level(models, vec![controller == "adaptive"; n_models])
+        "adaptive" | "fixed" | "noise" => {
+            Controller::second_level(models, vec![controller != "fixed"; n_models])
         }
         // The two after-step rules the ensemble runs on all lanes at once.
         "simplex" => {
@@ -80,10 +101,16 @@ pub fn scenario(n: usize, controller: &str, steps: usize, record_every: usize) -
         other => panic!("unknown controller {other:?}"),
     };
     let mut scenario = example1(controller, steps as f64 * 1e-3, record_every);
-    if n == 4 {
+    if n > 2 {
         scenario.plant.theta = theta_p.into_iter().map(Signal::constant).collect();
-        scenario.plant.x0 = vec![1.0, 0.0, 0.0, 0.0];
+        scenario.plant.x0 = (0..n).map(|i| if i == 0 { 1.0 } else { 0.0 }).collect();
         scenario.reference.theta = theta_m;
+    }
+    if noisy {
+        scenario.measurement_noise = Some(MeasurementNoise {
+            std: vec![0.01; n],
+            seed: 1,
+        });
     }
     scenario
 }

@@ -25,34 +25,59 @@ import argparse
 import collections
 import re
 import subprocess
-from typing import Counter, Dict, List
+from typing import Counter, Dict, Iterator, List, NamedTuple, Optional
 
 # Frames that say how, not where: skipped when attributing an instruction to a source line.
 HOW_FRAMES = ("lane.rs", "lane_avx2.rs", "arithmetic.rs", "/rustc/")
 
 
-def function_costs(profile: str, name_part: str) -> Dict[int, int]:
-    """Self cost (instructions executed) per instruction address of the functions whose name
-    contains `name_part`, from a ``--dump-instr=yes`` callgrind file (compressed names,
-    relative addresses and call lines handled)."""
-    names: Dict[str, str] = {}
-    costs: Counter[int] = collections.Counter()
-    inside, address, after_call = False, 0, False
+# Library functions that call back into the program (its start, a thread's start): their
+# inclusive cost is the program's own work, already counted where it runs.
+RUNTIME_ENTRIES = ("__libc_start", "(below main)", "start_thread", "clone")
+
+
+class Cost(NamedTuple):
+    """One cost line of a callgrind file: `instructions` executed at `address` of `function` in
+    `obj`; for the inclusive cost of a call, the callee's object and function too."""
+
+    obj: str
+    function: str
+    address: int
+    instructions: int
+    callee_obj: Optional[str]
+    callee_function: Optional[str]
+
+
+def costs_of(profile: str) -> Iterator[Cost]:
+    """The cost lines of a ``--dump-instr=yes`` callgrind file, with its compressed names,
+    relative addresses and call lines resolved (a call's callee object is the caller's unless
+    a ``cob=`` line names another)."""
+    objects: Dict[str, str] = {}
+    functions: Dict[str, str] = {}
+    obj = function = ""
+    callee_obj: Optional[str] = None
+    callee_function = ""
+    address, after_call = 0, False
     with open(profile, encoding="utf-8", errors="replace") as lines:
         for line in lines:
             line = line.rstrip("\n")
-            named = re.match(r"^(c?)fn=\((\d+)\)(?: (.*))?$", line)
+            named = re.match(r"^(c?)(ob|fn)=\((\d+)\)(?: (.*))?$", line)
             if named:
-                is_callee, key, name = named.groups()
+                is_callee, kind, key, name = named.groups()
+                table = objects if kind == "ob" else functions
                 if name:
-                    names[key] = name
-                if not is_callee:
-                    inside = name_part in names.get(key, "")
+                    table[key] = name
+                if kind == "ob" and is_callee:
+                    callee_obj = table[key]
+                elif kind == "ob":
+                    obj = table[key]
+                elif is_callee:
+                    callee_function = table[key]
+                else:
+                    function, callee_obj = table[key], None
                 continue
             if line.startswith("calls="):
                 after_call = True  # the next cost line is the call's inclusive cost
-                continue
-            if not inside or line.startswith(("cob=", "cfi=", "cfl=", "fl=", "fi=", "fe=", "ob=")):
                 continue
             cost = re.match(r"^(0x[0-9a-f]+|[+-]\d+|\*)\s+\S+\s+(\d+)", line)
             if cost is None:
@@ -63,9 +88,38 @@ def function_costs(profile: str, name_part: str) -> Dict[int, int]:
             elif where[0] in "+-":
                 address += int(where)
             if after_call:
-                after_call = False
+                yield Cost(obj, function, address, int(count), callee_obj or obj, callee_function)
+                after_call, callee_obj = False, None
+            else:
+                yield Cost(obj, function, address, int(count), None, None)
+
+
+def function_costs(profile: str, name_part: str) -> Dict[int, int]:
+    """Self cost (instructions executed) per instruction address of the functions whose name
+    contains `name_part`."""
+    costs: Counter[int] = collections.Counter()
+    for cost in costs_of(profile):
+        if cost.callee_obj is None and name_part in cost.function:
+            costs[cost.address] += cost.instructions
+    return dict(costs)
+
+
+def object_costs(profile: str, object_part: str) -> Dict[int, int]:
+    """Cost per instruction address of every function in the object (executable or library)
+    whose path contains `object_part`: the self cost of each instruction, plus, at a call
+    site, the inclusive cost of a call into another object (libm's ``log``, libc's
+    ``memcpy``), so that a library's work counts for the line of ours that asked for it. Calls
+    within the object are left to the callee's own self costs, and so are the runtime's entry
+    points (``RUNTIME_ENTRIES``), which call back into the object."""
+    costs: Counter[int] = collections.Counter()
+    for cost in costs_of(profile):
+        if object_part not in cost.obj:
+            continue
+        if cost.callee_obj is not None:
+            foreign = object_part not in cost.callee_obj
+            if not foreign or (cost.callee_function or "").startswith(RUNTIME_ENTRIES):
                 continue
-            costs[address] += int(count)
+        costs[cost.address] += cost.instructions
     return dict(costs)
 
 

@@ -10,7 +10,9 @@ step counts and reports the difference over the extra steps, so set-up and tear-
 * ``step``: ``Stepper::advance`` alone (the vector field and RK4), per step;
 * ``ensemble``: 8 runs through the batch engine on one thread, per run-step, with the SIMD
   kernel (AVX2: valgrind does not run AVX-512) and with the scalar loop; with fixed models,
-  and with the two after-step rules the kernel runs on all lanes at once (simplex, switching).
+  with the two after-step rules the kernel runs on all lanes at once (simplex, switching), with
+  the projection and with measurement noise; at (n, N) = (2, 3), (4, 5) and (6, 10), the last
+  on the run-time-sized loops.
 
 Usage: ``python benches/python/instructions.py [--json out.json] [--steps 2000]``
 """
@@ -25,6 +27,8 @@ import subprocess
 import tempfile
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
+
+from _output import write_json
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -43,6 +47,8 @@ CASES: List[Tuple[str, int, str, Optional[str]]] = [
     ("ensemble", 2, "projection", "simd"),
     ("ensemble", 2, "switching", "simd"),
     ("ensemble", 4, "adaptive", "simd"),
+    ("ensemble", 6, "adaptive", "simd"),
+    ("ensemble", 2, "noise", "simd"),
 ]
 
 
@@ -66,6 +72,27 @@ def build(target_dir: Optional[str]) -> Path:
     raise SystemExit("cargo did not report the instructions harness")
 
 
+def run_callgrind(
+    binary: Path, args: List[str], env: Dict[str, str], out_file: Path, dump_instr: bool = False
+) -> int:
+    """Runs the harness with `args` under callgrind, writing its profile to `out_file`
+    (``--dump-instr=yes`` if `dump_instr`), and returns the whole program's instruction count."""
+    flags = ["--dump-instr=yes"] if dump_instr else []
+    subprocess.run(
+        ["valgrind", "--tool=callgrind", *flags, f"--callgrind-out-file={out_file}", str(binary), *args],
+        env=env,
+        check=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    summary = re.search(
+        r"^summary:\s+(\d+)", out_file.read_text(encoding="utf-8", errors="replace"), re.MULTILINE
+    )
+    if summary is None:
+        raise SystemExit(f"no summary in the callgrind output of {args}")
+    return int(summary.group(1))
+
+
 def count(binary: Path, case: Tuple[str, int, str, Optional[str]], steps: int, mode: str) -> int:
     """Instructions executed by the harness for `case` over `steps` steps (whole program)."""
     workload, n, controller, engine = case
@@ -73,27 +100,9 @@ def count(binary: Path, case: Tuple[str, int, str, Optional[str]], steps: int, m
     if engine == "scalar":
         env["MMAC_ENGINE"] = "scalar"
     with tempfile.TemporaryDirectory() as tmp:
-        out_file = Path(tmp) / "callgrind.out"
-        subprocess.run(
-            [
-                "valgrind",
-                "--tool=callgrind",
-                f"--callgrind-out-file={out_file}",
-                str(binary),
-                workload,
-                str(n),
-                controller,
-                str(steps),
-            ],
-            env=env,
-            check=True,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
+        return run_callgrind(
+            binary, [workload, str(n), controller, str(steps)], env, Path(tmp) / "callgrind.out"
         )
-        summary = re.search(r"^summary:\s+(\d+)", out_file.read_text(), re.MULTILINE)
-        if summary is None:
-            raise SystemExit(f"no summary in the callgrind output of {case}")
-        return int(summary.group(1))
 
 
 def main() -> None:
@@ -125,10 +134,7 @@ def main() -> None:
                     "instructions_per_step": per_step,
                 }
             )
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as out:
-            json.dump({"unit": "instructions per run-step", "rows": rows}, out, indent=2)
-        print(f"wrote {args.json}")
+    write_json(args.json, rows, unit="instructions per run-step")
 
 
 if __name__ == "__main__":
