@@ -25,11 +25,19 @@ directory holding a built ``mmac`` package, say the previous commit's wheel unpa
 measurement runs in a child process, alternately under the baseline and under this tree, so the
 "before" column is measured side by side with "now" in the same run.
 
+Last, each missed target is explained by its profile (``where_time_goes.py``'s
+``where-time-goes-results.json``, or ``--profile FILE``): the instructions a step of that
+workload executes and where they go, the rate this machine executed them at in this run
+(instructions per ns per core: the profile's count over the measured time), and the instruction
+budget the target would leave at that rate, next to the floating-point arithmetic alone; for a
+robustness feature over the bound, its instruction ratio to the plain sweep and the parts its
+extra instructions go to.
+
 ``--arithmetic fast`` measures this tree with fused multiply-add (``Scenario.arithmetic``); the
 baseline always computes portably.
 
 Usage: ``python benches/python/compare.py [--runs 200] [--repeats 5] [--json out.json]
-[--baseline DIR] [--arithmetic fast]``
+[--baseline DIR] [--arithmetic fast] [--profile FILE]``
 """
 
 from __future__ import annotations
@@ -42,7 +50,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -267,6 +275,125 @@ def print_targets(now: Dict[str, Any], before: Optional[Dict[str, Any]]) -> List
     return table
 
 
+# Where each target's time goes: (target label, the where_time_goes.py case behind it, the threads it
+# runs on, the measured ns per run-step read from the results).
+PROFILED: List[Any] = [
+    ("single run (2, 3), ns/step", ("run", 2, "adaptive"), 1, lambda r: _size(r, 2, "rust_single")),
+    (
+        "sweep (2, 3), 2 threads, ns/run-step",
+        ("ensemble", 2, "adaptive"),
+        2,
+        lambda r: _size(r, 2, "rust_sweep_2_threads"),
+    ),
+    (
+        "sweep (4, 5), 2 threads",
+        ("ensemble", 4, "adaptive"),
+        2,
+        lambda r: _size(r, 4, "rust_sweep_2_threads"),
+    ),
+    (
+        "sweep (6, 10), 2 threads",
+        ("ensemble", 6, "adaptive"),
+        2,
+        lambda r: _size(r, 6, "rust_sweep_2_threads"),
+    ),
+    (
+        "10 000 runs of Example 1, s",
+        ("ensemble", 2, "fixed"),
+        2,
+        lambda r: r["example1_10k"]["seconds"] / (r["example1_10k"]["runs"] * 30_000) * 1e9,
+    ),
+]
+
+
+def _listing(values: Dict[str, float]) -> str:
+    """``name count, ...`` of the entries of at least one instruction."""
+    return ", ".join(f"{name} {value:.0f}" for name, value in values.items() if value >= 1.0)
+
+
+def load_profiles(path: str, mode: str) -> Dict[Tuple[str, int, str], Dict[str, Any]]:
+    """where_time_goes.py's rows of `mode` by case, or nothing if the file is missing."""
+    if not os.path.exists(path):
+        return {}
+    with open(path, encoding="utf-8") as source:
+        rows = json.load(source)["rows"]
+    return {(row["workload"], row["n"], row["controller"]): row for row in rows if row["mode"] == mode}
+
+
+def explain_misses(
+    table: List[Dict[str, Any]], now: Dict[str, Any], profiles: Dict[Tuple[str, int, str], Dict[str, Any]]
+) -> List[Dict[str, Any]]:
+    """For each missed target with a profile: the instructions a step executes, where they go,
+    the rate this machine executed them at in this run (instructions per ns per core), and the
+    instruction budget the target leaves at that rate. Returns the explanations for the JSON."""
+    missed = {row["workload"] for row in table if not row["met"]}
+    explanations: List[Dict[str, Any]] = []
+    if not profiles:
+        print("\n(no where-time-goes-results.json: run where_time_goes.py to explain the misses)")
+        return explanations
+    print("\nwhere the time goes (where_time_goes.py, callgrind instructions per run-step)")
+    for label, case, threads, read in PROFILED:
+        if label not in missed or case not in profiles:
+            continue
+        profile = profiles[case]
+        target = next(row["target"] for row in table if row["workload"] == label)
+        measured = read(now)
+        if "Example 1" in label:  # the target is in seconds for 10 000 runs of 30 000 steps
+            target = target / (now["example1_10k"]["runs"] * 30_000) * 1e9
+        rate = profile["total"] / (measured * threads)
+        budget = target * threads * rate
+        arithmetic = profile["kinds"].get("floating-point arithmetic", 0.0)
+        print(
+            f"{label}: {measured:.1f} against {target:.1f} ns per run-step\n"
+            f"    {profile['total']:.0f} instructions per run-step, executed at {rate:.2f} per ns per core "
+            f"in this run ({threads} thread(s)); the target leaves {budget:.0f} at that rate "
+            f"({budget / profile['total']:.0%})\n"
+            f"    by kind: {_listing(profile['kinds'])}\n"
+            f"    by part: {_listing(profile['parts'])}"
+        )
+        explanations.append(
+            {
+                "workload": label,
+                "case": list(case),
+                "instructions": profile["total"],
+                "instructions_per_ns_per_core": rate,
+                "instruction_budget_at_target": budget,
+                "floating_point_arithmetic": arithmetic,
+                "parts": profile["parts"],
+                "kinds": profile["kinds"],
+            }
+        )
+    if "worst robustness feature / plain" in missed:
+        plain = profiles.get(("ensemble", 2, "adaptive"))
+        ratios = {k: v / now["robustness"]["plain"] for k, v in now["robustness"].items() if k != "plain"}
+        for name, ratio in sorted(ratios.items(), key=lambda item: -item[1]):
+            feature = profiles.get(("ensemble", 2, name))
+            if ratio <= 1.5 or feature is None or plain is None:
+                continue
+            extra = {
+                part: value - plain["parts"].get(part, 0.0)
+                for part, value in feature["parts"].items()
+                if abs(value - plain["parts"].get(part, 0.0)) >= 1.0
+            }
+            where = ", ".join(
+                f"{part} {value:+.0f}" for part, value in sorted(extra.items(), key=lambda i: -i[1])
+            )
+            counted = feature["total"] / plain["total"]
+            print(
+                f"{name}: {ratio:.2f}x the plain sweep in wall time, {counted:.2f}x "
+                f"in instructions ({feature['total']:.0f} against {plain['total']:.0f}); the extra: {where}"
+            )
+            explanations.append(
+                {
+                    "workload": f"robustness feature {name}",
+                    "wall_ratio": ratio,
+                    "instruction_ratio": counted,
+                    "extra_by_part": extra,
+                }
+            )
+    return explanations
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=200, help="runs per sweep")
@@ -281,6 +408,11 @@ def main() -> None:
     parser.add_argument("--baseline", default=None, help="a directory with an older mmac build")
     parser.add_argument(
         "--arithmetic", default="portable", choices=("portable", "fast"), help="this tree's arithmetic"
+    )
+    parser.add_argument(
+        "--profile",
+        default=str(Path(__file__).resolve().parent / "where-time-goes-results.json"),
+        help="where_time_goes.py's JSON, to explain the missed targets with",
     )
     parser.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -323,6 +455,7 @@ def main() -> None:
     for name, value in now["robustness"].items():
         print(f"  {name:<22}{value:>8.1f}{value / now['robustness']['plain']:>7.2f}x")
     table = print_targets(now, before)
+    explanations = explain_misses(table, now, load_profiles(args.profile, args.arithmetic))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as out:
             json.dump(
@@ -333,6 +466,7 @@ def main() -> None:
                     "now": now,
                     "before": before,
                     "targets": table,
+                    "explanations": explanations,
                 },
                 out,
                 indent=2,
