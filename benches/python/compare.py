@@ -31,7 +31,9 @@ workload executes and where they go, the rate this machine executed them at in t
 (instructions per ns per core: the profile's count over the measured time), and the instruction
 budget the target would leave at that rate, next to the floating-point arithmetic alone; for a
 robustness feature over the bound, its instruction ratio to the plain sweep and the parts its
-extra instructions go to.
+extra instructions go to. The profiles are of the harness's scenarios (Example 1 and its
+analogues at the same sizes, ``benches/common``): the single run's reference input there has
+two sinusoids where this script's has three, so its rate is a few per cent high.
 
 ``--arithmetic fast`` measures this tree with fused multiply-add (``Scenario.arithmetic``); the
 baseline always computes portably.
@@ -155,6 +157,11 @@ def measure_size(n: int, n_models: int, args: argparse.Namespace) -> Dict[str, A
     return row
 
 
+# Issue 12's Example 1 workload: each run 30 s of simulated time, RK4 with dt = 1e-3.
+EXAMPLE1_SECONDS = 30.0
+EXAMPLE1_STEPS = 30_000
+
+
 def measure_example1_10k(args: argparse.Namespace) -> Dict[str, Any]:
     """10 000 runs of Example 1 (30 s each, fixed models) on 2 threads: wall time (s) and the
     peak resident memory the sweep adds to the process (MB; Linux reports ru_maxrss in KiB).
@@ -162,7 +169,7 @@ def measure_example1_10k(args: argparse.Namespace) -> Dict[str, Any]:
     from mmac.experiments.example1 import EXAMPLE1_MODELS, example1
 
     fixed = mmac.SecondLevel(models=EXAMPLE1_MODELS, adaptive=False, gamma=1.0, alpha_gain=1.0)
-    base = in_arithmetic(example1(fixed, t_final=30.0, record_every=10**9), args.arithmetic)
+    base = in_arithmetic(example1(fixed, t_final=EXAMPLE1_SECONDS, record_every=10**9), args.arithmetic)
     plants = sampling.uniform_box(np.array([4.0, 2.0]), np.array([6.0, 4.0]), args.example1_runs, seed=0)
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     started = time.perf_counter()
@@ -301,7 +308,7 @@ PROFILED: List[Any] = [
         "10 000 runs of Example 1, s",
         ("ensemble", 2, "fixed"),
         2,
-        lambda r: r["example1_10k"]["seconds"] / (r["example1_10k"]["runs"] * 30_000) * 1e9,
+        lambda r: r["example1_10k"]["seconds"] / (r["example1_10k"]["runs"] * EXAMPLE1_STEPS) * 1e9,
     ),
 ]
 
@@ -338,8 +345,8 @@ def explain_misses(
         profile = profiles[case]
         target = next(row["target"] for row in table if row["workload"] == label)
         measured = read(now)
-        if "Example 1" in label:  # the target is in seconds for 10 000 runs of 30 000 steps
-            target = target / (now["example1_10k"]["runs"] * 30_000) * 1e9
+        if "Example 1" in label:  # the target is in seconds for all the runs
+            target = target / (now["example1_10k"]["runs"] * EXAMPLE1_STEPS) * 1e9
         rate = profile["total"] / (measured * threads)
         budget = target * threads * rate
         arithmetic = profile["kinds"].get("floating-point arithmetic", 0.0)
@@ -367,8 +374,13 @@ def explain_misses(
         plain = profiles.get(("ensemble", 2, "adaptive"))
         ratios = {k: v / now["robustness"]["plain"] for k, v in now["robustness"].items() if k != "plain"}
         for name, ratio in sorted(ratios.items(), key=lambda item: -item[1]):
+            if ratio <= 1.5:
+                continue
             feature = profiles.get(("ensemble", 2, name))
-            if ratio <= 1.5 or feature is None or plain is None:
+            if feature is None or plain is None:
+                print(
+                    f"{name}: {ratio:.2f}x the plain sweep, and no profile of it (where_time_goes.py CASES)"
+                )
                 continue
             extra = {
                 part: value - plain["parts"].get(part, 0.0)
