@@ -159,7 +159,7 @@ def measure_size(n: int, n_models: int, args: argparse.Namespace) -> Dict[str, A
 
 # Issue 12's Example 1 workload: each run 30 s of simulated time, RK4 with dt = 1e-3.
 EXAMPLE1_SECONDS = 30.0
-EXAMPLE1_STEPS = 30_000
+EXAMPLE1_STEPS = round(EXAMPLE1_SECONDS / 1e-3)
 
 
 def measure_example1_10k(args: argparse.Namespace) -> Dict[str, Any]:

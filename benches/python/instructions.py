@@ -32,6 +32,11 @@ from _output import write_json
 
 ROOT = Path(__file__).resolve().parents[2]
 
+# Runs of the harness's `ensemble` workload (`benches/instructions.rs`), and the steps of the
+# shorter of the two runs whose difference is counted.
+ENSEMBLE_RUNS = 8
+BASE_STEPS = 1000
+
 # (workload, n, controller, engine) with engine None where there is no choice.
 CASES: List[Tuple[str, int, str, Optional[str]]] = [
     ("step", 2, "adaptive", None),
@@ -119,9 +124,8 @@ def main() -> None:
     for mode in args.modes.split(","):
         for case in CASES:
             workload, n, controller, engine = case
-            base = 1000
-            extra = count(binary, case, base + args.steps, mode) - count(binary, case, base, mode)
-            per_step = extra / args.steps / (8 if workload == "ensemble" else 1)
+            extra = count(binary, case, BASE_STEPS + args.steps, mode) - count(binary, case, BASE_STEPS, mode)
+            per_step = extra / args.steps / (ENSEMBLE_RUNS if workload == "ensemble" else 1)
             label = f"{workload} n={n} {controller}" + (f" {engine}" if engine else "")
             print(f"{mode:<9} {label:<32} {per_step:>10.0f}")
             rows.append(

@@ -28,7 +28,7 @@ from typing import Any, Dict, List, Tuple
 
 from _output import write_json
 from callgrind_profile import mnemonics, object_costs, source_lines
-from instructions import run_callgrind
+from instructions import BASE_STEPS, ENSEMBLE_RUNS, run_callgrind
 
 # (workload, n, controller): the single run and the ensembles behind issue 12's targets.
 CASES: List[Tuple[str, int, str]] = [
@@ -106,10 +106,9 @@ def profile_once(
 def breakdown(binary: Path, case: Tuple[str, int, str], steps: int, mode: str) -> Dict[str, Any]:
     """Instructions per step of `case`: ``total``, ``parts`` and ``kinds`` (name → count, the
     largest first), from the difference over `steps` extra steps."""
-    base = 1000
-    total_low, low = profile_once(binary, case, base, mode)
-    total_high, high = profile_once(binary, case, base + steps, mode)
-    per = steps * (8 if case[0] == "ensemble" else 1)
+    total_low, low = profile_once(binary, case, BASE_STEPS, mode)
+    total_high, high = profile_once(binary, case, BASE_STEPS + steps, mode)
+    per = steps * (ENSEMBLE_RUNS if case[0] == "ensemble" else 1)
     extra = {a: high.get(a, 0) - low.get(a, 0) for a in set(high) | set(low)}
     extra = {a: c for a, c in extra.items() if c != 0}
     lines = source_lines(str(binary), sorted(extra))
